@@ -1,0 +1,126 @@
+"""Camera stage: VTK's camera conventions turned into what the kernels need.
+
+The view is affine in window coordinates (x, y) (pixel units, y upwards,
+pixel centres at +0.5):  a ray is ``O0 + x Ox + y Oy`` + t ``(D0 + x Dx + y Dy)``.
+Perspective: Ox = Oy = 0; parallel: Dx = Dy = 0.  The raster pass uses the
+inverse map, homogeneous window coordinates h = (x w, y w, w), and the depth
+along the view axis; the shading pass uses the rays.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import SceneError
+from .scene import Camera, Scene
+
+
+@dataclass
+class CameraFrame:
+    """Orthonormal view frame: forward f, right r, up u (VTK orthogonalises view_up)."""
+
+    eye: np.ndarray
+    f: np.ndarray
+    r: np.ndarray
+    u: np.ndarray
+
+
+def camera_frame(camera: Camera) -> CameraFrame:
+    eye = np.asarray(camera.position, float)
+    f = np.asarray(camera.focal_point, float) - eye
+    if np.linalg.norm(f) == 0:
+        raise SceneError("[camera] position equals focal_point")
+    f /= np.linalg.norm(f)
+    r = np.cross(f, np.asarray(camera.view_up, float))
+    if np.linalg.norm(r) < 1e-12:
+        raise SceneError("[camera] view_up is parallel to the view direction")
+    r /= np.linalg.norm(r)
+    return CameraFrame(eye, f, r, np.cross(r, f))
+
+
+def clipping_range(scene: Scene) -> tuple[float, float]:
+    """(near, far) depths: the camera's own, else from the bounding box as VTK does."""
+    if scene.camera.clipping_range is not None:
+        return tuple(float(v) for v in scene.camera.clipping_range)
+    frame = camera_frame(scene.camera)
+    lo, hi = scene.bounds()
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    depth = (corners - frame.eye) @ frame.f
+    far = 1.01 * float(depth.max()) + 1e-9
+    near = max(0.99 * float(depth.min()), 1e-3 * far)
+    return near, far
+
+
+@dataclass
+class RayCamera:
+    """The affine ray map of one view, float64."""
+
+    O0: np.ndarray
+    Ox: np.ndarray
+    Oy: np.ndarray
+    D0: np.ndarray
+    Dx: np.ndarray
+    Dy: np.ndarray
+    eye: np.ndarray
+    f: np.ndarray
+    parallel: bool
+    near: float
+    far: float
+
+    def packed(self) -> np.ndarray:
+        """The CAM_* layout of kernels/footprint.h (24 reals)."""
+        return np.concatenate([self.O0, self.Ox, self.Oy, self.D0, self.Dx, self.Dy, self.eye, self.f])
+
+    def rays(self, x, y):
+        """Origins and directions for window coordinates x, y (broadcast)."""
+        x = np.asarray(x, float)[..., None]
+        y = np.asarray(y, float)[..., None]
+        return self.O0 + x * self.Ox + y * self.Oy, self.D0 + x * self.Dx + y * self.Dy
+
+    def homogeneous_matrix(self, center=np.zeros(3)) -> np.ndarray:
+        """4x4 M with M (v - center..., 1) = (x w, y w, w, depth) for vertices stored relative to center."""
+        if self.parallel:
+            # (x, y, t) = [Ox Oy f]^-1 (v - O0); w = 1
+            B = np.column_stack([self.Ox, self.Oy, self.f])
+            Binv = np.linalg.inv(B)
+            M = np.zeros((4, 4))
+            M[0, :3] = Binv[0]
+            M[1, :3] = Binv[1]
+            M[0, 3] = -Binv[0] @ self.O0
+            M[1, 3] = -Binv[1] @ self.O0
+            M[2, 3] = 1.0
+        else:
+            B = np.column_stack([self.Dx, self.Dy, self.D0])
+            Binv = np.linalg.inv(B)
+            M = np.zeros((4, 4))
+            M[:3, :3] = Binv
+            M[:3, 3] = -Binv @ self.eye
+        M[3, :3] = self.f
+        M[3, 3] = -self.f @ self.eye
+        # vertices are uploaded relative to `center`: fold the shift into M
+        M[:, 3] += M[:, :3] @ np.asarray(center, float)
+        return M
+
+
+def ray_camera(scene: Scene, width: int | None = None, height: int | None = None) -> RayCamera:
+    """The ray map for ``scene``'s camera at the given image size."""
+    W = width or scene.render.width
+    H = height or scene.render.height
+    cam = scene.camera
+    fr = camera_frame(cam)
+    aspect = W / H
+    near, far = clipping_range(scene)
+    zero = np.zeros(3)
+    if cam.projection == "parallel":
+        s = float(cam.parallel_scale)
+        # ndc = 2x/W - 1: origin = eye + ndc_x s a r + ndc_y s u
+        Ox = (2.0 * s * aspect / W) * fr.r
+        Oy = (2.0 * s / H) * fr.u
+        O0 = fr.eye - s * aspect * fr.r - s * fr.u
+        return RayCamera(O0, Ox, Oy, fr.f.copy(), zero, zero, fr.eye, fr.f, True, near, far)
+    t = np.tan(np.radians(cam.view_angle) / 2.0)
+    Dx = (2.0 * t * aspect / W) * fr.r
+    Dy = (2.0 * t / H) * fr.u
+    D0 = fr.f - t * aspect * fr.r - t * fr.u
+    return RayCamera(fr.eye.copy(), zero, zero, D0, Dx, Dy, fr.eye, fr.f, False, near, far)

@@ -1,0 +1,54 @@
+"""Writers: .npy (float32 linear HxWx3, row 0 at the top) and .png (clamp, round(x*255)).
+
+Files are written to a temporary name and renamed, so a failure never leaves
+a half-written output.
+"""
+from __future__ import annotations
+
+import io
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .errors import OptionError
+
+SUFFIXES = (".png", ".npy")
+
+
+def to_uint8(rgb: np.ndarray) -> np.ndarray:
+    return np.round(np.clip(rgb, 0.0, 1.0) * 255.0).astype(np.uint8)
+
+
+def png_bytes(rgb: np.ndarray) -> bytes:
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(to_uint8(rgb)).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def check_output_path(path) -> Path:
+    """Validate before rendering: known suffix, existing folder."""
+    p = Path(path)
+    if p.suffix.lower() not in SUFFIXES:
+        raise OptionError(f"-o {path}: output must end in .png or .npy")
+    if not p.parent.exists() and str(p.parent) not in ("", "."):
+        raise OptionError(f"-o {path}: folder {p.parent} does not exist")
+    return p
+
+
+def write_image(path, rgb: np.ndarray) -> Path:
+    p = check_output_path(path)
+    tmp = p.with_name(f".{p.name}.part")
+    try:
+        if p.suffix.lower() == ".npy":
+            with open(tmp, "wb") as fh:
+                np.save(fh, np.ascontiguousarray(rgb, np.float32))
+        else:
+            tmp.write_bytes(png_bytes(rgb))
+        os.replace(tmp, p)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return p

@@ -1,0 +1,108 @@
+"""Mesh preparation (host, vectorised numpy, cached per scene geometry).
+
+Concatenates the scene's objects into one triangle list with a material index
+per triangle, applies the 90-degree rule's conforming edge subdivision where
+the chosen normal field needs it (clrender/subdivide.py), builds the enlarged
+triangles (METHOD.md eq. (4)) and their extrapolated vertex normals (eq. (5)),
+and packs everything in the TRI_STRIDE layout of kernels/triangles.h.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .scene import Scene
+
+TRI_STRIDE = 40
+MAT_STRIDE = 8
+
+
+def enlarge_triangles(A, B, C):
+    """Eq. (4): every side extended to twice its length going round A->B->C."""
+    return 2.0 * A - C, 2.0 * B - A, 2.0 * C - B
+
+
+def extrapolate_normals(NA, NB, NC):
+    """Eq. (5), reflection form: N_B' = 2(N_A.N_B) N_B - N_A (and cyclically)."""
+    def reflect(n_from, n_about):
+        return 2.0 * np.sum(n_from * n_about, axis=-1, keepdims=True) * n_about - n_from
+
+    return reflect(NC, NA), reflect(NA, NB), reflect(NB, NC)
+
+
+def face_normals(A, B, C):
+    n = np.cross(B - A, C - A)
+    length = np.linalg.norm(n, axis=-1, keepdims=True)
+    return n / np.where(length > 0, length, 1.0)
+
+
+@dataclass
+class PreparedMesh:
+    """The scene's triangles as the kernels see them."""
+
+    vertices: np.ndarray          # (n, 3) float64
+    faces: np.ndarray             # (m, 3) int32
+    normals: np.ndarray           # (n, 3) float64 unit
+    tri_material: np.ndarray      # (m,) int32
+    tri_data: np.ndarray          # (m, TRI_STRIDE) float64
+    center: np.ndarray            # vertices are uploaded relative to this (float32 precision)
+    info: dict = field(default_factory=dict)
+
+    @property
+    def n_triangles(self) -> int:
+        return int(self.faces.shape[0])
+
+
+def flatten_scene(scene: Scene):
+    """All objects' vertices, faces (offset), normals and the material index per face."""
+    verts, faces, normals, mats = [], [], [], []
+    offset = 0
+    for k, obj in enumerate(scene.objects):
+        m = obj.mesh
+        verts.append(np.asarray(m.vertices, float))
+        normals.append(np.asarray(m.normals, float))
+        faces.append(np.asarray(m.faces, np.int64) + offset)
+        mats.append(np.full(m.n_faces, k, np.int32))
+        offset += m.n_vertices
+    return (np.concatenate(verts), np.concatenate(faces).astype(np.int32), np.concatenate(normals),
+            np.concatenate(mats))
+
+
+def pack_triangles(vertices, faces, normals) -> np.ndarray:
+    """The TRI_STRIDE record per triangle (kernels/triangles.h)."""
+    A, B, C = (vertices[faces[:, i]] for i in range(3))
+    NA, NB, NC = (normals[faces[:, i]] for i in range(3))
+    EA, EB, EC = enlarge_triangles(A, B, C)
+    ENA, ENB, ENC = extrapolate_normals(NA, NB, NC)
+    data = np.zeros((faces.shape[0], TRI_STRIDE))
+    data[:, :39] = np.concatenate([A, B, C, NA, NB, NC, EA, EB, EC, ENA, ENB, ENC, face_normals(A, B, C)], axis=1)
+    return data
+
+
+def pack_materials(scene: Scene) -> np.ndarray:
+    out = np.zeros((len(scene.objects), MAT_STRIDE))
+    for k, obj in enumerate(scene.objects):
+        m = obj.material
+        out[k, :7] = [*m.color, m.ka, m.kd, m.ks, m.n]
+    return out
+
+
+def needs_subdivision(options) -> bool:
+    """The 90-degree rule applies where the enlarged triangle's field is sampled."""
+    return options.mode == "footprint" and options.field in ("enlarged", "hybrid")
+
+
+def prepare_scene(scene: Scene, options) -> PreparedMesh:
+    """Flatten, subdivide if the options' field needs it, pack."""
+    vertices, faces, normals, tri_mat = flatten_scene(scene)
+    info = {"triangles_in": int(faces.shape[0])}
+    if needs_subdivision(options):
+        from .subdivide import subdivide_for_enlarged
+
+        vertices, faces, normals, tri_mat, sub_info = subdivide_for_enlarged(
+            vertices, faces, normals, tri_mat, options.subdivide_angle, options.subdivide_depth)
+        info.update(sub_info)
+    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+    return PreparedMesh(vertices, faces, normals, tri_mat, pack_triangles(vertices, faces, normals),
+                        0.5 * (lo + hi), info)

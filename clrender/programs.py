@@ -1,0 +1,74 @@
+"""The one memoised OpenCL program builder.
+
+Programs are keyed by (device, source file, build options); PoCL's own disk
+cache (POCL_CACHE_DIR) sits behind it.  Kernel sources ship in the package
+(``clrender.kernels``); their folder is on the include path so every entry
+file shares the device-math headers.  Build failures raise BuildError with
+the options and the relevant lines of the log.
+"""
+from __future__ import annotations
+
+import threading
+from importlib import resources
+from pathlib import Path
+
+from .errors import BuildError
+
+_lock = threading.Lock()
+_cache: dict = {}
+build_count = 0  # how many real builds happened (tests check camera moves never rebuild)
+
+
+def kernel_dir() -> Path:
+    """Folder holding the installed *.cl / *.h sources."""
+    return Path(str(resources.files("clrender.kernels")))
+
+
+def kernel_source(name: str) -> str:
+    path = kernel_dir() / name
+    if not path.is_file():
+        raise BuildError(f"kernel source {name} not found in {kernel_dir()} (broken install?)")
+    return path.read_text()
+
+
+def _source_with_headers(name: str) -> str:
+    """The entry file's text plus its headers' text: part of the cache key, so
+    editing a header rebuilds."""
+    d = kernel_dir()
+    parts = [kernel_source(name)] + [p.read_text() for p in sorted(d.glob("*.h"))]
+    return "\n".join(parts)
+
+
+def _relevant_log(log: str, limit: int = 12) -> str:
+    lines = [ln for ln in log.splitlines() if "error" in ln.lower()]
+    return " | ".join((lines or log.splitlines())[:limit]).strip()
+
+
+def get_program(ctx, device, name: str, defines: dict | None = None, extra_options=()):
+    """Build (or fetch) ``name`` for ``device`` with ``-D`` ``defines``."""
+    import pyopencl as cl
+
+    global build_count
+    opts = [f"-D{k}" if v is None or v is True else f"-D{k}={v}" for k, v in sorted((defines or {}).items())
+            if v is not False]
+    opts += list(extra_options)
+    opts.append(f"-I{kernel_dir()}")
+    key = (device.int_ptr, name, tuple(opts), hash(_source_with_headers(name)))
+    with _lock:
+        prg = _cache.get(key)
+        if prg is not None:
+            return prg
+        try:
+            prg = cl.Program(ctx, kernel_source(name)).build(options=opts, devices=[device])
+        except cl.Error as exc:  # build failure: show the options and the log's errors
+            log = str(exc)
+            raise BuildError(f"building {name} with {' '.join(o for o in opts if not o.startswith('-I'))} "
+                             f"failed: {_relevant_log(log)}") from None
+        build_count += 1
+        _cache[key] = prg
+        return prg
+
+
+def build_options_text(defines: dict) -> str:
+    return " ".join(f"-D{k}" if v is None or v is True else f"-D{k}={v}" for k, v in sorted(defines.items())
+                    if v is not False)

@@ -1,0 +1,186 @@
+"""The frame: scene -> prepared mesh -> visibility -> shading -> RenderResult.
+
+:class:`Renderer` keeps one device's context, programs and buffers; moving
+the camera reuses everything (no rebuild, no re-upload).  :func:`render` is
+the one-call API.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .camera import ray_camera
+from .devices import cl_device, context_and_queue, list_devices, select_device_index
+from .errors import OptionError, SceneError
+from .lights import pack_lights
+from .patterns import sample_offsets
+from .prepare import pack_materials, prepare_scene, needs_subdivision
+from .raster import Rasterizer
+from .scene import Scene, ShadingOptions
+from .shade import Shader, check_options, effective_samples
+
+MAX_PIXELS = 64 * 1024 * 1024          # refuse larger images before allocating
+MAX_VIS_ENTRIES = 64 * 1024 * 1024     # supersample visibility is done in sample chunks below this
+
+
+@dataclass
+class RenderResult:
+    """A rendered frame: ``rgb`` (H, W, 3) float32 linear RGB, row 0 at the top."""
+
+    rgb: np.ndarray
+    timings: dict
+    mode: str
+    samples: int
+    device: str
+    options: ShadingOptions
+    info: dict = field(default_factory=dict)
+    rgb_native: np.ndarray | None = None  # float64 when rendered in float64
+
+    def save(self, path) -> None:
+        from .output import write_image
+
+        write_image(path, self.rgb)
+
+    def _repr_png_(self) -> bytes:
+        from .output import png_bytes
+
+        return png_bytes(self.rgb)
+
+    def timing_line(self) -> str:
+        t = self.timings
+        msps = t.get("msamples_per_s", 0.0)
+        return (f"{self.mode} x{self.samples} on {self.device}: prepare {t['prepare_ms']:.1f} ms, "
+                f"raster {t['raster_ms'] + t['raster_setup_ms']:.1f} ms, shade {t['shade_ms']:.1f} ms "
+                f"({msps:.1f} Msamples/s), total {t['total_ms']:.1f} ms")
+
+
+def _check_size(W: int, H: int) -> None:
+    if not (isinstance(W, (int, np.integer)) and isinstance(H, (int, np.integer))) or W < 1 or H < 1:
+        raise OptionError(f"--size {W}x{H}: width and height must be positive integers")
+    if W * H > MAX_PIXELS:
+        raise OptionError(f"--size {W}x{H}: {W * H} pixels exceeds the limit of {MAX_PIXELS} (64 Mpx)")
+
+
+class Renderer:
+    """Renders scenes on one OpenCL device.
+
+    Examples
+    --------
+    >>> from clrender import Renderer, Scene
+    >>> r = Renderer()                       # the default device
+    >>> res = r.render(Scene.from_file("datasets/sphere.toml"), mode="footprint", samples=16)
+    """
+
+    def __init__(self, device=None):
+        self.device_index = select_device_index(device)
+        self.device = cl_device(self.device_index)
+        self.device_label = list_devices()[self.device_index].label
+        self.ctx, self.queue = context_and_queue(self.device_index)
+        self.rasterizer = Rasterizer(self.ctx, self.queue, self.device)
+        self.shader = Shader(self.ctx, self.queue, self.device)
+        self._prepared: dict = {}
+
+    def prepare(self, scene: Scene, opts: ShadingOptions):
+        """The prepared mesh, cached per scene geometry and subdivision settings."""
+        sub = (opts.subdivide_angle, opts.subdivide_depth) if needs_subdivision(opts) else None
+        key = (tuple(id(o.mesh) for o in scene.objects), sub)
+        hit = self._prepared.get(key)
+        meshes = [o.mesh for o in scene.objects]
+        if hit is None or not all(a is b for a, b in zip(hit[0], meshes)):
+            prepared = prepare_scene(scene, opts)
+            # keep the meshes alive so their ids stay unique while cached
+            self._prepared[key] = hit = (meshes, prepared)
+        return hit[1]
+
+    def render(self, scene: Scene, mode=None, samples=None, lanes=None, extra_defines=None,
+               **options) -> RenderResult:
+        """Render ``scene``; keyword options override ``scene.shading`` (see ShadingOptions)."""
+        if not scene.objects:
+            raise SceneError("the scene has no objects")
+        opts = scene.shading.with_(mode=mode, samples=samples, **options)
+        if opts.mode in ("phong", "quadratic", "flat", "gouraud") and samples is None:
+            opts = opts.with_(samples=1)
+        check_options(opts)
+        W, H = scene.render.width, scene.render.height
+        _check_size(W, H)
+        t0 = time.perf_counter()
+        prepared = self.prepare(scene, opts)
+        t_prep = time.perf_counter()
+        raycam = ray_camera(scene, W, H)
+        lights = pack_lights(scene, raycam.f)
+        materials = pack_materials(scene)
+        S = effective_samples(opts)
+        offsets = sample_offsets(opts.pattern, S)
+        centre = np.array([[0.5, 0.5]], np.float32)
+        timings = {"raster_setup_ms": 0.0, "raster_ms": 0.0, "shade_ms": 0.0}
+        if opts.mode == "footprint" or S == 1:
+            vis_offsets = centre if opts.mode == "footprint" else offsets
+            chunks = [(vis_offsets, offsets)]
+        else:  # per-sample visibility, in chunks that bound the visibility buffer
+            per = max(1, min(S, MAX_VIS_ENTRIES // (W * H)))
+            chunks = [(offsets[i:i + per], offsets[i:i + per]) for i in range(0, S, per)]
+        acc = None
+        for vis_off, shade_off in chunks:
+            vis_buf, _, rt = self.rasterizer.visibility(prepared, raycam, W, H, vis_off)
+            timings["raster_setup_ms"] += rt["raster_setup_ms"]
+            timings["raster_ms"] += rt["raster_ms"]
+            img, ms = self.shader.shade(vis_buf, prepared, materials, lights, scene.ambient, raycam, shade_off,
+                                        scene.render.background, opts, W, H, lanes=lanes,
+                                        extra_defines=extra_defines)
+            timings["shade_ms"] += ms
+            weight = shade_off.shape[0] / (S if len(chunks) > 1 else shade_off.shape[0])
+            acc = img * weight if acc is None else acc + img * weight
+        t_end = time.perf_counter()
+        timings["prepare_ms"] = (t_prep - t0) * 1e3
+        timings["total_ms"] = (t_end - t0) * 1e3
+        timings["msamples_per_s"] = W * H * S / max(timings["shade_ms"], 1e-9) / 1e3
+        rgb = np.ascontiguousarray(acc, np.float32)
+        if not np.all(np.isfinite(acc)):
+            bad = int(np.count_nonzero(~np.isfinite(acc)))
+            raise RuntimeError(f"internal error: the {opts.mode} kernel produced {bad} non-finite values")
+        return RenderResult(rgb, timings, opts.mode, S, self.device_label, opts, dict(prepared.info),
+                            rgb_native=acc if acc.dtype == np.float64 else None)
+
+
+_renderers: dict = {}
+
+
+def get_renderer(device=None) -> Renderer:
+    """A shared Renderer per device (keeps compiled programs and buffers)."""
+    index = select_device_index(device)
+    if index not in _renderers:
+        _renderers[index] = Renderer(index)
+    return _renderers[index]
+
+
+def render(scene: Scene, mode=None, samples=None, device=None, **options) -> RenderResult:
+    """Render ``scene`` with the given mode and options.
+
+    Parameters
+    ----------
+    scene : Scene
+    mode : str, optional
+        "flat", "gouraud", "phong", "quadratic", "footprint", "supersample" (default: scene.shading.mode)
+    samples : int, optional
+        samples per pixel for footprint and supersample (1..256)
+    device : int or str, optional
+        device index or name substring (default: CLRENDER_DEVICE or the best device)
+    **options
+        any other ShadingOptions field (normals, field, edges, pattern, precision, ...)
+
+    Returns
+    -------
+    RenderResult
+        ``.rgb`` float32 (H, W, 3), ``.timings`` ms per stage.
+
+    Examples
+    --------
+    >>> import clrender
+    >>> scene = clrender.Scene.from_file("datasets/sphere.toml")
+    >>> res = clrender.render(scene, mode="footprint", samples=16)
+    >>> res.rgb.shape
+    (512, 512, 3)
+    """
+    return get_renderer(device).render(scene, mode=mode, samples=samples, **options)

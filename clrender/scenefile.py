@@ -1,0 +1,719 @@
+"""Scene files: read, validate and write the TOML schema of DESIGN.md.
+
+A scene file is the contract between the CLI, the GUI and scripts, so every
+mistake in one is a :class:`~clrender.errors.SceneError` of one line that
+names the file and the key path at fault, e.g.::
+
+    scene.toml: [camera] position: expected 3 numbers, got 'abc'
+    scene.toml: [[object]] #2 material.kd: expected a number >= 0, got -0.5
+
+Tables: ``[render]``, ``[camera]``, ``[ambient]``, ``[[light]]``,
+``[[object]]`` and ``[shading]`` (every field of
+:class:`~clrender.scene.ShadingOptions`).  Absent keys take the defaults of
+the :mod:`clrender.scene` dataclasses; a file without ``[[light]]`` gets
+``Scene``'s default lights (``light = []`` asks for none: ambient only).
+
+An object's ``mesh`` is a built-in generator when it is a bare name
+(``uv_sphere``: no ``.``, no path separator) and otherwise a mesh file,
+relative paths resolving against the scene file's folder.  The spec is kept
+in ``mesh.info["spec"]`` so that :func:`dump_scene` can write it back.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import os
+import re
+import tomllib
+from dataclasses import fields
+from pathlib import Path
+from typing import Any, Callable, Optional
+
+from .errors import MeshError, SceneError
+from .mesh import Mesh
+from .scene import (
+    LIGHT_TYPES,
+    MODES,
+    Camera,
+    Light,
+    Material,
+    RenderSettings,
+    Scene,
+    SceneObject,
+    ShadingOptions,
+)
+
+MAX_SIDE = 16384
+"""Largest image width or height, pixels."""
+
+MAX_PIXELS = 64 * 1024 * 1024
+"""Largest image, width*height pixels (64 megapixels: 8192 x 8192)."""
+
+MAX_SAMPLES = 256
+"""Most samples per pixel."""
+
+MAX_SUBDIVIDE_DEPTH = 16
+"""Most rounds of edge subdivision (each may quadruple the triangles)."""
+
+PROJECTIONS = ("perspective", "parallel")
+
+SHADING_CHOICES: dict[str, tuple[str, ...]] = {
+    "mode": MODES,
+    "pattern": ("stratified", "r2"),
+    "footprint": ("quad", "ellipse"),
+    "normals": ("linear", "quadratic"),
+    "field": ("enlarged", "hybrid", "extend"),
+    "edges": ("enlarged", "clip"),
+    "barycentric": ("signed", "sides", "kahan"),
+    "specular": ("blinn", "phong"),
+    "precision": ("float32", "float64"),
+}
+"""The allowed values of each string field of ShadingOptions."""
+
+_TOP = ("render", "camera", "ambient", "light", "object", "shading")
+_ARRAYS = ("light", "object")  # written [[light]], [[object]]
+_RENDER_KEYS = ("width", "height", "background")
+_CAMERA_KEYS = ("position", "focal_point", "view_up", "view_angle", "projection",
+                "parallel_scale", "clipping_range")
+_AMBIENT_KEYS = ("intensity",)
+_LIGHT_KEYS = ("type", "direction", "position", "color", "intensity", "attenuation")
+_OBJECT_KEYS = ("mesh", "params", "material", "name")
+_MATERIAL_KEYS = ("color", "ka", "kd", "ks", "n")
+_SHADING_KEYS = tuple(f.name for f in fields(ShadingOptions))
+_GENERATOR_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+
+# ---------------------------------------------------------------- locations
+
+
+class _Where:
+    """A place in a scene file (file label, table header, key path) that errors name."""
+
+    def __init__(self, file: str, head: str = "", keys: tuple[str, ...] = ()):
+        self.file, self.head, self.keys = file, head, keys
+
+    def table(self, head: str) -> "_Where":
+        """The place of a table header such as ``[camera]`` or ``[[object]] #2``."""
+        return _Where(self.file, head)
+
+    def key(self, name: str) -> "_Where":
+        """The place of a key inside this one (``material`` then ``material.kd``)."""
+        return _Where(self.file, self.head, self.keys + (name,))
+
+    def __str__(self) -> str:
+        path = " ".join(p for p in (self.head, ".".join(self.keys)) if p)
+        return f"{self.file}: {path}" if path else self.file
+
+    def error(self, message: str) -> SceneError:
+        """A SceneError naming this place."""
+        return SceneError(f"{self}: {message}")
+
+
+def _spell(value: Any) -> str:
+    """A value as the user wrote it: TOML's true/false, Python's repr otherwise."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, list):
+        return "[" + ", ".join(map(_spell, value)) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} = {_spell(v)}" for k, v in value.items()) + "}"
+    return repr(value)
+
+
+def _show(value: Any, limit: int = 60) -> str:
+    """A short one-line rendering of a user's value for a message."""
+    text = _spell(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+# ---------------------------------------------------------------- value readers
+
+
+def _is_number(value: Any) -> bool:
+    """True for TOML integers and floats; a bool is not a number."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _bounds_text(lo, hi, lo_open: bool, hi_open: bool) -> str:
+    """' >= 0', ' > 0' or ' in (0, 180)' for a message."""
+    if lo is not None and hi is not None:
+        return f" in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+    if lo is not None:
+        return f" {'>' if lo_open else '>='} {lo:g}"
+    if hi is not None:
+        return f" {'<' if hi_open else '<='} {hi:g}"
+    return ""
+
+
+def _in_bounds(x: float, lo, hi, lo_open: bool, hi_open: bool) -> bool:
+    """Whether x lies within the (open or closed) bounds."""
+    if lo is not None and (x <= lo if lo_open else x < lo):
+        return False
+    return not (hi is not None and (x >= hi if hi_open else x > hi))
+
+
+def _number(value: Any, where: _Where, lo=None, hi=None, *, lo_open=False, hi_open=False) -> float:
+    """A finite float within the bounds, else a SceneError at ``where``."""
+    wanted = "a number" + _bounds_text(lo, hi, lo_open, hi_open)
+    if not _is_number(value):
+        raise where.error(f"expected {wanted}, got {_show(value)}")
+    if not math.isfinite(value):
+        raise where.error(f"expected a finite number, got {_show(value)}")
+    if not _in_bounds(value, lo, hi, lo_open, hi_open):
+        raise where.error(f"expected {wanted}, got {_show(value)}")
+    return float(value)
+
+
+def _integer(value: Any, where: _Where, lo: int, hi: int) -> int:
+    """An int in [lo, hi] (a float such as 512.0 is refused: sizes are counts)."""
+    if not isinstance(value, int) or isinstance(value, bool) or not lo <= value <= hi:
+        raise where.error(f"expected an integer in [{lo}, {hi}], got {_show(value)}")
+    return value
+
+
+def _vector(value: Any, where: _Where, n: int, *, nonneg: bool = False) -> tuple[float, ...]:
+    """A tuple of n finite floats (each >= 0 if ``nonneg``), else a SceneError."""
+    wanted = f"{n} numbers" + (" >= 0" if nonneg else "")
+    if not isinstance(value, list) or len(value) != n or not all(map(_is_number, value)):
+        raise where.error(f"expected {wanted}, got {_show(value)}")
+    if not all(map(math.isfinite, value)):
+        raise where.error(f"expected {n} finite numbers, got {_show(value)}")
+    if nonneg and min(value) < 0:
+        raise where.error(f"expected {wanted}, got {_show(value)}")
+    return tuple(float(x) for x in value)
+
+
+def _direction(value: Any, where: _Where) -> tuple[float, float, float]:
+    """A 3-vector of non-zero length (it is normalised later, so any length > 0 will do)."""
+    v = _vector(value, where, 3)
+    if math.hypot(*v) == 0.0:
+        raise where.error(f"expected a direction of non-zero length, got {_show(value)}")
+    return v
+
+
+def _choice(value: Any, where: _Where, choices: tuple[str, ...]) -> str:
+    """One of the allowed strings, else a SceneError listing them."""
+    if not isinstance(value, str) or value not in choices:
+        allowed = ", ".join(repr(c) for c in choices)
+        raise where.error(f"expected one of {allowed}, got {_show(value)}")
+    return value
+
+
+def _string(value: Any, where: _Where) -> str:
+    """A string, else a SceneError."""
+    if not isinstance(value, str):
+        raise where.error(f"expected a string, got {_show(value)}")
+    return value
+
+
+def _table(value: Any, where: _Where, allowed: tuple[str, ...]) -> dict:
+    """A table whose keys are all allowed, else a SceneError naming the first stray key."""
+    if not isinstance(value, dict):
+        raise where.error(f"expected a table, got {_show(value)}")
+    for key in value:
+        if key not in allowed:
+            raise where.key(key).error(f"unknown key; allowed: {', '.join(allowed)}")
+    return value
+
+
+def _read(table: dict, where: _Where, readers: dict[str, Callable[[Any, _Where], Any]]) -> dict:
+    """Apply each key's reader to the keys present; absent keys are left to the defaults."""
+    return {key: readers[key](table[key], where.key(key)) for key in readers if key in table}
+
+
+# ---------------------------------------------------------------- tables
+
+
+def _render(table: dict, where: _Where) -> RenderSettings:
+    """[render]: image size within MAX_SIDE and MAX_PIXELS, background colour."""
+    _table(table, where, _RENDER_KEYS)
+    side = lambda v, w: _integer(v, w, 1, MAX_SIDE)  # noqa: E731
+    kwargs = _read(table, where, {
+        "width": side,
+        "height": side,
+        "background": lambda v, w: _vector(v, w, 3, nonneg=True),
+    })
+    render = RenderSettings(**kwargs)
+    if render.width * render.height > MAX_PIXELS:
+        raise where.key("width").error(
+            f"{render.width} x {render.height} = {render.width * render.height} pixels exceeds "
+            f"the limit of {MAX_PIXELS} ({MAX_PIXELS // 2**20} megapixels)")
+    return render
+
+
+def _clipping_range(value: Any, where: _Where) -> tuple[float, float]:
+    """(near, far) with 0 < near < far."""
+    near, far = _vector(value, where, 2)
+    if not 0.0 < near < far:
+        raise where.error(f"expected [near, far] with 0 < near < far, got {_show(value)}")
+    return near, far
+
+
+def _camera(table: dict, where: _Where) -> Camera:
+    """[camera]: VTK's camera; the view must be well defined (see _check_view)."""
+    _table(table, where, _CAMERA_KEYS)
+    kwargs = _read(table, where, {
+        "position": lambda v, w: _vector(v, w, 3),
+        "focal_point": lambda v, w: _vector(v, w, 3),
+        "view_up": _direction,
+        "view_angle": lambda v, w: _number(v, w, 0.0, 180.0, lo_open=True, hi_open=True),
+        "projection": lambda v, w: _choice(v, w, PROJECTIONS),
+        "parallel_scale": lambda v, w: _number(v, w, 0.0, lo_open=True),
+        "clipping_range": _clipping_range,
+    })
+    camera = Camera(**kwargs)
+    _check_view(camera, where)
+    return camera
+
+
+def _check_view(camera: Camera, where: _Where) -> None:
+    """The camera must look somewhere, and view_up must not lie along the view direction."""
+    d = [f - p for f, p in zip(camera.focal_point, camera.position)]
+    length = math.hypot(*d)
+    if length == 0.0:
+        raise where.key("position").error(
+            f"equals focal_point {_show(list(camera.focal_point))}: the camera looks nowhere")
+    u = camera.view_up
+    cross = (d[1] * u[2] - d[2] * u[1], d[2] * u[0] - d[0] * u[2], d[0] * u[1] - d[1] * u[0])
+    if math.hypot(*cross) <= 1e-6 * length * math.hypot(*u):  # sine of their angle
+        raise where.key("view_up").error(
+            f"{_show(list(u))} is parallel to the view direction (focal_point - position)")
+
+
+def _ambient(table: dict, where: _Where) -> float:
+    """[ambient]: the intensity Ia >= 0."""
+    _table(table, where, _AMBIENT_KEYS)
+    kwargs = _read(table, where, {"intensity": lambda v, w: _number(v, w, 0.0)})
+    return kwargs.get("intensity", Scene().ambient)
+
+
+def _attenuation(value: Any, where: _Where) -> tuple[float, float, float]:
+    """(a0, a1, a2) >= 0, not all zero: the factor is 1/(a0 + a1 d + a2 d^2)."""
+    a = _vector(value, where, 3, nonneg=True)
+    if max(a) == 0.0:
+        raise where.error(f"expected 3 numbers >= 0, not all zero, got {_show(value)}")
+    return a
+
+
+def _light(table: dict, where: _Where) -> Light:
+    """One [[light]] table."""
+    _table(table, where, _LIGHT_KEYS)
+    return Light(**_read(table, where, {
+        "type": lambda v, w: _choice(v, w, LIGHT_TYPES),
+        "direction": _direction,
+        "position": lambda v, w: _vector(v, w, 3),
+        "color": lambda v, w: _vector(v, w, 3, nonneg=True),
+        "intensity": lambda v, w: _number(v, w, 0.0),
+        "attenuation": _attenuation,
+    }))
+
+
+def _array_of_tables(value: Any, where: _Where, name: str) -> list:
+    """The list behind [[name]]; a single [name] table is the usual slip, so say so."""
+    if isinstance(value, dict):
+        raise where.error(f"expected an array of tables [[{name}]], got a single table [{name}]")
+    if not isinstance(value, list):
+        raise where.error(f"expected an array of tables [[{name}]], got {_show(value)}")
+    return value
+
+
+def _lights(value: Any, where: _Where) -> list[Light]:
+    """All [[light]] tables, in order."""
+    items = _array_of_tables(value, where.table("[[light]]"), "light")
+    return [_light(t, where.table(f"[[light]] #{i}")) for i, t in enumerate(items, 1)]
+
+
+def _material(value: Any, where: _Where) -> Material:
+    """An object's material: colour C >= 0 and ka, kd, ks, n >= 0."""
+    _table(value, where, _MATERIAL_KEYS)
+    coefficient = lambda v, w: _number(v, w, 0.0)  # noqa: E731
+    return Material(**_read(value, where, {
+        "color": lambda v, w: _vector(v, w, 3, nonneg=True),
+        "ka": coefficient,
+        "kd": coefficient,
+        "ks": coefficient,
+        "n": coefficient,
+    }))
+
+
+def _shading(table: dict, where: _Where) -> ShadingOptions:
+    """[shading]: every ShadingOptions field, checked against its allowed values."""
+    _table(table, where, _SHADING_KEYS)
+    readers: dict[str, Callable[[Any, _Where], Any]] = {
+        key: (lambda v, w, c=choices: _choice(v, w, c)) for key, choices in SHADING_CHOICES.items()
+    }
+    readers.update({
+        "samples": lambda v, w: _integer(v, w, 1, MAX_SAMPLES),
+        "max_anisotropy": lambda v, w: _number(v, w, 1.0),
+        "subdivide_angle": lambda v, w: _number(v, w, 0.0, 180.0, lo_open=True),
+        "subdivide_depth": lambda v, w: _integer(v, w, 0, MAX_SUBDIVIDE_DEPTH),
+        "adaptive": lambda v, w: _number(v, w, 0.0),
+    })
+    options = ShadingOptions(**_read(table, where, readers))
+    root = math.isqrt(options.samples)
+    if options.pattern == "stratified" and root * root != options.samples:
+        raise where.key("samples").error(
+            f"pattern 'stratified' needs a perfect square (1, 4, 9, 16, ...), got "
+            f"{options.samples}; use pattern = \"r2\" for any count")
+    return options
+
+
+# ---------------------------------------------------------------- objects and meshes
+
+
+def _is_generator(spec: str) -> bool:
+    """A bare name (uv_sphere) is a built-in generator; anything else is a file path."""
+    return bool(_GENERATOR_NAME.match(spec))
+
+
+def _as_scene_error(call: Callable[[], Mesh], where: _Where) -> Mesh:
+    """Run a mesh call; its SceneError/MeshError becomes a SceneError that names the scene file."""
+    try:
+        return call()
+    except (SceneError, MeshError) as err:
+        text = str(err)
+        if where.file in text and type(err) is SceneError:
+            raise
+        raise SceneError(text if where.file in text else f"{where}: {text}") from err
+
+
+def _build_mesh(spec: str, params: dict, where: _Where, folder: Path) -> Mesh:
+    """Generate or load an object's mesh, clean it, and remember its spec for dump_scene."""
+    from . import meshes, meshio  # lazy: mesh code pulls in trimesh
+
+    label = str(where)
+    record: dict[str, Any] = {"mesh": spec, "params": copy.deepcopy(params)}
+    if _is_generator(spec):
+        mesh = _as_scene_error(lambda: meshes.generate(spec, params, label), where)
+    else:
+        if params:
+            raise where.key("params").error(
+                f"only built-in generators take params; {spec!r} is a mesh file")
+        path = (folder / os.path.expanduser(spec)).resolve()
+        if not path.is_file():
+            raise where.key("mesh").error(f"no such mesh file {spec!r} (looked for {path})")
+        record["path"] = str(path)
+        mesh = _as_scene_error(lambda: meshio.load_mesh(path, label), where)
+    mesh = _as_scene_error(lambda: meshio.clean_mesh(mesh, label), where)
+    mesh.info = {**mesh.info, "spec": record}  # a fresh dict: never alter a shared one
+    return mesh
+
+
+def _object(table: Any, where: _Where, folder: Path) -> SceneObject:
+    """One [[object]]: its mesh (generator or file), material and name."""
+    _table(table, where, _OBJECT_KEYS)
+    if "mesh" not in table:
+        raise where.key("mesh").error("missing: a built-in generator name or a mesh file path")
+    spec = _string(table["mesh"], where.key("mesh"))
+    if not spec.strip():
+        raise where.key("mesh").error("expected a generator name or a mesh file path, got ''")
+    params = table.get("params", {})
+    if not isinstance(params, dict):
+        raise where.key("params").error(f"expected a table, got {_show(params)}")
+    material = _material(table.get("material", {}), where.key("material"))
+    name = _string(table.get("name", ""), where.key("name"))
+    return SceneObject(_build_mesh(spec, params, where, folder), material, name)
+
+
+def _objects(value: Any, where: _Where, folder: Path) -> list[SceneObject]:
+    """All [[object]] tables, in order; a scene needs at least one."""
+    items = _array_of_tables(value, where.table("[[object]]"), "object")
+    if not items:
+        raise where.table("[[object]]").error("no objects: a scene needs at least one [[object]]")
+    return [_object(t, where.table(f"[[object]] #{i}"), folder) for i, t in enumerate(items, 1)]
+
+
+# ---------------------------------------------------------------- reading
+
+
+_SECTIONS = (("render", _render), ("camera", _camera), ("ambient", _ambient),
+             ("shading", _shading))
+"""The single tables: document key (= Scene field) and reader."""
+
+
+def _top_level(data: Any, where: _Where) -> dict:
+    """The document's top level: only the known tables."""
+    if not isinstance(data, dict):
+        raise where.error(f"expected a TOML document (a table), got {_show(data)}")
+    for key, value in data.items():
+        if key not in _TOP:
+            shown = ", ".join(f"[[{k}]]" if k in _ARRAYS else f"[{k}]" for k in _TOP)
+            kind = "table" if isinstance(value, (dict, list)) else "key"
+            raise where.error(f"unknown {kind} {key!r}; allowed: {shown}")
+    return data
+
+
+def scene_from_dict(data: dict, source: Optional[Path] = None) -> Scene:
+    """Build and validate a Scene from a parsed scene document.
+
+    Parameters
+    ----------
+    data : dict
+        The document as ``tomllib`` returns it (tables ``render``, ``camera``,
+        ``ambient``, ``light`` (a list), ``object`` (a list), ``shading``).
+    source : Path or None, default None
+        The file it came from: named in error messages, and its folder is where
+        relative mesh paths resolve (the working directory when None).
+
+    Returns
+    -------
+    Scene
+        With ``source`` set; each object's ``mesh.info["spec"]`` records its
+        ``mesh`` and ``params`` (and, for files, the resolved ``path``).
+
+    Raises
+    ------
+    SceneError
+        One line naming the file and key path, for any invalid value.
+
+    Examples
+    --------
+    >>> scene = scene_from_dict({"object": [{"mesh": "uv_sphere"}]})  # doctest: +SKIP
+    >>> scene.camera.view_angle  # doctest: +SKIP
+    30.0
+    """
+    where = _Where(str(source) if source is not None else "<scene>")
+    _top_level(data, where)
+    kwargs: dict[str, Any] = {}
+    # Cheap tables first: a typo in [camera] should not wait for a mesh to load.
+    for key, read in _SECTIONS:
+        if key in data:
+            kwargs[key] = read(data[key], where.table(f"[{key}]"))
+    if "light" in data:
+        kwargs["lights"] = _lights(data["light"], where)
+    folder = Path(source).parent if source is not None else Path.cwd()
+    kwargs["objects"] = _objects(data.get("object", []), where, folder)
+    return Scene(**kwargs, source=Path(source) if source is not None else None)
+
+
+def _syntax_error(err: tomllib.TOMLDecodeError, label: str) -> SceneError:
+    """tomllib's message as 'file: line L, column C: TOML syntax error: ...'."""
+    text = str(err)
+    found = re.search(r"\s*\(at line (\d+), column (\d+)\)\s*$", text)
+    if found:
+        where = f"line {found.group(1)}, column {found.group(2)}"
+        text = text[: found.start()]
+    else:
+        where = "end of file" if "end of document" in text else "syntax"
+        text = re.sub(r"\s*\(at end of document\)\s*$", "", text)
+    if text.startswith("Cannot overwrite"):
+        text += " (a key or table given twice?)"
+    return SceneError(f"{label}: {where}: TOML syntax error: {text}")
+
+
+def _read_text(path: Path) -> str:
+    """The file's UTF-8 text, or a SceneError saying why it cannot be read."""
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise SceneError(f"{path}: no such scene file") from None
+    except IsADirectoryError:
+        raise SceneError(f"{path}: is a directory, not a scene file") from None
+    except OSError as err:
+        raise SceneError(f"{path}: cannot read: {err.strerror or err}") from None
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = raw[: err.start].count(b"\n") + 1
+        raise SceneError(f"{path}: line {line}: not UTF-8 text (TOML files are UTF-8)") from None
+
+
+def load_scene(path) -> Scene:
+    """Read and validate a TOML scene file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The scene file; relative mesh paths in it resolve against its folder.
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    SceneError
+        A missing or unreadable file, a TOML syntax error (with its line), or
+        any invalid value (naming the key path), always one line.
+
+    See Also
+    --------
+    scene_from_dict : the validation, for a document already parsed.
+    dump_scene : the inverse.
+
+    Examples
+    --------
+    >>> scene = load_scene("datasets/sphere.toml")  # doctest: +SKIP
+    >>> scene.render.width  # doctest: +SKIP
+    512
+    """
+    path = Path(path)
+    text = _read_text(path)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise _syntax_error(err, str(path)) from None
+    return scene_from_dict(data, path)
+
+
+# ---------------------------------------------------------------- writing
+
+
+def _mesh_spec(obj: SceneObject, index: int, base: Optional[Path]) -> dict:
+    """The [[object]] mesh/params of an object, from mesh.info['spec'] (paths rebased to ``base``)."""
+    spec = obj.mesh.info.get("spec") if isinstance(obj.mesh.info, dict) else None
+    if not isinstance(spec, dict) or not isinstance(spec.get("mesh"), str):
+        raise SceneError(
+            f"object #{index} ({obj.name or obj.mesh.name}): no mesh.info['spec']; only meshes "
+            f"from a built-in generator or a file can be written to a scene file")
+    mesh = spec["mesh"]
+    if "path" in spec and not os.path.isabs(mesh) and base is not None:
+        mesh = Path(os.path.relpath(spec["path"], base)).as_posix()  # stay valid from the new folder
+    out: dict[str, Any] = {"mesh": mesh}
+    if spec.get("params"):
+        out["params"] = copy.deepcopy(spec["params"])
+    return out
+
+
+def _object_dict(obj: SceneObject, index: int, base: Optional[Path]) -> dict:
+    """One [[object]] table."""
+    out = _mesh_spec(obj, index, base)
+    if obj.name:
+        out["name"] = obj.name
+    m = obj.material
+    out["material"] = {"color": list(m.color), "ka": m.ka, "kd": m.kd, "ks": m.ks, "n": m.n}
+    return out
+
+
+def _light_dict(light: Light) -> dict:
+    """One [[light]] table."""
+    return {"type": light.type, "direction": list(light.direction),
+            "position": list(light.position), "color": list(light.color),
+            "intensity": light.intensity, "attenuation": list(light.attenuation)}
+
+
+def _plain(obj) -> dict:
+    """A dataclass's fields as a dict, tuples as lists, None values left out (TOML has no null)."""
+    out = {}
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        if value is not None:
+            out[f.name] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
+def scene_to_dict(scene: Scene, base: Optional[Path] = None) -> dict:
+    """The scene as a document that :func:`scene_from_dict` reads back to an equal Scene.
+
+    Parameters
+    ----------
+    scene : Scene
+        Every object's mesh must carry ``mesh.info["spec"]`` (set by
+        :func:`load_scene`; ``{"mesh": name_or_path, "params": {...}}``).
+    base : Path or None, default None
+        The folder the document will live in: relative mesh file paths are
+        rewritten relative to it.  None keeps them as they were written.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    SceneError
+        An object whose mesh has no spec (built from arrays in Python).
+    """
+    data: dict[str, Any] = {
+        "render": _plain(scene.render),
+        "camera": _plain(scene.camera),
+        "ambient": {"intensity": scene.ambient},
+        "light": [_light_dict(light) for light in scene.lights],
+        "shading": _plain(scene.shading),
+        "object": [_object_dict(o, i, base) for i, o in enumerate(scene.objects, 1)],
+    }
+    return data
+
+
+def _toml_string(text: str) -> str:
+    """A TOML basic string: quotes, backslashes and control characters escaped."""
+    short = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
+    out = []
+    for ch in text:
+        if ch in short:
+            out.append(short[ch])
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04X}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
+def _toml_key(key: str) -> str:
+    """A bare key when TOML allows one, else a quoted key."""
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else _toml_string(key)
+
+
+def _toml_value(value: Any) -> str:
+    """A TOML inline value for bools, numbers, strings, lists and tables."""
+    if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):
+        value = value.tolist()  # numpy scalars and arrays in params
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)  # shortest round-trip form; 'nan'/'inf' are TOML too
+    if isinstance(value, str):
+        return _toml_string(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        items = ", ".join(f"{_toml_key(str(k))} = {_toml_value(v)}" for k, v in value.items())
+        return "{ " + items + " }" if items else "{}"
+    raise SceneError(f"cannot write {_show(value)} ({type(value).__name__}) to a TOML scene file")
+
+
+def _toml_table(header: str, table: dict) -> list[str]:
+    """A table's header line and key = value lines."""
+    return [header] + [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in table.items()]
+
+
+def scene_toml(data: dict) -> str:
+    """The TOML text of a scene document (as :func:`scene_to_dict` returns)."""
+    lines = ["# clrender scene file (see DESIGN.md, 'Scene file')"]
+    if not data.get("light", True):
+        lines.append("light = []")  # no lights at all, which absence would not say
+    for key, value in data.items():
+        if key in _ARRAYS:
+            for table in value:
+                lines += [""] + _toml_table(f"[[{key}]]", table)
+        else:
+            lines += [""] + _toml_table(f"[{key}]", value)
+    return "\n".join(lines) + "\n"
+
+
+def dump_scene(scene: Scene, path) -> None:
+    """Write a scene as a TOML scene file that :func:`load_scene` reads back.
+
+    Parameters
+    ----------
+    scene : Scene
+        Its objects' meshes must come from generators or files
+        (``mesh.info["spec"]``, set by :func:`load_scene`).
+    path : str or Path
+        The file to write; relative mesh file paths are rewritten relative to
+        its folder.
+
+    Raises
+    ------
+    SceneError
+        An object without a mesh spec, or a value TOML cannot hold; nothing
+        is written then.
+
+    Examples
+    --------
+    >>> dump_scene(load_scene("a/scene.toml"), "b/copy.toml")  # doctest: +SKIP
+    """
+    path = Path(path)
+    text = scene_toml(scene_to_dict(scene, base=path.parent.resolve()))
+    path.write_text(text, encoding="utf-8")

@@ -1,0 +1,138 @@
+"""Shading pass (host side of kernels/shade.cl): build options from the
+scene's shading options, buffers, the kernel launch."""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import DeviceError, OptionError
+from .programs import get_program
+from .scene import MODES, ShadingOptions
+
+CHOICES = {
+    "mode": MODES,
+    "pattern": ("stratified", "r2"),
+    "footprint": ("quad", "ellipse"),
+    "normals": ("linear", "quadratic"),
+    "field": ("enlarged", "hybrid", "extend"),
+    "edges": ("enlarged", "clip"),
+    "barycentric": ("signed", "sides", "kahan"),
+    "specular": ("blinn", "phong"),
+    "precision": ("float32", "float64"),
+}
+CLASSIC_MODES = ("flat", "gouraud", "phong", "quadratic")
+
+
+def check_options(opts: ShadingOptions) -> None:
+    """Reject invalid options with one line naming the option."""
+    for name, allowed in CHOICES.items():
+        value = getattr(opts, name)
+        if value not in allowed:
+            raise OptionError(f"--{name.replace('_', '-')} {value!r}: expected one of {', '.join(allowed)}")
+    if not isinstance(opts.samples, (int, np.integer)) or not 1 <= opts.samples <= 256:
+        raise OptionError(f"--samples {opts.samples!r}: must be an integer between 1 and 256")
+    if opts.mode in CLASSIC_MODES and opts.samples != 1:
+        raise OptionError(f"--samples {opts.samples}: mode {opts.mode} shades one sample per pixel "
+                          "(use --mode supersample or footprint)")
+    if not opts.max_anisotropy >= 1.0:
+        raise OptionError(f"--max-anisotropy {opts.max_anisotropy}: must be >= 1")
+
+
+def effective_samples(opts: ShadingOptions) -> int:
+    return 1 if opts.mode in CLASSIC_MODES else int(opts.samples)
+
+
+def default_lanes(device, precision: str) -> int:
+    """SIMD lanes per work-item: explicit vectors on CPUs, one pixel per work-item elsewhere."""
+    import pyopencl as cl
+
+    if device.type & cl.device_type.CPU:
+        return 8 if precision == "float64" else 16
+    return 1
+
+
+def shading_defines(opts: ShadingOptions, parallel: bool, lanes: int) -> dict:
+    """-D switches for kernels/shade.cl: the mode and METHOD.md's open choices."""
+    d: dict = {"VW": lanes}
+    if opts.precision == "float64":
+        d["REAL_DOUBLE"] = True
+    if parallel:
+        d["PARALLEL"] = True
+    if opts.specular == "phong":
+        d["SPECULAR_PHONG"] = True
+    mode = opts.mode
+    if mode == "flat":
+        d["MODE_FLAT"] = True
+    elif mode == "gouraud":
+        d["MODE_GOURAUD"] = True
+    elif mode == "quadratic" or (mode in ("footprint", "supersample") and opts.normals == "quadratic"):
+        d["NORMALS_QUADRATIC"] = True
+    if mode == "footprint":
+        d["MODE_FOOTPRINT"] = True
+        d["FIELD_" + opts.field.upper()] = True
+        if opts.edges == "clip":
+            d["EDGES_CLIP"] = True
+        if opts.edges == "enlarged" or opts.field != "extend":
+            d["NEED_ENLARGED"] = True
+        if opts.barycentric == "sides":
+            d["BARY_SIDES"] = True
+        elif opts.barycentric == "kahan":
+            d["BARY_KAHAN"] = True
+        if opts.footprint == "ellipse":
+            d["FOOTPRINT_ELLIPSE"] = True
+    return d
+
+
+class Shader:
+    """Runs the shading kernel; triangle and material buffers stay on the device."""
+
+    def __init__(self, ctx, queue, device):
+        self.ctx, self.queue, self.device = ctx, queue, device
+        self._key = None
+        self.uploads = 0
+
+    def _upload(self, prepared, materials, precision):
+        import pyopencl as cl
+
+        key = (id(prepared), precision, materials.tobytes())
+        if key == self._key:
+            return
+        mf = cl.mem_flags
+        rt = np.float64 if precision == "float64" else np.float32
+        self.tris_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
+                                  hostbuf=np.ascontiguousarray(prepared.tri_data, rt))
+        self.mat_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
+                                 hostbuf=np.ascontiguousarray(prepared.tri_material, np.int32))
+        self.mats_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=materials.astype(rt))
+        self._key = key
+        self.uploads += 1
+
+    def shade(self, vis_buf, prepared, materials, lights, ambient, raycam, offsets, background, opts,
+              W, H, lanes=None, extra_defines=None):
+        """Run the kernel; returns ((H, W, 3) array in the precision's dtype, device ms)."""
+        import pyopencl as cl
+
+        precision = opts.precision
+        if precision == "float64" and "cl_khr_fp64" not in self.device.extensions:
+            raise DeviceError(f"--precision float64: device {self.device.name.strip()} has no fp64 support")
+        rt = np.float64 if precision == "float64" else np.float32
+        lanes = lanes or default_lanes(self.device, precision)
+        defines = shading_defines(opts, raycam.parallel, lanes)
+        defines.update(extra_defines or {})
+        prg = get_program(self.ctx, self.device, "shade.cl", defines)
+        self._upload(prepared, materials, precision)
+        mf = cl.mem_flags
+        lights_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=lights.astype(rt))
+        cam_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=raycam.packed().astype(rt))
+        off_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
+                            hostbuf=np.ascontiguousarray(offsets, np.float32))
+        out_buf = cl.Buffer(self.ctx, mf.WRITE_ONLY, 3 * W * H * np.dtype(rt).itemsize)
+        bg = [rt(v) for v in background]
+        ev = prg.shade(self.queue, (-(-W // lanes), H), None, vis_buf, self.tris_buf, self.mat_buf,
+                       self.mats_buf, lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf,
+                       np.int32(offsets.shape[0]), bg[0], bg[1], bg[2], rt(opts.max_anisotropy),
+                       np.int32(W), np.int32(H), out_buf)
+        planar = np.empty(3 * W * H, rt)
+        cl.enqueue_copy(self.queue, planar, out_buf, wait_for=[ev])
+        ev.wait()
+        ms = (ev.profile.end - ev.profile.start) * 1e-6
+        return np.ascontiguousarray(planar.reshape(3, H, W).transpose(1, 2, 0)), ms

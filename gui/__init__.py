@@ -1,0 +1,1 @@
+"""The PyVista desktop comparison (gui/ in the source tree)."""

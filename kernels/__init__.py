@@ -1,0 +1,1 @@
+"""OpenCL kernel sources shipped with clrender (kernels/ in the source tree)."""

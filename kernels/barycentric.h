@@ -1,0 +1,87 @@
+/* barycentric.h: barycentric coordinates of a point in a triangle's plane.
+ *
+ * Signed areas with FMA differences of products are the default: robust for
+ * needles and slivers, and outside the triangle some coordinate is negative.
+ * The paper's side-length ("accelerated") form and its Kahan-stabilised
+ * variant are kept for comparison (METHOD.md, eq. (3)); they are unsigned, so
+ * they decide the rejection test only and the normal field always uses the
+ * signed coordinates.
+ */
+#ifndef CLR_BARYCENTRIC_H
+#define CLR_BARYCENTRIC_H
+#include "common.h"
+
+/* Signed barycentrics of P w.r.t. (A, B, C), areas measured along the
+ * triangle's normal Ng (any length): c1 = [PBC]/[ABC] and cyclically. */
+inline vec3 bary_signed(vec3 P, vec3 A, vec3 B, vec3 C, vec3 Ng)
+{
+    vec3 a = v3_sub(A, P), b = v3_sub(B, P), c = v3_sub(C, P);
+    real_v w1 = v3_dot(v3_cross_fma(b, c), Ng);
+    real_v w2 = v3_dot(v3_cross_fma(c, a), Ng);
+    real_v w3 = v3_dot(v3_cross_fma(a, b), Ng);
+    real_v sum = w1 + w2 + w3;
+    mask_v ok = fabs(sum) > (real_v)(REAL_TINY);
+    real_v inv = R(1.0) / SEL((real_v)(R(1.0)), sum, ok);
+    vec3 r = v3(w1 * inv, w2 * inv, w3 * inv);
+    return v3_select(v3_splat(R(1.0), R(0.0), R(0.0)), r, ok);
+}
+
+/* 4*Area from three side lengths, as the paper writes it: sqrt(4a²b² - (a²+b²-c²)²). */
+inline real_v area4_heron_naive(real_v a, real_v b, real_v c)
+{
+    real_v a2 = a * a, b2 = b * b, c2 = c * c;
+    real_v t = a2 + b2 - c2;
+    return sqrt(fmax(R(4.0) * a2 * b2 - t * t, (real_v)(R(0.0))));
+}
+
+/* Kahan's stable Heron: sides sorted a >= b >= c, parentheses essential. */
+inline real_v area4_heron_kahan(real_v a, real_v b, real_v c)
+{
+    real_v hi = fmax(a, fmax(b, c));
+    real_v lo = fmin(a, fmin(b, c));
+    real_v mid = a + b + c - hi - lo;
+    a = hi; b = mid; c = lo;
+    real_v p = (a + (b + c)) * (c - (a - b)) * (c + (a - b)) * (a + (b - c));
+    return sqrt(fmax(p, (real_v)(R(0.0))));
+}
+
+inline real_v area4_sides(real_v a, real_v b, real_v c)
+{
+#ifdef BARY_KAHAN
+    return area4_heron_kahan(a, b, c);
+#else
+    return area4_heron_naive(a, b, c);
+#endif
+}
+
+/* The paper's unsigned coordinates: sub-triangle areas over the whole, from side lengths. */
+inline vec3 bary_sides(vec3 P, vec3 A, vec3 B, vec3 C)
+{
+    real_v ab = v3_len(v3_sub(A, B)), bc = v3_len(v3_sub(B, C)), ca = v3_len(v3_sub(C, A));
+    real_v pa = v3_len(v3_sub(P, A)), pb = v3_len(v3_sub(P, B)), pc = v3_len(v3_sub(P, C));
+    real_v whole = area4_sides(ab, bc, ca);
+    mask_v ok = whole > (real_v)(REAL_TINY);
+    real_v inv = R(1.0) / SEL((real_v)(R(1.0)), whole, ok);
+    vec3 r = v3(area4_sides(pb, pc, bc) * inv, area4_sides(pc, pa, ca) * inv,
+                area4_sides(pa, pb, ab) * inv);
+    return v3_select(v3_splat(R(1.0), R(0.0), R(0.0)), r, ok);
+}
+
+#ifndef SIDES_TOLERANCE
+#define SIDES_TOLERANCE R(1e-5)
+#endif
+
+/* Is P inside (A, B, C)?  Signed: every coordinate >= 0.  Side lengths: eq. (3),
+ * outside when c1 + c2 + c3 > 1 (a tolerance absorbs the rounding of the sum). */
+inline mask_v inside_triangle(vec3 P, vec3 A, vec3 B, vec3 C, vec3 Ng, vec3 c_signed)
+{
+#if defined(BARY_SIDES) || defined(BARY_KAHAN)
+    vec3 u = bary_sides(P, A, B, C);
+    return (u.x + u.y + u.z) <= (real_v)(R(1.0) + SIDES_TOLERANCE);
+#else
+    return (c_signed.x >= (real_v)(R(0.0))) && (c_signed.y >= (real_v)(R(0.0))) &&
+           (c_signed.z >= (real_v)(R(0.0)));
+#endif
+}
+
+#endif /* CLR_BARYCENTRIC_H */

@@ -1,0 +1,149 @@
+/* common.h: precision, SIMD lanes and the small vector algebra every kernel uses.
+ *
+ * The shading kernels are written once over "lanes": real_v is a scalar when
+ * VW == 1 (GPUs, one pixel per work-item) and an OpenCL vector of VW lanes on
+ * CPUs (several pixels per work-item, explicit SIMD, because PoCL's loop
+ * vectoriser gives up on float3, dot() and inner loops; DESIGN.md).  Masks are
+ * the results of comparisons, combined with && || ! and consumed by select(),
+ * which behave alike for scalars and vectors.
+ */
+#ifndef CLR_COMMON_H
+#define CLR_COMMON_H
+
+#ifdef REAL_DOUBLE
+#pragma OPENCL EXTENSION cl_khr_fp64 : enable
+typedef double real;
+#define R(x) x
+#define REAL_EPS 2.220446049250313e-16
+#define REAL_TINY 1e-300
+#else
+typedef float real;
+#define R(x) x##f
+#define REAL_EPS 1.1920929e-07f
+#define REAL_TINY 1e-30f
+#endif
+
+#ifndef VW
+#define VW 1
+#endif
+
+#define CLR_CAT_(a, b) a##b
+#define CLR_CAT(a, b) CLR_CAT_(a, b)
+
+#if VW == 1
+typedef real real_v;
+typedef int int_v;
+typedef int mask_v;
+#define VLOAD(p) (*(p))
+#define VSTORE(v, p) (*(p) = (v))
+#define TO_REAL_V(x) ((real_v)(x))
+#define TO_MASK_V(x) ((mask_v)(x))
+/* select() on scalars needs a mask of the operand's width; a ternary is portable. */
+#define SEL(a, b, m) ((m) ? (b) : (a))
+/* any() tests the sign bit, which a scalar comparison's 1 does not set */
+#define ANY(m) (m)
+#else
+#define SEL(a, b, m) select((a), (b), (m))
+#define ANY(m) any(m)
+typedef CLR_CAT(real, VW) real_v;
+typedef CLR_CAT(int, VW) int_v;
+#ifdef REAL_DOUBLE
+typedef CLR_CAT(long, VW) mask_v;
+#define TO_MASK_V(x) CLR_CAT(convert_long, VW)(x)
+#else
+typedef CLR_CAT(int, VW) mask_v;
+#define TO_MASK_V(x) (x)
+#endif
+#define VLOAD(p) CLR_CAT(vload, VW)(0, (p))
+#define VSTORE(v, p) CLR_CAT(vstore, VW)((v), 0, (p))
+#define TO_REAL_V(x) CLR_CAT(CLR_CAT(convert_, real), VW)(x)
+#endif
+
+/* A lane-wide 3-vector: struct of arrays, so every operation is VW-wide. */
+typedef struct { real_v x, y, z; } vec3;
+
+inline vec3 v3(real_v x, real_v y, real_v z) { vec3 r; r.x = x; r.y = y; r.z = z; return r; }
+inline vec3 v3_splat(real x, real y, real z) { return v3((real_v)(x), (real_v)(y), (real_v)(z)); }
+inline vec3 v3_add(vec3 a, vec3 b) { return v3(a.x + b.x, a.y + b.y, a.z + b.z); }
+inline vec3 v3_sub(vec3 a, vec3 b) { return v3(a.x - b.x, a.y - b.y, a.z - b.z); }
+inline vec3 v3_scale(vec3 a, real_v s) { return v3(a.x * s, a.y * s, a.z * s); }
+inline vec3 v3_neg(vec3 a) { return v3(-a.x, -a.y, -a.z); }
+/* a + s*b */
+inline vec3 v3_madd(vec3 a, real_v s, vec3 b) { return v3(a.x + s * b.x, a.y + s * b.y, a.z + s * b.z); }
+inline real_v v3_dot(vec3 a, vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+inline real_v v3_len(vec3 a) { return sqrt(v3_dot(a, a)); }
+inline vec3 v3_cross(vec3 a, vec3 b)
+{
+    return v3(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
+}
+inline vec3 v3_select(vec3 a, vec3 b, mask_v m)
+{
+    return v3(SEL(a.x, b.x, m), SEL(a.y, b.y, m), SEL(a.z, b.z, m));
+}
+/* Normalise, returning `fallback` where the length is (near) zero: the blends of
+ * eq. (2) can cancel (DESIGN.md, Numerics), and a NaN must never reach the output. */
+inline vec3 v3_normalize_or(vec3 a, vec3 fallback)
+{
+    real_v len = v3_len(a);
+    mask_v ok = len > (real_v)(R(1e-20));
+    real_v inv = R(1.0) / SEL((real_v)(R(1.0)), len, ok);
+    return v3_select(fallback, v3_scale(a, inv), ok);
+}
+inline vec3 v3_normalize(vec3 a) { return v3_normalize_or(a, v3_splat(R(0.0), R(0.0), R(1.0))); }
+
+/* Kahan's difference of products a*b - c*d with an FMA error term (pbrt's
+ * DifferenceOfProducts): the default barycentrics' building block. */
+inline real_v diff_of_products(real_v a, real_v b, real_v c, real_v d)
+{
+    real_v cd = c * d;
+    real_v err = fma(-c, d, cd);
+    real_v dop = fma(a, b, -cd);
+    return dop + err;
+}
+
+inline vec3 v3_cross_fma(vec3 a, vec3 b)
+{
+    return v3(diff_of_products(a.y, b.z, a.z, b.y),
+              diff_of_products(a.z, b.x, a.x, b.z),
+              diff_of_products(a.x, b.y, a.y, b.x));
+}
+
+/* ---- gathers: lane l reads buf[idx_l * stride + k] ---- */
+#if VW == 1
+inline real_v gather_real(global const real *buf, int_v idx, int stride, int k)
+{
+    return buf[idx * stride + k];
+}
+inline int_v gather_int(global const int *buf, int_v idx, int stride, int k)
+{
+    return buf[idx * stride + k];
+}
+inline int lane_of(int_v v, int l) { return v; }
+#else
+inline real_v gather_real(global const real *buf, int_v idx, int stride, int k)
+{
+    int ids[VW];
+    real tmp[VW];
+    CLR_CAT(vstore, VW)(idx, 0, ids);
+    for (int l = 0; l < VW; ++l)
+        tmp[l] = buf[ids[l] * stride + k];
+    return CLR_CAT(vload, VW)(0, tmp);
+}
+inline int_v gather_int(global const int *buf, int_v idx, int stride, int k)
+{
+    int ids[VW];
+    int tmp[VW];
+    CLR_CAT(vstore, VW)(idx, 0, ids);
+    for (int l = 0; l < VW; ++l)
+        tmp[l] = buf[ids[l] * stride + k];
+    return CLR_CAT(vload, VW)(0, tmp);
+}
+#endif
+
+inline vec3 gather_vec3(global const real *buf, int_v idx, int stride, int k)
+{
+    return v3(gather_real(buf, idx, stride, k), gather_real(buf, idx, stride, k + 1),
+              gather_real(buf, idx, stride, k + 2));
+}
+
+#endif /* CLR_COMMON_H */

@@ -1,0 +1,134 @@
+/* footprint.h: camera rays and the pixel footprint on a triangle's plane
+ * (METHOD.md, "The whole method", step 3).
+ *
+ * The camera is affine in window coordinates (x, y): a ray is
+ *   O(x, y) = O0 + x Ox + y Oy,   D(x, y) = D0 + x Dx + y Dy
+ * (perspective: Ox = Oy = 0; parallel: Dx = Dy = 0), packed by
+ * clrender/camera.py as CAM_* offsets into one buffer.
+ */
+#ifndef CLR_FOOTPRINT_H
+#define CLR_FOOTPRINT_H
+#include "common.h"
+
+#define CAM_O0 0
+#define CAM_OX 3
+#define CAM_OY 6
+#define CAM_D0 9
+#define CAM_DX 12
+#define CAM_DY 15
+#define CAM_EYE 18
+#define CAM_F 21
+#define CAM_SIZE 24
+
+inline vec3 cam_vec(global const real *cam, int k) { return v3_splat(cam[k], cam[k + 1], cam[k + 2]); }
+
+inline vec3 ray_origin(global const real *cam, real_v x, real_v y)
+{
+#ifdef PARALLEL
+    vec3 o = v3_madd(cam_vec(cam, CAM_O0), x, cam_vec(cam, CAM_OX));
+    return v3_madd(o, y, cam_vec(cam, CAM_OY));
+#else
+    return cam_vec(cam, CAM_O0);
+#endif
+}
+
+inline vec3 ray_direction(global const real *cam, real_v x, real_v y)
+{
+#ifdef PARALLEL
+    return cam_vec(cam, CAM_D0);
+#else
+    vec3 d = v3_madd(cam_vec(cam, CAM_D0), x, cam_vec(cam, CAM_DX));
+    return v3_madd(d, y, cam_vec(cam, CAM_DY));
+#endif
+}
+
+/* V, the unit vector from P towards the observer: per point in perspective
+ * (the "observer position" of the paper's title), constant when parallel. */
+inline vec3 view_vector(global const real *cam, vec3 P)
+{
+#ifdef PARALLEL
+    return v3_neg(cam_vec(cam, CAM_F));
+#else
+    return v3_normalize(v3_sub(cam_vec(cam, CAM_EYE), P));
+#endif
+}
+
+/* Ray/plane intersection P = O + t D with the plane through A with normal Ng.
+ * `ok` is false where the ray is (nearly) parallel to the plane or the hit is
+ * behind the origin: grazing rays never produce Inf or NaN. */
+inline vec3 ray_plane(vec3 O, vec3 D, vec3 A, vec3 Ng, mask_v *ok, real_v *t_out)
+{
+    real_v denom = v3_dot(Ng, D);
+    real_v num = v3_dot(Ng, v3_sub(A, O));
+    mask_v hit = fabs(denom) > (real_v)(R(1e-12)) * v3_len(D) * v3_len(Ng);
+    real_v t = num / SEL((real_v)(R(1.0)), denom, hit);
+    hit = hit && (t > (real_v)(R(0.0)));
+    t = SEL((real_v)(R(0.0)), t, hit);
+    *ok = hit;
+    *t_out = t;
+    return v3_madd(O, t, D);
+}
+
+/* dP/dx and dP/dy of the plane point under the pixel (ray differentials):
+ *   dP/dx = Ox + t Dx - D (Ng.Ox + t Ng.Dx) / (Ng.D), likewise for y. */
+inline void footprint_jacobian(global const real *cam, vec3 D, real_v t, vec3 Ng, vec3 *Jx, vec3 *Jy)
+{
+    vec3 Ox = cam_vec(cam, CAM_OX), Oy = cam_vec(cam, CAM_OY);
+    vec3 Dx = cam_vec(cam, CAM_DX), Dy = cam_vec(cam, CAM_DY);
+    real_v denom = v3_dot(Ng, D);
+    denom = SEL(denom, (real_v)(R(1e-30)), fabs(denom) < (real_v)(R(1e-30)));
+    vec3 gx = v3_madd(Ox, t, Dx), gy = v3_madd(Oy, t, Dy);
+    *Jx = v3_sub(gx, v3_scale(D, v3_dot(Ng, gx) / denom));
+    *Jy = v3_sub(gy, v3_scale(D, v3_dot(Ng, gy) / denom));
+}
+
+/* Anisotropy clamp: where the footprint's major axis exceeds max_aniso times
+ * its minor axis, shrink it along the major axis u1 by the factor k:
+ *   P' = P - k ((P - Pc).u1) u1,  k = 1 - max_aniso s2 / s1. */
+typedef struct { vec3 u1; real_v k; } aniso_clamp;
+
+inline aniso_clamp footprint_clamp(vec3 Jx, vec3 Jy, real max_aniso)
+{
+    real_v a = v3_dot(Jx, Jx), b = v3_dot(Jx, Jy), c = v3_dot(Jy, Jy);
+    real_v half_tr = R(0.5) * (a + c);
+    real_v disc = sqrt(fmax(R(0.25) * (a - c) * (a - c) + b * b, (real_v)(R(0.0))));
+    real_v l1 = half_tr + disc, l2 = fmax(half_tr - disc, (real_v)(R(0.0)));
+    /* eigenvector of the larger eigenvalue, from whichever row is better conditioned */
+    real_v e1x = b, e1y = l1 - a, e2x = l1 - c, e2y = b;
+    mask_v first = (e1x * e1x + e1y * e1y) >= (e2x * e2x + e2y * e2y);
+    real_v vx = SEL(e2x, e1x, first), vy = SEL(e2y, e1y, first);
+    mask_v iso = (vx * vx + vy * vy) <= (real_v)(REAL_TINY);
+    vx = SEL(vx, (real_v)(R(1.0)), iso);
+    vy = SEL(vy, (real_v)(R(0.0)), iso);
+    vec3 major = v3_add(v3_scale(Jx, vx), v3_scale(Jy, vy));
+    aniso_clamp cl;
+    cl.u1 = v3_normalize_or(major, v3_normalize(Jx));
+    real_v s1 = sqrt(l1), s2 = sqrt(l2);
+    mask_v clamp = s1 > (real_v)(max_aniso) * s2;
+    real_v k = R(1.0) - (real_v)(max_aniso) * s2 / fmax(s1, (real_v)(REAL_TINY));
+    cl.k = SEL((real_v)(R(0.0)), k, clamp);
+    return cl;
+}
+
+inline vec3 apply_clamp(aniso_clamp cl, vec3 P, vec3 Pc)
+{
+    real_v along = v3_dot(v3_sub(P, Pc), cl.u1);
+    return v3_sub(P, v3_scale(cl.u1, cl.k * along));
+}
+
+/* Shirley-Chiu concentric map of the unit square onto the disk of one pixel's
+ * area (radius 1/sqrt(pi)): the paper's ellipse is J applied to that disk. */
+inline void concentric_disk(real ox, real oy, real *dx, real *dy)
+{
+    real a = R(2.0) * ox - R(1.0), b = R(2.0) * oy - R(1.0);
+    real r, phi;
+    const real quarter_pi = R(0.78539816339744830962);
+    if (a == R(0.0) && b == R(0.0)) { *dx = R(0.0); *dy = R(0.0); return; }
+    if (fabs(a) > fabs(b)) { r = a; phi = quarter_pi * (b / a); }
+    else { r = b; phi = R(2.0) * quarter_pi - quarter_pi * (a / b); }
+    const real radius = R(0.56418958354775628695); /* 1/sqrt(pi) */
+    *dx = radius * r * cos(phi);
+    *dy = radius * r * sin(phi);
+}
+
+#endif /* CLR_FOOTPRINT_H */

@@ -1,0 +1,63 @@
+/* normals.h: the normal field across a triangle (METHOD.md eq. (2), (5)). */
+#ifndef CLR_NORMALS_H
+#define CLR_NORMALS_H
+#include "common.h"
+
+/* Spherical midpoint M_ij = (Ni + Nj)/|Ni + Nj| (eq. (2)), computed from the sum
+ * directly: sqrt(2(1 + Ni.Nj)) loses 2% at 179.94 degrees in float32. At the
+ * pole (antipodal normals) it falls back to Ni. */
+inline vec3 spherical_midpoint(vec3 Ni, vec3 Nj)
+{
+    return v3_normalize_or(v3_add(Ni, Nj), Ni);
+}
+
+/* Eq. (5), reflection form: N_B' = 2(N_A.N_B) N_B - N_A, a unit vector. */
+inline vec3 extrapolate_normal(vec3 NA, vec3 NB)
+{
+    return v3_sub(v3_scale(NB, R(2.0) * v3_dot(NA, NB)), NA);
+}
+
+/* The vertex normal of the largest weight: fallback where a blend cancels. */
+inline vec3 dominant_normal(vec3 c, vec3 N1, vec3 N2, vec3 N3)
+{
+    mask_v one = (c.x >= c.y) && (c.x >= c.z);
+    mask_v two = !one && (c.y >= c.z);
+    return v3_select(v3_select(N3, N2, two), N1, one);
+}
+
+/* Phong's normal: N1 c1 + N2 c2 + N3 c3, normalised. */
+inline vec3 normal_linear(vec3 c, vec3 N1, vec3 N2, vec3 N3)
+{
+    vec3 n = v3_scale(N1, c.x);
+    n = v3_madd(n, c.y, N2);
+    n = v3_madd(n, c.z, N3);
+    return v3_normalize_or(n, dominant_normal(c, N1, N2, N3));
+}
+
+/* Eq. (2): the 6-node quadratic triangle through the vertex normals and the
+ * spherical edge midpoints; its weights go negative, so normalise and guard. */
+inline vec3 normal_quadratic(vec3 c, vec3 N1, vec3 N2, vec3 N3)
+{
+    vec3 M12 = spherical_midpoint(N1, N2);
+    vec3 M23 = spherical_midpoint(N2, N3);
+    vec3 M31 = spherical_midpoint(N3, N1);
+    vec3 n = v3_scale(N1, c.x * (R(2.0) * c.x - R(1.0)));
+    n = v3_madd(n, c.y * (R(2.0) * c.y - R(1.0)), N2);
+    n = v3_madd(n, c.z * (R(2.0) * c.z - R(1.0)), N3);
+    n = v3_madd(n, R(4.0) * c.x * c.y, M12);
+    n = v3_madd(n, R(4.0) * c.y * c.z, M23);
+    n = v3_madd(n, R(4.0) * c.z * c.x, M31);
+    return v3_normalize_or(n, dominant_normal(c, N1, N2, N3));
+}
+
+/* The build's normal interpolation (--normals). */
+inline vec3 normal_field(vec3 c, vec3 N1, vec3 N2, vec3 N3)
+{
+#ifdef NORMALS_QUADRATIC
+    return normal_quadratic(c, N1, N2, N3);
+#else
+    return normal_linear(c, N1, N2, N3);
+#endif
+}
+
+#endif /* CLR_NORMALS_H */

@@ -1,0 +1,62 @@
+/* triangles.h: per-triangle shading data, packed by clrender/prepare.py.
+ * TRI_STRIDE reals per triangle: vertices A B C, vertex normals, the enlarged
+ * triangle A' B' C' (eq. (4)), its extrapolated normals (eq. (5)), and the unit
+ * geometric normal Ng.  Materials: MAT_STRIDE reals (colour, ka, kd, ks, n). */
+#ifndef CLR_TRIANGLES_H
+#define CLR_TRIANGLES_H
+#include "common.h"
+#include "lighting.h"
+
+#define TRI_STRIDE 40
+#define TRI_A 0
+#define TRI_B 3
+#define TRI_C 6
+#define TRI_NA 9
+#define TRI_NB 12
+#define TRI_NC 15
+#define TRI_EA 18
+#define TRI_EB 21
+#define TRI_EC 24
+#define TRI_ENA 27
+#define TRI_ENB 30
+#define TRI_ENC 33
+#define TRI_NG 36
+#define MAT_STRIDE 8
+
+typedef struct {
+    vec3 A, B, C, NA, NB, NC, Ng;
+#ifdef NEED_ENLARGED
+    vec3 EA, EB, EC, ENA, ENB, ENC;
+#endif
+    material_v m;
+} tri_v;
+
+inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
+                             global const real *mats, int_v id)
+{
+    tri_v T;
+    T.A = gather_vec3(tris, id, TRI_STRIDE, TRI_A);
+    T.B = gather_vec3(tris, id, TRI_STRIDE, TRI_B);
+    T.C = gather_vec3(tris, id, TRI_STRIDE, TRI_C);
+    T.NA = gather_vec3(tris, id, TRI_STRIDE, TRI_NA);
+    T.NB = gather_vec3(tris, id, TRI_STRIDE, TRI_NB);
+    T.NC = gather_vec3(tris, id, TRI_STRIDE, TRI_NC);
+    T.Ng = gather_vec3(tris, id, TRI_STRIDE, TRI_NG);
+#ifdef NEED_ENLARGED
+    T.EA = gather_vec3(tris, id, TRI_STRIDE, TRI_EA);
+    T.EB = gather_vec3(tris, id, TRI_STRIDE, TRI_EB);
+    T.EC = gather_vec3(tris, id, TRI_STRIDE, TRI_EC);
+    T.ENA = gather_vec3(tris, id, TRI_STRIDE, TRI_ENA);
+    T.ENB = gather_vec3(tris, id, TRI_STRIDE, TRI_ENB);
+    T.ENC = gather_vec3(tris, id, TRI_STRIDE, TRI_ENC);
+#endif
+    int_v mid = gather_int(tri_mat, id, 1, 0);
+    T.m.color = gather_vec3(mats, mid, MAT_STRIDE, 0);
+    T.m.ka = gather_real(mats, mid, MAT_STRIDE, 3);
+    T.m.kd = gather_real(mats, mid, MAT_STRIDE, 4);
+    T.m.ks = gather_real(mats, mid, MAT_STRIDE, 5);
+    T.m.n = gather_real(mats, mid, MAT_STRIDE, 6);
+    return T;
+}
+
+#endif /* CLR_TRIANGLES_H */
