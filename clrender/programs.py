@@ -69,6 +69,22 @@ def get_program(ctx, device, name: str, defines: dict | None = None, extra_optio
         return prg
 
 
+_kernels: dict = {}
+
+
+def get_kernel(ctx, device, name: str, kernel: str, defines: dict | None = None):
+    """A cached cl.Kernel of the program get_program gives (pyopencl warns that
+    fetching a kernel attribute each call recompiles its argument handling)."""
+    import pyopencl as cl
+
+    prg = get_program(ctx, device, name, defines)
+    key = (id(prg), kernel)
+    k = _kernels.get(key)
+    if k is None:
+        k = _kernels[key] = (prg, cl.Kernel(prg, kernel))
+    return k[1]
+
+
 def build_options_text(defines: dict) -> str:
     return " ".join(f"-D{k}" if v is None or v is True else f"-D{k}={v}" for k, v in sorted(defines.items())
                     if v is not False)

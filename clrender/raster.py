@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .programs import get_program
+from .programs import get_kernel
 
 TILE = 16
 MAX_SAMPLES_PER_PASS = 16
@@ -61,14 +61,14 @@ class Rasterizer:
         self._upload_geometry(prepared)
         mf = cl.mem_flags
         q = self.queue
-        prg = get_program(self.ctx, self.device, "raster.cl", {"TILE": TILE})
+        kern = lambda name, defs={"TILE": TILE}: get_kernel(self.ctx, self.device, "raster.cl", name, defs)
         n_tx, n_ty = -(-W // TILE), -(-H // TILE)
         M = raycam.homogeneous_matrix(prepared.center).astype(np.float32)
         M_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=M)
         near = np.float32(raycam.near)
-        events = [prg.transform_vertices(q, (max(self.n_vertices, 1),), None, self.verts_buf,
+        events = [kern("transform_vertices")(q, (max(self.n_vertices, 1),), None, self.verts_buf,
                                          np.int32(self.n_vertices), M_buf, self.hom_buf)]
-        events.append(prg.setup_triangles(q, (max(self.n_tri, 1),), None, self.hom_buf, self.faces_buf,
+        events.append(kern("setup_triangles")(q, (max(self.n_tri, 1),), None, self.hom_buf, self.faces_buf,
                                           np.int32(self.n_tri), np.int32(n_tx), np.int32(n_ty), near,
                                           self.edges_buf, self.rect_buf, self.count_buf))
         counts = np.empty(self.n_tri, np.int32)
@@ -82,7 +82,7 @@ class Rasterizer:
             first_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=first[:-1].astype(np.int32))
             pt_buf = cl.Buffer(self.ctx, mf.READ_WRITE, 4 * n_pairs)
             ptri_buf = cl.Buffer(self.ctx, mf.READ_WRITE, 4 * n_pairs)
-            events.append(prg.scatter_tiles(q, (self.n_tri,), None, self.rect_buf, first_buf,
+            events.append(kern("scatter_tiles")(q, (self.n_tri,), None, self.rect_buf, first_buf,
                                             np.int32(self.n_tri), np.int32(n_tx), pt_buf, ptri_buf))
             pair_tile = np.empty(n_pairs, np.int32)
             pair_tri = np.empty(n_pairs, np.int32)
@@ -101,12 +101,11 @@ class Rasterizer:
         for base in range(0, S, MAX_SAMPLES_PER_PASS):
             n = min(MAX_SAMPLES_PER_PASS, S - base)
             defines = {"TILE": TILE, "RASTER_SAMPLES": n, "COUNT_COVERAGE": bool(count_coverage)}
-            rprg = get_program(self.ctx, self.device, "raster.cl", defines)
             args = [tile_first_buf, tile_tris_buf, self.edges_buf, offsets_buf, np.int32(base), np.int32(S),
                     near, np.int32(W), np.int32(H), vis_buf]
             if count_coverage:
                 args.append(cov_buf)
-            raster_events.append(rprg.rasterize(q, (n_tx * TILE, n_ty * TILE), (TILE, TILE), *args))
+            raster_events.append(kern("rasterize", defines)(q, (n_tx * TILE, n_ty * TILE), (TILE, TILE), *args))
         timings = {"raster_setup_ms": _event_ms(events), "raster_ms": _event_ms(raster_events),
                    "tile_pairs": n_pairs}
         coverage = None

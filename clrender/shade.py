@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import DeviceError, OptionError
-from .programs import get_program
+from .programs import get_kernel
 from .scene import MODES, ShadingOptions
 
 CHOICES = {
@@ -118,7 +118,7 @@ class Shader:
         lanes = lanes or default_lanes(self.device, precision)
         defines = shading_defines(opts, raycam.parallel, lanes)
         defines.update(extra_defines or {})
-        prg = get_program(self.ctx, self.device, "shade.cl", defines)
+        kernel = get_kernel(self.ctx, self.device, "shade.cl", "shade", defines)
         self._upload(prepared, materials, precision)
         mf = cl.mem_flags
         lights_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=lights.astype(rt))
@@ -127,7 +127,7 @@ class Shader:
                             hostbuf=np.ascontiguousarray(offsets, np.float32))
         out_buf = cl.Buffer(self.ctx, mf.WRITE_ONLY, 3 * W * H * np.dtype(rt).itemsize)
         bg = [rt(v) for v in background]
-        ev = prg.shade(self.queue, (-(-W // lanes), H), None, vis_buf, self.tris_buf, self.mat_buf,
+        ev = kernel(self.queue, (-(-W // lanes), H), None, vis_buf, self.tris_buf, self.mat_buf,
                        self.mats_buf, lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf,
                        np.int32(offsets.shape[0]), bg[0], bg[1], bg[2], rt(opts.max_anisotropy),
                        np.int32(W), np.int32(H), out_buf)

@@ -13,11 +13,13 @@
 #ifdef REAL_DOUBLE
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable
 typedef double real;
+#define REAL_NAME double
 #define R(x) x
 #define REAL_EPS 2.220446049250313e-16
 #define REAL_TINY 1e-300
 #else
 typedef float real;
+#define REAL_NAME float
 #define R(x) x##f
 #define REAL_EPS 1.1920929e-07f
 #define REAL_TINY 1e-30f
@@ -45,7 +47,7 @@ typedef int mask_v;
 #else
 #define SEL(a, b, m) select((a), (b), (m))
 #define ANY(m) any(m)
-typedef CLR_CAT(real, VW) real_v;
+typedef CLR_CAT(REAL_NAME, VW) real_v;
 typedef CLR_CAT(int, VW) int_v;
 #ifdef REAL_DOUBLE
 typedef CLR_CAT(long, VW) mask_v;
@@ -56,7 +58,7 @@ typedef CLR_CAT(int, VW) mask_v;
 #endif
 #define VLOAD(p) CLR_CAT(vload, VW)(0, (p))
 #define VSTORE(v, p) CLR_CAT(vstore, VW)((v), 0, (p))
-#define TO_REAL_V(x) CLR_CAT(CLR_CAT(convert_, real), VW)(x)
+#define TO_REAL_V(x) CLR_CAT(CLR_CAT(convert_, REAL_NAME), VW)(x)
 #endif
 
 /* A lane-wide 3-vector: struct of arrays, so every operation is VW-wide. */
