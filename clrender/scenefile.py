@@ -381,10 +381,10 @@ def _build_mesh(spec: str, params: dict, where: _Where, folder: Path) -> Mesh:
     """Generate or load an object's mesh, clean it, and remember its spec for dump_scene."""
     from . import meshes, meshio  # lazy: mesh code pulls in trimesh
 
-    label = str(where)
+    label, mesh_label = str(where), str(where.key("mesh"))  # meshio appends the file path
     record: dict[str, Any] = {"mesh": spec, "params": copy.deepcopy(params)}
     if _is_generator(spec):
-        mesh = _as_scene_error(lambda: meshes.generate(spec, params, label), where)
+        raw = _as_scene_error(lambda: meshes.generate(spec, params, label), where)
     else:
         if params:
             raise where.key("params").error(
@@ -393,8 +393,8 @@ def _build_mesh(spec: str, params: dict, where: _Where, folder: Path) -> Mesh:
         if not path.is_file():
             raise where.key("mesh").error(f"no such mesh file {spec!r} (looked for {path})")
         record["path"] = str(path)
-        mesh = _as_scene_error(lambda: meshio.load_mesh(path, label), where)
-    mesh = _as_scene_error(lambda: meshio.clean_mesh(mesh, label), where)
+        raw = _as_scene_error(lambda: meshio.load_mesh(path, mesh_label), where)
+    mesh = _as_scene_error(lambda: meshio.clean_mesh(raw, mesh_label), where)
     mesh.info = {**mesh.info, "spec": record}  # a fresh dict: never alter a shared one
     return mesh
 

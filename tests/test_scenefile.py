@@ -225,6 +225,12 @@ def test_params_are_only_for_generators(tmp_path):
     assert "scene.toml" in message and "[[object]] #1 params" in message
 
 
+def test_an_unreadable_mesh_file_is_a_scene_error(tmp_path):
+    write(tmp_path, "v 0 0 0\nv 1 0 0\n", "points.obj")  # no faces
+    message = scene_error(write(tmp_path, '[[object]]\nmesh = "points.obj"\n'))
+    assert "scene.toml" in message and "[[object]] #1" in message and "points.obj" in message
+
+
 def test_an_unknown_generator_names_the_scene_file(tmp_path):
     message = scene_error(write(tmp_path, edited('mesh = "icosphere"', 'mesh = "no_such_shape"')))
     assert "scene.toml" in message and "no_such_shape" in message

@@ -1,0 +1,67 @@
+"""Shared fixtures: every test that takes `device_index` or `renderer` runs on
+every OpenCL device present (pyopencl sees the wheel's PoCL and Debian's
+PoCL as separate platforms; POCL_DEVICES can add more)."""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
+
+
+def _device_ids():
+    try:
+        from clrender.devices import list_devices
+
+        return [d.index for d in list_devices()]
+    except Exception:  # no OpenCL at all: the tests that need a device are skipped
+        return []
+
+
+DEVICES = _device_ids()
+
+
+def _label(i):
+    from clrender.devices import list_devices
+
+    d = list_devices()[i]
+    return f"dev{i}-{d.platform_version.split()[3] if len(d.platform_version.split()) > 3 else i}"
+
+
+@pytest.fixture(params=DEVICES or [pytest.param(None, marks=pytest.mark.skip("no OpenCL device"))],
+                ids=[_label(i) for i in DEVICES] or ["none"])
+def device_index(request):
+    """Index of each OpenCL device in turn."""
+    return request.param
+
+
+@pytest.fixture
+def renderer(device_index):
+    """A shared clrender Renderer on each device in turn."""
+    from clrender.render import get_renderer
+
+    return get_renderer(device_index)
+
+
+@pytest.fixture
+def default_renderer():
+    """The default device's renderer, for tests that need one device only."""
+    if not DEVICES:
+        pytest.skip("no OpenCL device")
+    from clrender.render import get_renderer
+
+    return get_renderer()
+
+
+def assert_finite(a, what="image"):
+    """Never trust a kernel result without a NaN/Inf check."""
+    a = np.asarray(a)
+    bad = ~np.isfinite(a)
+    assert not bad.any(), f"{what}: {int(bad.sum())} non-finite values"
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(12345)
