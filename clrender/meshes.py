@@ -122,8 +122,9 @@ class TorusSurface:
     def point(self, uv: np.ndarray) -> np.ndarray:
         uv = _as_params(uv, 2)
         phi = 2.0 * np.pi * uv[:, 0]
-        ring = self.major_radius * np.stack([np.cos(phi), np.sin(phi), np.zeros_like(phi)], axis=-1)
-        return np.asarray(self.center, dtype=np.float64) + ring + self.minor_radius * self.normal(uv)
+        axis_dir = np.stack([np.cos(phi), np.sin(phi), np.zeros_like(phi)], axis=-1)
+        centre_line = np.asarray(self.center, dtype=np.float64) + self.major_radius * axis_dir
+        return centre_line + self.minor_radius * self.normal(uv)
 
 
 @dataclass(frozen=True)
@@ -422,7 +423,8 @@ def torus(major_radius: float = 1.0, minor_radius: float = 0.35, segments: int =
     minor_radius = _float(gen, "minor_radius", minor_radius, positive=True)
     if minor_radius >= major_radius:
         raise SceneError(f"{gen}: parameter 'minor_radius' must be < major_radius "
-                         f"(got {minor_radius!r} >= {major_radius!r}); the tube would self-intersect")
+                         f"(got {minor_radius!r} >= {major_radius!r}): the tube would "
+                         f"self-intersect")
     segments = _int(gen, "segments", segments, 3, MAX_SEGMENTS)
     rings = _int(gen, "rings", rings, 3, MAX_SEGMENTS)
     center = _vec3(gen, "center", center)
@@ -613,7 +615,8 @@ def generate(name: str, params: dict | None, where: str = "") -> Mesh:
         raise SceneError(f"{prefix}unknown mesh generator {name!r} (known: {known})")
     params = {} if params is None else params
     if not isinstance(params, dict):
-        raise SceneError(f"{prefix}{name}: 'params' must be a table of parameters (got {params!r})")
+        raise SceneError(f"{prefix}{name}: 'params' must be a table of parameters "
+                         f"(got {params!r})")
     known_params = list(inspect.signature(GENERATORS[name]).parameters)
     for key in params:
         if key not in known_params:

@@ -58,7 +58,8 @@ def _position_groups(vertices: np.ndarray) -> np.ndarray:
     return group.reshape(-1)
 
 
-def angle_weighted_normals(vertices: np.ndarray, faces: np.ndarray, weld: bool = False) -> np.ndarray:
+def angle_weighted_normals(vertices: np.ndarray, faces: np.ndarray,
+                           weld: bool = False) -> np.ndarray:
     """Vertex normals as the angle-weighted sum of the incident faces' unit normals.
 
     Thürmer and Wüthrich's weighting: each face contributes its unit normal
@@ -89,7 +90,8 @@ def angle_weighted_normals(vertices: np.ndarray, faces: np.ndarray, weld: bool =
     vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     corners = vertices[faces]
-    face_normal = _unit_rows(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]))
+    edge1, edge2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
+    face_normal = _unit_rows(np.cross(edge1, edge2))
     weighted = _corner_angles(corners)[:, :, None] * face_normal[:, None, :]  # (m, 3, 3)
 
     group = _position_groups(vertices) if weld else np.arange(len(vertices))
@@ -101,7 +103,7 @@ def angle_weighted_normals(vertices: np.ndarray, faces: np.ndarray, weld: bool =
 
 
 def _repair_normals(vertices: np.ndarray, faces: np.ndarray, normals):
-    """Normalise ``normals``; recompute (welded, angle-weighted) the missing, zero or non-finite ones.
+    """Normalise ``normals``; recompute the missing, zero or non-finite ones (angle-weighted).
 
     Returns the new normals and how many were computed.  Vertices that no
     face of non-zero area touches get +z: they are never rendered, but every
@@ -113,7 +115,9 @@ def _repair_normals(vertices: np.ndarray, faces: np.ndarray, normals):
     normals = np.array(normals, dtype=np.float64)
     length = np.linalg.norm(normals, axis=-1)
     bad = ~np.isfinite(normals).all(axis=-1) | ~(length > NORMAL_TOLERANCE)
-    normals[~bad] /= length[~bad, None]
+    # normals unit to rounding stay bit-exact (a generator's exact normals are references)
+    rescale = ~bad & (np.abs(length - 1.0) > 4e-16)
+    normals[rescale] /= length[rescale, None]
     if bad.any():
         computed = angle_weighted_normals(vertices, faces, weld=True)[bad]
         computed[~(np.linalg.norm(computed, axis=-1) > 0)] = (0.0, 0.0, 1.0)
@@ -161,7 +165,8 @@ def _zero_area(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Mask of triangles with repeated indices or area <= AREA_TOLERANCE * bbox diagonal^2."""
     used = vertices[faces]
     diagonal2 = float(np.sum((used.reshape(-1, 3).max(0) - used.reshape(-1, 3).min(0)) ** 2))
-    area = 0.5 * np.linalg.norm(np.cross(used[:, 1] - used[:, 0], used[:, 2] - used[:, 0]), axis=-1)
+    edge1, edge2 = used[:, 1] - used[:, 0], used[:, 2] - used[:, 0]
+    area = 0.5 * np.linalg.norm(np.cross(edge1, edge2), axis=-1)
     repeated = ((faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2])
                 | (faces[:, 2] == faces[:, 0]))
     return repeated | (area <= AREA_TOLERANCE * diagonal2)
@@ -311,7 +316,8 @@ def _obj_bad_face(text: str) -> str | None:
 
 def _off_bad_face(text: str) -> str | None:
     """The first OFF face that uses a vertex the file does not have."""
-    rows = [(number, line.split("#")[0].split()) for number, line in enumerate(text.splitlines(), 1)]
+    rows = [(number, line.split("#")[0].split())
+            for number, line in enumerate(text.splitlines(), 1)]
     rows = [(number, tokens) for number, tokens in rows if tokens]
     header = rows[0][1]
     counts, body = (header[1:], rows[1:]) if len(header) > 1 else (rows[1][1], rows[2:])
@@ -322,6 +328,42 @@ def _off_bad_face(text: str) -> str | None:
                 return (f"face {face} (line {number}) uses vertex {token}, out of range "
                         f"for {n_vertices} vertices")
     return None
+
+
+def _declared_counts(path: Path, fmt: str) -> tuple[int, int] | None:
+    """(vertices, faces) a PLY or OFF header declares, or None where unknown."""
+    try:
+        if fmt == "ply":
+            with open(path, "rb") as stream:
+                header = stream.read(65536).split(b"end_header")[0].decode("ascii", "replace")
+            counts = {t[1]: int(t[2]) for t in (line.split() for line in header.splitlines())
+                      if len(t) == 3 and t[0] == "element"}
+            return counts.get("vertex", 0), counts.get("face", 0)
+        if fmt == "off":
+            with open(path, errors="replace") as stream:
+                rows = [line.split("#")[0].split() for _, line in zip(range(3), stream)]
+            rows = [r for r in rows if r]
+            counts = rows[0][1:] if len(rows[0]) > 1 else rows[1]
+            return int(counts[0]), int(counts[1])
+    except Exception:  # an unreadable header was reported by trimesh already
+        return None
+    return None
+
+
+def _check_complete(path: Path, fmt: str, label: str, n_vertices: int, n_triangles: int) -> None:
+    """Raise if the file holds fewer vertices or faces than its header declares.
+
+    trimesh reads a cut-off ASCII PLY or OFF without complaint, returning the
+    faces before the cut.  Polygons become several triangles, so only fewer
+    triangles than declared faces proves a loss.
+    """
+    declared = _declared_counts(path, fmt)
+    if declared is None:
+        return
+    if n_vertices < declared[0] or n_triangles < declared[1]:
+        raise MeshError(f"{label}: truncated {fmt.upper()} file: the header declares "
+                        f"{declared[0]} vertices and {declared[1]} faces, the file holds "
+                        f"{n_vertices} vertices and {n_triangles} triangles")
 
 
 def _read_error(path: Path, fmt: str, label: str, err: Exception) -> MeshError:
@@ -391,6 +433,8 @@ def load_mesh(path, where: str = "") -> Mesh:
         parts = _read_parts(path, fmt)
     except Exception as err:  # trimesh raises anything from ValueError to struct.error
         raise _read_error(path, fmt, label, err) from None
+    _check_complete(path, fmt, label, sum(len(v) for v, _, _ in parts),
+                    sum(len(f) for _, f, _ in parts))
     if not parts or sum(len(f) for _, f, _ in parts) == 0:
         raise MeshError(f"{label}: no triangles in the file (empty, only points, "
                         f"or not a valid {fmt.upper()} file)")

@@ -188,8 +188,8 @@ def test_enlarged_triangle_contains_original_and_has_7x_area(A, B, C):
     assert np.cross(Bp - Ap, Cp - Ap) @ np.cross(B - A, C - A) > 0
     c = R.signed_barycentrics(np.stack([A, B, C]), Ap, Bp, Cp)
     assert np.all(c >= -1e-12)
-    # exact values: A = (4A'+2B'+C')/7, cyclically
-    np.testing.assert_allclose(c, [[4 / 7, 2 / 7, 1 / 7], [1 / 7, 4 / 7, 2 / 7], [2 / 7, 1 / 7, 4 / 7]], atol=1e-9)
+    # exact values: 7A = 4A' + B' + 2C' (= 4(2A-C) + (2B-A) + 2(2C-B)), cyclically
+    np.testing.assert_allclose(c, [[4 / 7, 1 / 7, 2 / 7], [2 / 7, 4 / 7, 1 / 7], [1 / 7, 2 / 7, 4 / 7]], atol=1e-9)
     # so every point of ABC is inside A'B'C'
     P = (np.array([0.2, 0.3, 0.5]) @ np.stack([A, B, C]))
     assert np.all(R.signed_barycentrics(P, Ap, Bp, Cp) > 0)
