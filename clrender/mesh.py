@@ -14,7 +14,7 @@ import numpy as np
 
 
 class AnalyticSurface(Protocol):
-    """A parametric surface: positions and exact unit normals at parameters ``uv`` (k, 2)."""
+    """A parametric surface: positions and exact unit normals at parameters ``uv`` (k, 2) or (k, 3)."""
 
     def point(self, uv: np.ndarray) -> np.ndarray: ...
 
@@ -32,7 +32,8 @@ class Mesh:
     normals : (n, 3) float64 unit vertex normals
     name : str, for messages ("uv_sphere", a file name)
     surface : AnalyticSurface or None, the exact surface of a generator mesh
-    uv : (n, 2) float64 or None, each vertex's parametric coordinates on ``surface``
+    uv : (n, 2) or (n, 3) float64 or None, each vertex's parametric coordinates on ``surface``
+        ((n, 3) for surfaces parametrised by 3D points or patch ids, see clrender.meshes)
     info : dict, counts reported by loading and cleaning (dropped faces, computed normals)
     """
 
