@@ -22,6 +22,16 @@ def _event_ms(events) -> float:
     return total
 
 
+def _region(region, W, H):
+    """(col0, row0, w, h, H_full) of a region of a W x H image, checked."""
+    if region is None:
+        return 0, 0, W, H, H
+    col0, row0, w, h = (int(v) for v in region)
+    if col0 < 0 or row0 < 0 or w < 1 or h < 1 or col0 + w > W or row0 + h > H:
+        raise ValueError(f"region {region} is not inside the {W}x{H} image")
+    return col0, row0, w, h, H
+
+
 class Rasterizer:
     """Visibility buffers for one device; geometry buffers stay on the device across frames."""
 
@@ -51,11 +61,14 @@ class Rasterizer:
         self._prepared = prepared
         self.uploads += 1
 
-    def visibility(self, prepared, raycam, W, H, offsets, count_coverage=False):
-        """Triangle id per (pixel, sample), image rows downwards: (H*W*S,) int32 device buffer.
+    def visibility(self, prepared, raycam, W, H, offsets, count_coverage=False, region=None):
+        """Triangle id per (pixel, sample), image rows downwards: (h*w*S,) int32 device buffer.
 
-        Returns (vis_buf, coverage or None, timings dict).
+        W, H is the full image; ``region`` (col0, row0, w, h) a part of it (default: all),
+        computed exactly as in the whole image.  Returns (vis_buf, coverage or None, timings dict).
         """
+        col0, row0, W, H, H_full = _region(region, W, H)
+        wx0, wy0 = col0, H_full - row0 - H  # the region's lower-left corner in window coordinates
         import pyopencl as cl
 
         self._upload_geometry(prepared)
@@ -70,7 +83,7 @@ class Rasterizer:
                                          np.int32(self.n_vertices), M_buf, self.hom_buf)]
         events.append(kern("setup_triangles")(q, (max(self.n_tri, 1),), None, self.hom_buf, self.faces_buf,
                                           np.int32(self.n_tri), np.int32(n_tx), np.int32(n_ty), near,
-                                          self.edges_buf, self.rect_buf, self.count_buf))
+                                          np.float32(wx0), np.float32(wy0), self.edges_buf, self.rect_buf, self.count_buf))
         counts = np.empty(self.n_tri, np.int32)
         cl.enqueue_copy(q, counts, self.count_buf, wait_for=events[-1:])
         first = np.zeros(self.n_tri + 1, np.int64)
@@ -102,7 +115,7 @@ class Rasterizer:
             n = min(MAX_SAMPLES_PER_PASS, S - base)
             defines = {"TILE": TILE, "RASTER_SAMPLES": n, "COUNT_COVERAGE": bool(count_coverage)}
             args = [tile_first_buf, tile_tris_buf, self.edges_buf, offsets_buf, np.int32(base), np.int32(S),
-                    near, np.int32(W), np.int32(H), vis_buf]
+                    near, np.int32(W), np.int32(H), np.int32(wx0), np.int32(wy0), vis_buf]
             if count_coverage:
                 args.append(cov_buf)
             raster_events.append(kern("rasterize", defines)(q, (n_tx * TILE, n_ty * TILE), (TILE, TILE), *args))

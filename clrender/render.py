@@ -94,9 +94,13 @@ class Renderer:
             self._prepared[key] = hit = (meshes, prepared)
         return hit[1]
 
-    def render(self, scene: Scene, mode=None, samples=None, lanes=None, extra_defines=None,
+    def render(self, scene: Scene, mode=None, samples=None, lanes=None, extra_defines=None, region=None,
                **options) -> RenderResult:
-        """Render ``scene``; keyword options override ``scene.shading`` (see ShadingOptions)."""
+        """Render ``scene``; keyword options override ``scene.shading`` (see ShadingOptions).
+
+        ``region`` (col0, row0, w, h) renders only that part of the image, bit-identical to
+        the same pixels of the whole render (for tiled rendering).
+        """
         if not scene.objects:
             raise SceneError("the scene has no objects")
         opts = scene.shading.with_(mode=mode, samples=samples, **options)
@@ -105,6 +109,7 @@ class Renderer:
         check_options(opts)
         W, H = scene.render.width, scene.render.height
         _check_size(W, H)
+        rw, rh = (W, H) if region is None else (int(region[2]), int(region[3]))
         t0 = time.perf_counter()
         prepared = self.prepare(scene, opts)
         t_prep = time.perf_counter()
@@ -119,23 +124,23 @@ class Renderer:
             vis_offsets = centre if opts.mode == "footprint" else offsets
             chunks = [(vis_offsets, offsets)]
         else:  # per-sample visibility, in chunks that bound the visibility buffer
-            per = max(1, min(S, MAX_VIS_ENTRIES // (W * H)))
+            per = max(1, min(S, MAX_VIS_ENTRIES // (rw * rh)))
             chunks = [(offsets[i:i + per], offsets[i:i + per]) for i in range(0, S, per)]
         acc = None
         for vis_off, shade_off in chunks:
-            vis_buf, _, rt = self.rasterizer.visibility(prepared, raycam, W, H, vis_off)
+            vis_buf, _, rt = self.rasterizer.visibility(prepared, raycam, W, H, vis_off, region=region)
             timings["raster_setup_ms"] += rt["raster_setup_ms"]
             timings["raster_ms"] += rt["raster_ms"]
             img, ms = self.shader.shade(vis_buf, prepared, materials, lights, scene.ambient, raycam, shade_off,
                                         scene.render.background, opts, W, H, lanes=lanes,
-                                        extra_defines=extra_defines)
+                                        extra_defines=extra_defines, region=region)
             timings["shade_ms"] += ms
             weight = shade_off.shape[0] / (S if len(chunks) > 1 else shade_off.shape[0])
             acc = img * weight if acc is None else acc + img * weight
         t_end = time.perf_counter()
         timings["prepare_ms"] = (t_prep - t0) * 1e3
         timings["total_ms"] = (t_end - t0) * 1e3
-        timings["msamples_per_s"] = W * H * S / max(timings["shade_ms"], 1e-9) / 1e3
+        timings["msamples_per_s"] = rw * rh * S / max(timings["shade_ms"], 1e-9) / 1e3
         rgb = np.ascontiguousarray(acc, np.float32)
         if not np.all(np.isfinite(acc)):
             bad = int(np.count_nonzero(~np.isfinite(acc)))

@@ -107,10 +107,16 @@ class Shader:
         self.uploads += 1
 
     def shade(self, vis_buf, prepared, materials, lights, ambient, raycam, offsets, background, opts,
-              W, H, lanes=None, extra_defines=None):
-        """Run the kernel; returns ((H, W, 3) array in the precision's dtype, device ms)."""
+              W, H, lanes=None, extra_defines=None, region=None):
+        """Run the kernel; returns ((h, w, 3) array in the precision's dtype, device ms).
+
+        W, H is the full image, ``region`` (col0, row0, w, h) the part to shade.
+        """
         import pyopencl as cl
 
+        from .raster import _region
+
+        col0, row0, W, H, H_full = _region(region, W, H)
         precision = opts.precision
         if precision == "float64" and "cl_khr_fp64" not in self.device.extensions:
             raise DeviceError(f"--precision float64: device {self.device.name.strip()} has no fp64 support")
@@ -130,7 +136,7 @@ class Shader:
         ev = kernel(self.queue, (-(-W // lanes), H), None, vis_buf, self.tris_buf, self.mat_buf,
                        self.mats_buf, lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf,
                        np.int32(offsets.shape[0]), bg[0], bg[1], bg[2], rt(opts.max_anisotropy),
-                       np.int32(W), np.int32(H), out_buf)
+                       np.int32(W), np.int32(H), np.int32(col0), np.int32(row0), np.int32(H_full), out_buf)
         planar = np.empty(3 * W * H, rt)
         cl.enqueue_copy(self.queue, planar, out_buf, wait_for=[ev])
         ev.wait()

@@ -49,7 +49,7 @@ inline int clamp_tile(float v, int limit)
 /* Per triangle: the three oriented edge functions (w holds the opposite
  * vertex's depth), its tile rectangle and how many tiles that covers. */
 __kernel void setup_triangles(global const float4 *hom, global const int *faces, int n_tri,
-                              int n_tx, int n_ty, float near_depth,
+                              int n_tx, int n_ty, float near_depth, float wx0, float wy0,
                               global float4 *edges, global int4 *rect, global int *n_tiles)
 {
     int t = get_global_id(0);
@@ -68,8 +68,9 @@ __kernel void setup_triangles(global const float4 *hom, global const int *faces,
         edges[3 * t + 1] = (float4)(sgn * e1, h1.w);
         edges[3 * t + 2] = (float4)(sgn * e2, h2.w);
         if (h0.z > 0.0f && h1.z > 0.0f && h2.z > 0.0f) {
-            float x0 = h0.x / h0.z, x1 = h1.x / h1.z, x2 = h2.x / h2.z;
-            float y0 = h0.y / h0.z, y1 = h1.y / h1.z, y2 = h2.y / h2.z;
+            /* window coordinates relative to the rendered region's corner (wx0, wy0) */
+            float x0 = h0.x / h0.z - wx0, x1 = h1.x / h1.z - wx0, x2 = h2.x / h2.z - wx0;
+            float y0 = h0.y / h0.z - wy0, y1 = h1.y / h1.z - wy0, y2 = h2.y / h2.z - wy0;
             float xmin = fmin(x0, fmin(x1, x2)) - 0.01f, xmax = fmax(x0, fmax(x1, x2)) + 0.01f;
             float ymin = fmin(y0, fmin(y1, y2)) - 0.01f, ymax = fmax(y0, fmax(y1, y2)) + 0.01f;
             if (xmax >= 0.0f && ymax >= 0.0f && xmin < (float)(n_tx * TILE) && ymin < (float)(n_ty * TILE))
@@ -110,13 +111,16 @@ inline int edge_inside(float s, float4 e)
 __kernel void rasterize(global const int *tile_first, global const int *tile_tris,
                         global const float4 *edges, global const float *offsets,
                         int sample_base, int n_samples_total, float near_depth, int W, int H,
-                        global int *vis
+                        int wx0, int wy0, global int *vis
 #ifdef COUNT_COVERAGE
                         , global int *coverage
 #endif
                         )
 {
-    int px = get_global_id(0), py = get_global_id(1); /* window pixel, y upwards */
+    /* window pixel (y upwards) of the full image; the region (W x H) starts at (wx0, wy0),
+     * so a tile of a larger image tests exactly the same sample positions */
+    int lx = get_global_id(0), ly = get_global_id(1);
+    int px = wx0 + lx, py = wy0 + ly;
     int n_tx = get_num_groups(0);
     int tile = get_group_id(1) * n_tx + get_group_id(0);
     float sx[RASTER_SAMPLES], sy[RASTER_SAMPLES], best[RASTER_SAMPLES];
@@ -152,8 +156,8 @@ __kernel void rasterize(global const int *tile_first, global const int *tile_tri
             if (depth < best[s]) { best[s] = depth; id[s] = t; }
         }
     }
-    if (px >= W || py >= H) return;
-    int pix = (H - 1 - py) * W + px; /* image rows run downwards */
+    if (lx >= W || ly >= H) return;
+    int pix = (H - 1 - ly) * W + lx; /* image rows run downwards */
     for (int s = 0; s < RASTER_SAMPLES; ++s) {
         vis[pix * n_samples_total + sample_base + s] = id[s];
 #ifdef COUNT_COVERAGE

@@ -118,14 +118,16 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
                     global const real *lights, int n_lights, real ambient,
                     global const real *cam, global const float *offsets, int n_samples,
                     real bg_r, real bg_g, real bg_b, real max_aniso,
-                    int W, int H, global real *out)
+                    int W, int H, int col_base, int row_base, int H_full, global real *out)
 {
+    /* the region W x H starts at image column col_base, row row_base of an image
+     * H_full rows high: a tile computes exactly what the whole image would */
     int col0 = get_global_id(0) * VW;
     int row = get_global_id(1);
     if (col0 >= W || row >= H) return;
     int_v col = min(lane_columns(col0), (int_v)(W - 1));
-    real_v px = TO_REAL_V(col);
-    real py = (real)(H - 1 - row); /* window y grows upwards, image rows downwards */
+    real_v px = TO_REAL_V(col + (int_v)(col_base));
+    real py = (real)(H_full - 1 - (row + row_base)); /* window y grows upwards, image rows downwards */
     vec3 background = v3_splat(bg_r, bg_g, bg_b);
     int_v pix = (int_v)(row * W) + col;
     vec3 sum = v3_splat(R(0.0), R(0.0), R(0.0));
