@@ -37,7 +37,6 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .errors import OptionError
-from .mesh import Mesh
 from .scene import Camera, Light, Scene, ShadingOptions
 
 __all__ = [
@@ -398,6 +397,8 @@ def shade(
             L = np.broadcast_to(-_normalize(_f64(light.direction)), shape)
             att = 1.0
         elif light.type == "point":
+            if getattr(light, "cone_angle", 180.0) < 90.0:
+                raise OptionError("shade: the reference implements no spot cones (cone_angle < 90)")
             D = _f64(light.position) - P
             d = _norm(D)
             L = np.broadcast_to(_normalize(D), shape)
@@ -689,7 +690,9 @@ def flatten_scene(scene: Scene, meshes=None) -> FlatGeometry:
         As = Bs = Cs = NAs = NBs = NCs = [e3]
         mats = [np.zeros(0, dtype=np.int64)]
     A, B, C = np.concatenate(As), np.concatenate(Bs), np.concatenate(Cs)
-    Ng = _normalize(_cross(B - A, C - A))
+    cr = _cross(B - A, C - A)
+    ln = _norm(cr)[:, None]
+    Ng = np.where(ln > 0.0, cr / np.where(ln > 0.0, ln, 1.0), 0.0)  # no absolute guard: tiny faces keep Ng
     mt = [o.material for o in scene.objects]
     return FlatGeometry(
         A=A,
@@ -1109,8 +1112,13 @@ def _footprint_normals(opts, geo: FlatGeometry, fh, P, s):
     nrm = [s * x[fh][:, None, :] for x in (geo.NA, geo.NB, geo.NC)]
     enl = enlarge_triangle(*tri)  # eq. (4)
     enl_n = extrapolate_normals(*nrm)  # eq. (5)
-    c, inside = _barycentrics(opts.barycentric, P, *tri)
-    ce, inside_e = _barycentrics(opts.barycentric, P, *enl)
+    # the chosen form decides the rejection test (3); the unsigned side-length
+    # coordinates cannot continue a field past an edge, so the field always
+    # uses the signed ones (as kernels/barycentric.h documents)
+    _, inside = _barycentrics(opts.barycentric, P, *tri)
+    _, inside_e = _barycentrics(opts.barycentric, P, *enl)
+    c = signed_barycentrics(P, *tri)
+    ce = signed_barycentrics(P, *enl)
     if opts.edges == "clip":
         acc = inside
     elif opts.edges == "enlarged":
@@ -1122,7 +1130,8 @@ def _footprint_normals(opts, geo: FlatGeometry, fh, P, s):
     elif opts.field == "enlarged":
         N = _interp(opts.normals, ce, *enl_n)
     elif opts.field == "hybrid":
-        N = np.where(inside[..., None], _interp(opts.normals, c, *nrm), _interp(opts.normals, ce, *enl_n))
+        inside_signed = np.all(c >= 0.0, axis=-1)
+        N = np.where(inside_signed[..., None], _interp(opts.normals, c, *nrm), _interp(opts.normals, ce, *enl_n))
     else:
         raise OptionError(f"field: expected 'extend', 'enlarged' or 'hybrid', got {opts.field!r}")
     return N, acc
@@ -1182,7 +1191,9 @@ def render_reference(scene: Scene, options: Optional[ShadingOptions] = None, mes
     options : ShadingOptions, optional
         ``mode`` selects the render mode; ``precision``, ``subdivide_*`` and
         ``adaptive`` are ignored (the reference renders the meshes as given:
-        pass ``meshes`` to render a subdivided mesh).
+        pass ``meshes`` to render a subdivided mesh).  Only
+        ``scene.lighting_model == "clrender"`` (eq. (1) as DESIGN.md states it)
+        and lights without spot cones are supported; others raise OptionError.
     meshes : list of Mesh, optional
         Replaces each object's mesh (aligned with ``scene.objects``).
 
@@ -1194,6 +1205,9 @@ def render_reference(scene: Scene, options: Optional[ShadingOptions] = None, mes
         indexing the faces of all objects concatenated in order.
     """
     opts = scene.shading if options is None else options
+    model = getattr(scene, "lighting_model", "clrender")
+    if model != "clrender":
+        raise OptionError(f"lighting_model: the reference implements eq. (1) ('clrender') only, not {model!r}")
     fn = _MODES.get(opts.mode)
     if fn is None:
         raise OptionError(f"mode: the reference has no {opts.mode!r} mode (has {', '.join(_MODES)})")

@@ -50,6 +50,20 @@ def default_lanes(device, precision: str) -> int:
     return 1
 
 
+def work_group_shape(device) -> tuple:
+    """An explicit local size: left to itself PoCL picks work-groups of thousands of
+    work-items whose private lane structs overflow a worker thread's stack."""
+    import pyopencl as cl
+
+    return (8, 1) if device.type & cl.device_type.CPU else (64, 1)
+
+
+def lighting_defines(scene) -> dict:
+    """-D switches for the scene's lighting model: VTK_LIGHTING for ``lighting_model == "vtk"``
+    (VTK's shading, kernels/lighting.h; scenes from a PyVista plotter)."""
+    return {"VTK_LIGHTING": True} if getattr(scene, "lighting_model", "clrender") == "vtk" else {}
+
+
 def shading_defines(opts: ShadingOptions, parallel: bool, lanes: int) -> dict:
     """-D switches for kernels/shade.cl: the mode and METHOD.md's open choices."""
     d: dict = {"VW": lanes}
@@ -64,8 +78,10 @@ def shading_defines(opts: ShadingOptions, parallel: bool, lanes: int) -> dict:
         d["MODE_FLAT"] = True
     elif mode == "gouraud":
         d["MODE_GOURAUD"] = True
-    elif mode == "quadratic" or (mode in ("footprint", "supersample") and opts.normals == "quadratic"):
+    elif mode == "quadratic" or (mode in ("footprint", "supersample", "toksvig") and opts.normals == "quadratic"):
         d["NORMALS_QUADRATIC"] = True
+    if mode == "toksvig":
+        d["MODE_TOKSVIG"] = True
     if mode == "footprint":
         d["MODE_FOOTPRINT"] = True
         d["FIELD_" + opts.field.upper()] = True
@@ -133,7 +149,9 @@ class Shader:
                             hostbuf=np.ascontiguousarray(offsets, np.float32))
         out_buf = cl.Buffer(self.ctx, mf.WRITE_ONLY, 3 * W * H * np.dtype(rt).itemsize)
         bg = [rt(v) for v in background]
-        ev = kernel(self.queue, (-(-W // lanes), H), None, vis_buf, self.tris_buf, self.mat_buf,
+        local = work_group_shape(self.device)
+        groups_x = -(-(-(-W // lanes)) // local[0])
+        ev = kernel(self.queue, (groups_x * local[0], H), local, vis_buf, self.tris_buf, self.mat_buf,
                        self.mats_buf, lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf,
                        np.int32(offsets.shape[0]), bg[0], bg[1], bg[2], rt(opts.max_anisotropy),
                        np.int32(W), np.int32(H), np.int32(col0), np.int32(row0), np.int32(H_full), out_buf)

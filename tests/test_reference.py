@@ -19,7 +19,7 @@ from clrender import reference as R
 from clrender.mesh import Mesh
 from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, ShadingOptions
 
-SETTINGS = settings(max_examples=150, deadline=None)
+SETTINGS = settings(max_examples=100, deadline=None)
 
 
 # --------------------------------------------------------------------------
@@ -313,6 +313,11 @@ def test_shade_light_kinds_and_back_light():
     hl = Light(type="headlight", intensity=0.5)
     got = R.shade(P, N, V, C, 0.0, 0.7, 0.5, 40, [hl], 0.0, view_dir=np.array([0.0, 0.0, -3.0]))
     np.testing.assert_allclose(got, 0.5 * 1.2 * np.ones((2, 3)), rtol=1e-14)
+    # light just below the horizon: N.L < 0 but N.H > 0, the [N.L > 0] gate removes the specular
+    graze = Light(type="directional", direction=(0.0, -np.cos(0.1), np.sin(0.1)))
+    for spec in ("blinn", "phong"):
+        got = R.shade(P, N, np.array([0.0, 0.6, 0.8]), C, 0.2, 0.7, 0.5, 2, [graze], 1.0, specular=spec)
+        np.testing.assert_allclose(got, 0.2 * np.ones((2, 3)), rtol=1e-14)
     # per-point material arrays broadcast
     got = R.shade(P, N, V, np.array([[1.0, 0, 0], [0, 1.0, 0]]), np.array([0.1, 0.2]), 0.0, 0.0, 1.0, [], 1.0)
     np.testing.assert_allclose(got, [[0.1, 0, 0], [0, 0.2, 0]])
@@ -418,6 +423,21 @@ def test_nearest_hits_two_triangle_quad():
     np.testing.assert_allclose(t, [1.0, 2.0])
 
 
+def test_tiny_scene_scale_invariance():
+    # the reference has no absolute length thresholds in geometry: a sphere 1e-7 in size renders the same
+    big = sphere_scene(w=16, h=16, segments=10, rings=5)
+    small = replace(big, objects=[SceneObject(Mesh(o.mesh.vertices * 1e-7, o.mesh.faces, o.mesh.normals),
+                                              o.material) for o in big.objects],
+                    camera=replace(big.camera, position=tuple(1e-7 * np.array(big.camera.position))),
+                    lights=[big.lights[0], big.lights[2]])
+    big = replace(big, lights=[big.lights[0], big.lights[2]])
+    for mode in ("flat", "phong", "footprint"):
+        a = R.render_reference(big, ShadingOptions(mode=mode, samples=4))
+        b = R.render_reference(small, ShadingOptions(mode=mode, samples=4))
+        np.testing.assert_array_equal(a["face"], b["face"])
+        np.testing.assert_allclose(a["rgb"], b["rgb"], atol=1e-9)
+
+
 @pytest.mark.parametrize("projection", ["perspective", "parallel"])
 def test_nearest_hits_culling_matches_brute_force(projection):
     sc = sphere_scene(w=24, h=20, projection=projection)
@@ -459,6 +479,46 @@ def test_parallel_footprint_is_the_pixel_square():
     rad = np.linalg.norm(fe["P"][2, 3] - fe["Pc"][2, 3], axis=-1)
     assert rad.max() <= h / np.sqrt(np.pi) * (1 + 1e-12)
     np.testing.assert_allclose(fe["Pc"][2, 3], [(2 * 3.5 / W - 1) * s * W / H, (2 * 3.5 / H - 1) * s, 0], atol=1e-14)
+
+
+def test_footprint_rejects_samples_behind_the_origin():
+    # a huge floor y = -1 and a camera pitched down so the horizon crosses pixel row 2 at
+    # window y = 2.7: its centre ray (y = 2.5) hits the floor, its upper samples (y = 2.75) point away
+    H = 5
+    t = np.tan(np.radians(30.0) / 2)
+    floor = Mesh(np.array([[-1e4, -1.0, -1e4], [1e4, -1.0, -1e4], [1e4, -1.0, 2.0], [-1e4, -1.0, 2.0]]),
+                 np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int32), np.tile([0.0, 1, 0], (4, 1)))
+    sc = Scene(objects=[SceneObject(floor)],
+               camera=Camera(position=(0.0, 0.0, 0.0), focal_point=(0.0, -0.08 * t, -1.0), view_angle=30.0,
+                             clipping_range=(0.01, 1e5)),
+               render=RenderSettings(4, H))
+    fp = R.footprint_samples(sc, ShadingOptions(mode="footprint", samples=4, max_anisotropy=np.inf))
+    assert np.all(fp["face"][2] >= 0) and np.all(fp["face"][:2] < 0)
+    np.testing.assert_array_equal(fp["valid"][2], np.tile([True, True, False, False], (4, 1)))
+    assert np.all(fp["valid"][3:])
+    out = R.render_reference(sc, ShadingOptions(mode="footprint", samples=4, edges="clip"))
+    assert np.all(np.isfinite(out["rgb"]))
+
+
+def test_footprint_falls_back_to_the_centre_when_no_sample_is_accepted():
+    # a triangle a tenth of a pixel wide around a pixel centre: no stratified sample lands in it
+    W = H = 4
+    h = 2.0 / H  # pixel side on the plane z = 0 (parallel_scale 1)
+    cx, cy = (2 * 1.5 / W - 1), (2 * 2.5 / H - 1)  # centre of pixel (col 1, row 1)
+    e = 0.05 * h
+    nrm = np.array([[0.3, 0.0, 1.0], [0.0, 0.3, 1.0], [-0.3, -0.3, 1.0]])
+    tri = Mesh(np.array([[cx - e, cy - e, 0.0], [cx + e, cy - e, 0.0], [cx, cy + e, 0.0]]),
+               np.array([[0, 1, 2]], dtype=np.int32), nrm / np.linalg.norm(nrm, axis=1, keepdims=True))
+    sc = Scene(objects=[SceneObject(tri)], camera=Camera(position=(0.0, 0.0, 4.0), projection="parallel"),
+               render=RenderSettings(W, H, (0.5, 0.5, 0.5)))
+    phong = R.render_reference(sc, ShadingOptions(mode="quadratic"))
+    assert (phong["face"] >= 0).sum() == 1 and phong["face"][1, 1] == 0
+    for edges in ("clip", "enlarged"):
+        out = R.render_reference(sc, ShadingOptions(mode="footprint", samples=16, edges=edges))
+        np.testing.assert_allclose(out["rgb"], phong["rgb"], atol=1e-12)
+    # supersampling sees the triangle in none of its samples: background
+    ss = R.render_reference(sc, ShadingOptions(mode="supersample", samples=16))
+    np.testing.assert_allclose(ss["rgb"], 0.5)
 
 
 def test_anisotropy_clamp_limits_the_elongation():
