@@ -41,12 +41,22 @@ def effective_samples(opts: ShadingOptions) -> int:
     return 1 if opts.mode in CLASSIC_MODES else int(opts.samples)
 
 
+# LLVM CPU names (PoCL's "HSTR: ...-<cpu>" target) that have 512-bit vectors
+_AVX512_TARGETS = ("avx512", "cascadelake", "cooperlake", "cannonlake", "icelake", "tigerlake", "rocketlake",
+                   "sapphirerapids", "graniterapids", "emeraldrapids", "znver4", "znver5", "knl", "knm")
+
+
 def default_lanes(device, precision: str) -> int:
-    """SIMD lanes per work-item: explicit vectors on CPUs, one pixel per work-item elsewhere."""
+    """SIMD lanes per work-item: one 512-bit (AVX-512 targets) or 256-bit vector of pixels on CPUs,
+    one pixel per work-item elsewhere.  The wheel's PoCL 3.0 targets znver3 (AVX2) on this
+    machine: 512-bit lanes there take minutes to compile, can crash LLVM, and a program loaded
+    back from PoCL's cache then has no kernels (clCreateKernel: INVALID_KERNEL_NAME)."""
     import pyopencl as cl
 
     if device.type & cl.device_type.CPU:
-        return 8 if precision == "float64" else 16
+        target = (device.name + " " + device.version).lower()
+        bits = 512 if any(cpu in target for cpu in _AVX512_TARGETS) else 256
+        return bits // (64 if precision == "float64" else 32)
     return 1
 
 
