@@ -26,11 +26,14 @@ def add_shading_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-anisotropy", type=float, default=None, dest="max_anisotropy")
     p.add_argument("--specular", default=None, help="blinn | phong")
     p.add_argument("--precision", default=None, help="float32 | float64")
+    p.add_argument("--adaptive", type=float, default=None, metavar="TOL",
+                   help="footprint mode: the full sample count only where the 5-sample pilot's variation "
+                        "reaches TOL (0: everywhere, equal to fixed sampling)")
     p.add_argument("--size", default=None, help="WxH, e.g. 512x512")
 
 
 SHADING_FIELDS = ("mode", "samples", "pattern", "footprint", "normals", "field", "edges", "barycentric",
-                  "max_anisotropy", "specular", "precision")
+                  "max_anisotropy", "specular", "precision", "adaptive")
 
 
 def shading_overrides(args) -> dict:

@@ -1,30 +1,105 @@
-"""Light packing: scene lights into the LIGHT_STRIDE layout of kernels/lighting.h."""
+"""Light packing: scene lights into the LIGHT_STRIDE layout of kernels/lighting.h.
+
+One row of LIGHT_STRIDE = 12 reals per light:
+
+====== =====================================================================
+index  meaning
+====== =====================================================================
+0      type: LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_VTK_HEADLIGHT, LIGHT_SPOT_AXIS, LIGHT_VTK_EYE
+1..3   direction of travel (unit) for directional lights, position for point lights
+4..6   colour x intensity
+7..9   attenuation (a0, a1, a2): 1/(a0 + a1 d + a2 d^2) for point lights
+10     spot lights: cos(cone half-angle)                       (VTK model only)
+11     spot lights: the spot exponent                          (VTK model only)
+====== =====================================================================
+
+The VTK lighting model (``Scene.lighting_model == "vtk"``) adds three row kinds:
+
+* LIGHT_VTK_HEADLIGHT: VTK's shader for a single headlight (its "lighting
+  complexity 1": exactly one light, a headlight), which uses
+  df = max(1e-6, N.z_view), sf = pow(df, n) instead of the R.V form.
+* LIGHT_SPOT_AXIS: a spot light's axis does not fit in its own row, so the row
+  right after a spot light (a point light with cone_angle < 90) carries the
+  axis (unit, the way the light travels) at indices 1..3, with colour 0 so any
+  code that reads it as a light adds exactly nothing.
+* LIGHT_VTK_EYE: always the last row, the camera position at 1..3 (colour 0).
+  VTK's shader takes the view vector towards the camera position,
+  normalize(-vertexVC), in parallel views too; the kernel's V is the view
+  direction there, so the VTK block reads the position from this row.
+"""
 from __future__ import annotations
 
 import numpy as np
 
-from .scene import Scene
+from .errors import SceneError
+from .scene import Light, Scene
 
 LIGHT_STRIDE = 12
 LIGHT_DIRECTIONAL = 0
 LIGHT_POINT = 1
+LIGHT_VTK_HEADLIGHT = 2
+LIGHT_SPOT_AXIS = 3
+LIGHT_VTK_EYE = 4
+LIGHTING_MODELS = ("clrender", "vtk")
+
+
+def is_spot(light: Light) -> bool:
+    """A VTK spot light: a point light whose cone is narrower than 90 degrees."""
+    return light.type == "point" and float(light.cone_angle) < 90.0
+
+
+def vtk_single_headlight(lights) -> bool:
+    """VTK's lighting complexity 1: exactly one light and it is a headlight."""
+    return len(lights) == 1 and lights[0].type == "headlight"
+
+
+def _unit(v, what: str) -> np.ndarray:
+    d = np.asarray(v, float)
+    norm = np.linalg.norm(d)
+    if not norm > 0:
+        raise SceneError(f"[[light]] {what}: direction must not be zero")
+    return d / norm
 
 
 def pack_lights(scene: Scene, view_direction: np.ndarray) -> np.ndarray:
     """One row per light: type, direction (travel, unit) or position, colour x intensity, attenuation.
 
-    A headlight is a directional light travelling along the camera's view direction.
+    A headlight is a directional light travelling along the camera's view
+    direction.  Under the VTK model a lone headlight becomes
+    LIGHT_VTK_HEADLIGHT, each spot light is followed by its LIGHT_SPOT_AXIS
+    row, and a LIGHT_VTK_EYE row closes the buffer (see the module docstring).
     """
-    rows = np.zeros((max(len(scene.lights), 1), LIGHT_STRIDE))
-    for k, light in enumerate(scene.lights):
-        color = np.asarray(light.color, float) * float(light.intensity)
+    model = getattr(scene, "lighting_model", "clrender")
+    if model not in LIGHTING_MODELS:
+        raise SceneError(f"lighting_model {model!r}: expected one of {', '.join(LIGHTING_MODELS)}")
+    vtk = model == "vtk"
+    rows = []
+    for k, light in enumerate(scene.lights, 1):
+        row = np.zeros(LIGHT_STRIDE)
+        row[4:7] = np.asarray(light.color, float) * float(light.intensity)
+        row[7:10] = light.attenuation
         if light.type == "point":
-            rows[k, 0] = LIGHT_POINT
-            rows[k, 1:4] = light.position
+            row[0] = LIGHT_POINT
+            row[1:4] = light.position
         else:
-            d = np.asarray(view_direction if light.type == "headlight" else light.direction, float)
-            rows[k, 0] = LIGHT_DIRECTIONAL
-            rows[k, 1:4] = d / np.linalg.norm(d)
-        rows[k, 4:7] = color
-        rows[k, 7:10] = light.attenuation
-    return rows
+            travel = view_direction if light.type == "headlight" else light.direction
+            row[0] = LIGHT_DIRECTIONAL
+            row[1:4] = _unit(travel, f"#{k}")
+        if vtk and light.type == "headlight" and vtk_single_headlight(scene.lights):
+            row[0] = LIGHT_VTK_HEADLIGHT
+        rows.append(row)
+        if vtk and is_spot(light):
+            row[10] = np.cos(np.radians(float(light.cone_angle)))
+            row[11] = float(light.spot_exponent)
+            axis = np.zeros(LIGHT_STRIDE)
+            axis[0] = LIGHT_SPOT_AXIS
+            axis[1:4] = _unit(light.direction, f"#{k}")
+            rows.append(axis)
+    if vtk:
+        eye = np.zeros(LIGHT_STRIDE)
+        eye[0] = LIGHT_VTK_EYE
+        eye[1:4] = scene.camera.position
+        rows.append(eye)
+    if not rows:
+        rows.append(np.zeros(LIGHT_STRIDE))  # no lights: one black light keeps the buffer non-empty
+    return np.array(rows)

@@ -17,6 +17,7 @@ names the file (or mesh) and the element at fault.
 """
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -295,6 +296,10 @@ def _concatenate(parts: list):
     return vertices, faces, normals
 
 
+_OBJ_ZERO_INDEX = re.compile(rb"^f(?:[ \t]+\S+)*?[ \t]+-?0+(?=[/ \t\r]|$)", re.M)
+"""A face line with a vertex index of 0 (or -0)."""
+
+
 def _obj_bad_face(text: str) -> str | None:
     """The first OBJ face line that uses a vertex the file does not have."""
     n_total = sum(1 for line in text.splitlines() if line.split()[:1] == ["v"])
@@ -429,6 +434,13 @@ def load_mesh(path, where: str = "") -> Mesh:
                         f"(supported: {', '.join(FORMATS)})")
     if not path.is_file():
         raise MeshError(f"{label}: mesh file not found")
+    if fmt == "obj" and _OBJ_ZERO_INDEX.search(path.read_bytes()):
+        # OBJ counts from 1; trimesh reads a 0 as -1, the last vertex, without a word
+        try:
+            found = _obj_bad_face(path.read_text(errors="replace"))
+        except ValueError:  # another malformed token: the generic message below
+            found = None
+        raise MeshError(f"{label}: {found or 'a face uses vertex 0'} (OBJ vertex indices start at 1)")
     try:
         parts = _read_parts(path, fmt)
     except Exception as err:  # trimesh raises anything from ValueError to struct.error

@@ -28,19 +28,34 @@ def png_bytes(rgb: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
+def _part_path(p: Path) -> Path:
+    return p.with_name(f".{p.name}.part")
+
+
 def check_output_path(path) -> Path:
-    """Validate before rendering: known suffix, existing folder."""
+    """Validate before rendering: known suffix, existing folder, and that we can write there
+    (probed by creating and removing the temporary file: permission bits alone do not tell,
+    e.g. for root or a read-only file system)."""
     p = Path(path)
     if p.suffix.lower() not in SUFFIXES:
         raise OptionError(f"-o {path}: output must end in .png or .npy")
     if not p.parent.exists() and str(p.parent) not in ("", "."):
         raise OptionError(f"-o {path}: folder {p.parent} does not exist")
+    if p.is_dir():
+        raise OptionError(f"-o {path}: is a folder, not a file name")
+    tmp = _part_path(p)
+    try:
+        with open(tmp, "wb"):
+            pass
+        tmp.unlink()
+    except OSError as err:
+        raise OptionError(f"-o {path}: cannot write in folder {p.parent}: {err.strerror or err}") from None
     return p
 
 
 def write_image(path, rgb: np.ndarray) -> Path:
     p = check_output_path(path)
-    tmp = p.with_name(f".{p.name}.part")
+    tmp = _part_path(p)
     try:
         if p.suffix.lower() == ".npy":
             with open(tmp, "wb") as fh:
@@ -48,6 +63,8 @@ def write_image(path, rgb: np.ndarray) -> Path:
         else:
             tmp.write_bytes(png_bytes(rgb))
         os.replace(tmp, p)
+    except OSError as err:  # e.g. the disk filled up: one line, and no half-written file
+        raise OptionError(f"-o {path}: cannot write: {err.strerror or err}") from None
     finally:
         if tmp.exists():
             tmp.unlink()

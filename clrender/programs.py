@@ -8,6 +8,7 @@ the options and the relevant lines of the log.
 """
 from __future__ import annotations
 
+import re
 import threading
 from importlib import resources
 from pathlib import Path
@@ -39,6 +40,10 @@ def _source_with_headers(name: str) -> str:
     return "\n".join(parts)
 
 
+# PoCL compiles a copy of the entry file and reports its errors against that copy
+_POCL_TEMPFILE = re.compile(r"\S*tempfile_\w+\.cl")
+
+
 def _relevant_log(log: str, limit: int = 12) -> str:
     lines = [ln for ln in log.splitlines() if "error" in ln.lower()]
     return " | ".join((lines or log.splitlines())[:limit]).strip()
@@ -63,7 +68,7 @@ def get_program(ctx, device, name: str, defines: dict | None = None, extra_optio
         except cl.Error as exc:  # build failure: show the options and the log's errors
             log = str(exc)
             raise BuildError(f"building {name} with {' '.join(o for o in opts if not o.startswith('-I'))} "
-                             f"failed: {_relevant_log(log)}") from None
+                             f"failed: {_relevant_log(_POCL_TEMPFILE.sub(name, log))}") from None
         build_count += 1
         _cache[key] = prg
         return prg

@@ -19,7 +19,9 @@ from .patterns import sample_offsets
 from .prepare import pack_materials, prepare_scene, needs_subdivision
 from .raster import Rasterizer
 from .scene import Scene, ShadingOptions
-from .shade import Shader, check_options, effective_samples
+from .shade import Shader, check_options, effective_samples, lighting_defines
+from .adaptive import check_adaptive, shade_adaptive
+from .effects import derive_effects
 
 MAX_PIXELS = 64 * 1024 * 1024          # refuse larger images before allocating
 MAX_VIS_ENTRIES = 64 * 1024 * 1024     # supersample visibility is done in sample chunks below this
@@ -95,11 +97,13 @@ class Renderer:
         return hit[1]
 
     def render(self, scene: Scene, mode=None, samples=None, lanes=None, extra_defines=None, region=None,
-               **options) -> RenderResult:
+               specialize: bool = True, **options) -> RenderResult:
         """Render ``scene``; keyword options override ``scene.shading`` (see ShadingOptions).
 
         ``region`` (col0, row0, w, h) renders only that part of the image, bit-identical to
-        the same pixels of the whole render (for tiled rendering).
+        the same pixels of the whole render (for tiled rendering).  ``specialize`` builds the
+        shading program for the scene's effect set (clrender/effects.py); False runs the generic
+        program (every path present, light types and materials from buffers), for comparison.
         """
         if not scene.objects:
             raise SceneError("the scene has no objects")
@@ -107,6 +111,7 @@ class Renderer:
         if opts.mode in ("phong", "quadratic", "flat", "gouraud") and samples is None:
             opts = opts.with_(samples=1)
         check_options(opts)
+        check_adaptive(opts)
         W, H = scene.render.width, scene.render.height
         _check_size(W, H)
         rw, rh = (W, H) if region is None else (int(region[2]), int(region[3]))
@@ -116,10 +121,19 @@ class Renderer:
         raycam = ray_camera(scene, W, H)
         lights = pack_lights(scene, raycam.f)
         materials = pack_materials(scene)
+        extra_defines = {**lighting_defines(scene), **(extra_defines or {})}
+        effects = derive_effects(scene, opts)
+        if specialize:  # only the scene's code paths; values stay in buffers, so camera moves reuse it
+            extra_defines = {**effects.defines, **extra_defines}
         S = effective_samples(opts)
         offsets = sample_offsets(opts.pattern, S)
         centre = np.array([[0.5, 0.5]], np.float32)
-        timings = {"raster_setup_ms": 0.0, "raster_ms": 0.0, "shade_ms": 0.0}
+        if specialize and opts.mode == "footprint" and not effects.footprint:
+            offsets = centre  # unlit (ambient-only) shading is the same over the footprint
+        adaptive_info = {}
+        # shade_cpu_ms: this process's CPU time (every PoCL thread) during shading: on a CPU
+        # device it is the work done, whatever load other processes put on the machine
+        timings = {"raster_setup_ms": 0.0, "raster_ms": 0.0, "shade_ms": 0.0, "shade_cpu_ms": 0.0}
         if opts.mode == "footprint" or S == 1:
             vis_offsets = centre if opts.mode == "footprint" else offsets
             chunks = [(vis_offsets, offsets)]
@@ -131,10 +145,16 @@ class Renderer:
             vis_buf, _, rt = self.rasterizer.visibility(prepared, raycam, W, H, vis_off, region=region)
             timings["raster_setup_ms"] += rt["raster_setup_ms"]
             timings["raster_ms"] += rt["raster_ms"]
-            img, ms = self.shader.shade(vis_buf, prepared, materials, lights, scene.ambient, raycam, shade_off,
-                                        scene.render.background, opts, W, H, lanes=lanes,
-                                        extra_defines=extra_defines, region=region)
+            cpu0 = time.process_time()
+            shade_args = (vis_buf, prepared, materials, lights, scene.ambient, raycam, shade_off,
+                          scene.render.background, opts, W, H)
+            if opts.adaptive is not None and shade_off.shape[0] > 1:  # clrender/adaptive.py
+                img, ms, adaptive_info = shade_adaptive(self.shader, *shade_args, lanes=lanes,
+                                                        extra_defines=extra_defines, region=region)
+            else:
+                img, ms = self.shader.shade(*shade_args, lanes=lanes, extra_defines=extra_defines, region=region)
             timings["shade_ms"] += ms
+            timings["shade_cpu_ms"] += (time.process_time() - cpu0) * 1e3
             weight = shade_off.shape[0] / (S if len(chunks) > 1 else shade_off.shape[0])
             acc = img * weight if acc is None else acc + img * weight
         t_end = time.perf_counter()
@@ -145,7 +165,9 @@ class Renderer:
         if not np.all(np.isfinite(acc)):
             bad = int(np.count_nonzero(~np.isfinite(acc)))
             raise RuntimeError(f"internal error: the {opts.mode} kernel produced {bad} non-finite values")
-        return RenderResult(rgb, timings, opts.mode, S, self.device_label, opts, dict(prepared.info),
+        info = {**prepared.info, "specialized": bool(specialize), "effects": effects.summary(),
+                "mean_samples": float(offsets.shape[0]), **adaptive_info}
+        return RenderResult(rgb, timings, opts.mode, S, self.device_label, opts, info,
                             rgb_native=acc if acc.dtype == np.float64 else None)
 
 

@@ -35,7 +35,12 @@ class Material:
 class Light:
     """A light.  ``direction`` is the way a directional light travels; a headlight
     shines from the camera along the view direction; ``attenuation`` (a0, a1, a2)
-    scales a point light by 1/(a0 + a1 d + a2 d^2)."""
+    scales a point light by 1/(a0 + a1 d + a2 d^2).
+
+    A point light with ``cone_angle`` below 90 degrees is a spot light (VTK's):
+    ``direction`` is then its axis, ``cone_angle`` the half-angle of its cone and
+    ``spot_exponent`` the falloff (cos to the axis)^e inside it.  Spot cones are
+    part of the VTK lighting model (``Scene.lighting_model = "vtk"``) only."""
 
     type: str = "directional"
     direction: Vec3 = (-1.0, -1.0, -1.0)
@@ -43,6 +48,8 @@ class Light:
     color: Vec3 = (1.0, 1.0, 1.0)
     intensity: float = 1.0
     attenuation: Vec3 = (1.0, 0.0, 0.0)
+    cone_angle: float = 180.0
+    spot_exponent: float = 1.0
 
 
 @dataclass
@@ -130,6 +137,10 @@ class Scene:
     render: RenderSettings = field(default_factory=RenderSettings)
     shading: ShadingOptions = field(default_factory=ShadingOptions)
     source: Optional[Path] = None
+    # "clrender": eq. (1) as DESIGN.md states it; "vtk": VTK's own lighting
+    # (R.V specular, specular and ambient tinted by the colour, its single-
+    # headlight case and spot cones), set by from_plotter so renders match VTK's.
+    lighting_model: str = "clrender"
 
     @classmethod
     def from_file(cls, path) -> "Scene":
@@ -137,6 +148,19 @@ class Scene:
         from .scenefile import load_scene
 
         return load_scene(path)
+
+    @classmethod
+    def from_plotter(cls, plotter, renderer=None) -> "Scene":
+        """The scene a PyVista plotter shows (see :func:`clrender.pyvista_scene.from_plotter`)."""
+        from .pyvista_scene import from_plotter
+
+        return from_plotter(plotter, renderer)
+
+    def to_plotter(self, plotter=None, **kwargs):
+        """A PyVista plotter showing this scene (see :func:`clrender.pyvista_scene.to_plotter`)."""
+        from .pyvista_scene import to_plotter
+
+        return to_plotter(self, plotter, **kwargs)
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         lo = np.min([o.mesh.vertices.min(axis=0) for o in self.objects], axis=0)

@@ -37,6 +37,33 @@ def check_options(opts: ShadingOptions) -> None:
         raise OptionError(f"--max-anisotropy {opts.max_anisotropy}: must be >= 1")
 
 
+# Positions are shaded relative to the prepared mesh's centre (the raster pass's
+# origin too): float32 keeps about 7 digits of a coordinate, so a mesh 1e6 units
+# from the origin was shaded on a 0.06-unit grid (hard case far_origin: errors of
+# 0.5 in float32).  Shading is translation invariant, so float64 is unchanged.
+TRI_POSITION_COLUMNS = np.r_[0:9, 18:27]  # A B C and the enlarged A' B' C' (kernels/triangles.h)
+CAM_POSITION_COLUMNS = np.r_[0:3, 18:21]  # O0 and the eye (kernels/footprint.h CAM_O0, CAM_EYE)
+LIGHT_POSITION_TYPES = (1, 4)             # LIGHT_POINT and LIGHT_VTK_EYE rows hold a position at 1..3
+
+
+def centred_triangles(prepared) -> np.ndarray:
+    """prepared.tri_data with the vertex positions relative to prepared.center."""
+    data = np.array(prepared.tri_data, np.float64)
+    data[:, TRI_POSITION_COLUMNS] -= np.tile(np.asarray(prepared.center, np.float64), 6)
+    return data
+
+
+def centred_frame(center, lights, raycam):
+    """(lights, packed camera) float64 with their positions relative to ``center``."""
+    center = np.asarray(center, np.float64)
+    lights = np.array(lights, np.float64)
+    moved = np.isin(lights[:, 0], LIGHT_POSITION_TYPES)
+    lights[moved, 1:4] -= center
+    cam = np.array(raycam.packed(), np.float64)
+    cam[CAM_POSITION_COLUMNS] -= np.tile(center, 2)
+    return lights, cam
+
+
 def effective_samples(opts: ShadingOptions) -> int:
     return 1 if opts.mode in CLASSIC_MODES else int(opts.samples)
 
@@ -125,7 +152,7 @@ class Shader:
         mf = cl.mem_flags
         rt = np.float64 if precision == "float64" else np.float32
         self.tris_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
-                                  hostbuf=np.ascontiguousarray(prepared.tri_data, rt))
+                                  hostbuf=np.ascontiguousarray(centred_triangles(prepared), rt))
         self.mat_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
                                  hostbuf=np.ascontiguousarray(prepared.tri_material, np.int32))
         self.mats_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=materials.astype(rt))
@@ -153,8 +180,9 @@ class Shader:
         kernel = get_kernel(self.ctx, self.device, "shade.cl", "shade", defines)
         self._upload(prepared, materials, precision)
         mf = cl.mem_flags
+        lights, cam = centred_frame(prepared.center, lights, raycam)
         lights_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=lights.astype(rt))
-        cam_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=raycam.packed().astype(rt))
+        cam_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=cam.astype(rt))
         off_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
                             hostbuf=np.ascontiguousarray(offsets, np.float32))
         out_buf = cl.Buffer(self.ctx, mf.WRITE_ONLY, 3 * W * H * np.dtype(rt).itemsize)

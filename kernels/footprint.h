@@ -89,10 +89,16 @@ typedef struct { vec3 u1; real_v k; } aniso_clamp;
 
 inline aniso_clamp footprint_clamp(vec3 Jx, vec3 Jy, real max_aniso)
 {
+    /* In units of the longer axis (u1 and s2/s1 do not change): the eigenvector
+     * below is a product of four J components and overflowed float32 at scale
+     * 1e6 (hard case scale_large: |major|^2 = 1.6e39, u1 = 0, clamp lost). */
+    real_v unit = fmax(fmax(v3_len(Jx), v3_len(Jy)), (real_v)(REAL_TINY));
+    Jx = v3_scale(Jx, R(1.0) / unit);
+    Jy = v3_scale(Jy, R(1.0) / unit);
     real_v a = v3_dot(Jx, Jx), b = v3_dot(Jx, Jy), c = v3_dot(Jy, Jy);
     real_v half_tr = R(0.5) * (a + c);
     real_v disc = sqrt(fmax(R(0.25) * (a - c) * (a - c) + b * b, (real_v)(R(0.0))));
-    real_v l1 = half_tr + disc, l2 = fmax(half_tr - disc, (real_v)(R(0.0)));
+    real_v l1 = half_tr + disc;
     /* eigenvector of the larger eigenvalue, from whichever row is better conditioned */
     real_v e1x = b, e1y = l1 - a, e2x = l1 - c, e2y = b;
     mask_v first = (e1x * e1x + e1y * e1y) >= (e2x * e2x + e2y * e2y);
@@ -103,7 +109,10 @@ inline aniso_clamp footprint_clamp(vec3 Jx, vec3 Jy, real max_aniso)
     vec3 major = v3_add(v3_scale(Jx, vx), v3_scale(Jy, vy));
     aniso_clamp cl;
     cl.u1 = v3_normalize_or(major, v3_normalize(Jx));
-    real_v s1 = sqrt(l1), s2 = sqrt(l2);
+    /* s1 s2 = |Jx x Jy| (the footprint's area): s2 from it, not sqrt(half_tr - disc),
+     * which cancels (float32 k off by 2.6e-4 at anisotropy 25, tests/test_kernel_math.py) */
+    real_v s1 = sqrt(l1);
+    real_v s2 = v3_len(v3_cross(Jx, Jy)) / fmax(s1, (real_v)(REAL_TINY));
     mask_v clamp = s1 > (real_v)(max_aniso) * s2;
     real_v k = R(1.0) - (real_v)(max_aniso) * s2 / fmax(s1, (real_v)(REAL_TINY));
     cl.k = SEL((real_v)(R(0.0)), k, clamp);

@@ -23,16 +23,23 @@ typedef struct {
 /* x^n for x >= 0.  With the exponent fixed at build time (SPEC_EXPONENT_INT)
  * it is repeated squaring, which DESIGN.md measured 4x faster than pow(); else
  * exp2(n log2 x), which also avoids PoCL's wrong pow() on double vectors with
- * zero lanes. */
+ * zero lanes.
+ * The squaring runs on the distances from one (y = 1 - b, z = 1 - r):
+ * (1-y)^2 = 1 - y(2-y) and (1-z)(1-y) = 1 - (z + y(1-z)).  Plain b *= b doubles
+ * b's relative error at every step (x^256 off by 4.8e-6 in float32); on y and
+ * z the relative error does not grow, so x^n stays within 1.5 ulp of the exact
+ * value for every n <= 256 (clrender/effects.py checks it against pow()). */
 inline real_v spec_pow(real_v x, real_v n)
 {
 #ifdef SPEC_EXPONENT_INT
-    real_v r = (real_v)(R(1.0)), b = fmax(x, (real_v)(R(0.0)));
-    for (int e = SPEC_EXPONENT_INT; e != 0; e >>= 1) {
-        if (e & 1) r *= b;
-        b *= b;
+    real_v y = R(1.0) - fmax(x, (real_v)(R(0.0))); /* exact for x in [0.5, 2] (Sterbenz) */
+    real_v z = (real_v)(R(0.0));
+    for (int e = SPEC_EXPONENT_INT; e != 0;) {
+        if (e & 1) z = z + y * (R(1.0) - z);
+        e >>= 1;
+        if (e != 0) y = y * (R(2.0) - y);
     }
-    return r;
+    return R(1.0) - z;
 #else
     real_v r = exp2(n * log2(fmax(x, (real_v)(REAL_TINY))));
     r = SEL(r, (real_v)(R(0.0)), x <= (real_v)(R(0.0)));
@@ -53,19 +60,132 @@ inline real_v specular_term(vec3 N, vec3 L, vec3 V, real_v n)
     return spec_pow(fmax(s, (real_v)(R(0.0))), n);
 }
 
-#ifndef N_LIGHTS
+/* Scene specialisation (clrender/effects.py derives these from the scene):
+ * N_LIGHTS fixes the light count and LIGHT<k>_TYPE (k < 8) light k's type, so
+ * the loop unrolls and the type branch folds away; NO_AMBIENT, NO_DIFFUSE and
+ * NO_SPECULAR drop a term that every material of the scene has at zero.  The
+ * values (directions, positions, colours) always come from the buffer, so a
+ * camera move (a headlight's direction) never rebuilds.  Without them, the
+ * generic program, every path is present and reads the buffers. */
+#ifdef N_LIGHTS
+#define CLR_LIGHT_LOOP _Pragma("unroll") for (int l = 0; l < N_LIGHTS; ++l)
+#else
 #define N_LIGHTS n_lights
+#define CLR_LIGHT_LOOP for (int l = 0; l < N_LIGHTS; ++l)
 #endif
+
+/* Light l's type: the build's constant where specialised, else the buffer's. */
+inline int light_type(int l, global const real *lp)
+{
+#ifdef LIGHT0_TYPE
+    if (l == 0) return LIGHT0_TYPE;
+#endif
+#ifdef LIGHT1_TYPE
+    if (l == 1) return LIGHT1_TYPE;
+#endif
+#ifdef LIGHT2_TYPE
+    if (l == 2) return LIGHT2_TYPE;
+#endif
+#ifdef LIGHT3_TYPE
+    if (l == 3) return LIGHT3_TYPE;
+#endif
+#ifdef LIGHT4_TYPE
+    if (l == 4) return LIGHT4_TYPE;
+#endif
+#ifdef LIGHT5_TYPE
+    if (l == 5) return LIGHT5_TYPE;
+#endif
+#ifdef LIGHT6_TYPE
+    if (l == 6) return LIGHT6_TYPE;
+#endif
+#ifdef LIGHT7_TYPE
+    if (l == 7) return LIGHT7_TYPE;
+#endif
+    return (int)lp[0];
+}
+
+#ifdef VTK_LIGHTING
+/* VTK_LIGHTING: VTK's own lighting, for scenes taken from a PyVista plotter
+ * (clrender/pyvista_scene.py; DESIGN.md "Matching VTK"), as the fragment
+ * shader of vtkOpenGLPolyDataMapper computes it:
+ *   I = Ia ka C + C (kd sum_l df_l Lc_l + ks sum_l sf_l Lc_l)
+ * (vtkProperty::SetColor gives ambient, diffuse and specular the one colour C),
+ *   df = max(0, att N.L),  sf = sign(df) att pow(max(1e-5, R.V), n),
+ *   R = 2 (N.L) N - L,  att = 1 / (a0 + a1 d + a2 d^2) for positional lights,
+ * times (cos to the spot axis)^e inside a spot cone and 0 outside; and VTK's
+ * shader for a lone headlight: df = max(1e-6, N.z_view), sf = pow(df, n).
+ * V is normalize(eye - P) in parallel views too, as VTK's normalize(-vertexVC).
+ * Row kinds and the spot layout (indices 10, 11, the axis row, the eye row
+ * last): clrender/lights.py. */
+#define LIGHT_VTK_HEADLIGHT 2
+#define LIGHT_SPOT_AXIS 3
+#define LIGHT_VTK_EYE 4
+
+inline vec3 shade_point_vtk(vec3 P, vec3 N, vec3 V, material_v m, global const real *lights,
+                            int n_lights, real ambient)
+{
+    const real_v zero = (real_v)(R(0.0));
+    vec3 diffuse = v3_splat(R(0.0), R(0.0), R(0.0)), specular = diffuse;
+#ifdef PARALLEL
+    global const real *eye = lights + (N_LIGHTS - 1) * LIGHT_STRIDE;
+    V = v3_normalize_or(v3_sub(v3_splat(eye[1], eye[2], eye[3]), P), V);
+#endif
+    CLR_LIGHT_LOOP {
+        global const real *lp = lights + l * LIGHT_STRIDE;
+        int type = light_type(l, lp);
+        if (type == LIGHT_SPOT_AXIS || type == LIGHT_VTK_EYE) continue; /* not lights */
+        vec3 Lc = v3_splat(lp[4], lp[5], lp[6]);
+        vec3 L = v3_splat(-lp[1], -lp[2], -lp[3]); /* towards the light */
+        real_v df, sf;
+        if (type == LIGHT_VTK_HEADLIGHT) {
+            df = fmax(v3_dot(N, L), (real_v)(R(1e-6)));
+            sf = spec_pow(df, m.n);
+        } else {
+            real_v att = (real_v)(R(1.0));
+            if (type == LIGHT_POINT) {
+                vec3 d = v3_sub(P, v3_splat(lp[1], lp[2], lp[3])); /* light -> point, VTK's sense */
+                real_v dist = v3_len(d);
+                vec3 Ld = v3_normalize_or(d, v3_neg(N));
+                att = R(1.0) / fmax(lp[7] + dist * (lp[8] + dist * lp[9]), (real_v)(REAL_TINY));
+                if (l + 1 < N_LIGHTS && light_type(l + 1, lp + LIGHT_STRIDE) == LIGHT_SPOT_AXIS) {
+                    global const real *ax = lp + LIGHT_STRIDE;
+                    real_v cone_dot = v3_dot(Ld, v3_splat(ax[1], ax[2], ax[3]));
+                    real_v falloff = exp2(lp[11] * log2(fmax(cone_dot, (real_v)(REAL_TINY))));
+                    att = SEL(zero, att * falloff, cone_dot >= (real_v)(lp[10]));
+                }
+                L = v3_neg(Ld);
+            }
+            real_v ndl = v3_dot(N, L);
+            df = fmax(zero, att * ndl);
+            vec3 Rv = v3_sub(v3_scale(N, R(2.0) * ndl), L);
+            sf = SEL(zero, att * spec_pow(fmax(v3_dot(Rv, V), (real_v)(R(1e-5))), m.n), df > zero);
+        }
+        diffuse = v3_madd(diffuse, df, Lc);
+        specular = v3_madd(specular, sf, Lc);
+    }
+    real_v a = ambient * m.ka;
+    return v3(m.color.x * (a + m.kd * diffuse.x + m.ks * specular.x),
+              m.color.y * (a + m.kd * diffuse.y + m.ks * specular.y),
+              m.color.z * (a + m.kd * diffuse.z + m.ks * specular.z));
+}
+#endif /* VTK_LIGHTING */
 
 /* Eq. (1) at surface point P with unit normal N and unit view vector V. */
 inline vec3 shade_point(vec3 P, vec3 N, vec3 V, material_v m, global const real *lights,
                         int n_lights, real ambient)
 {
+#ifdef VTK_LIGHTING
+    return shade_point_vtk(P, N, V, m, lights, n_lights, ambient);
+#endif
+#ifdef NO_AMBIENT
+    vec3 I = v3_splat(R(0.0), R(0.0), R(0.0));
+#else
     vec3 I = v3_scale(m.color, ambient * m.ka);
-    for (int l = 0; l < N_LIGHTS; ++l) {
+#endif
+    CLR_LIGHT_LOOP {
         global const real *lp = lights + l * LIGHT_STRIDE;
         vec3 L, Lc = v3_splat(lp[4], lp[5], lp[6]);
-        if ((int)lp[0] == LIGHT_POINT) {
+        if (light_type(l, lp) == LIGHT_POINT) {
             vec3 d = v3_sub(v3_splat(lp[1], lp[2], lp[3]), P);
             real_v dist = v3_len(d);
             L = v3_normalize_or(d, N);
@@ -75,12 +195,24 @@ inline vec3 shade_point(vec3 P, vec3 N, vec3 V, material_v m, global const real 
             L = v3_splat(-lp[1], -lp[2], -lp[3]); /* towards the light */
         }
         real_v ndl = v3_dot(N, L);
+#ifndef NO_DIFFUSE
         real_v diffuse = m.kd * fmax(ndl, (real_v)(R(0.0)));
+#endif
+#ifndef NO_SPECULAR
         real_v spec = SEL((real_v)(R(0.0)), m.ks * specular_term(N, L, V, m.n),
                           ndl > (real_v)(R(0.0)));
+#endif
+#if defined(NO_DIFFUSE) && !defined(NO_SPECULAR)
+        I = v3_madd(I, spec, Lc); /* kd = 0: kd C max(0, N.L) is exactly 0 */
+#elif defined(NO_SPECULAR) && !defined(NO_DIFFUSE)
+        I.x += Lc.x * (diffuse * m.color.x);
+        I.y += Lc.y * (diffuse * m.color.y);
+        I.z += Lc.z * (diffuse * m.color.z);
+#elif !defined(NO_SPECULAR)
         I.x += Lc.x * (diffuse * m.color.x + spec);
         I.y += Lc.y * (diffuse * m.color.y + spec);
         I.z += Lc.z * (diffuse * m.color.z + spec);
+#endif
     }
     return I;
 }

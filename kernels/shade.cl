@@ -8,10 +8,16 @@
  *   otherwise        per-sample visibility: every sample shades the triangle
  *                    the raster pass found for it (flat, gouraud, phong,
  *                    quadratic at one sample; supersample at many)
+ *   MODE_TOKSVIG     one sample per pixel, Toksvig's exponent lowered by the
+ *                    spread of the normal field over the footprint
  *   NORMALS_QUADRATIC, FIELD_{EXTEND,ENLARGED,HYBRID}, EDGES_CLIP,
  *   BARY_{SIDES,KAHAN}, FOOTPRINT_ELLIPSE, SPECULAR_PHONG, PARALLEL,
- *   SPEC_EXPONENT_INT, N_LIGHTS, VW, REAL_DOUBLE
+ *   SPEC_EXPONENT_INT, N_LIGHTS, LIGHT<k>_TYPE, NO_{AMBIENT,DIFFUSE,SPECULAR},
+ *   ONE_SIDED (scene specialisation, clrender/effects.py), VW, REAL_DOUBLE
  */
+#if defined(MODE_TOKSVIG) && defined(SPEC_EXPONENT_INT)
+#undef SPEC_EXPONENT_INT /* Toksvig lowers the exponent per pixel: no build-time constant */
+#endif
 #include "common.h"
 #include "barycentric.h"
 #include "normals.h"
@@ -23,11 +29,16 @@
 #define MAX_ANISOTROPY max_aniso
 #endif
 
-/* Make `N` face the observer: two-sided lighting flips back faces. */
+/* Make `N` face the observer: two-sided lighting flips back faces.  ONE_SIDED
+ * (only where clrender/effects.py proves no back face can be seen) skips it. */
 inline vec3 face_viewer(vec3 N, vec3 Ng, vec3 V)
 {
+#ifdef ONE_SIDED
+    return N;
+#else
     mask_v back = v3_dot(Ng, V) < (real_v)(R(0.0));
     return v3_select(N, v3_neg(N), back);
+#endif
 }
 
 #ifdef MODE_FOOTPRINT
@@ -55,6 +66,116 @@ inline vec3 footprint_sample(tri_v T, vec3 P, global const real *cam, global con
     vec3 V = view_vector(cam, P);
     return shade_point(P, face_viewer(N, T.Ng, V), V, T.m, lights, n_lights, ambient);
 }
+
+/* The pixel's footprint on the plane of T (METHOD.md, the whole method, step 3):
+ * the centre point, the Jacobian of the plane point under the pixel, the
+ * anisotropy clamp. */
+typedef struct { vec3 Pc, Jx, Jy; aniso_clamp clamp; mask_v centre_ok; } footprint_v;
+
+inline footprint_v pixel_footprint(tri_v T, global const real *cam, real_v px, real_v py, real max_aniso)
+{
+    footprint_v F;
+    real_v xc = px + R(0.5), yc = py + R(0.5);
+    vec3 Dc = ray_direction(cam, xc, yc);
+    real_v tc;
+    F.Pc = ray_plane(ray_origin(cam, xc, yc), Dc, T.A, T.Ng, &F.centre_ok, &tc);
+    footprint_jacobian(cam, Dc, tc, T.Ng, &F.Jx, &F.Jy);
+    F.clamp = footprint_clamp(F.Jx, F.Jy, max_aniso);
+    return F;
+}
+
+/* The plane point of pixel offset (ox, oy) in [0, 1]^2, clamped; `hit` is false
+ * where its ray misses the plane. */
+inline vec3 footprint_point(footprint_v F, tri_v T, global const real *cam, real_v px, real_v py,
+                            real ox, real oy, mask_v *hit)
+{
+#ifdef FOOTPRINT_ELLIPSE
+    real dx, dy;
+    concentric_disk(ox, oy, &dx, &dy);
+    vec3 P = v3_madd(v3_madd(F.Pc, (real_v)(dx), F.Jx), (real_v)(dy), F.Jy);
+    *hit = F.centre_ok;
+#else
+    real_v x = px + ox, y = py + oy;
+    real_v t;
+    vec3 P = ray_plane(ray_origin(cam, x, y), ray_direction(cam, x, y), T.A, T.Ng, hit, &t);
+#endif
+    return apply_clamp(F.clamp, P, F.Pc);
+}
+
+/* Step 4: the average of eq. (1) over the footprint's accepted samples; the
+ * centre's shading where none is accepted. */
+inline vec3 footprint_average(tri_v T, footprint_v F, global const real *cam, real_v px, real_v py,
+                              global const float *offsets, int n_samples,
+                              global const real *lights, int n_lights, real ambient)
+{
+    vec3 sum = v3_splat(R(0.0), R(0.0), R(0.0));
+    real_v count = (real_v)(R(0.0));
+    for (int s = 0; s < n_samples; ++s) {
+        mask_v hit, accepted;
+        vec3 P = footprint_point(F, T, cam, px, py, offsets[2 * s], offsets[2 * s + 1], &hit);
+        vec3 I = footprint_sample(T, P, cam, lights, n_lights, ambient, &accepted);
+        accepted = accepted && hit;
+        sum = v3_add(sum, v3_select(v3_splat(R(0.0), R(0.0), R(0.0)), I, accepted));
+        count += SEL((real_v)(R(0.0)), (real_v)(R(1.0)), accepted);
+    }
+    vec3 rgb = v3_scale(sum, R(1.0) / fmax(count, (real_v)(R(1.0))));
+    mask_v none = count == (real_v)(R(0.0));
+    if (ANY(none)) { /* no sample accepted: the centre sample's shading */
+        mask_v unused;
+        vec3 Ic = footprint_sample(T, F.Pc, cam, lights, n_lights, ambient, &unused);
+        rgb = v3_select(rgb, Ic, none);
+    }
+    return rgb;
+}
+
+/* Eq. (3) alone: whether plane point P counts (inside the enlarged triangle, or
+ * the original one under EDGES_CLIP), as footprint_sample decides it. */
+inline mask_v footprint_accepts(tri_v T, vec3 P)
+{
+#ifdef EDGES_CLIP
+    return inside_triangle(P, T.A, T.B, T.C, T.Ng, bary_signed(P, T.A, T.B, T.C, T.Ng));
+#else
+    return inside_triangle(P, T.EA, T.EB, T.EC, T.Ng, bary_signed(P, T.EA, T.EB, T.EC, T.Ng));
+#endif
+}
+
+/* Adaptive sampling's pilot (clrender/adaptive.py): eq. (1) at the footprint's
+ * centre and 4 corners, combined by the cubature exact for quadratic shading
+ * (over the pixel square the centre weighs 2/3 and each corner 1/12; over the
+ * ellipse's disk 1/2 and 1/8).  `variation` = |corner mean - centre| in the
+ * largest channel, the curvature term that cubature integrates.  Where eq. (3)
+ * rejects a pilot point the footprint leaves the enlarged triangle and the full
+ * count must decide which samples count: the variation is infinite there, and
+ * the shading is skipped when that holds for every lane. */
+inline vec3 footprint_pilot(tri_v T, footprint_v F, global const real *cam, real_v px, real_v py,
+                            global const real *lights, int n_lights, real ambient, real_v *variation)
+{
+    vec3 Pk[4];
+    mask_v ok = F.centre_ok && footprint_accepts(T, F.Pc);
+    for (int k = 0; k < 4; ++k) {
+        mask_v hit;
+        Pk[k] = footprint_point(F, T, cam, px, py, (real)(k & 1), (real)(k >> 1), &hit);
+        ok = ok && hit && footprint_accepts(T, Pk[k]);
+    }
+    *variation = (real_v)(INFINITY);
+    if (!ANY(ok))
+        return F.Pc; /* unused: every lane is refined */
+    mask_v unused;
+    vec3 Ic = footprint_sample(T, F.Pc, cam, lights, n_lights, ambient, &unused);
+    vec3 corners = v3_splat(R(0.0), R(0.0), R(0.0));
+    for (int k = 0; k < 4; ++k)
+        corners = v3_add(corners, footprint_sample(T, Pk[k], cam, lights, n_lights, ambient, &unused));
+    corners = v3_scale(corners, (real_v)(R(0.25)));
+#ifdef FOOTPRINT_ELLIPSE
+    const real w_centre = R(0.5);
+#else
+    const real w_centre = R(2.0) / R(3.0);
+#endif
+    vec3 d = v3_sub(corners, Ic);
+    real_v v = fmax(fmax(fabs(d.x), fabs(d.y)), fabs(d.z));
+    *variation = SEL((real_v)(INFINITY), v, ok);
+    return v3_madd(v3_scale(Ic, (real_v)(w_centre)), (real_v)(R(1.0) - w_centre), corners);
+}
 #else
 /* One sample of the triangle seen through it, the classic modes' normals. */
 inline vec3 visible_sample(tri_v T, vec3 P, global const real *cam, global const real *lights,
@@ -78,6 +199,36 @@ inline vec3 visible_sample(tri_v T, vec3 P, global const real *cam, global const
     return shade_point(P, face_viewer(N, T.Ng, V), V, T.m, lights, n_lights, ambient);
 #endif
 }
+
+#ifdef MODE_TOKSVIG
+/* Toksvig's specular antialiasing (Toksvig 2005), the single-sample competitor.
+ * Na, the normal field averaged over the footprint (the mean of the field at its
+ * four corners P +- Jx/2 +- Jy/2 on the triangle's plane, clamped as in the
+ * footprint mode), is shorter than one where the normals spread.  With
+ * ft = |Na| / (|Na| + n (1 - |Na|)) the exponent becomes n ft and the specular
+ * is scaled by (1 + n ft) / (1 + n), the widened lobe's energy. */
+inline vec3 toksvig_sample(tri_v T, vec3 P, vec3 D, real_v t, global const real *cam,
+                           global const real *lights, int n_lights, real ambient, real max_aniso)
+{
+    vec3 Jx, Jy;
+    footprint_jacobian(cam, D, t, T.Ng, &Jx, &Jy);
+    aniso_clamp clamp = footprint_clamp(Jx, Jy, max_aniso);
+    vec3 Na = v3_splat(R(0.0), R(0.0), R(0.0));
+    for (int k = 0; k < 4; ++k) {
+        real_v sx = (real_v)((k & 1) ? R(0.5) : R(-0.5)), sy = (real_v)((k & 2) ? R(0.5) : R(-0.5));
+        vec3 Pk = apply_clamp(clamp, v3_madd(v3_madd(P, sx, Jx), sy, Jy), P);
+        Na = v3_add(Na, normal_field(bary_signed(Pk, T.A, T.B, T.C, T.Ng), T.NA, T.NB, T.NC));
+    }
+    real_v len = fmin(R(0.25) * v3_len(Na), (real_v)(R(1.0)));
+    real_v ft = len / fmax(len + T.m.n * (R(1.0) - len), (real_v)(REAL_TINY));
+    material_v m = T.m;
+    m.ks = T.m.ks * (R(1.0) + T.m.n * ft) / (R(1.0) + T.m.n);
+    m.n = T.m.n * ft;
+    vec3 N = normal_field(bary_signed(P, T.A, T.B, T.C, T.Ng), T.NA, T.NB, T.NC);
+    vec3 V = view_vector(cam, P);
+    return shade_point(P, face_viewer(N, T.Ng, V), V, m, lights, n_lights, ambient);
+}
+#endif
 #endif
 
 inline int_v lane_columns(int first)
@@ -135,42 +286,14 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
 #ifdef MODE_FOOTPRINT
     int_v id = gather_int(vis, pix, 1, 0);
     mask_v covered = TO_MASK_V(id >= (int_v)(0));
+    if (!ANY(covered)) { /* background only: no footprint to shade */
+        store_rgb(out, background, row, col0, W, H);
+        return;
+    }
     tri_v T = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));
-    /* the footprint: centre point, its Jacobian, the anisotropy clamp */
-    real_v xc = px + R(0.5), yc = (real_v)(py + R(0.5));
-    vec3 Dc = ray_direction(cam, xc, yc);
-    mask_v centre_ok; real_v tc;
-    vec3 Pc = ray_plane(ray_origin(cam, xc, yc), Dc, T.A, T.Ng, &centre_ok, &tc);
-    vec3 Jx, Jy;
-    footprint_jacobian(cam, Dc, tc, T.Ng, &Jx, &Jy);
-    aniso_clamp clamp = footprint_clamp(Jx, Jy, MAX_ANISOTROPY);
-    real_v count = (real_v)(R(0.0));
-    for (int s = 0; s < n_samples; ++s) {
-        real ox = offsets[2 * s], oy = offsets[2 * s + 1];
-#ifdef FOOTPRINT_ELLIPSE
-        real dx, dy;
-        concentric_disk(ox, oy, &dx, &dy);
-        vec3 P = v3_madd(v3_madd(Pc, (real_v)(dx), Jx), (real_v)(dy), Jy);
-        mask_v hit = centre_ok;
-#else
-        real_v x = px + ox, y = (real_v)(py + oy);
-        mask_v hit; real_v t;
-        vec3 P = ray_plane(ray_origin(cam, x, y), ray_direction(cam, x, y), T.A, T.Ng, &hit, &t);
-#endif
-        P = apply_clamp(clamp, P, Pc);
-        mask_v accepted;
-        vec3 I = footprint_sample(T, P, cam, lights, n_lights, ambient, &accepted);
-        accepted = accepted && hit;
-        sum = v3_add(sum, v3_select(v3_splat(R(0.0), R(0.0), R(0.0)), I, accepted));
-        count += SEL((real_v)(R(0.0)), (real_v)(R(1.0)), accepted);
-    }
-    vec3 rgb = v3_scale(sum, R(1.0) / fmax(count, (real_v)(R(1.0))));
-    mask_v none = count == (real_v)(R(0.0));
-    if (ANY(none)) { /* no sample accepted: the centre sample's shading */
-        mask_v unused;
-        vec3 Ic = footprint_sample(T, Pc, cam, lights, n_lights, ambient, &unused);
-        rgb = v3_select(rgb, Ic, none);
-    }
+    real_v pyv = (real_v)(py);
+    footprint_v F = pixel_footprint(T, cam, px, pyv, MAX_ANISOTROPY);
+    vec3 rgb = footprint_average(T, F, cam, px, pyv, offsets, n_samples, lights, n_lights, ambient);
     rgb = v3_select(background, rgb, covered);
 #else
     for (int s = 0; s < n_samples; ++s) {
@@ -180,11 +303,116 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
         tri_v T = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));
         real_v x = px + ox, y = (real_v)(py + oy);
         mask_v hit; real_v t;
-        vec3 P = ray_plane(ray_origin(cam, x, y), ray_direction(cam, x, y), T.A, T.Ng, &hit, &t);
+        vec3 D = ray_direction(cam, x, y);
+        vec3 P = ray_plane(ray_origin(cam, x, y), D, T.A, T.Ng, &hit, &t);
+#ifdef MODE_TOKSVIG
+        vec3 I = toksvig_sample(T, P, D, t, cam, lights, n_lights, ambient, MAX_ANISOTROPY);
+#else
         vec3 I = visible_sample(T, P, cam, lights, n_lights, ambient);
+#endif
         sum = v3_add(sum, v3_select(background, I, covered));
     }
     vec3 rgb = v3_scale(sum, R(1.0) / (real)n_samples);
 #endif
     store_rgb(out, rgb, row, col0, W, H);
 }
+
+#ifdef MODE_FOOTPRINT
+/* Lane l of a mask as 0 / non-zero in out[l]. */
+inline void mask_lanes(mask_v m, int *out)
+{
+#if VW == 1
+    out[0] = m != 0;
+#else
+    CLR_CAT(vstore, VW)(CLR_CAT(convert_int, VW)(m), 0, out);
+#endif
+}
+
+/* Adaptive pass 1: the pilot for every pixel of the row segment; pixels whose
+ * variation reaches `tol` are appended to refine_list (counters[0] of them, in
+ * any order: each pixel's value does not depend on it); counters[1] counts the
+ * covered pixels. */
+__kernel void shade_pilot(global const int *vis, global const real *tris, global const int *tri_mat,
+                          global const real *mats, global const real *lights, int n_lights, real ambient,
+                          global const real *cam, real tol, real bg_r, real bg_g, real bg_b, real max_aniso,
+                          int W, int H, int col_base, int row_base, int H_full,
+                          global real *out, global int *refine_list, volatile global int *counters)
+{
+    int col0 = get_global_id(0) * VW;
+    int row = get_global_id(1);
+    if (col0 >= W || row >= H) return;
+    int_v col = min(lane_columns(col0), (int_v)(W - 1));
+    real_v px = TO_REAL_V(col + (int_v)(col_base));
+    real_v py = (real_v)((real)(H_full - 1 - (row + row_base)));
+    int_v pix = (int_v)(row * W) + col;
+    int_v id = gather_int(vis, pix, 1, 0);
+    mask_v covered = TO_MASK_V(id >= (int_v)(0));
+    if (!ANY(covered)) { /* background only */
+        store_rgb(out, v3_splat(bg_r, bg_g, bg_b), row, col0, W, H);
+        return;
+    }
+    tri_v T = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));
+    footprint_v F = pixel_footprint(T, cam, px, py, MAX_ANISOTROPY);
+    real_v variation;
+    vec3 rgb = footprint_pilot(T, F, cam, px, py, lights, n_lights, ambient, &variation);
+    store_rgb(out, v3_select(v3_splat(bg_r, bg_g, bg_b), rgb, covered), row, col0, W, H);
+    mask_v refine = covered && (variation >= (real_v)(tol));
+    int r[VW], c[VW], p[VW];
+    mask_lanes(refine, r);
+    mask_lanes(covered, c);
+#if VW == 1
+    p[0] = pix;
+#else
+    CLR_CAT(vstore, VW)(pix, 0, p);
+#endif
+    int n_ref = 0, n_cov = 0;
+    for (int l = 0; l < VW && col0 + l < W; ++l) {
+        n_ref += r[l] != 0;
+        n_cov += c[l] != 0;
+    }
+    if (n_cov) atomic_add(&counters[1], n_cov);
+    if (n_ref) {
+        int at = atomic_add(&counters[0], n_ref);
+        for (int l = 0; l < VW && col0 + l < W; ++l)
+            if (r[l]) refine_list[at++] = p[l];
+    }
+}
+
+/* Adaptive pass 2: the fixed count's footprint average (the same function as
+ * the shade kernel's, so tolerance 0 reproduces it exactly) for the listed
+ * pixels, VW of them per work-item whatever their positions. */
+__kernel void shade_refine(global const int *vis, global const real *tris, global const int *tri_mat,
+                           global const real *mats, global const real *lights, int n_lights, real ambient,
+                           global const real *cam, global const float *offsets, int n_samples, real max_aniso,
+                           int W, int H, int col_base, int row_base, int H_full,
+                           global const int *refine_list, int n_refine, global real *out)
+{
+    int first = get_global_id(0) * VW;
+    if (first >= n_refine) return;
+    int_v pix = gather_int(refine_list, min(lane_columns(first), (int_v)(n_refine - 1)), 1, 0);
+    int_v row = pix / W;
+    int_v col = pix - row * W;
+    real_v px = TO_REAL_V(col + (int_v)(col_base));
+    real_v py = TO_REAL_V((int_v)(H_full - 1 - row_base) - row);
+    int_v id = gather_int(vis, pix, 1, 0);
+    tri_v T = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));
+    footprint_v F = pixel_footprint(T, cam, px, py, MAX_ANISOTROPY);
+    vec3 rgb = footprint_average(T, F, cam, px, py, offsets, n_samples, lights, n_lights, ambient);
+    int plane = W * H;
+#if VW == 1
+    out[pix] = rgb.x;
+    out[plane + pix] = rgb.y;
+    out[2 * plane + pix] = rgb.z;
+#else
+    real rr[VW], gg[VW], bb[VW];
+    int p[VW];
+    VSTORE(rgb.x, rr); VSTORE(rgb.y, gg); VSTORE(rgb.z, bb);
+    CLR_CAT(vstore, VW)(pix, 0, p);
+    for (int l = 0; l < VW && first + l < n_refine; ++l) {
+        out[p[l]] = rr[l];
+        out[plane + p[l]] = gg[l];
+        out[2 * plane + p[l]] = bb[l];
+    }
+#endif
+}
+#endif

@@ -1,0 +1,120 @@
+"""Adaptive footprint sampling (host side of kernels/shade.cl's shade_pilot / shade_refine).
+
+Pass 1 (``shade_pilot``) shades every pixel's footprint at its centre and its
+four corners and combines them with the cubature that is exact for quadratic
+shading; where the pilot's variation (|corner mean - centre|, the largest
+channel) reaches the tolerance, or a pilot sample is rejected, the pixel is
+appended to a list on the device.  Pass 2 (``shade_refine``) runs the full
+footprint average of the fixed-count kernel over that list only, its SIMD
+lanes packed with listed pixels, and overwrites them.  With tolerance 0 every
+covered pixel is refined: the image equals fixed sampling exactly.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .errors import OptionError
+from .programs import get_kernel
+from .shade import centred_frame, default_lanes, shading_defines
+
+PILOT_SAMPLES = 5  # the centre and the 4 corners
+
+
+def check_adaptive(opts) -> None:
+    """Reject an adaptive tolerance the kernels cannot use (one line naming the option)."""
+    tol = opts.adaptive
+    if tol is None:
+        return
+    if isinstance(tol, bool) or not isinstance(tol, (int, float, np.floating, np.integer)) \
+            or not math.isfinite(float(tol)) or tol < 0:
+        raise OptionError(f"--adaptive {tol!r}: the tolerance must be a finite number >= 0")
+    if opts.mode != "footprint":
+        raise OptionError(f"--adaptive {tol:g}: adaptive sampling applies to --mode footprint, "
+                          f"not {opts.mode}")
+
+
+def launch_shape(device, gx: int, gy: int | None = None):
+    """Global and local sizes, the global one padded (the kernels skip the padding).
+
+    PoCL picks work-groups of up to 4096 work-items by itself, and its CPU
+    build of shade_pilot crashes (SIGSEGV at the first enqueue) from 2048 on,
+    so the groups are fixed here: 8 work-items on CPUs, 64 elsewhere.
+    """
+    import pyopencl as cl
+
+    cpu = bool(device.type & cl.device_type.CPU)
+    n = 8 if cpu else 64
+    if gy is None:
+        return (-(-gx // n) * n,), (n,)
+    if cpu:  # one column of row segments per group: rows are the long dimension
+        return (gx, -(-gy // n) * n), (1, n)
+    return (-(-gx // n) * n, gy), (n, 1)
+
+
+def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam, offsets, background, opts,
+                   W, H, lanes=None, extra_defines=None, region=None):
+    """Adaptive footprint shading with tolerance ``opts.adaptive``.
+
+    Same arguments as :meth:`clrender.shade.Shader.shade`.
+
+    Returns
+    -------
+    (rgb, ms, info)
+        rgb (h, w, 3) in the precision's dtype; ms the device time of both passes;
+        info: mean_samples (per covered pixel, pilot included), refined_fraction,
+        covered_pixels, pilot_ms, refine_ms.
+    """
+    import pyopencl as cl
+
+    from .raster import _region
+
+    col0, row0, w, h, H_full = _region(region, W, H)
+    rt = np.float64 if opts.precision == "float64" else np.float32
+    lanes = lanes or default_lanes(shader.device, opts.precision)
+    defines = shading_defines(opts, raycam.parallel, lanes)
+    defines.update(extra_defines or {})
+    pilot = get_kernel(shader.ctx, shader.device, "shade.cl", "shade_pilot", defines)
+    refine = get_kernel(shader.ctx, shader.device, "shade.cl", "shade_refine", defines)
+    shader._upload(prepared, materials, opts.precision)
+    mf, q = cl.mem_flags, shader.queue
+    ro = lambda a: cl.Buffer(shader.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=a)
+    lights, cam = centred_frame(prepared.center, lights, raycam)  # as Shader.shade
+    lights_buf, cam_buf = ro(lights.astype(rt)), ro(cam.astype(rt))
+    off_buf = ro(np.ascontiguousarray(offsets, np.float32))
+    out_buf = cl.Buffer(shader.ctx, mf.READ_WRITE, 3 * w * h * np.dtype(rt).itemsize)
+    list_buf = cl.Buffer(shader.ctx, mf.READ_WRITE, 4 * w * h)
+    counters = np.zeros(2, np.int32)
+    count_buf = cl.Buffer(shader.ctx, mf.READ_WRITE | mf.COPY_HOST_PTR, hostbuf=counters)
+    common = (vis_buf, shader.tris_buf, shader.mat_buf, shader.mats_buf, lights_buf, np.int32(lights.shape[0]),
+              rt(ambient), cam_buf)
+    frame = (rt(opts.max_anisotropy), np.int32(w), np.int32(h), np.int32(col0), np.int32(row0),
+             np.int32(H_full))
+    import time
+
+    cpu0 = time.process_time()
+    gsize, lsize = launch_shape(shader.device, -(-w // lanes), h)
+    ev1 = pilot(q, gsize, lsize, *common, rt(opts.adaptive), *(rt(v) for v in background),
+                *frame, out_buf, list_buf, count_buf)
+    cl.enqueue_copy(q, counters, count_buf, wait_for=[ev1])
+    n_refine, covered = int(counters[0]), int(counters[1])
+    cpu1 = time.process_time()
+    ms_pilot = (ev1.profile.end - ev1.profile.start) * 1e-6
+    ms_refine = 0.0
+    if n_refine:
+        gsize, lsize = launch_shape(shader.device, -(-n_refine // lanes))
+        ev2 = refine(q, gsize, lsize, *common, off_buf, np.int32(offsets.shape[0]), *frame,
+                     list_buf, np.int32(n_refine), out_buf)
+        ev2.wait()
+        ms_refine = (ev2.profile.end - ev2.profile.start) * 1e-6
+    cpu2 = time.process_time()
+    planar = np.empty(3 * w * h, rt)
+    cl.enqueue_copy(q, planar, out_buf)
+    S = int(offsets.shape[0])
+    info = {"mean_samples": (PILOT_SAMPLES * covered + S * n_refine) / covered if covered else 0.0,
+            "refined_fraction": n_refine / covered if covered else 0.0, "covered_pixels": covered,
+            "pilot_ms": ms_pilot, "refine_ms": ms_refine,
+            "pilot_cpu_ms": (cpu1 - cpu0) * 1e3, "refine_cpu_ms": (cpu2 - cpu1) * 1e3}
+    rgb = np.ascontiguousarray(planar.reshape(3, h, w).transpose(1, 2, 0))
+    return rgb, ms_pilot + ms_refine, info

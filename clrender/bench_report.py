@@ -1,0 +1,333 @@
+"""The accuracy section's report: error-versus-time plots, image grids, tables.
+
+Drawn from the records of :class:`clrender.bench.AccuracySection` (one per
+scene, method and sample count).  The *headline error* of a record is the
+RMSE over interior pixels against the surface reference where the scene has
+an analytic surface (the true surface: normal interpolation counts), else
+against the model reference of the method's normal model.  Plots are
+matplotlib (Agg), log-log, one line per method through its sample counts,
+the Pareto front (no other point both faster and more accurate) marked.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+STYLE = {  # label -> (colour, marker, line style)
+    "flat": ("#7f7f7f", "o", "-"),
+    "gouraud": ("#8c564b", "o", "-"),
+    "phong": ("#1f77b4", "o", "-"),
+    "quadratic": ("#17becf", "o", "-"),
+    "toksvig": ("#9467bd", "D", "-"),
+    "toksvig normals=linear": ("#c5b0d5", "D", "-"),
+    "footprint": ("#d62728", "s", "-"),
+    "footprint field=enlarged": ("#ff7f0e", "s", "--"),
+    "footprint field=hybrid": ("#bcbd22", "s", "--"),
+    "footprint edges=clip": ("#e377c2", "s", ":"),
+    "footprint normals=linear": ("#8b0000", "s", "-."),
+    "supersample": ("#2ca02c", "^", "-"),
+    "supersample normals=linear": ("#98df8a", "^", "-."),
+    "reference": ("#000000", "*", "-"),
+}
+
+CSV_FIRST = ("scene", "method", "mode", "samples", "error", "error_reference", "rmse", "surface_rmse", "flip",
+             "surface_flip", "psnr", "max_abs", "time_ms", "raster_ms", "shade_ms", "wall_ms")
+
+
+def _style(label: str):
+    return STYLE.get(label, ("#444444", "x", "-"))
+
+
+def _fmt(v, digits: int = 3) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        if v == 0.0:
+            return "0"
+        if abs(v) >= 1000 or abs(v) < 1e-3:
+            return f"{v:.{digits - 1}e}"
+        return f"{v:.{digits}g}"
+    return str(v)
+
+
+# --------------------------------------------------------------------------
+# analysis
+# --------------------------------------------------------------------------
+def pareto_front(points) -> list[int]:
+    """Indices of the points (time, error) that no other point beats in both, by increasing time."""
+    order = sorted(range(len(points)), key=lambda i: (points[i][0], points[i][1]))
+    front, best = [], math.inf
+    for i in order:
+        if points[i][1] < best:
+            front.append(i)
+            best = points[i][1]
+    return front
+
+
+def _curve(records, label, key="error"):
+    pts = sorted(((r["samples"], r["time_ms"], r[key]) for r in records
+                  if r["method"] == label and r.get(key) is not None), key=lambda p: p[0])
+    return pts
+
+
+def time_to_reach(records, label: str, target: float, key: str = "error") -> Optional[float]:
+    """Device time (ms) at which ``label``'s curve first reaches ``target``, log-log interpolated."""
+    pts = _curve(records, label, key)
+    prev = None
+    for _, t, e in pts:
+        if e <= target:
+            if prev is None or prev[1] <= 0 or e <= 0:
+                return t
+            (t0, e0), (t1, e1) = prev, (t, e)
+            f = (math.log(target) - math.log(e0)) / (math.log(e1) - math.log(e0)) if e1 != e0 else 1.0
+            return math.exp(math.log(t0) + f * (math.log(t1) - math.log(t0)))
+        prev = (t, e)
+    return None
+
+
+def mark_pareto(records, key: str = "error") -> None:
+    """Set ``pareto`` on every record of one scene (the reference excluded where its error is 0)."""
+    pts = [(i, r["time_ms"], r[key]) for i, r in enumerate(records) if r.get(key) and r[key] > 0]
+    front = {pts[j][0] for j in pareto_front([(t, e) for _, t, e in pts])}
+    for i, r in enumerate(records):
+        r["pareto"] = i in front
+
+
+# --------------------------------------------------------------------------
+# figures
+# --------------------------------------------------------------------------
+def _plot_panel(ax, records, key: str, title: str) -> None:
+    labels = list(dict.fromkeys(r["method"] for r in records))
+    pts = []
+    for label in labels:
+        curve = [(t, e, s) for s, t, e in _curve(records, label, key) if e is not None and e > 0]
+        if not curve:
+            continue
+        colour, marker, ls = _style(label)
+        ts, es, ss = zip(*curve)
+        ax.plot(ts, es, ls=ls, marker=marker, color=colour, ms=5, lw=1.4 if label == "footprint" else 1.0,
+                label=label)
+        if len(curve) > 1:
+            for t, e, s in curve:
+                ax.annotate(str(s), (t, e), textcoords="offset points", xytext=(3, 3), fontsize=6, color=colour)
+        pts += curve
+    if pts:
+        front = [pts[i] for i in pareto_front([(t, e) for t, e, _ in pts])]
+        ft, fe, _ = zip(*front)
+        ax.step(ft, fe, where="post", color="k", lw=0.8, alpha=0.5, zorder=0)
+        ax.plot(ft, fe, ls="none", marker="o", ms=10, mfc="none", mec="k", mew=0.8, label="Pareto front")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("device time per frame (ms): raster + shading, median")
+    ax.set_ylabel("RMSE, interior pixels")
+    ax.set_title(title, fontsize=9)
+    ax.grid(True, which="both", alpha=0.25)
+
+
+def plot_scene(path: Path, name: str, records, has_surface: bool, subtitle: str) -> None:
+    """The scene's error-versus-time figure: model reference, and the surface reference where there is one."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = [("rmse", "against the model reference (same mesh and normal model)")]
+    if has_surface:
+        panels.append(("surface_rmse", "against the surface reference (analytic normals)"))
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.4 * len(panels), 5.2), squeeze=False)
+    for ax, (key, title) in zip(axes[0], panels):
+        _plot_panel(ax, records, key, title)
+    handles, labels = axes[0][-1].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="center right", fontsize=7, frameon=False)
+    fig.suptitle(f"{name}: error versus time ({subtitle})", fontsize=10)
+    fig.tight_layout(rect=(0, 0, 0.83, 0.96))
+    fig.savefig(path, dpi=110, format="png")
+    plt.close(fig)
+
+
+def plot_overview(path: Path, per_scene: dict, subtitle: str) -> None:
+    """Every scene's headline error versus time, one panel each."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(per_scene)
+    cols = min(2, n)
+    rows = -(-n // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(6.2 * cols, 4.8 * rows), squeeze=False)
+    for ax, (name, (records, has_surface)) in zip(axes.ravel(), per_scene.items()):
+        ref = "surface" if has_surface else "model"
+        _plot_panel(ax, records, "error", f"{name} (against the {ref} reference)")
+    for ax in axes.ravel()[n:]:
+        ax.axis("off")
+    handles, labels = axes.ravel()[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="center right", fontsize=8, frameon=False)
+    fig.suptitle(f"clrender bench: error versus time ({subtitle})", fontsize=11)
+    fig.tight_layout(rect=(0, 0, 0.84, 0.97))
+    fig.savefig(path, dpi=100, format="png")
+    plt.close(fig)
+
+
+def plot_grid(path: Path, name: str, shown: dict, samples: dict, reference: np.ndarray, ref_label: str,
+              vmax: float) -> None:
+    """Render and error heatmap (against the headline reference) of every method at its largest count."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .metrics import error_image, heatmap
+
+    entries = [(f"reference ({ref_label})", reference, None)]
+    entries += [(f"{label} x{samples[label]}" if samples[label] > 1 else label, rgb, error_image(reference, rgb))
+                for label, rgb in shown.items()]
+    cols = min(7, len(entries))
+    rows = -(-len(entries) // cols)
+    fig, axes = plt.subplots(2 * rows, cols, figsize=(1.9 * cols, 2.0 * 2 * rows), squeeze=False)
+    for ax in axes.ravel():
+        ax.axis("off")
+    for k, (title, rgb, err) in enumerate(entries):
+        r, c = divmod(k, cols)
+        axes[2 * r][c].imshow(np.clip(rgb, 0.0, 1.0), interpolation="nearest")
+        axes[2 * r][c].set_title(title, fontsize=6)
+        if err is not None:
+            axes[2 * r + 1][c].imshow(heatmap(err, vmax), interpolation="nearest")
+            axes[2 * r + 1][c].set_title(f"max {err.max():.3g}", fontsize=6)
+    fig.suptitle(f"{name}: renders and |error| against the {ref_label} reference "
+                 f"(magma, black 0 to white {vmax:.3g})", fontsize=8)
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    fig.savefig(path, dpi=110, format="png")
+    plt.close(fig)
+
+
+def _heat_scale(shown: dict, reference: np.ndarray, interior: np.ndarray) -> float:
+    """Phong's 99th-percentile interior error: the baseline every heatmap is drawn against."""
+    from .metrics import error_image
+
+    base = shown.get("phong")
+    if base is None or not interior.any():
+        return 0.1
+    return max(float(np.percentile(error_image(reference, base)[interior], 99)), 1e-3)
+
+
+# --------------------------------------------------------------------------
+# tables
+# --------------------------------------------------------------------------
+def markdown_header(header: dict) -> str:
+    dev = header["device"]
+    v = header["versions"]
+    s = header["settings"]
+    lines = ["# clrender bench results", "",
+             f"Command: `{header['command']}`  ", f"Created: {header['created']} ({header['seconds']} s)  ",
+             f"Device: {dev['name']} ({dev['type']}, {dev['compute_units']} compute units), "
+             f"PoCL {dev['pocl'] or '-'}: {dev['platform_version']}  ",
+             "Versions: " + ", ".join(f"{k} {val}" for k, val in v.items() if val and k != "platform") + "  ",
+             f"Timing: 1 warm-up, then the median of {s['runs']} runs; device time = raster (setup + tiles) + "
+             "shading, from OpenCL profiling events; wall = the whole render() call.", ""]
+    return "\n".join(lines) + "\n"
+
+
+def _summary_rows(records, phong) -> list[str]:
+    rows = []
+    picks = [r for r in records if r["method"] in ("phong", "quadratic", "toksvig", "toksvig normals=linear")]
+    picks += [r for r in records if r["method"] in ("footprint", "supersample")]
+    for r in picks:
+        ratio_e = r["error"] / phong["error"] if phong["error"] else None
+        ratio_t = r["time_ms"] / phong["time_ms"] if phong["time_ms"] else None
+        gain = None
+        if r["time_ms"] > phong["time_ms"] and r is not phong:
+            gain = (phong["error"] - r["error"]) / (r["time_ms"] - phong["time_ms"])
+        rows.append(f"| {r['method']} | {r['samples']} | {_fmt(r['error'])} | {_fmt(r['time_ms'])} | "
+                    f"{_fmt(ratio_e)} | {_fmt(ratio_t)} | {_fmt(gain)} |")
+    return rows
+
+
+def scene_summary(name: str, records, has_surface: bool) -> str:
+    """Footprint against phong, Toksvig and supersampling on one scene, in numbers."""
+    ref = "surface" if has_surface else "model"
+    phong = next((r for r in records if r["method"] == "phong"), None)
+    out = [f"### {name}: footprint against phong, Toksvig and supersampling",
+           "", f"Error: RMSE over interior pixels against the {ref} reference.", ""]
+    if phong is None:
+        return "\n".join(out + ["(phong was not run)", ""])
+    out += ["| method | samples | error | device ms | error / phong | time / phong | "
+            "error removed per extra ms |", "|---|---:|---:|---:|---:|---:|---:|"]
+    out += _summary_rows(records, phong)
+    out.append("")
+    for frac in (0.5, 0.25):
+        target = phong["error"] * frac
+        tf = time_to_reach(records, "footprint", target)
+        ts = time_to_reach(records, "supersample", target)
+        out.append(f"- to reach {frac:g} x phong's error ({_fmt(target)}): footprint "
+                   f"{_fmt(tf) + ' ms' if tf else 'never (in this sweep)'}, supersample "
+                   f"{_fmt(ts) + ' ms' if ts else 'never (in this sweep)'}; phong itself takes "
+                   f"{_fmt(phong['time_ms'])} ms")
+    front = [f"{r['method']} x{r['samples']}" for r in sorted(records, key=lambda r: r["time_ms"])
+             if r.get("pareto")]
+    out += [f"- Pareto front: {', '.join(front)}", ""]
+    return "\n".join(out)
+
+
+def scene_table(name: str, records) -> str:
+    head = ("| method | S | device ms | raster ms | shade ms | wall ms | RMSE model | RMSE surface | max abs | "
+            "PSNR dB | FLIP | RMSE silhouette | Pareto |")
+    out = [f"### {name}: every method", "", head, "|---|---:|" + "---:|" * 10 + ":---:|"]
+    for r in records:
+        out.append(f"| {r['method']} | {r['samples']} | {_fmt(r['time_ms'])} | {_fmt(r['raster_ms'])} | "
+                   f"{_fmt(r['shade_ms'])} | {_fmt(r['wall_ms'])} | {_fmt(r['rmse'])} | "
+                   f"{_fmt(r.get('surface_rmse'))} | {_fmt(r['max_abs'])} | {_fmt(r['psnr'])} | "
+                   f"{_fmt(r['flip'])} | {_fmt(r['rmse_silhouette'])} | {'*' if r.get('pareto') else ''} |")
+    return "\n".join(out) + "\n"
+
+
+def accuracy_report(ctx, records, skipped, scenes: dict):
+    """The SectionReport of the accuracy sweep: markdown, records and the figure writers."""
+    from .bench import SectionReport, pocl_version
+    from .metrics import FLIP_NOTE, region_masks
+
+    size = f"{ctx.scenes[0].scene.render.width}x{ctx.scenes[0].scene.render.height}" if ctx.scenes else ""
+    subtitle = f"{ctx.device.name}, PoCL {pocl_version(ctx.device) or '?'}, {size}"
+    md = ["## Accuracy versus time", "",
+          "Headline error: RMSE over interior pixels (covered, away from silhouettes) against the surface "
+          "reference (analytic normals) where the scene has one, else against the model reference (256 "
+          "stratified samples, float64, same mesh and normal model). Silhouette pixels are reported apart. "
+          "Plots: `<scene>/error_vs_time.png`, `<scene>/grid.png`, all scenes in `error_vs_time.png`.", ""]
+    if FLIP_NOTE:
+        md += [f"Note: {FLIP_NOTE}.", ""]
+    if skipped:
+        md += ["Skipped (errors):", ""] + [f"- {s['scene']}: {s['method']} x{s['samples']}: {s['error']}"
+                                           for s in skipped] + [""]
+    files, overview = {}, {}
+    for name, (recs, shown, refs) in scenes.items():
+        has_surface = refs.surface is not None
+        mark_pareto(recs)
+        overview[name] = (recs, has_surface)
+        md += [scene_summary(name, recs, has_surface), scene_table(name, recs)]
+        files[f"{name}/error_vs_time.png"] = (lambda p, n=name, r=recs, h=has_surface:
+                                              plot_scene(p, n, r, h, subtitle))
+        samples = {}
+        for r in recs:
+            samples[r["method"]] = max(samples.get(r["method"], 0), r["samples"])
+        reference = refs.surface if has_surface else refs.model["quadratic"]
+        interior = region_masks(refs.coverage, refs.silhouette)["interior"]
+        vmax = _heat_scale(shown, reference, interior)
+        files[f"{name}/grid.png"] = (lambda p, n=name, s=shown, sm=samples, ref=reference, h=has_surface, v=vmax:
+                                     plot_grid(p, n, s, sm, ref, "surface" if h else "model", v))
+    if overview:
+        files["error_vs_time.png"] = lambda p: plot_overview(p, overview, subtitle)
+    return SectionReport("accuracy", "\n".join(md), records, None, files)
+
+
+def write_csv(path: Path, records) -> None:
+    keys = list(CSV_FIRST)
+    for r in records:
+        keys += [k for k in r if k not in keys]
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys)
+        w.writeheader()
+        for r in records:
+            w.writerow({k: (json.dumps(v, sort_keys=True) if isinstance(v, (dict, list)) else v)
+                        for k, v in r.items()})

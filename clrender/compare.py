@@ -1,0 +1,226 @@
+"""`clrender compare SCENE -o grid.png`: VTK and clrender side by side, offscreen.
+
+One image of labelled panels, each with its render time:
+
+1. VTK Gouraud (genuine): vertices lit on the host with VTK's model, colours
+   interpolated by VTK (clrender/vtk_gouraud.py);
+2. VTK Phong: VTK's own per-fragment lighting (its 'gouraud' is the same);
+3. clrender phong;
+4. clrender with the scene's settings (footprint unless the scene or --mode
+   says otherwise);
+5. a heatmap of |panel 4 - reference|, the reference being clrender's
+   supersampled render (--diff reference, default) or VTK Phong (--diff vtk).
+
+VTK renders through PyVista offscreen with MSAA off, from
+:func:`clrender.pyvista_scene.to_plotter`'s scene; VTK lights with its own
+model, so for a scene in clrender's model (Blinn, eq. (1)) panels 2 and 3
+differ by exactly that.  Times are warm: every program is built and every VTK
+shader compiled by an untimed render first.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ClrenderError, OptionError
+
+
+class VTKError(ClrenderError):
+    """VTK cannot render here (no OpenGL context offscreen)."""
+
+
+@dataclass
+class Panel:
+    """One labelled image of the grid."""
+
+    title: str
+    image: np.ndarray  # (H, W, 3) uint8
+    ms: float | None = None
+    note: str = ""
+
+    def caption(self) -> str:
+        parts = [f"{self.ms:.1f} ms" if self.ms is not None else "", self.note]
+        return ", ".join(p for p in parts if p)
+
+
+# ---------------------------------------------------------------- grid layout
+
+def _font(size: int):
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.load_default(size=size)
+    except TypeError:  # Pillow < 10.1: the fixed bitmap font
+        return ImageFont.load_default()
+
+
+def compose(panels: list[Panel], background=(24, 24, 28)) -> np.ndarray:
+    """The panels side by side, each under a two-line label (title, caption); uint8 RGB."""
+    from PIL import Image, ImageDraw
+
+    H = max(p.image.shape[0] for p in panels)
+    size = int(np.clip(max(p.image.shape[1] for p in panels) / 18, 12, 18))
+    font = _font(size)
+    pad = 4
+    line = size + 4
+    widths = []
+    for p in panels:
+        text = max(font.getbbox(t)[2] for t in (p.title, p.caption() or " "))
+        widths.append(max(p.image.shape[1], text + 2 * pad))
+    grid = Image.new("RGB", (sum(widths) + pad * (len(panels) + 1), H + 2 * line + 2 * pad), background)
+    draw = ImageDraw.Draw(grid)
+    x = pad
+    for p, w in zip(panels, widths):
+        draw.text((x + pad, pad), p.title, fill=(235, 235, 235), font=font)
+        draw.text((x + pad, pad + line), p.caption(), fill=(170, 200, 170), font=font)
+        img = Image.fromarray(np.ascontiguousarray(p.image, np.uint8))
+        grid.paste(img, (x + (w - p.image.shape[1]) // 2, 2 * line + pad))
+        x += w + pad
+    return np.asarray(grid)
+
+
+def heatmap(a: np.ndarray, b: np.ndarray, vmax: float | None = None) -> tuple[np.ndarray, dict]:
+    """Per-pixel max-channel |a - b| (float RGB in [0, 1]) as a magma image, and its statistics.
+
+    The colour scale ends at ``vmax``, by default the 99.5th percentile (at
+    least 1/255), so a few silhouette pixels do not hide the interior."""
+    from matplotlib import colormaps
+
+    d = np.max(np.abs(np.asarray(a, float) - np.asarray(b, float)), axis=2)
+    stats = {"max": float(d.max()), "mean": float(d.mean())}
+    scale = vmax if vmax is not None else max(float(np.percentile(d, 99.5)), 1.0 / 255.0)
+    rgb = colormaps["magma"](np.clip(d / scale, 0.0, 1.0))[..., :3]
+    stats["scale"] = scale
+    return np.round(rgb * 255.0).astype(np.uint8), stats
+
+
+# ---------------------------------------------------------------- the renders
+
+def vtk_panels(scene) -> tuple[Panel, Panel, np.ndarray]:
+    """(VTK Gouraud genuine, VTK Phong, VTK Phong as float RGB) rendered offscreen."""
+    try:
+        import pyvista as pv
+
+        from .pyvista_scene import add_scene_lights, add_scene_objects, set_vtk_camera
+        from .vtk_gouraud import add_gouraud_actors
+
+        W, H = scene.render.width, scene.render.height
+        pl = pv.Plotter(off_screen=True, window_size=(W, H), lighting="none")
+    except Exception as err:  # no OpenGL: say so in one line
+        raise VTKError(f"VTK cannot render offscreen here: {err}") from None
+    try:
+        pl.disable_anti_aliasing()
+        pl.set_background(tuple(scene.render.background))
+        phong = add_scene_objects(pl, scene)
+        gouraud = add_gouraud_actors(pl, scene)
+        add_scene_lights(pl.renderer, scene)
+        set_vtk_camera(pl.renderer, scene.camera, scene)
+
+        def shot(show, hide):
+            for a in show:
+                a.SetVisibility(True)
+            for a in hide:
+                a.SetVisibility(False)
+            pl.render()  # warm: shaders compiled, buffers uploaded, readback set up
+            pl.screenshot(return_img=True)
+            t0 = time.perf_counter()
+            pl.render()
+            img = pl.screenshot(return_img=True)
+            return np.ascontiguousarray(img[..., :3]), (time.perf_counter() - t0) * 1e3
+
+        img_p, ms_p = shot(phong, gouraud.actors)
+        host_ms = gouraud.update(scene)
+        img_g, ms_g = shot(gouraud.actors, phong)
+    except ClrenderError:
+        raise
+    except Exception as err:
+        raise VTKError(f"VTK failed to render the scene: {err}") from None
+    finally:
+        pl.close()
+    return (Panel("VTK Gouraud (genuine)", img_g, host_ms + ms_g, f"host {host_ms:.1f} ms"),
+            Panel("VTK Phong", img_p, ms_p, "= VTK 'gouraud'"),
+            img_p.astype(np.float64) / 255.0)
+
+
+def _warm(renderer, scene, **opts):
+    """Build the programs on a tiny image (the image size is not a build option)."""
+    renderer.render(scene.with_size(8, 8), **opts)
+
+
+def clrender_panel(renderer, scene, title: str, **opts) -> tuple[Panel, object]:
+    from .output import to_uint8
+
+    _warm(renderer, scene, **opts)
+    result = renderer.render(scene, **opts)
+    t = result.timings
+    return (Panel(title, to_uint8(result.rgb), t["total_ms"], f"{t['msamples_per_s']:.0f} Msamples/s"),
+            result)
+
+
+def settings_mode(shading) -> dict:
+    """The fourth panel's options: the scene's, with footprint for a classic mode."""
+    if shading.mode in ("footprint", "supersample", "toksvig"):
+        return {"mode": shading.mode, "samples": shading.samples}
+    if shading.mode in ("flat", "gouraud", "quadratic"):
+        return {"mode": shading.mode, "samples": 1}
+    return {"mode": "footprint", "samples": shading.samples if shading.samples > 1 else 16}
+
+
+def compare_panels(scene, device=None, diff: str = "reference", reference_samples: int = 64) -> list[Panel]:
+    """Render the five panels of ``scene`` (see the module docstring)."""
+    from .render import get_renderer
+
+    if diff not in ("reference", "vtk"):
+        raise OptionError(f"--diff {diff!r}: expected reference or vtk")
+    renderer = get_renderer(device)
+    gouraud, vtk_phong, vtk_rgb = vtk_panels(scene)
+    phong, _ = clrender_panel(renderer, scene, "clrender phong", mode="phong", samples=1)
+    mode = settings_mode(scene.shading)
+    label = f"clrender {mode['mode']}" + (f" x{mode['samples']}" if mode["samples"] > 1 else "")
+    chosen, chosen_result = clrender_panel(renderer, scene, label, **mode)
+    if diff == "vtk":
+        ref, ref_title, ref_ms = vtk_rgb, "VTK Phong", vtk_phong.ms
+    else:
+        _, ref_result = clrender_panel(renderer, scene, "reference", mode="supersample",
+                                       samples=reference_samples)
+        ref, ref_title, ref_ms = ref_result.rgb, f"supersample x{reference_samples}", ref_result.timings["total_ms"]
+    img, stats = heatmap(np.clip(chosen_result.rgb, 0, 1), np.clip(ref, 0, 1))
+    heat = Panel(f"|{mode['mode']} - {ref_title}|", img, ref_ms,
+                 f"mean {stats['mean'] * 255:.2f}, max {stats['max'] * 255:.0f}, "
+                 f"scale 0-{stats['scale'] * 255:.0f} /255")
+    return [gouraud, vtk_phong, phong, chosen, heat]
+
+
+# ---------------------------------------------------------------- CLI
+
+def configure(p) -> None:
+    from .cli_render import add_device_arguments, add_shading_arguments
+
+    p.add_argument("scene", help="scene file (.toml)")
+    p.add_argument("-o", "--output", default=None, help="output .png (default: SCENE-compare.png here)")
+    p.add_argument("--diff", default="reference", help="heatmap against: reference (supersampled) | vtk")
+    p.add_argument("--reference-samples", type=int, default=64, dest="reference_samples",
+                   help="samples per pixel of the supersampled reference (default 64)")
+    add_shading_arguments(p)
+    add_device_arguments(p)
+
+
+def run(args) -> int:
+    from .cli_render import load_scene_with_overrides
+    from .output import check_output_path, write_image
+
+    out = check_output_path(args.output or f"{Path(args.scene).stem}-compare.png")
+    if args.diff not in ("reference", "vtk"):
+        raise OptionError(f"--diff {args.diff!r}: expected reference or vtk")
+    if not 1 <= args.reference_samples <= 256:
+        raise OptionError(f"--reference-samples {args.reference_samples}: must be between 1 and 256")
+    scene = load_scene_with_overrides(args)
+    panels = compare_panels(scene, args.device, args.diff, args.reference_samples)
+    write_image(out, compose(panels).astype(np.float32) / 255.0)
+    for p in panels:
+        print(f"{p.title:28s} {p.caption()}")
+    print(f"wrote {out}")
+    return 0

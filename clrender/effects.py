@@ -1,0 +1,525 @@
+"""Effect sets: which shading code paths a scene calls for, and the build that has only those.
+
+A scene's *effect set* is what eq. (1) actually needs for it: how many lights
+of which type, whether any material has an ambient, diffuse or specular term,
+the specular model and (when every specular material shares one) an integer
+exponent, parallel or perspective view vectors, the normal mode, whether the
+footprint needs more than one sample, and two-sided lighting.  It becomes
+``-D`` switches of kernels/lighting.h and kernels/shade.cl (:attr:`EffectSet.defines`),
+built through the one memoised builder (clrender/programs.py): the
+*specialised* program.  The *generic* program (every path present, the light
+types, counts and material values read from buffers) stays available as
+``Renderer.render(scene, specialize=False)``.
+
+Only the scene's structure enters the effect set, never the camera's pose: a
+headlight's direction, the eye and all values are buffer contents, so moving
+the camera never rebuilds (tests/test_effects.py counts builds).
+
+``clrender explain SCENE`` prints the effect set, the build options and why
+each effect is on or off; ``python -m clrender.effects --bench`` measures
+specialised against generic shading and adaptive against fixed sampling.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .scene import Scene, ShadingOptions
+
+MAX_TYPED_LIGHTS = 8     # kernels/lighting.h has LIGHT0_TYPE .. LIGHT7_TYPE
+MAX_INT_EXPONENT = 256   # repeated squaring: at most 8 squarings + 8 products
+KERNEL_LIGHT_TYPE = {"directional": 0, "headlight": 0, "point": 1}  # clrender/lights.py's packing
+
+
+@dataclass(frozen=True)
+class Effect:
+    """One effect: its state, the build switches it sets, and why."""
+
+    name: str
+    state: str
+    defines: tuple = ()
+    why: str = ""
+
+
+@dataclass(frozen=True)
+class EffectSet:
+    """What a scene's shading needs (see the module docstring).
+
+    ``defines`` are the specialised program's switches beyond the options'
+    own (clrender/shade.py shading_defines); ``effects`` explain each one.
+    """
+
+    light_types: tuple          # the scene's light types, in order
+    ambient: bool
+    diffuse: bool
+    specular: bool
+    specular_model: str
+    exponent: int | None        # the shared integer exponent, or None (pow from the buffer)
+    parallel: bool
+    normals: str
+    footprint: bool             # footprint sampling needs more than the centre sample
+    two_sided: bool
+    effects: tuple = field(default=(), compare=False)
+
+    @property
+    def lit(self) -> bool:
+        """Whether any light term (diffuse or specular) can be non-zero."""
+        return self.diffuse or self.specular
+
+    @property
+    def defines(self) -> dict:
+        d: dict = {}
+        for e in self.effects:
+            d.update(dict(e.defines))
+        return d
+
+    def summary(self) -> dict:
+        """A plain dict for RenderResult.info and reports."""
+        return {"lights": list(self.light_types), "ambient": self.ambient, "diffuse": self.diffuse,
+                "specular": self.specular, "specular_model": self.specular_model,
+                "exponent": self.exponent, "parallel": self.parallel, "normals": self.normals,
+                "footprint": self.footprint, "two_sided": self.two_sided}
+
+
+def _name(scene: Scene, k: int) -> str:
+    obj = scene.objects[k]
+    return f"object {k} ({obj.name})" if obj.name else f"object {k}"
+
+
+def _materials_with(scene: Scene, test) -> list[str]:
+    return [_name(scene, k) for k, o in enumerate(scene.objects) if test(o.material)]
+
+
+def _listing(names: list[str], limit: int = 3) -> str:
+    shown = ", ".join(names[:limit])
+    return shown + (f" and {len(names) - limit} more" if len(names) > limit else "")
+
+
+def _vtk(scene: Scene) -> bool:
+    return getattr(scene, "lighting_model", "clrender") == "vtk"
+
+
+def _light_effect(scene: Scene, lit: bool) -> Effect:
+    """N_LIGHTS and LIGHT<k>_TYPE: the rows clrender/lights.py packs (their types never depend
+    on the camera, only their values do)."""
+    from .lights import pack_lights
+
+    types = [light.type for light in scene.lights]
+    counts = {t: types.count(t) for t in dict.fromkeys(types)}
+    text = ", ".join(f"{n} {t}" for t, n in counts.items()) or "no lights"
+    if not lit and not _vtk(scene):
+        why = (f"{text}; no material has a diffuse or specular term, so no light can add anything: "
+               "the light loop is compiled out")
+        return Effect("lights", "0 used", (("N_LIGHTS", 0),), why)
+    rows = pack_lights(scene, np.array([0.0, 0.0, -1.0]))
+    if not scene.lights and not _vtk(scene):
+        rows = rows[:0]
+    row_types = [int(t) for t in rows[:, 0]]
+    defs = [("N_LIGHTS", len(row_types))]
+    defs += [(f"LIGHT{k}_TYPE", t) for k, t in enumerate(row_types[:MAX_TYPED_LIGHTS])]
+    why = (f"the scene has {text}: the count and each light's type are fixed at build time, so the "
+           "loop unrolls and the point/directional branch disappears")
+    if "headlight" in counts:
+        why += "; a headlight is a directional light along the view, its direction a buffer value"
+    if _vtk(scene):
+        why += f"; VTK lighting model: {len(row_types)} packed rows (spot axes and the eye row included)"
+    if len(row_types) > MAX_TYPED_LIGHTS:
+        why += f"; rows beyond the first {MAX_TYPED_LIGHTS} read their type from the buffer"
+    return Effect("lights", str(len(types)), tuple(defs), why)
+
+
+def _term_effects(scene: Scene) -> tuple[Effect, Effect, Effect, bool, bool, bool]:
+    """Ambient, diffuse and specular: on where any material's term can be non-zero."""
+    has_lights = bool(scene.lights)
+    colored = lambda m: any(c != 0 for c in m.color)
+    amb = _materials_with(scene, lambda m: m.ka != 0 and colored(m)) if scene.ambient != 0 else []
+    dif = _materials_with(scene, lambda m: m.kd != 0 and colored(m))
+    spe = _materials_with(scene, lambda m: m.ks != 0)
+    if scene.ambient == 0:
+        e_amb = Effect("ambient", "off", (("NO_AMBIENT", True),), "the ambient intensity Ia is 0")
+    elif not amb:
+        e_amb = Effect("ambient", "off", (("NO_AMBIENT", True),), "every material has ka = 0 (or colour 0)")
+    else:
+        e_amb = Effect("ambient", "on", (), f"Ia = {scene.ambient:g} and {_listing(amb)} has ka > 0")
+    ambient = bool(amb)
+    diffuse, specular = has_lights and bool(dif), has_lights and bool(spe)
+    no_light = "the scene has no lights"
+    e_dif = (Effect("diffuse", "on", (), f"{_listing(dif)} has kd > 0") if diffuse else
+             Effect("diffuse", "off", (("NO_DIFFUSE", True),),
+                    no_light if not has_lights else "every material has kd = 0 (or colour 0)"))
+    e_spe = (Effect("specular", "on", (), f"{_listing(spe)} has ks > 0") if specular else
+             Effect("specular", "off", (("NO_SPECULAR", True),),
+                    no_light if not has_lights else "every material has ks = 0"))
+    return e_amb, e_dif, e_spe, ambient, diffuse, specular
+
+
+def _exponent_effect(scene: Scene, specular: bool) -> tuple[Effect, int | None]:
+    if not specular:
+        return Effect("exponent", "unused", (), "no specular term"), None
+    values = sorted({float(o.material.n) for o in scene.objects if o.material.ks != 0})
+    if len(values) > 1:
+        shown = ", ".join(f"{v:g}" for v in values[:4])
+        return Effect("exponent", "per material", (),
+                      f"the specular materials use different exponents ({shown}): pow() with n from "
+                      "the material buffer"), None
+    n = values[0]
+    if n != math.floor(n) or not 0 <= n <= MAX_INT_EXPONENT:
+        return Effect("exponent", f"{n:g}", (),
+                      f"n = {n:g} is not an integer in 0..{MAX_INT_EXPONENT}: pow() (exp2(n log2 x))"), None
+    return Effect("exponent", f"{int(n)}", (("SPEC_EXPONENT_INT", int(n)),),
+                  f"every specular material has n = {int(n)}, an integer <= {MAX_INT_EXPONENT}: repeated "
+                  "squaring fixed at build time instead of pow() (DESIGN.md: pow() dominates)"), int(n)
+
+
+def _normals_name(opts: ShadingOptions) -> str:
+    if opts.mode == "flat":
+        return "flat (geometric normal)"
+    if opts.mode == "gouraud":
+        return "gouraud (lit vertices, interpolated colours)"
+    if opts.mode == "quadratic" or (opts.mode in ("footprint", "supersample") and opts.normals == "quadratic"):
+        return "quadratic (eq. 2)"
+    return "linear (Phong)"
+
+
+def derive_effects(scene: Scene, opts: ShadingOptions | None = None, back_faces: str | None = None) -> EffectSet:
+    """The effect set of ``scene`` rendered with ``opts`` (default: ``scene.shading``).
+
+    Parameters
+    ----------
+    scene : Scene
+    opts : ShadingOptions, optional
+    back_faces : str, optional
+        a sentence from :func:`back_face_analysis` for the two-sided effect's reason
+        (explain computes it; rendering does not, it depends on the camera).
+
+    Returns
+    -------
+    EffectSet
+
+    Examples
+    --------
+    >>> from clrender import Scene, SceneObject, meshes
+    >>> fx = derive_effects(Scene(objects=[SceneObject(meshes.uv_sphere())]))
+    >>> fx.defines["SPEC_EXPONENT_INT"], fx.defines["N_LIGHTS"]
+    (40, 1)
+    """
+    opts = opts or scene.shading
+    e_amb, e_dif, e_spe, ambient, diffuse, specular = _term_effects(scene)
+    lit = diffuse or specular
+    e_light = _light_effect(scene, lit)
+    e_exp, exponent = _exponent_effect(scene, specular)
+    parallel = scene.camera.projection == "parallel"
+    e_model = Effect("specular model", opts.specular if specular else "unused", (),
+                     ("--specular phong: R.V (VTK's), SPECULAR_PHONG" if opts.specular == "phong"
+                      else "--specular blinn: N.H, eq. (1)") if specular else "no specular term")
+    e_proj = Effect("view vectors", "parallel" if parallel else "perspective", (),
+                    "parallel projection: V is the constant -f (PARALLEL)" if parallel else
+                    "perspective projection: V = normalize(eye - P) per point, the paper's observer")
+    normals = _normals_name(opts)
+    e_norm = Effect("normals", normals, (), f"--mode {opts.mode}" + (f" --normals {opts.normals}"
+                                                                        if opts.mode in ("footprint", "supersample")
+                                                                        else ""))
+    footprint, e_fp = _footprint_effect(opts, lit)
+    e_two = Effect("two-sided", "on", (),
+                   "kept on in every build: turning it off is only right while the eye is outside every "
+                   "closed, outward-facing mesh and the near plane cuts none, which depends on the camera, "
+                   "and camera moves must never rebuild (the flip costs a dot product and a select per "
+                   "sample)" + (f"; from this camera: {back_faces}" if back_faces else ""))
+    effects = (e_light, e_amb, e_dif, e_spe, e_model, e_exp, e_proj, e_norm, e_fp, e_two)
+    return EffectSet(tuple(light.type for light in scene.lights), ambient, diffuse, specular,
+                     opts.specular, exponent, parallel, normals, footprint, True, effects)
+
+
+def _footprint_effect(opts: ShadingOptions, lit: bool) -> tuple[bool, Effect]:
+    if opts.mode != "footprint":
+        return False, Effect("footprint", "off", (), f"--mode {opts.mode} shades the visible sample points")
+    if opts.samples <= 1:
+        return False, Effect("footprint", "off", (), "one sample: the footprint is its centre")
+    if not lit:
+        return False, Effect("footprint", "off (centre only)", (),
+                             "the shading is ambient only, the same at every point of a material: the "
+                             f"average of {opts.samples} samples is the centre's value, so one is shaded")
+    return True, Effect("footprint", f"on ({opts.samples} samples)", (),
+                        f"--mode footprint with {opts.samples} samples and lit materials"
+                        + (f"; adaptive, tolerance {opts.adaptive:g}" if opts.adaptive is not None else ""))
+
+
+# ---- back faces: can the camera see one? (for explain; the build never depends on it) ----
+
+def _weld(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Faces over vertices merged when they coincide to 1e-9 of the mesh size (seams, poles)."""
+    span = float(np.ptp(vertices, axis=0).max()) or 1.0
+    keys = np.round(vertices / (1e-9 * span)).astype(np.int64)
+    _, inverse = np.unique(keys, axis=0, return_inverse=True)
+    welded = inverse.reshape(-1)[faces]
+    keep = (welded[:, 0] != welded[:, 1]) & (welded[:, 1] != welded[:, 2]) & (welded[:, 2] != welded[:, 0])
+    return welded[keep]
+
+
+def _components(faces: np.ndarray, n: int) -> np.ndarray:
+    """Connected-component label per face (label propagation, numpy only)."""
+    label = np.arange(n)
+    while True:
+        m = label[faces].min(axis=1)
+        new = label.copy()
+        for k in range(3):
+            np.minimum.at(new, faces[:, k], m)
+        new = new[new]
+        if np.array_equal(new, label):
+            return label[faces[:, 0]]
+        label = new
+
+
+def closed_outward(vertices: np.ndarray, faces: np.ndarray) -> tuple[bool, str]:
+    """Whether the mesh is closed, consistently oriented and every part faces outwards."""
+    f = _weld(np.asarray(vertices, float), np.asarray(faces, np.int64))
+    if f.shape[0] == 0:
+        return False, "it has no triangles of non-zero size"
+    n = int(f.max()) + 1
+    a, b = f.reshape(-1), np.roll(f, -1, axis=1).reshape(-1)
+    key, rev = a * n + b, b * n + a
+    uniq, counts = np.unique(key, return_counts=True)
+    if counts.max() > 1 or not np.array_equal(uniq, np.unique(rev)):
+        return False, "it is open or not consistently oriented (an edge lacks its opposite)"
+    v = np.asarray(vertices, float)
+    _, inverse = np.unique(np.round(v / (1e-9 * (float(np.ptp(v, axis=0).max()) or 1.0))).astype(np.int64),
+                           axis=0, return_inverse=True)
+    pos = np.zeros((n, 3))
+    pos[inverse.reshape(-1)] = v
+    A, B, C = pos[f[:, 0]], pos[f[:, 1]], pos[f[:, 2]]
+    vol = np.einsum("ij,ij->i", A, np.cross(B, C)) / 6.0
+    labels = _components(f, n)
+    part = np.bincount(np.unique(labels, return_inverse=True)[1], weights=vol)
+    if (part <= 0).any():
+        return False, "a closed part faces inwards (negative volume)"
+    return True, "closed and outward-facing"
+
+
+def winding_number(point: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> float:
+    """Generalised winding number (van Oosterom-Strackee solid angles / 4 pi): ~1 inside, ~0 outside."""
+    a, b, c = (np.asarray(vertices, float)[np.asarray(faces)[:, k]] - point for k in range(3))
+    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
+    num = np.einsum("ij,ij->i", a, np.cross(b, c))
+    den = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", a, c) * lb
+           + np.einsum("ij,ij->i", b, c) * la)
+    return float(np.sum(2.0 * np.arctan2(num, den)) / (4.0 * np.pi))
+
+
+def back_face_analysis(scene: Scene) -> tuple[bool, str]:
+    """(visible, why): whether any back face can be seen from the scene's camera."""
+    from .camera import ray_camera
+
+    cam = ray_camera(scene)
+    for k, obj in enumerate(scene.objects):
+        ok, why = closed_outward(obj.mesh.vertices, obj.mesh.faces)
+        if not ok:
+            return True, f"back faces can show: {_name(scene, k)}: {why}"
+        depth = (np.asarray(obj.mesh.vertices, float) - cam.eye) @ cam.f
+        if depth.min() <= cam.near:
+            return True, f"back faces can show: the near plane cuts {_name(scene, k)}"
+        if not cam.parallel and abs(winding_number(cam.eye, obj.mesh.vertices, obj.mesh.faces)) > 0.5:
+            return True, f"back faces can show: the eye is inside {_name(scene, k)}"
+    return False, ("no back face is visible (every mesh closed and outward-facing, the eye outside them, "
+                   "the near plane clear), so ONE_SIDED would give the same image")
+
+
+# ---- build options ----
+
+def build_defines(scene: Scene, opts: ShadingOptions, lanes: int, specialize: bool = True) -> dict:
+    """Every -D switch of the shading program for ``scene`` (specialised or generic)."""
+    from .shade import shading_defines
+
+    d = shading_defines(opts, scene.camera.projection == "parallel", lanes)
+    if specialize:
+        d.update(derive_effects(scene, opts).defines)
+    return d
+
+
+# ---- clrender explain ----
+
+def configure_explain(p: argparse.ArgumentParser) -> None:
+    from .cli_render import add_device_arguments, add_shading_arguments
+
+    p.add_argument("scene", help="scene file (.toml)")
+    add_shading_arguments(p)
+    add_device_arguments(p)
+
+
+def _lanes_for(device_spec, precision: str) -> tuple[int | None, str]:
+    try:
+        from .devices import cl_device, list_devices, select_device_index
+        from .shade import default_lanes
+
+        i = select_device_index(device_spec)
+        return default_lanes(cl_device(i), precision), list_devices()[i].label
+    except Exception as err:  # explain also works without OpenCL: lanes are then unknown
+        from .errors import ClrenderError
+
+        if isinstance(err, ClrenderError) and device_spec is not None:
+            raise
+        return None, "no OpenCL device (VW shown as 1)"
+
+
+def explain_text(scene: Scene, lanes: int | None = None, device_label: str = "") -> str:
+    """The effect set, both programs' build options and each effect's reason, as text."""
+    from .programs import build_options_text
+
+    opts = scene.shading
+    visible, why = back_face_analysis(scene)
+    fx = derive_effects(scene, opts, back_faces=why)
+    W, H = scene.render.width, scene.render.height
+    lines = [f"scene: {scene.source or '(in memory)'}  {W}x{H}, --mode {opts.mode}, "
+             f"{opts.samples} sample(s)" + (f", device {device_label}" if device_label else ""), "",
+             "effect set:"]
+    width = max(len(e.name) for e in fx.effects)
+    for e in fx.effects:
+        switches = " ".join(f"-D{k}" if v is True else f"-D{k}={v}" for k, v in e.defines)
+        lines.append(f"  {e.name:<{width}}  {e.state}" + (f"   [{switches}]" if switches else ""))
+        lines.append(f"  {'':<{width}}    why: {e.why}")
+    vw = lanes or 1
+    lines += ["", "build options:",
+              "  specialised: " + build_options_text(build_defines(scene, opts, vw, True)),
+              "  generic:     " + build_options_text(build_defines(scene, opts, vw, False))]
+    if lanes is None:
+        lines.append("  (no OpenCL device: VW, the SIMD lane count, depends on the device)")
+    return "\n".join(lines)
+
+
+def run_explain(args) -> int:
+    from .cli_render import load_scene_with_overrides
+
+    scene = load_scene_with_overrides(args)
+    lanes, label = _lanes_for(args.device, scene.shading.precision)
+    print(explain_text(scene, lanes, label))
+    return 0
+
+
+# ---- benchmark: specialised vs generic, adaptive vs fixed ----
+
+def _median_shade_ms(renderer, scene, repeats: int, **kw) -> tuple[float, object]:
+    renderer.render(scene, **kw)  # warm: build, upload, first-enqueue compile
+    runs = [renderer.render(scene, **kw) for _ in range(repeats)]
+    return statistics.median(r.timings["shade_ms"] for r in runs), runs[-1]
+
+
+def bench_specialisation(renderer, scene, repeats: int = 5, **kw) -> dict:
+    """Median shading ms of the specialised and the generic program, and their largest difference."""
+    t_spec, r_spec = _median_shade_ms(renderer, scene, repeats, specialize=True, **kw)
+    t_gen, r_gen = _median_shade_ms(renderer, scene, repeats, specialize=False, **kw)
+    return {"specialised_ms": t_spec, "generic_ms": t_gen, "speedup": t_gen / max(t_spec, 1e-9),
+            "max_abs_diff": float(np.abs(r_spec.rgb - r_gen.rgb).max()),
+            "effects": r_spec.info.get("effects", {})}
+
+
+def rmse(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.sqrt(np.mean((np.asarray(a, float) - np.asarray(b, float)) ** 2)))
+
+
+def bench_adaptive(renderer, scene, samples: int = 16, reference_samples: int = 256, repeats: int = 5,
+                   tolerances=(0.0005, 0.001, 0.002, 0.004, 0.008, 0.016, 0.032)) -> dict:
+    """Fixed footprint sampling against adaptive at the error of fixed ``samples``.
+
+    The error is the RMSE against footprint sampling with ``reference_samples``
+    (the converged footprint average).  Returns the fixed run, every adaptive
+    tolerance tried, and the largest tolerance whose error does not exceed the
+    fixed run's ("at equal error").
+    """
+    ref = renderer.render(scene, mode="footprint", samples=reference_samples).rgb
+    t_fix, r_fix = _median_shade_ms(renderer, scene, repeats, mode="footprint", samples=samples)
+    fixed = {"samples": samples, "shade_ms": t_fix, "rmse": rmse(r_fix.rgb, ref)}
+    rows = []
+    for tol in tolerances:
+        t, r = _median_shade_ms(renderer, scene, repeats, mode="footprint", samples=samples, adaptive=tol)
+        rows.append({"tol": tol, "shade_ms": t, "rmse": rmse(r.rgb, ref),
+                     "mean_samples": r.info["mean_samples"], "refined": r.info["refined_fraction"]})
+    equal = [row for row in rows if row["rmse"] <= fixed["rmse"]]
+    best = max(equal, key=lambda row: row["tol"]) if equal else None
+    return {"fixed": fixed, "adaptive": rows, "at_equal_error": best,
+            "time_ratio": (best["shade_ms"] / t_fix) if best else None}
+
+
+def wavy_plane_scene(size: int = 256) -> Scene:
+    """The adaptive target's test scene: a wavy plane seen obliquely, a sharp highlight."""
+    from . import meshes
+    from .scene import Camera, Light, Material, RenderSettings, SceneObject
+
+    mesh = meshes.wavy_plane(size=6.0, resolution=48, amplitude=0.08, frequency=3.0)
+    return Scene(objects=[SceneObject(mesh, Material(color=(0.8, 0.5, 0.3), ka=0.2, kd=0.6, ks=0.6, n=64),
+                                      "wavy")],
+                 lights=[Light(direction=(0.4, 0.3, -1.0))],
+                 camera=Camera(position=(0.0, -4.5, 2.5), focal_point=(0.0, 0.0, 0.0), view_up=(0, 0, 1),
+                               view_angle=40.0),
+                 render=RenderSettings(size, size)).with_shading(mode="footprint", samples=16)
+
+
+def _bench_scenes(paths: list[str]) -> list[tuple[str, Scene]]:
+    import glob
+
+    from .scene import Scene as _Scene
+
+    paths = paths or sorted(glob.glob("datasets/*.toml") + glob.glob("datasets/bench/*.toml"))
+    return [(p, _Scene.from_file(p)) for p in paths]
+
+
+def run_bench(paths: list[str], devices: list, size: int, repeats: int, out=sys.stdout) -> dict:
+    """Print and return both measurements per scene and device."""
+    from .render import get_renderer
+
+    report: dict = {}
+    for dev in devices:
+        r = get_renderer(dev)
+        print(f"device {r.device_label}", file=out)
+        print(f"  {'scene':<34} {'generic ms':>10} {'special ms':>10} {'speedup':>7} {'max diff':>9}  "
+              "exponent", file=out)
+        for name, scene in _bench_scenes(paths) + [("(built-in) wavy plane", wavy_plane_scene(size))]:
+            scene = scene.with_size(size, size)
+            if scene.shading.mode not in ("footprint", "supersample"):
+                scene = scene.with_shading(mode="footprint", samples=16)
+            row = bench_specialisation(r, scene, repeats)
+            report.setdefault(r.device_label, {})[name] = {"specialisation": row}
+            print(f"  {name[-34:]:<34} {row['generic_ms']:>10.2f} {row['specialised_ms']:>10.2f} "
+                  f"{row['speedup']:>6.2f}x {row['max_abs_diff']:>9.1e}  {row['effects'].get('exponent')}",
+                  file=out)
+        wavy = wavy_plane_scene(size)
+        a = bench_adaptive(r, wavy, repeats=repeats)
+        report[r.device_label]["adaptive"] = a
+        f = a["fixed"]
+        print(f"  adaptive on the wavy plane ({size}x{size}), error = RMSE vs footprint x256:", file=out)
+        print(f"    fixed x{f['samples']}: {f['shade_ms']:.2f} ms, rmse {f['rmse']:.3e}", file=out)
+        for row in a["adaptive"]:
+            mark = " <- at equal error" if row is a["at_equal_error"] else ""
+            print(f"    adaptive tol {row['tol']:<7g}: {row['shade_ms']:.2f} ms, rmse {row['rmse']:.3e}, "
+                  f"{row['mean_samples']:.2f} samples/px, {100 * row['refined']:.1f}% refined{mark}", file=out)
+        if a["time_ratio"] is not None:
+            print(f"    adaptive / fixed shading time at equal error: {a['time_ratio']:.2f}", file=out)
+        else:
+            print("    no tolerance reached the fixed count's error", file=out)
+    return report
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m clrender.effects", description=__doc__.splitlines()[0])
+    p.add_argument("--bench", action="store_true", help="specialised vs generic, adaptive vs fixed")
+    p.add_argument("scenes", nargs="*", help="scene files (default: datasets/*.toml)")
+    p.add_argument("--size", type=int, default=256)
+    p.add_argument("--repeats", type=int, default=5, help="timed runs per case (the median is reported)")
+    p.add_argument("--device", action="append", default=None, help="device index or name (repeatable; "
+                   "default: every device)")
+    args = p.parse_args(argv)
+    if not args.bench:
+        p.print_help()
+        return 2
+    from .devices import list_devices
+
+    devices = args.device or [d.index for d in list_devices()]
+    run_bench(args.scenes, devices, args.size, args.repeats)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

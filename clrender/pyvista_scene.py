@@ -1,0 +1,456 @@
+"""PyVista front-end: scenes from a plotter and plotters from a scene.
+
+:func:`from_plotter` reads what a PyVista plotter (or any vtkRenderer) shows
+into a :class:`~clrender.scene.Scene`, so a user's PyVista script gets a
+clrender render of exactly that view; :func:`to_plotter` goes the other way
+for scene files.  Scenes from a plotter use VTK's lighting model
+(``scene.lighting_model = "vtk"``, kernels/lighting.h ``VTK_LIGHTING``), which
+is what lets clrender's ``phong`` render equal VTK's (tests/test_vtk_crosscheck.py).
+
+What is read, and how it maps (DESIGN.md, "Matching VTK"):
+
+* Every visible vtkActor with a surface representation: its dataset's polygons
+  (fan-triangulated from the first vertex, as VTK's OpenGL mapper draws them)
+  and triangle strips (VTK's alternating order), moved by the actor's matrix.
+* Normals: the mapper uses the point normals (``point_data`` active normals)
+  unless the property's interpolation is flat.  Without them (or when flat)
+  VTK's shader takes face normals from screen derivatives, facing the viewer:
+  here every triangle then gets its own three vertices carrying its face
+  normal, which renders the same facets in every clrender mode.
+* Property: colour C = the diffuse colour, ka = ambient, kd = diffuse,
+  ks = specular, n = specular power.  VTK's ambient and specular colours are
+  taken to equal C (what ``vtkProperty::SetColor`` and PyVista's ``color=`` set);
+  a different one is reported by a :class:`PlotterWarning`.
+* Lights: after ``UpdateLightsGeometryToFollowCamera`` every switched-on light
+  in its current world placement (light kit and camera lights included):
+  colour = diffuse colour, intensity; positional lights become ``"point"``
+  lights with their attenuation and spot cone, headlights stay headlights.
+  ``scene.ambient`` is 1 (VTK's ambient term is ka C, no light colour).
+* Camera: position, focal point, view-up, vertical view angle, parallel
+  projection and scale, clipping range; the renderer's size and background.
+"""
+from __future__ import annotations
+
+import warnings
+from typing import Optional
+
+import numpy as np
+
+from .errors import SceneError
+from .mesh import Mesh
+from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, ShadingOptions
+
+VTK_FLAT = 0
+VTK_SURFACE = 2
+
+
+class PlotterWarning(UserWarning):
+    """Something a plotter shows that a clrender scene cannot represent exactly."""
+
+
+def _warn(message: str) -> None:
+    warnings.warn(message, PlotterWarning, stacklevel=3)
+
+
+# ---------------------------------------------------------------- renderers, actors
+
+def get_renderer(plotter, renderer=None):
+    """The vtkRenderer to read: ``renderer`` (an index into ``plotter.renderers`` or a
+    vtkRenderer), else the plotter's active renderer; a bare vtkRenderer passes through."""
+    import vtk
+
+    if isinstance(plotter, vtk.vtkRenderer):
+        return plotter
+    if renderer is None:
+        return plotter.renderer
+    if isinstance(renderer, vtk.vtkRenderer):
+        return renderer
+    return plotter.renderers[int(renderer)]
+
+
+def _actor_names(ren) -> dict:
+    """id(actor) -> the name PyVista registered it under (add_mesh's ``name``)."""
+    named = getattr(ren, "_actors", None) or {}
+    return {id(a): str(k) for k, a in named.items()}
+
+
+def mesh_actors(ren) -> list:
+    """The visible, non-empty surface actors of ``ren``, in the renderer's order."""
+    out = []
+    actors = ren.GetActors()
+    actors.InitTraversal()
+    for _ in range(actors.GetNumberOfItems()):
+        actor = actors.GetNextActor()
+        mapper = actor.GetMapper()
+        if not actor.GetVisibility() or mapper is None:
+            continue
+        prop = actor.GetProperty()
+        if prop.GetOpacity() <= 0.0:
+            continue
+        data = mapper.GetInputAsDataSet() if hasattr(mapper, "GetInputAsDataSet") else mapper.GetInput()
+        if data is None or data.GetNumberOfPoints() == 0:
+            continue
+        out.append(actor)
+    return out
+
+
+# ---------------------------------------------------------------- geometry
+
+def _cell_array(cells) -> tuple[np.ndarray, np.ndarray]:
+    """(offsets, connectivity) of a vtkCellArray."""
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    return (vtk_to_numpy(cells.GetOffsetsArray()).astype(np.int64),
+            vtk_to_numpy(cells.GetConnectivityArray()).astype(np.int64))
+
+
+def _fan(offsets: np.ndarray, conn: np.ndarray) -> np.ndarray:
+    """Polygons as triangle fans from their first vertex (vtkOpenGLIndexBufferObject's order)."""
+    sizes = np.diff(offsets)
+    n_tri = np.maximum(sizes - 2, 0)
+    if n_tri.sum() == 0:
+        return np.zeros((0, 3), np.int64)
+    start = np.repeat(offsets[:-1], n_tri)
+    # i = 1 .. size-2 inside each polygon
+    i = np.arange(n_tri.sum()) - np.repeat(np.cumsum(n_tri) - n_tri, n_tri) + 1
+    return np.stack([conn[start], conn[start + i], conn[start + i + 1]], axis=1)
+
+
+def _strips(offsets: np.ndarray, conn: np.ndarray) -> np.ndarray:
+    """Triangle strips: triangle i is (s_i, s_{i+1+i%2}, s_{i+1+(i+1)%2}), VTK's winding."""
+    sizes = np.diff(offsets)
+    n_tri = np.maximum(sizes - 2, 0)
+    if n_tri.sum() == 0:
+        return np.zeros((0, 3), np.int64)
+    start = np.repeat(offsets[:-1], n_tri)
+    i = np.arange(n_tri.sum()) - np.repeat(np.cumsum(n_tri) - n_tri, n_tri)
+    odd = i % 2
+    return np.stack([conn[start + i], conn[start + i + 1 + odd], conn[start + i + 2 - odd]], axis=1)
+
+
+def _surface(data, label: str):
+    """The dataset as vtkPolyData (composite datasets combined, volumes' outer surface)."""
+    import pyvista as pv
+    import vtk
+
+    ds = pv.wrap(data)
+    if isinstance(ds, pv.MultiBlock):
+        ds = ds.combine()
+    if not isinstance(ds, pv.PolyData):
+        ds = ds.extract_surface()
+    if not isinstance(ds, vtk.vtkPolyData):
+        raise SceneError(f"{label}: cannot read its dataset ({type(data).__name__}) as a surface")
+    return ds
+
+
+def _triangles(poly) -> np.ndarray:
+    tris = [_fan(*_cell_array(poly.GetPolys())), _strips(*_cell_array(poly.GetStrips()))]
+    return np.concatenate(tris).astype(np.int64)
+
+
+def _actor_matrix(actor) -> Optional[np.ndarray]:
+    m = np.array([[actor.GetMatrix().GetElement(i, j) for j in range(4)] for i in range(4)])
+    return None if np.allclose(m, np.eye(4), rtol=0, atol=0) else m
+
+
+def _face_normals(v: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    n = np.cross(v[faces[:, 1]] - v[faces[:, 0]], v[faces[:, 2]] - v[faces[:, 0]])
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.where(length > 0, n / np.where(length > 0, length, 1.0), [0.0, 0.0, 1.0])
+
+
+def _unit_normals(normals: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    ok = (length > 0) & np.isfinite(length)
+    return np.where(ok, normals / np.where(ok, length, 1.0), fallback)
+
+
+def actor_mesh(actor, label: str) -> Mesh:
+    """The actor's surface as a clrender Mesh in world coordinates (see the module notes)."""
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    mapper = actor.GetMapper()
+    data = mapper.GetInputAsDataSet() if hasattr(mapper, "GetInputAsDataSet") else mapper.GetInput()
+    poly = _surface(data, label)
+    faces = _triangles(poly)
+    if faces.shape[0] == 0:
+        raise SceneError(f"{label}: has no polygons or triangle strips to render")
+    points = vtk_to_numpy(poly.GetPoints().GetData()).astype(np.float64)
+    vtk_normals = poly.GetPointData().GetNormals()
+    smooth = actor.GetProperty().GetInterpolation() != VTK_FLAT and vtk_normals is not None
+    normals = vtk_to_numpy(vtk_normals).astype(np.float64) if smooth else None
+    matrix = _actor_matrix(actor)
+    if matrix is not None:
+        points = points @ matrix[:3, :3].T + matrix[:3, 3]
+        if normals is not None:
+            normals = normals @ np.linalg.inv(matrix[:3, :3])  # inverse transpose, row vectors
+    used = np.unique(faces)
+    if smooth:
+        # keep only the points the triangles use (lines and vertices are not drawn as surfaces)
+        remap = np.full(points.shape[0], -1, np.int64)
+        remap[used] = np.arange(used.size)
+        v, f = points[used], remap[faces]
+        from .meshio import angle_weighted_normals
+
+        n = _unit_normals(normals[used], angle_weighted_normals(v, f))
+        info = {"normals": "point normals"}
+    else:
+        # VTK's flat look: one face normal per triangle, three vertices of its own
+        v = points[faces.reshape(-1)]
+        f = np.arange(v.shape[0], dtype=np.int64).reshape(-1, 3)
+        n = np.repeat(_face_normals(points, faces), 3, axis=0)
+        info = {"normals": "face normals (flat interpolation)" if vtk_normals is not None
+                else "face normals (the dataset has no point normals)"}
+    return Mesh(v, f.astype(np.int32), n, name=label, info=info)
+
+
+# ---------------------------------------------------------------- properties, lights, camera
+
+def actor_material(actor, label: str) -> Material:
+    prop = actor.GetProperty()
+    color = tuple(float(c) for c in prop.GetDiffuseColor())
+    for what, other in (("ambient", prop.GetAmbientColor()), ("specular", prop.GetSpecularColor())):
+        if not np.allclose(other, color, atol=1e-6) and (what == "ambient" and prop.GetAmbient() > 0
+                                                        or what == "specular" and prop.GetSpecular() > 0):
+            _warn(f"{label}: its {what} colour {tuple(other)} differs from its colour {color}; "
+                  f"clrender's VTK model uses the colour for both")
+    if not prop.GetLighting():
+        _warn(f"{label}: lighting is off in VTK; clrender lights it")
+    if prop.GetRepresentation() != VTK_SURFACE:
+        _warn(f"{label}: drawn as {prop.GetRepresentationAsString().lower()} in VTK; clrender draws surfaces")
+    if prop.GetEdgeVisibility():
+        _warn(f"{label}: VTK draws its edges; clrender does not")
+    if prop.GetOpacity() < 1.0:
+        _warn(f"{label}: opacity {prop.GetOpacity()} is rendered opaque")
+    mapper = actor.GetMapper()
+    if mapper.GetScalarVisibility():
+        data = mapper.GetInputAsDataSet() if hasattr(mapper, "GetInputAsDataSet") else mapper.GetInput()
+        if data.GetPointData().GetScalars() is not None or data.GetCellData().GetScalars() is not None:
+            _warn(f"{label}: VTK colours it by scalars; clrender uses the property colour {color}")
+    return Material(color=color, ka=float(prop.GetAmbient()), kd=float(prop.GetDiffuse()),
+                    ks=float(prop.GetSpecular()), n=float(prop.GetSpecularPower()))
+
+
+def lights_from_renderer(ren) -> list[Light]:
+    """Every switched-on light of ``ren`` where it is now (camera lights follow the camera)."""
+    ren.UpdateLightsGeometryToFollowCamera()
+    out = []
+    lights = ren.GetLights()
+    lights.InitTraversal()
+    for _ in range(lights.GetNumberOfItems()):
+        light = lights.GetNextItem()
+        if not light.GetSwitch():
+            continue
+        pos = np.array(light.GetTransformedPosition(), float)
+        focal = np.array(light.GetTransformedFocalPoint(), float)
+        axis = focal - pos
+        if not np.linalg.norm(axis) > 0:
+            axis = np.array([0.0, 0.0, -1.0])
+        axis = tuple(float(c) for c in axis / np.linalg.norm(axis))
+        common = dict(color=tuple(float(c) for c in light.GetDiffuseColor()),
+                      intensity=float(light.GetIntensity()))
+        if light.GetPositional():
+            out.append(Light(type="point", position=tuple(float(c) for c in pos), direction=axis,
+                             attenuation=tuple(float(a) for a in light.GetAttenuationValues()),
+                             cone_angle=float(light.GetConeAngle()),
+                             spot_exponent=float(light.GetExponent()), **common))
+        elif light.LightTypeIsHeadlight():
+            out.append(Light(type="headlight", direction=axis, **common))
+        else:
+            out.append(Light(type="directional", direction=axis, **common))
+    return out
+
+
+def camera_from_vtk(cam, aspect: float = 1.0) -> Camera:
+    """A vtkCamera as a clrender Camera (vertical view angle, VTK's conventions)."""
+    angle = float(cam.GetViewAngle())
+    if cam.GetUseHorizontalViewAngle():
+        angle = float(np.degrees(2.0 * np.arctan(np.tan(np.radians(angle) / 2.0) / aspect)))
+    if any(abs(c) > 0 for c in cam.GetWindowCenter()) or cam.GetUseOffAxisProjection():
+        _warn("the camera is off-axis (window center or off-axis projection); clrender ignores that")
+    return Camera(position=tuple(float(c) for c in cam.GetPosition()),
+                  focal_point=tuple(float(c) for c in cam.GetFocalPoint()),
+                  view_up=tuple(float(c) for c in cam.GetViewUp()),
+                  view_angle=angle,
+                  projection="parallel" if cam.GetParallelProjection() else "perspective",
+                  parallel_scale=float(cam.GetParallelScale()),
+                  clipping_range=tuple(float(c) for c in cam.GetClippingRange()))
+
+
+def from_plotter(plotter, renderer=None, shading: Optional[ShadingOptions] = None) -> Scene:
+    """The scene a PyVista plotter shows, in VTK's lighting model.
+
+    Parameters
+    ----------
+    plotter : pyvista.Plotter, pyvistaqt.QtInteractor or vtkRenderer
+    renderer : int or vtkRenderer, optional
+        Which subplot's renderer (default: the active one).
+    shading : ShadingOptions, optional
+        The scene's shading options (default: ShadingOptions()).
+
+    Returns
+    -------
+    Scene
+        ``lighting_model == "vtk"``, ``ambient == 1``, the renderer's size and
+        background.  Things a clrender scene cannot hold (scalar colouring,
+        edges, transparency) raise a :class:`PlotterWarning`.
+
+    Examples
+    --------
+    >>> import pyvista as pv, clrender
+    >>> pl = pv.Plotter(off_screen=True, window_size=(96, 96))
+    >>> _ = pl.add_mesh(pv.Sphere(), smooth_shading=True, specular=0.5)
+    >>> scene = clrender.Scene.from_plotter(pl)
+    >>> result = clrender.render(scene, mode="phong")
+    """
+    ren = get_renderer(plotter, renderer)
+    names = _actor_names(ren)
+    objects = []
+    for k, actor in enumerate(mesh_actors(ren)):
+        label = names.get(id(actor), f"actor {k}")
+        objects.append(SceneObject(actor_mesh(actor, label), actor_material(actor, label), label))
+    if not objects:
+        raise SceneError("the plotter shows no mesh actor")
+    W, H = (int(s) for s in ren.GetSize())
+    if W < 1 or H < 1:
+        raise SceneError(f"the renderer has size {W}x{H}; show or render the plotter first")
+    if ren.GetGradientBackground():
+        _warn("the renderer has a gradient background; clrender uses its first colour")
+    return Scene(objects=objects, lights=lights_from_renderer(ren),
+                 camera=camera_from_vtk(ren.GetActiveCamera(), W / H), ambient=1.0,
+                 render=RenderSettings(W, H, tuple(float(c) for c in ren.GetBackground())),
+                 shading=shading or ShadingOptions(), lighting_model="vtk")
+
+
+# ---------------------------------------------------------------- scene -> plotter
+
+def mesh_polydata(mesh: Mesh):
+    """A clrender Mesh as pyvista.PolyData with its normals as the active point normals."""
+    import pyvista as pv
+
+    faces = np.hstack([np.full((mesh.n_faces, 1), 3, np.int64), np.asarray(mesh.faces, np.int64)])
+    poly = pv.PolyData(np.asarray(mesh.vertices, float), faces.ravel())
+    poly.point_data["Normals"] = np.asarray(mesh.normals, float)
+    poly.point_data.active_normals_name = "Normals"
+    return poly
+
+
+def vtk_light(light: Light):
+    """A clrender Light as a pyvista.Light (scene light unless a headlight)."""
+    import pyvista as pv
+
+    d = np.asarray(light.direction, float)
+    d = d / np.linalg.norm(d) if np.linalg.norm(d) > 0 else np.array([0.0, 0.0, -1.0])
+    if light.type == "headlight":
+        out = pv.Light(light_type="headlight")
+    elif light.type == "point":
+        pos = np.asarray(light.position, float)
+        out = pv.Light(position=tuple(pos), focal_point=tuple(pos + d), light_type="scene light",
+                       positional=True, cone_angle=float(light.cone_angle),
+                       exponent=float(light.spot_exponent),
+                       attenuation_values=tuple(float(a) for a in light.attenuation))
+    else:
+        out = pv.Light(position=tuple(-d), focal_point=(0.0, 0.0, 0.0), light_type="scene light")
+    out.diffuse_color = tuple(light.color)
+    out.specular_color = tuple(light.color)
+    out.intensity = float(light.intensity)
+    return out
+
+
+def set_vtk_camera(ren, camera: Camera, scene: Optional[Scene] = None) -> None:
+    """Point ``ren``'s camera as ``camera`` says (clipping range from ``scene`` when None)."""
+    cam = ren.GetActiveCamera()
+    cam.SetPosition(*camera.position)
+    cam.SetFocalPoint(*camera.focal_point)
+    cam.SetViewUp(*camera.view_up)
+    cam.SetViewAngle(float(camera.view_angle))
+    cam.SetUseHorizontalViewAngle(False)
+    cam.SetParallelProjection(camera.projection == "parallel")
+    cam.SetParallelScale(float(camera.parallel_scale))
+    if camera.clipping_range is not None:
+        cam.SetClippingRange(*camera.clipping_range)
+    elif scene is not None:
+        from .camera import clipping_range
+
+        cam.SetClippingRange(*clipping_range(scene))
+    else:
+        ren.ResetCameraClippingRange()
+    if hasattr(ren, "camera_set"):
+        ren.camera_set = True  # or PyVista's first render resets the camera
+
+
+def add_scene_lights(ren, scene: Scene) -> None:
+    """Replace ``ren``'s lights by the scene's."""
+    ren.RemoveAllLights()
+    for light in scene.lights:
+        ren.AddLight(vtk_light(light))
+
+
+def add_scene_objects(plotter, scene: Scene, **mesh_kwargs) -> list:
+    """add_mesh for every object (Phong interpolation, the object's normals); returns the actors.
+
+    VTK's ambient term is ambient x colour without a light, so ``ambient = Ia ka``.
+    In the clrender model the specular is white (eq. (1)), so the specular
+    colour is set white there; the VTK model keeps VTK's default, the colour.
+    """
+    actors = []
+    for k, obj in enumerate(scene.objects):
+        m = obj.material
+        kwargs = dict(color=tuple(m.color), ambient=float(scene.ambient * m.ka), diffuse=float(m.kd),
+                      specular=float(m.ks), smooth_shading=True, name=obj.name or f"object {k}")
+        kwargs.update(mesh_kwargs)
+        actor = plotter.add_mesh(mesh_polydata(obj.mesh), **kwargs)
+        actor.GetProperty().SetSpecularPower(float(m.n))  # PyVista's add_mesh refuses n > 128; VTK does not
+        if getattr(scene, "lighting_model", "clrender") == "clrender":
+            actor.GetProperty().SetSpecularColor(1.0, 1.0, 1.0)
+        actors.append(actor)
+    return actors
+
+
+def to_plotter(scene: Scene, plotter=None, off_screen: Optional[bool] = None,
+               anti_aliasing: bool = False, **mesh_kwargs):
+    """A PyVista plotter showing ``scene``: its meshes and normals, materials, lights, camera, size.
+
+    Parameters
+    ----------
+    scene : Scene
+    plotter : pyvista.Plotter, optional
+        Add to this plotter's active renderer (its lights are replaced); default a new one.
+    off_screen : bool, optional
+        For a new plotter (default: PyVista's default).
+    anti_aliasing : bool, default False
+        Keep MSAA; off by default so pixels compare one to one with clrender's.
+    **mesh_kwargs
+        Passed to every ``add_mesh``.
+
+    Returns
+    -------
+    pyvista.Plotter
+
+    Notes
+    -----
+    VTK always lights with its own model (R.V specular, specular tinted by the
+    colour unless set white); a scene in the clrender model therefore looks
+    close to, not equal to, clrender's render.  ``Scene.from_plotter`` of the
+    result is the scene again, in the VTK model.
+    """
+    import pyvista as pv
+
+    W, H = scene.render.width, scene.render.height
+    if plotter is None:
+        kwargs = {} if off_screen is None else {"off_screen": off_screen}
+        plotter = pv.Plotter(window_size=(W, H), lighting="none", **kwargs)
+    if not anti_aliasing:
+        plotter.disable_anti_aliasing()
+    plotter.set_background(tuple(scene.render.background))
+    add_scene_objects(plotter, scene, **mesh_kwargs)
+    add_scene_lights(plotter.renderer, scene)
+    set_vtk_camera(plotter.renderer, scene.camera, scene)
+    return plotter
+
+
+def camera_state(ren) -> tuple:
+    """Everything of ``ren``'s camera a render depends on, for change detection."""
+    cam = ren.GetActiveCamera()
+    return (tuple(cam.GetPosition()), tuple(cam.GetFocalPoint()), tuple(cam.GetViewUp()),
+            float(cam.GetViewAngle()), bool(cam.GetParallelProjection()), float(cam.GetParallelScale()))

@@ -1,0 +1,155 @@
+/* mathtest.cl: thin entry points over the shared device-math headers, one
+ * work-item per array element, so tests/test_kernel_math.py can compare each
+ * function with clrender/reference.py's float64 formulas.  No math here: every
+ * kernel loads its arguments, calls the header function the renderer uses and
+ * stores the result.  Built with VW=1 (scalar lanes) in float or double
+ * (REAL_DOUBLE); BARY_SIDES / BARY_KAHAN / PARALLEL / SPECULAR_PHONG /
+ * SPEC_EXPONENT_INT select the same variants as in kernels/shade.cl.
+ * Host side: clrender/mathtest.py.
+ */
+#include "common.h"
+#include "barycentric.h"
+#include "normals.h"
+#include "lighting.h"
+#include "footprint.h"
+
+#if VW != 1
+#error "mathtest.cl is built with VW=1"
+#endif
+
+inline vec3 ld3(global const real *p, int i) { return v3(p[3 * i], p[3 * i + 1], p[3 * i + 2]); }
+
+inline void st3(global real *p, int i, vec3 a)
+{
+    p[3 * i] = a.x;
+    p[3 * i + 1] = a.y;
+    p[3 * i + 2] = a.z;
+}
+
+/* bary_signed(P, A, B, C, Ng) */
+__kernel void t_bary_signed(global const real *P, global const real *A, global const real *B,
+                            global const real *C, global const real *Ng, int n, global real *out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    st3(out, i, bary_signed(ld3(P, i), ld3(A, i), ld3(B, i), ld3(C, i), ld3(Ng, i)));
+}
+
+/* bary_sides(P, A, B, C): naive Heron, or Kahan's with BARY_KAHAN */
+__kernel void t_bary_sides(global const real *P, global const real *A, global const real *B,
+                           global const real *C, int n, global real *out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    st3(out, i, bary_sides(ld3(P, i), ld3(A, i), ld3(B, i), ld3(C, i)));
+}
+
+/* inside_triangle: signed coordinates >= 0, or eq. (3) with BARY_SIDES / BARY_KAHAN */
+__kernel void t_inside_triangle(global const real *P, global const real *A, global const real *B,
+                                global const real *C, global const real *Ng, int n, global int *out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    vec3 p = ld3(P, i), a = ld3(A, i), b = ld3(B, i), c = ld3(C, i), g = ld3(Ng, i);
+    out[i] = inside_triangle(p, a, b, c, g, bary_signed(p, a, b, c, g)) ? 1 : 0;
+}
+
+__kernel void t_spherical_midpoint(global const real *Ni, global const real *Nj, int n, global real *out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    st3(out, i, spherical_midpoint(ld3(Ni, i), ld3(Nj, i)));
+}
+
+__kernel void t_normal_linear(global const real *c, global const real *N1, global const real *N2,
+                              global const real *N3, int n, global real *out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    st3(out, i, normal_linear(ld3(c, i), ld3(N1, i), ld3(N2, i), ld3(N3, i)));
+}
+
+/* eq. (2) */
+__kernel void t_normal_quadratic(global const real *c, global const real *N1, global const real *N2,
+                                 global const real *N3, int n, global real *out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    st3(out, i, normal_quadratic(ld3(c, i), ld3(N1, i), ld3(N2, i), ld3(N3, i)));
+}
+
+/* eq. (5): extrapolate_normal(NA, NB) = N_B' */
+__kernel void t_extrapolate_normal(global const real *NA, global const real *NB, int n, global real *out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    st3(out, i, extrapolate_normal(ld3(NA, i), ld3(NB, i)));
+}
+
+/* eq. (1); mat holds MAT_STRIDE (8) reals per point: colour, ka, kd, ks, n */
+__kernel void t_shade_point(global const real *P, global const real *N, global const real *V,
+                            global const real *mat, global const real *lights, int n_lights,
+                            real ambient, int n, global real *out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    material_v m;
+    m.color = v3(mat[8 * i], mat[8 * i + 1], mat[8 * i + 2]);
+    m.ka = mat[8 * i + 3];
+    m.kd = mat[8 * i + 4];
+    m.ks = mat[8 * i + 5];
+    m.n = mat[8 * i + 6];
+    st3(out, i, shade_point(ld3(P, i), ld3(N, i), ld3(V, i), m, lights, n_lights, ambient));
+}
+
+/* ray_plane(O, D, A, Ng): the point, ok and t */
+__kernel void t_ray_plane(global const real *O, global const real *D, global const real *A,
+                          global const real *Ng, int n, global real *P_out, global int *ok_out,
+                          global real *t_out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    mask_v ok;
+    real_v t;
+    st3(P_out, i, ray_plane(ld3(O, i), ld3(D, i), ld3(A, i), ld3(Ng, i), &ok, &t));
+    ok_out[i] = ok ? 1 : 0;
+    t_out[i] = t;
+}
+
+/* The footprint set-up of kernels/shade.cl at window point xy: the ray through
+ * it meets the plane (A, Ng) at Pc; footprint_jacobian there; footprint_clamp;
+ * apply_clamp to the given point P.  Outputs Pc, Jx, Jy, u1, k, clamped P. */
+__kernel void t_footprint(global const real *cam, global const real *xy, global const real *A,
+                          global const real *Ng, global const real *P, real max_aniso, int n,
+                          global real *Pc_out, global real *Jx_out, global real *Jy_out,
+                          global real *u1_out, global real *k_out, global real *Pcl_out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    real x = xy[2 * i], y = xy[2 * i + 1];
+    vec3 g = ld3(Ng, i);
+    vec3 D = ray_direction(cam, x, y);
+    mask_v ok;
+    real_v t;
+    vec3 Pc = ray_plane(ray_origin(cam, x, y), D, ld3(A, i), g, &ok, &t);
+    vec3 Jx, Jy;
+    footprint_jacobian(cam, D, t, g, &Jx, &Jy);
+    aniso_clamp cl = footprint_clamp(Jx, Jy, max_aniso);
+    st3(Pc_out, i, Pc);
+    st3(Jx_out, i, Jx);
+    st3(Jy_out, i, Jy);
+    st3(u1_out, i, cl.u1);
+    k_out[i] = cl.k;
+    st3(Pcl_out, i, apply_clamp(cl, ld3(P, i), Pc));
+}
+
+/* concentric_disk(ox, oy): the disk of one pixel's area (radius 1/sqrt(pi)) */
+__kernel void t_concentric_disk(global const real *o, int n, global real *out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    real dx, dy;
+    concentric_disk(o[2 * i], o[2 * i + 1], &dx, &dy);
+    out[2 * i] = dx;
+    out[2 * i + 1] = dy;
+}

@@ -1,0 +1,124 @@
+"""`clrender compare`: the labelled grid for every scene under datasets/ (whatever *.toml are
+there, at a small --size), and its panels checked against direct renders."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import DEVICES, assert_finite
+
+pv = pytest.importorskip("pyvista")
+
+from clrender.cli import main  # noqa: E402
+
+DATASETS = Path(__file__).resolve().parent.parent / "datasets"
+SIZE = (48, 40)
+
+SCENE = """
+[render]
+width = 256
+height = 256
+background = [0.2, 0.4, 0.6]
+[camera]
+position = [0.3, 0.6, 3.5]
+focal_point = [0.0, 0.0, 0.0]
+view_angle = 40.0
+[[light]]
+type = "directional"
+direction = [-1.0, -0.5, -1.0]
+[[light]]
+type = "headlight"
+intensity = 0.4
+[[object]]
+mesh = "uv_sphere"
+params = { radius = 1.0, segments = 12, rings = 6 }
+material = { color = [1.0, 0.6, 0.2], ka = 0.2, kd = 0.7, ks = 0.5, n = 30 }
+"""
+
+
+def _vtk_works() -> bool:
+    try:
+        p = pv.Plotter(off_screen=True, window_size=(16, 16))
+        p.add_mesh(pv.Sphere())
+        ok = p.screenshot(return_img=True) is not None
+        p.close()
+        return ok
+    except Exception:
+        return False
+
+
+pytestmark = [pytest.mark.skipif(not _vtk_works(), reason="VTK cannot render offscreen here"),
+              pytest.mark.skipif(not DEVICES, reason="no OpenCL device")]
+
+
+@pytest.fixture(scope="module")
+def own_scene(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("scene") / "sphere.toml"
+    path.write_text(SCENE)
+    return path
+
+
+def _scenes():
+    found = sorted(DATASETS.rglob("*.toml")) if DATASETS.is_dir() else []
+    ids = [str(p.relative_to(DATASETS).with_suffix("")) for p in found]
+    return [pytest.param(p, id=i) for p, i in zip(found, ids)] + [pytest.param(None, id="test-sphere")]
+
+
+@pytest.mark.parametrize("scene_path", _scenes())
+def test_compare_writes_the_grid(scene_path, own_scene, tmp_path, capsys):
+    from PIL import Image
+
+    path = scene_path or own_scene
+    out = tmp_path / "grid.png"
+    code = main(["compare", str(path), "-o", str(out), "--size", f"{SIZE[0]}x{SIZE[1]}",
+                 "--reference-samples", "4"])
+    printed = capsys.readouterr()
+    assert code == 0, printed.err
+    grid = np.asarray(Image.open(out).convert("RGB"))
+    assert grid.shape[0] > SIZE[1] and grid.shape[1] >= 5 * SIZE[0]
+    assert grid.std() > 5.0  # not blank
+    for title in ("VTK Gouraud (genuine)", "VTK Phong", "clrender phong", "clrender "):
+        assert title in printed.out
+    assert "ms" in printed.out and not list(tmp_path.glob(".*.part"))
+
+
+def test_panels_agree_with_direct_renders(own_scene, default_renderer):
+    """The clrender panel is the direct render; VTK's camera (to_plotter) sees what clrender sees."""
+    from clrender import Scene
+    from clrender.compare import compare_panels, compose
+    from clrender.output import to_uint8
+
+    scene = Scene.from_file(own_scene).with_size(*SIZE)
+    panels = compare_panels(scene, default_renderer.device_index, diff="vtk")
+    assert [p.title for p in panels][:3] == ["VTK Gouraud (genuine)", "VTK Phong", "clrender phong"]
+    assert all(p.image.shape == (SIZE[1], SIZE[0], 3) and p.ms is not None and p.ms >= 0 for p in panels)
+    direct = default_renderer.render(scene, mode="phong")
+    assert_finite(direct.rgb)
+    np.testing.assert_array_equal(panels[2].image, to_uint8(direct.rgb))
+    bg = to_uint8(np.asarray(scene.render.background))
+    covered = {p.title: ~np.all(p.image == bg, axis=2) for p in panels[:3]}
+    mine = covered["clrender phong"]
+    # away from the silhouette (2 px) VTK covers exactly the same pixels
+    near = np.zeros_like(mine)
+    for dy in range(-2, 3):
+        for dx in range(-2, 3):
+            near |= np.roll(np.roll(mine, dy, 0), dx, 1) != mine
+    for title in ("VTK Gouraud (genuine)", "VTK Phong"):
+        assert np.array_equal(covered[title][~near], mine[~near]), title
+    # the model difference (Blinn vs VTK's R.V) is visible but small on this scene
+    diff = np.abs(panels[1].image.astype(int) - panels[2].image.astype(int))[~near & mine]
+    assert 0 < diff.mean() < 20
+    assert compose(panels).shape[1] >= 5 * SIZE[0]
+
+
+def test_compare_user_errors_write_nothing(own_scene, tmp_path, capsys):
+    bad = tmp_path / "grid.jpg"
+    assert main(["compare", str(own_scene), "-o", str(bad)]) == 2
+    assert "grid.jpg" in capsys.readouterr().err and not bad.exists()
+    out = tmp_path / "grid.png"
+    assert main(["compare", str(own_scene), "-o", str(out), "--diff", "nope"]) == 2
+    assert "--diff" in capsys.readouterr().err and not out.exists()
+    assert main(["compare", str(tmp_path / "missing.toml"), "-o", str(out)]) == 2
+    assert not out.exists()

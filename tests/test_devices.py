@@ -1,0 +1,109 @@
+"""Device listing and selection (clrender/devices.py)."""
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from clrender import devices
+from clrender.devices import DeviceInfo, default_device_index, list_devices, select_device_index
+from clrender.errors import ClrenderError, DeviceError
+
+from conftest import DEVICES
+
+pytestmark = pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
+
+
+def test_list_devices_describes_each_device():
+    infos = list_devices()
+    assert infos, "no OpenCL device: the pip wheel's PoCL should always give one"
+    assert [d.index for d in infos] == list(range(len(infos)))
+    for d in infos:
+        assert d.name and d.platform and d.opencl_version.startswith("OpenCL")
+        assert d.compute_units >= 1 and d.type in ("CPU", "GPU", "ACCELERATOR", "OTHER")
+        assert isinstance(d.fp64, bool)
+
+
+def test_both_pocl_builds_are_seen_here():
+    """This machine has Debian's pocl-opencl-icd and the pip wheel's PoCL (DESIGN.md)."""
+    versions = {re.search(r"PoCL (\S+)", d.platform_version).group(1) for d in list_devices()
+                if "PoCL" in d.platform_version}
+    if len(versions) < 2:
+        pytest.skip(f"only PoCL {versions} installed here")
+    assert len(versions) >= 2
+
+
+def test_selection_by_index_name_and_environment(monkeypatch):
+    monkeypatch.delenv("CLRENDER_DEVICE", raising=False)
+    infos = list_devices()
+    for d in infos:
+        assert select_device_index(d.index) == d.index
+        assert select_device_index(str(d.index)) == d.index
+        monkeypatch.setenv("CLRENDER_DEVICE", str(d.index))
+        assert select_device_index() == d.index
+        assert select_device_index(None) == d.index
+        monkeypatch.delenv("CLRENDER_DEVICE")
+    for d in infos:  # a name substring picks the best device that matches it, case-insensitively
+        version = d.platform_version.split()[3] if len(d.platform_version.split()) > 3 else d.name
+        matches = [o.index for o in infos if version.lower() in (o.name + " " + o.platform + " " +
+                                                                 o.platform_version).lower()]
+        assert select_device_index(version.upper()) in matches
+        if matches == [d.index]:
+            monkeypatch.setenv("CLRENDER_DEVICE", version)
+            assert select_device_index() == d.index
+            monkeypatch.delenv("CLRENDER_DEVICE")
+    # an explicit spec wins over the environment
+    monkeypatch.setenv("CLRENDER_DEVICE", str(len(infos) - 1))
+    assert select_device_index(0) == 0
+
+
+def test_empty_environment_means_default(monkeypatch):
+    monkeypatch.setenv("CLRENDER_DEVICE", "")
+    assert select_device_index() == default_device_index()
+
+
+@pytest.mark.parametrize("spec", ["99", "no-such-device-xyz", "-1"])
+def test_bad_selection_is_one_line_device_error(monkeypatch, spec):
+    monkeypatch.delenv("CLRENDER_DEVICE", raising=False)
+    with pytest.raises(DeviceError) as err:
+        select_device_index(spec)
+    msg = str(err.value)
+    assert isinstance(err.value, ClrenderError) and err.value.exit_code == 2
+    assert "\n" not in msg and "--device" in msg and spec.lstrip("-") in msg
+    monkeypatch.setenv("CLRENDER_DEVICE", spec)
+    with pytest.raises(DeviceError):
+        select_device_index()
+
+
+def _info(index, type_="CPU", version="OpenCL 3.0 PoCL 3.1+debian", name="pthread-cpu", cus=2):
+    return DeviceInfo(index, "Portable Computing Language", name, type_, "OpenCL 3.0", "x", cus, True, version)
+
+
+def test_default_is_newest_pocl_cpu_without_gpu(monkeypatch):
+    fake = [_info(0, version="OpenCL 3.0 PoCL 3.0-rc2  Linux"), _info(1, version="OpenCL 3.0 PoCL 3.1+debian  Linux"),
+            _info(2, version="OpenCL 1.2 PoCL 1.8  Linux", cus=8)]
+    monkeypatch.setattr(devices, "list_devices", lambda: fake)
+    assert default_device_index() == 1
+    fake.append(_info(3, type_="GPU", version="OpenCL 3.0 CUDA", name="NVIDIA H100"))
+    assert default_device_index() == 3, "a GPU comes first"
+
+
+def test_default_here_is_the_newest_pocl():
+    infos = list_devices()
+    if any(d.type == "GPU" for d in infos):
+        pytest.skip("a GPU is present")
+
+    def version(d):
+        m = re.search(r"PoCL (\d+)\.(\d+)", d.platform_version)
+        return (int(m.group(1)), int(m.group(2))) if m else (0, 0)
+
+    best = max(version(d) for d in infos if d.type == "CPU")
+    assert version(infos[default_device_index()]) == best
+
+
+def test_no_device_says_how_to_get_one(monkeypatch):
+    monkeypatch.setattr(devices, "list_devices", lambda: [])
+    with pytest.raises(DeviceError, match="pip install pocl-binary-distribution"):
+        select_device_index()
+    with pytest.raises(DeviceError):
+        default_device_index()

@@ -1,0 +1,242 @@
+"""The shading pass (clrender/shade.py, kernels/shade.cl) on every device.
+
+(a) a quad facing a parallel camera, compared pixel by pixel with the
+shading function of DESIGN.md written out below in float64 (no clrender
+code involved), in every mode; (b) a sphere against the independent numpy
+reference (clrender/reference.py) away from triangle edges; (c) float32 vs
+float64; (d) one pixel per work-item vs SIMD lanes; (e) every output finite.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from clrender import meshes
+from clrender import reference as ref
+from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, ShadingOptions
+from clrender.shade import default_lanes
+
+from conftest import assert_finite
+
+ALL_MODES = ("flat", "gouraud", "phong", "quadratic", "footprint", "supersample")
+BACKGROUND = (0.05, 0.1, 0.15)
+MATERIAL = Material(color=(0.9, 0.55, 0.25), ka=0.3, kd=0.65, ks=0.45, n=24.0)
+
+# --------------------------------------------------------------------------
+# (a) the quad: W x H = 40 x 32, parallel scale 1, so window x = 16 X + 20, y = 16 Y + 16
+# --------------------------------------------------------------------------
+W, H = 40, 32
+QUAD_SIZE, QUAD_RES = 1.5, 2   # spans window x in [8, 32], y in [4, 28]: edges on pixel borders
+
+
+def quad_scene(lights, specular="blinn"):
+    cam = Camera(position=(0.0, 0.0, 3.0), focal_point=(0.0, 0.0, 0.0), view_up=(0.0, 1.0, 0.0),
+                 projection="parallel", parallel_scale=1.0)
+    scene = Scene(objects=[SceneObject(meshes.plane(size=QUAD_SIZE, resolution=QUAD_RES), MATERIAL)],
+                  lights=lights, camera=cam, ambient=0.25, render=RenderSettings(W, H, BACKGROUND))
+    return scene.with_shading(specular=specular)
+
+
+def hand_shading(P, lights, specular, mat=MATERIAL, ambient=0.25):
+    """DESIGN.md's shading function for the quad: N = +z, V = +z (parallel view along -z).
+
+    I = Ia ka C + sum_l Il Lc (kd C max(0, N.L) + [N.L > 0] ks max(0, s)^n),
+    s = N.H with H = normalize(L + V) (blinn) or R.V with R = 2 (N.L) N - L (phong)."""
+    P = np.asarray(P, np.float64)
+    N = np.array([0.0, 0.0, 1.0])
+    V = np.array([0.0, 0.0, 1.0])
+    C = np.array(mat.color)
+    I = np.broadcast_to(ambient * mat.ka * C, P.shape).copy()
+    for light in lights:
+        att = np.ones(P.shape[:-1] + (1,))
+        if light.type == "directional":
+            L = -np.asarray(light.direction, float) / np.linalg.norm(light.direction)
+            L = np.broadcast_to(L, P.shape)
+        elif light.type == "headlight":
+            L = np.broadcast_to(V, P.shape)  # travels along the view direction -z
+        else:
+            D = np.asarray(light.position, float) - P
+            dist = np.linalg.norm(D, axis=-1, keepdims=True)
+            L = D / dist
+            a0, a1, a2 = light.attenuation
+            att = 1.0 / (a0 + a1 * dist + a2 * dist * dist)
+        ndl = L @ N
+        if specular == "blinn":
+            Hv = L + V
+            s = (Hv @ N) / np.linalg.norm(Hv, axis=-1)
+        else:
+            s = (2.0 * ndl[..., None] * N - L) @ V
+        spec = np.where(ndl > 0, mat.ks * np.maximum(s, 0.0) ** mat.n, 0.0)
+        diffuse = mat.kd * np.maximum(ndl, 0.0)[..., None] * C
+        I += np.asarray(light.color) * light.intensity * att * (diffuse + spec[..., None])
+    return I
+
+
+def window_to_plane(x, y):
+    """Window coordinates (y up) -> the point on the quad's plane z = 0."""
+    return np.stack([(x - 20.0) / 16.0, (y - 16.0) / 16.0, np.zeros(np.broadcast(x, y).shape)], axis=-1)
+
+
+def stratified(k):
+    g = (np.arange(k) + 0.5) / k
+    return np.array([(ox, oy) for oy in g for ox in g])
+
+
+def pixel_windows(offsets):
+    """(H, W, S) window x, y of every sample: image row r spans window y in [H-1-r, H-r)."""
+    offsets = np.asarray(offsets, float)
+    x = np.arange(W)[None, :, None] + offsets[None, None, :, 0]
+    y = (H - 1 - np.arange(H))[:, None, None] + offsets[None, None, :, 1]
+    return np.broadcast_arrays(x, y)
+
+
+def gouraud_by_hand(x, y, lights, specular):
+    """Light the quad's vertices, interpolate linearly over the triangle holding each point."""
+    m = meshes.plane(size=QUAD_SIZE, resolution=QUAD_RES)
+    vcol = hand_shading(m.vertices, lights, specular)
+    p = np.stack([(x - 20.0) / 16.0, (y - 16.0) / 16.0], axis=-1)
+    out = np.full(p.shape[:-1] + (3,), np.nan)
+    for f in m.faces:
+        a, b, c = m.vertices[f, :2]
+        T = np.column_stack([b - a, c - a])
+        uv = (p - a) @ np.linalg.inv(T).T
+        w = np.concatenate([1.0 - uv.sum(-1, keepdims=True), uv], axis=-1)
+        inside = (w >= -1e-12).all(-1)
+        out[inside] = w[inside] @ vcol[f]
+    return out
+
+
+def expected_quad(mode, lights, specular, samples):
+    """The image of the quad, built from the hand shading above."""
+    inside_px = np.zeros((H, W), bool)
+    inside_px[H - 28:H - 4, 8:32] = True           # window y in [4, 28) -> rows 4..27, x in [8, 32)
+    offsets = stratified(int(round(np.sqrt(samples)))) if mode in ("footprint", "supersample") else [[0.5, 0.5]]
+    x, y = pixel_windows(offsets)
+    if mode == "gouraud":
+        col = gouraud_by_hand(x, y, lights, specular)
+    else:
+        col = hand_shading(window_to_plane(x, y), lights, specular)
+    img = col.mean(axis=2)
+    img[~inside_px] = BACKGROUND
+    return img
+
+
+QUAD_LIGHTS = {
+    "directional": ([Light("directional", direction=(-0.3, -0.4, -1.0), color=(1.0, 0.95, 0.9))], "blinn"),
+    "point": ([Light("point", position=(0.3, 0.2, 0.9), intensity=1.4, attenuation=(0.6, 0.3, 0.2))], "blinn"),
+    "several-phong": ([Light("directional", direction=(0.5, -0.2, -1.0), intensity=0.6),
+                       Light("point", position=(-0.4, 0.5, 1.2), color=(0.8, 0.9, 1.0), attenuation=(1.0, 0.2, 0.0)),
+                       Light("headlight", intensity=0.3),
+                       Light("directional", direction=(0.0, 0.0, 1.0))],  # from behind: adds nothing
+                      "phong"),
+}
+
+
+@pytest.mark.parametrize("mode", ALL_MODES)
+@pytest.mark.parametrize("lighting", sorted(QUAD_LIGHTS))
+def test_quad_matches_hand_computed_shading(renderer, mode, lighting):
+    lights, specular = QUAD_LIGHTS[lighting]
+    samples = 4 if mode in ("footprint", "supersample") else None
+    res = renderer.render(quad_scene(lights, specular), mode=mode, samples=samples)
+    assert res.rgb.shape == (H, W, 3) and res.rgb.dtype == np.float32
+    assert_finite(res.rgb)
+    want = expected_quad(mode, lights, specular, samples or 1)
+    err = np.abs(res.rgb - want)
+    assert err.max() <= 1e-5, f"{mode}/{lighting}: max error {err.max():.2e} at {np.unravel_index(err.argmax(), err.shape)}"
+    if lighting != "directional":   # the point lights make the image vary: the test sees position errors
+        assert np.ptp(want[10:20, 12:28], axis=(0, 1)).max() > 0.02
+
+
+# --------------------------------------------------------------------------
+# (b) a sphere against the float64 numpy reference
+# --------------------------------------------------------------------------
+def sphere_scene(projection, W=64, H=56):
+    cam = Camera(position=(1.2, -2.6, 2.2), focal_point=(0.0, 0.0, 0.0), view_up=(0.0, 0.0, 1.0),
+                 view_angle=35.0, projection=projection, parallel_scale=1.15)
+    lights = [Light("directional", direction=(-0.6, 0.5, -0.7)),
+              Light("point", position=(2.0, -1.0, 2.5), intensity=0.5, color=(0.7, 0.8, 1.0))]
+    return Scene(objects=[SceneObject(meshes.uv_sphere(1.0, 10, 5), Material((0.8, 0.4, 0.3), 0.2, 0.7, 0.6, 30.0))],
+                 lights=lights, camera=cam, ambient=0.2, render=RenderSettings(W, H, BACKGROUND))
+
+
+def away_from_edges(face):
+    """Pixels whose 3x3 neighbourhood sees the same triangle in the reference's face map."""
+    h, w = face.shape
+    pad = np.pad(face, 1, mode="constant", constant_values=-2)
+    same = np.ones((h, w), bool)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            same &= pad[1 + dy:1 + dy + h, 1 + dx:1 + dx + w] == face
+    return same & (face >= 0)
+
+
+@pytest.mark.parametrize("projection", ["perspective", "parallel"])
+@pytest.mark.parametrize("mode", ["phong", "gouraud", "quadratic"])
+def test_sphere_matches_numpy_reference(renderer, mode, projection):
+    scene = sphere_scene(projection)
+    res = renderer.render(scene, mode=mode)
+    assert_finite(res.rgb)
+    want = ref.render_reference(scene, ShadingOptions(mode=mode))
+    interior = away_from_edges(want["face"])
+    assert interior.sum() > 400
+    err = np.abs(res.rgb - want["rgb"]).max(axis=-1)
+    assert err[interior].max() <= 1e-4, f"{mode}/{projection}: max error {err[interior].max():.2e}"
+    # and the background is the background
+    bg = want["face"] < 0
+    assert np.allclose(res.rgb[away_from_edges(np.where(bg, 0, -1))], BACKGROUND)
+
+
+def test_reference_modes_differ_on_the_sphere():
+    """The comparison above can tell the modes apart (so it would catch a swapped mode)."""
+    scene = sphere_scene("perspective")
+    imgs = {m: ref.render_reference(scene, ShadingOptions(mode=m)) for m in ("phong", "gouraud", "quadratic")}
+    interior = away_from_edges(imgs["phong"]["face"])
+    for a, b in (("phong", "gouraud"), ("phong", "quadratic")):
+        assert np.abs(imgs[a]["rgb"] - imgs[b]["rgb"])[interior].max() > 1e-3
+
+
+# --------------------------------------------------------------------------
+# (c) float32 vs float64, (d) lanes, (e) finiteness
+# --------------------------------------------------------------------------
+@pytest.mark.parametrize("mode,samples", [("phong", None), ("gouraud", None), ("footprint", 4)])
+def test_float32_matches_float64(renderer, mode, samples):
+    from clrender.devices import list_devices
+
+    if not list_devices()[renderer.device_index].fp64:
+        pytest.skip("device has no fp64")
+    scene = sphere_scene("perspective")
+    f32 = renderer.render(scene, mode=mode, samples=samples, precision="float32")
+    f64 = renderer.render(scene, mode=mode, samples=samples, precision="float64")
+    assert_finite(f32.rgb)
+    assert_finite(f64.rgb_native)
+    assert f64.rgb_native.dtype == np.float64
+    err = np.abs(f32.rgb - f64.rgb_native)
+    assert err.max() <= 1e-5, f"{mode}: float32 vs float64 max {err.max():.2e}"
+
+
+@pytest.mark.parametrize("mode,samples", [("phong", None), ("footprint", 4)])
+def test_one_lane_matches_simd_lanes(renderer, mode, samples):
+    lanes = default_lanes(renderer.device, "float32")
+    if lanes == 1:
+        pytest.skip("this device shades one pixel per work-item already")
+    scene = sphere_scene("perspective", W=45, H=20)  # 45: a partial vector at each row's end
+    wide = renderer.render(scene, mode=mode, samples=samples)
+    one = renderer.render(scene, mode=mode, samples=samples, lanes=1)
+    assert_finite(wide.rgb)
+    assert_finite(one.rgb)
+    err = np.abs(wide.rgb - one.rgb)
+    assert err.max() <= 1e-6, f"{mode}: VW=1 vs VW={lanes} max {err.max():.2e}"
+    assert (one.rgb != np.float32(BACKGROUND)).any()
+
+
+def test_every_mode_finite_at_grazing_angles(renderer):
+    """A torus seen edge-on has grazing footprints and near-degenerate projections."""
+    cam = Camera(position=(0.0, -4.0, 0.15), focal_point=(0.0, 0.0, 0.0), view_up=(0.0, 0.0, 1.0), view_angle=45.0)
+    scene = Scene(objects=[SceneObject(meshes.torus(1.0, 0.35, 24, 12), MATERIAL)],
+                  lights=[Light("point", position=(0.0, -1.0, 0.0)), Light("headlight", intensity=0.5)],
+                  camera=cam, render=RenderSettings(36, 24))
+    for mode in ALL_MODES:
+        samples = 4 if mode in ("footprint", "supersample") else None
+        res = renderer.render(scene, mode=mode, samples=samples)
+        assert_finite(res.rgb, mode)
+        assert np.isfinite(list(res.timings.values())).all()

@@ -1,0 +1,266 @@
+"""clrender's phong render of a PyVista scene equals VTK's own render of it.
+
+VTK renders offscreen (EGL, Mesa llvmpipe) with MSAA off; clrender renders
+``Scene.from_plotter(plotter)`` on every OpenCL device.  Compared are the
+pixels more than 2 px from a silhouette (coverage edges and object
+boundaries): mean |difference| below 0.5/255 and at least 99.9% of them within
+1/255, for perspective and parallel cameras, the light kit, a positional spot
+light, VTK's lone-headlight shader, back faces, quads, strips, an actor
+transform and flat interpolation.  Also: the genuine VTK Gouraud
+(clrender/vtk_gouraud.py) against clrender's gouraud mode, and the round trip
+scene -> plotter -> scene.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from conftest import assert_finite
+
+pv = pytest.importorskip("pyvista")
+
+from clrender import Material, SceneObject  # noqa: E402
+from clrender.output import to_uint8  # noqa: E402
+from clrender.pyvista_scene import from_plotter, to_plotter  # noqa: E402
+
+SIZE = 96
+MARGIN = 2  # px kept away from silhouettes
+
+
+def _vtk_works() -> bool:
+    try:
+        p = pv.Plotter(off_screen=True, window_size=(16, 16))
+        p.add_mesh(pv.Sphere())
+        img = p.screenshot(return_img=True)
+        p.close()
+        return img is not None and img.shape[:2] == (16, 16)
+    except Exception:  # no OpenGL context at all (no EGL, no display)
+        return False
+
+
+pytestmark = pytest.mark.skipif(not _vtk_works(), reason="VTK cannot render offscreen here")
+
+
+def dilate(mask: np.ndarray, r: int) -> np.ndarray:
+    """Binary dilation by a (2r+1)^2 square."""
+    p = np.pad(mask, r)
+    out = np.zeros_like(mask)
+    for dy in range(2 * r + 1):
+        for dx in range(2 * r + 1):
+            out |= p[dy:dy + mask.shape[0], dx:dx + mask.shape[1]]
+    return out
+
+
+def object_ids(renderer, scene) -> np.ndarray:
+    """Which object each pixel shows (0 = background), from clrender renders with flat id colours."""
+    objs = [SceneObject(o.mesh, Material(color=((k + 1) / 255.0, 0.0, 0.0), ka=1.0, kd=0.0, ks=0.0, n=1.0), o.name)
+            for k, o in enumerate(scene.objects)]
+    flat = replace(scene, objects=objs, lights=[], ambient=1.0,
+                   render=replace(scene.render, background=(0.0, 0.0, 0.0)))
+    return to_uint8(renderer.render(flat, mode="phong").rgb)[..., 0].astype(int)
+
+
+def compared_pixels(ids: np.ndarray, vtk_img: np.ndarray, background) -> np.ndarray:
+    """Pixels more than MARGIN px from any silhouette of clrender's or VTK's coverage."""
+    bg = np.all(vtk_img == to_uint8(np.asarray(background)), axis=2)
+    edges = np.zeros_like(bg)
+    for labels in (ids, np.where(bg, 0, 1)):
+        for k in np.unique(labels):
+            m = labels == k
+            edges |= dilate(m, MARGIN) & dilate(~m, MARGIN)
+    return ~edges & (ids > 0)
+
+
+def _plotter(parallel=False, lighting="light kit"):
+    p = pv.Plotter(off_screen=True, window_size=(SIZE, SIZE), lighting=lighting)
+    p.disable_anti_aliasing()
+    p.set_background((0.2, 0.4, 0.6))  # exact in uint8
+    if parallel:
+        p.enable_parallel_projection()
+    return p
+
+
+def _wavy_quads():
+    """A non-planar quad surface (VTK draws each quad as a fan from its first vertex)."""
+    n = 9
+    x, y = np.meshgrid(np.linspace(-1.5, 1.5, n), np.linspace(-1.5, 1.5, n))
+    z = 0.12 * np.sin(2.0 * x) * np.cos(1.5 * y) - 0.6
+    idx = np.arange(n * n).reshape(n, n)
+    quads = np.stack([idx[:-1, :-1], idx[:-1, 1:], idx[1:, 1:], idx[1:, :-1]], axis=-1).reshape(-1, 4)
+    faces = np.hstack([np.full((quads.shape[0], 1), 4), quads]).ravel()
+    surface = pv.PolyData(np.column_stack([x.ravel(), y.ravel(), z.ravel()]), faces)
+    return surface.compute_normals(cell_normals=False, split_vertices=False, auto_orient_normals=False)
+
+
+def case_sphere_kit(parallel):
+    p = _plotter(parallel)
+    p.add_mesh(pv.Sphere(radius=0.8, theta_resolution=24, phi_resolution=16), color=(0.9, 0.6, 0.3),
+               smooth_shading=True, ambient=0.1, diffuse=0.8, specular=0.6, specular_power=20)
+    p.camera_position = [(1.6, 1.1, 2.4), (0, 0, 0), (0, 1, 0)]
+    if parallel:
+        p.camera.parallel_scale = 1.1
+    return p
+
+
+def case_spot_ground(parallel):
+    p = _plotter(parallel, lighting="none")
+    p.add_mesh(pv.Sphere(radius=0.5, theta_resolution=20, phi_resolution=14), color=(0.4, 0.8, 0.5),
+               smooth_shading=True, ambient=0.15, diffuse=0.75, specular=0.5, specular_power=12)
+    p.add_mesh(_wavy_quads(), color=(0.8, 0.8, 0.9), smooth_shading=True, ambient=0.1, diffuse=0.9,
+               specular=0.3, specular_power=8)
+    p.add_light(pv.Light(position=(1.0, -1.2, 1.6), focal_point=(-0.1, 0.3, -0.6), positional=True,
+                         cone_angle=28.0, exponent=2.0, intensity=1.3, attenuation_values=(0.6, 0.2, 0.05)))
+    p.add_light(pv.Light(position=(-1, 1, 0.5), focal_point=(0, 0, 0), light_type="scene light", intensity=0.3,
+                         color=(1.0, 0.9, 0.8)))
+    p.camera_position = [(0.5, -2.6, 1.6), (0, 0, -0.2), (0, 0, 1)]
+    if parallel:
+        p.camera.parallel_scale = 1.4
+    return p
+
+
+def case_headlight_backfaces():
+    """VTK's lone-headlight shader; the inside of an open, rotated hemisphere."""
+    p = _plotter(lighting="none")
+    hemi = pv.Sphere(radius=1.0, theta_resolution=24, phi_resolution=16, start_phi=0, end_phi=100)
+    actor = p.add_mesh(hemi, color=(0.3, 0.7, 0.9), smooth_shading=True, ambient=0.1, specular=0.5,
+                       specular_power=15)
+    actor.orientation = (20.0, 0.0, 10.0)
+    actor.position = (0.1, 0.0, 0.0)
+    p.add_light(pv.Light(light_type="headlight"))
+    p.camera_position = [(1.2, -1.0, -3.6), (0, 0, 0.2), (0, 1, 0)]
+    return p
+
+
+def case_flat_strips():
+    """Flat interpolation (VTK's derivative face normals) of a triangle-strip mesh."""
+    p = _plotter()
+    p.add_mesh(pv.Sphere(radius=0.8, theta_resolution=12, phi_resolution=8).strip(), color=(0.9, 0.5, 0.6),
+               ambient=0.1, specular=0.4, specular_power=10)
+    p.camera_position = [(1.6, 1.1, 2.4), (0, 0, 0), (0, 1, 0)]
+    return p
+
+
+CASES = {
+    "sphere-lightkit-perspective": lambda: case_sphere_kit(False),
+    "sphere-lightkit-parallel": lambda: case_sphere_kit(True),
+    "spot-ground-perspective": lambda: case_spot_ground(False),
+    "spot-ground-parallel": lambda: case_spot_ground(True),
+    "headlight-backfaces-transform": case_headlight_backfaces,
+    "flat-strips": case_flat_strips,
+}
+
+
+@pytest.fixture(scope="module")
+def vtk_renders():
+    """name -> (scene from the plotter, VTK's screenshot): the VTK side, device independent."""
+    out = {}
+    for name, make in CASES.items():
+        p = make()
+        p.render()
+        img = p.screenshot(return_img=True)
+        out[name] = (from_plotter(p), img)
+        p.close()
+    return out
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_phong_equals_vtk(renderer, vtk_renders, case):
+    scene, vtk_img = vtk_renders[case]
+    assert scene.lighting_model == "vtk"
+    result = renderer.render(scene, mode="phong")
+    assert_finite(result.rgb)
+    mine = to_uint8(result.rgb).astype(int)
+    ids = object_ids(renderer, scene)
+    mask = compared_pixels(ids, vtk_img, scene.render.background)
+    assert mask.sum() > 0.25 * SIZE * SIZE, "too few pixels compared: the views do not overlap"
+    # coverage agrees away from silhouettes: the cameras are the same
+    vtk_covered = ~np.all(vtk_img == to_uint8(np.asarray(scene.render.background)), axis=2)
+    far = ~(dilate(ids > 0, MARGIN) & dilate(ids == 0, MARGIN))
+    assert np.array_equal(vtk_covered[far], (ids > 0)[far])
+    diff = np.abs(mine - vtk_img.astype(int))[mask]
+    mean = diff.mean()
+    within = (diff.max(axis=1) <= 1).mean()
+    assert mean < 0.5, f"{case}: mean |diff| {mean:.3f}/255"
+    assert within >= 0.999, f"{case}: only {within:.4%} of pixels within 1/255"
+
+
+def test_the_crosscheck_can_fail(default_renderer, vtk_renders):
+    """The same scene in clrender's own model (Blinn, white specular) differs from VTK clearly."""
+    scene, vtk_img = vtk_renders["sphere-lightkit-perspective"]
+    mine = to_uint8(default_renderer.render(replace(scene, lighting_model="clrender"), mode="phong").rgb)
+    mask = compared_pixels(object_ids(default_renderer, scene), vtk_img, scene.render.background)
+    assert np.abs(mine.astype(int) - vtk_img.astype(int))[mask].mean() > 2.0
+
+
+def test_from_plotter_reads_the_plotter(vtk_renders):
+    scene, _ = vtk_renders["spot-ground-perspective"]
+    assert (scene.render.width, scene.render.height) == (SIZE, SIZE)
+    assert len(scene.objects) == 2 and scene.ambient == 1.0
+    sphere = scene.objects[0]
+    np.testing.assert_allclose(sphere.material.color, (0.4, 0.8, 0.5), atol=1 / 255)
+    assert (sphere.material.ka, sphere.material.kd, sphere.material.ks, sphere.material.n) == (0.15, 0.75, 0.5, 12)
+    np.testing.assert_allclose(np.linalg.norm(sphere.mesh.normals, axis=1), 1.0, atol=1e-12)
+    spot, sun = scene.lights
+    assert spot.type == "point" and spot.cone_angle == 28.0 and spot.spot_exponent == 2.0
+    np.testing.assert_allclose(spot.position, (1.0, -1.2, 1.6))
+    np.testing.assert_allclose(spot.direction, -np.array([1.1, -1.5, 2.2]) / np.linalg.norm([1.1, -1.5, 2.2]))
+    assert sun.type == "directional" and sun.intensity == 0.3
+    np.testing.assert_allclose(sun.direction, np.array([1, -1, -0.5]) / 1.5)
+    # quads are fanned: (9-1)^2 quads -> 128 triangles
+    assert scene.objects[1].mesh.n_faces == 128
+    kit, _ = vtk_renders["sphere-lightkit-perspective"]
+    assert [l.type for l in kit.lights] == ["headlight"] + ["directional"] * 4
+    np.testing.assert_allclose(sorted(l.intensity for l in kit.lights), [0.214285714, 0.214285714, 0.25, 0.25, 0.75])
+    flat, _ = vtk_renders["flat-strips"]
+    assert flat.objects[0].mesh.n_vertices == 3 * flat.objects[0].mesh.n_faces  # one face normal per triangle
+    strips = pv.Sphere(radius=0.8, theta_resolution=12, phi_resolution=8).strip()
+    assert strips.n_strips > 0 and strips.GetNumberOfPolys() == 0
+    assert flat.objects[0].mesh.n_faces == pv.Sphere(theta_resolution=12, phi_resolution=8).n_cells
+    assert vtk_renders["sphere-lightkit-parallel"][0].camera.projection == "parallel"
+
+
+def test_round_trip_scene_plotter_scene(vtk_renders):
+    scene, _ = vtk_renders["spot-ground-parallel"]
+    p = to_plotter(scene, off_screen=True)
+    back = from_plotter(p)
+    p.close()
+    assert back.lighting_model == "vtk" and back.render == scene.render
+    for a, b in zip(scene.objects, back.objects):
+        np.testing.assert_allclose(b.mesh.vertices, a.mesh.vertices, atol=1e-6)
+        np.testing.assert_allclose(b.mesh.normals, a.mesh.normals, atol=1e-6)
+        np.testing.assert_array_equal(b.mesh.faces, a.mesh.faces)
+        assert b.material == a.material
+    for field in ("position", "focal_point", "view_up"):
+        np.testing.assert_allclose(getattr(back.camera, field), getattr(scene.camera, field), atol=1e-9)
+    assert (back.camera.projection, back.camera.parallel_scale) == (scene.camera.projection,
+                                                                    scene.camera.parallel_scale)
+    assert len(back.lights) == len(scene.lights)
+    for a, b in zip(scene.lights, back.lights):
+        assert (a.type, a.cone_angle, a.spot_exponent) == (b.type, b.cone_angle, b.spot_exponent)
+        np.testing.assert_allclose(b.direction, a.direction, atol=1e-9)
+        np.testing.assert_allclose(np.multiply(b.color, b.intensity), np.multiply(a.color, a.intensity), atol=1e-9)
+
+
+def test_genuine_vtk_gouraud_matches_clrender_gouraud(default_renderer, vtk_renders):
+    """VTK interpolating host-lit uint8 vertex colours = clrender's gouraud mode within 1/255."""
+    from clrender.pyvista_scene import set_vtk_camera
+    from clrender.vtk_gouraud import add_gouraud_actors
+
+    for case in ("sphere-lightkit-perspective", "spot-ground-parallel"):
+        scene, _ = vtk_renders[case]
+        p = _plotter(lighting="none")
+        p.set_background(scene.render.background)
+        add_gouraud_actors(p, scene)
+        set_vtk_camera(p.renderer, scene.camera)
+        p.render()
+        img = p.screenshot(return_img=True).astype(int)
+        p.close()
+        mine = to_uint8(default_renderer.render(scene, mode="gouraud").rgb).astype(int)
+        mask = compared_pixels(object_ids(default_renderer, scene), img.astype(np.uint8), scene.render.background)
+        diff = np.abs(mine - img)[mask]
+        assert diff.max() <= 1 and diff.mean() < 0.5, case
+        # and it is not VTK's 'gouraud' (= its phong): genuine Gouraud differs from phong
+        phong = vtk_renders[case][1].astype(int)
+        assert np.abs(phong - img)[mask].max() > 8
