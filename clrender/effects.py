@@ -401,19 +401,38 @@ def run_explain(args) -> int:
 
 # ---- benchmark: specialised vs generic, adaptive vs fixed ----
 
-def _median_shade_ms(renderer, scene, repeats: int, **kw) -> tuple[float, object]:
-    renderer.render(scene, **kw)  # warm: build, upload, first-enqueue compile
-    runs = [renderer.render(scene, **kw) for _ in range(repeats)]
-    return statistics.median(r.timings["shade_ms"] for r in runs), runs[-1]
+def _timed(renderer, scenes_kw: dict, repeats: int) -> tuple[dict, dict]:
+    """Median shading times of several render calls, interleaved so they share the machine's load.
+
+    ``scenes_kw`` maps a label to (scene, render keywords).  Returns per label
+    {"device_ms", "cpu_ms", "device_min_ms"} and the last RenderResult.
+    shade_ms is the kernels' event time; shade_cpu_ms this process's CPU time
+    while shading, which on a CPU device counts the work whatever else runs.
+    """
+    for scene, kw in scenes_kw.values():
+        renderer.render(scene, **kw)  # warm: build, upload, first-enqueue compile
+    dev: dict = {k: [] for k in scenes_kw}
+    cpu: dict = {k: [] for k in scenes_kw}
+    last: dict = {}
+    for _ in range(repeats):
+        for k, (scene, kw) in scenes_kw.items():
+            last[k] = renderer.render(scene, **kw)
+            dev[k].append(last[k].timings["shade_ms"])
+            cpu[k].append(last[k].timings["shade_cpu_ms"])
+    return ({k: {"device_ms": statistics.median(dev[k]), "device_min_ms": min(dev[k]),
+                 "cpu_ms": statistics.median(cpu[k])} for k in scenes_kw}, last)
 
 
 def bench_specialisation(renderer, scene, repeats: int = 5, **kw) -> dict:
-    """Median shading ms of the specialised and the generic program, and their largest difference."""
-    t_spec, r_spec = _median_shade_ms(renderer, scene, repeats, specialize=True, **kw)
-    t_gen, r_gen = _median_shade_ms(renderer, scene, repeats, specialize=False, **kw)
-    return {"specialised_ms": t_spec, "generic_ms": t_gen, "speedup": t_gen / max(t_spec, 1e-9),
-            "max_abs_diff": float(np.abs(r_spec.rgb - r_gen.rgb).max()),
-            "effects": r_spec.info.get("effects", {})}
+    """Specialised against generic program: median shading times, speedups, largest difference."""
+    t, res = _timed(renderer, {"specialised": (scene, dict(kw, specialize=True)),
+                               "generic": (scene, dict(kw, specialize=False))}, repeats)
+    s, g = t["specialised"], t["generic"]
+    return {"specialised": s, "generic": g,
+            "speedup_device": g["device_ms"] / max(s["device_ms"], 1e-9),
+            "speedup_cpu": g["cpu_ms"] / max(s["cpu_ms"], 1e-9),
+            "max_abs_diff": float(np.abs(res["specialised"].rgb - res["generic"].rgb).max()),
+            "effects": res["specialised"].info.get("effects", {})}
 
 
 def rmse(a: np.ndarray, b: np.ndarray) -> float:
@@ -421,91 +440,115 @@ def rmse(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def bench_adaptive(renderer, scene, samples: int = 16, reference_samples: int = 256, repeats: int = 5,
-                   tolerances=(0.0005, 0.001, 0.002, 0.004, 0.008, 0.016, 0.032)) -> dict:
-    """Fixed footprint sampling against adaptive at the error of fixed ``samples``.
+                   fixed_counts=(1, 4, 9, 16, 25), tolerances=(0.001, 0.004, 0.016, 0.064, 1e9)) -> dict:
+    """Fixed footprint sampling against adaptive (full count ``samples``) at equal error.
 
     The error is the RMSE against footprint sampling with ``reference_samples``
-    (the converged footprint average).  Returns the fixed run, every adaptive
-    tolerance tried, and the largest tolerance whose error does not exceed the
-    fixed run's ("at equal error").
+    (the converged footprint average of the same method).  "At equal error" is
+    the fastest adaptive run whose error does not exceed fixed ``samples``'s;
+    its time is compared with that fixed run's.
     """
     ref = renderer.render(scene, mode="footprint", samples=reference_samples).rgb
-    t_fix, r_fix = _median_shade_ms(renderer, scene, repeats, mode="footprint", samples=samples)
-    fixed = {"samples": samples, "shade_ms": t_fix, "rmse": rmse(r_fix.rgb, ref)}
-    rows = []
-    for tol in tolerances:
-        t, r = _median_shade_ms(renderer, scene, repeats, mode="footprint", samples=samples, adaptive=tol)
-        rows.append({"tol": tol, "shade_ms": t, "rmse": rmse(r.rgb, ref),
-                     "mean_samples": r.info["mean_samples"], "refined": r.info["refined_fraction"]})
-    equal = [row for row in rows if row["rmse"] <= fixed["rmse"]]
-    best = max(equal, key=lambda row: row["tol"]) if equal else None
-    return {"fixed": fixed, "adaptive": rows, "at_equal_error": best,
-            "time_ratio": (best["shade_ms"] / t_fix) if best else None}
+    runs = {("fixed", n): (scene, {"mode": "footprint", "samples": n}) for n in fixed_counts}
+    runs.update({("adaptive", tol): (scene, {"mode": "footprint", "samples": samples, "adaptive": tol})
+                 for tol in tolerances})
+    t, res = _timed(renderer, runs, repeats)
+    rows = [dict(kind=k[0], value=k[1], rmse=rmse(res[k].rgb, ref), mean_samples=res[k].info["mean_samples"],
+                 refined=res[k].info.get("refined_fraction"), **t[k]) for k in runs]
+    fixed = next(r for r in rows if r["kind"] == "fixed" and r["value"] == samples)
+    equal = [r for r in rows if r["kind"] == "adaptive" and r["rmse"] <= fixed["rmse"]]
+    best = min(equal, key=lambda r: r["cpu_ms"]) if equal else None
+    return {"rows": rows, "fixed": fixed, "at_equal_error": best,
+            "ratio_cpu": best["cpu_ms"] / fixed["cpu_ms"] if best else None,
+            "ratio_device": best["device_ms"] / fixed["device_ms"] if best else None}
 
 
 def wavy_plane_scene(size: int = 256) -> Scene:
-    """The adaptive target's test scene: a wavy plane seen obliquely, a sharp highlight."""
+    """The adaptive target's scene: datasets/bench/wavy_plane.toml where present, else a built-in
+    wavy plane seen obliquely with its highlight in view."""
+    from pathlib import Path
+
     from . import meshes
     from .scene import Camera, Light, Material, RenderSettings, SceneObject
 
-    mesh = meshes.wavy_plane(size=6.0, resolution=48, amplitude=0.08, frequency=3.0)
-    return Scene(objects=[SceneObject(mesh, Material(color=(0.8, 0.5, 0.3), ka=0.2, kd=0.6, ks=0.6, n=64),
+    path = Path("datasets/bench/wavy_plane.toml")
+    if path.is_file():
+        return Scene.from_file(path).with_size(size, size).with_shading(mode="footprint", samples=16)
+    mesh = meshes.wavy_plane(size=8.0, resolution=128, amplitude=0.05, frequency=8.0)
+    return Scene(objects=[SceneObject(mesh, Material(color=(0.8, 0.5, 0.3), ka=0.2, kd=0.6, ks=0.6, n=80),
                                       "wavy")],
-                 lights=[Light(direction=(0.4, 0.3, -1.0))],
-                 camera=Camera(position=(0.0, -4.5, 2.5), focal_point=(0.0, 0.0, 0.0), view_up=(0, 0, 1),
-                               view_angle=40.0),
+                 lights=[Light(direction=(0.0, -1.0, -0.6))],
+                 camera=Camera(position=(0.0, -4.5, 1.6), focal_point=(0.0, 0.5, 0.0), view_up=(0, 0, 1),
+                               view_angle=45.0),
                  render=RenderSettings(size, size)).with_shading(mode="footprint", samples=16)
 
 
 def _bench_scenes(paths: list[str]) -> list[tuple[str, Scene]]:
     import glob
 
-    from .scene import Scene as _Scene
-
     paths = paths or sorted(glob.glob("datasets/*.toml") + glob.glob("datasets/bench/*.toml"))
-    return [(p, _Scene.from_file(p)) for p in paths]
+    return [(p, Scene.from_file(p)) for p in paths]
+
+
+def _bench_mode(scene: Scene) -> Scene:
+    """The scene's own footprint or supersample settings, else the paper's footprint x16."""
+    if scene.shading.mode in ("footprint", "supersample"):
+        return scene
+    return scene.with_shading(mode="footprint", samples=16)
 
 
 def run_bench(paths: list[str], devices: list, size: int, repeats: int, out=sys.stdout) -> dict:
     """Print and return both measurements per scene and device."""
+    import os
+
     from .render import get_renderer
 
     report: dict = {}
+    p = lambda *a: print(*a, file=out, flush=True)
     for dev in devices:
         r = get_renderer(dev)
-        print(f"device {r.device_label}", file=out)
-        print(f"  {'scene':<34} {'generic ms':>10} {'special ms':>10} {'speedup':>7} {'max diff':>9}  "
-              "exponent", file=out)
-        for name, scene in _bench_scenes(paths) + [("(built-in) wavy plane", wavy_plane_scene(size))]:
-            scene = scene.with_size(size, size)
-            if scene.shading.mode not in ("footprint", "supersample"):
-                scene = scene.with_shading(mode="footprint", samples=16)
+        rep = report.setdefault(r.device_label, {})
+        p(f"device {r.device_label}  ({size}x{size}, median of {repeats}; load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)")
+        p("  specialised vs generic shading (ms: kernel event time, cpu: this process's CPU time)")
+        p(f"  {'scene':<32} {'mode':<14} {'generic':>8} {'special':>8} {'x':>5}   {'gen cpu':>8} "
+          f"{'spec cpu':>8} {'x':>5}  {'max diff':>8}  exponent")
+        for name, scene in _bench_scenes(paths):
+            scene = _bench_mode(scene.with_size(size, size))
             row = bench_specialisation(r, scene, repeats)
-            report.setdefault(r.device_label, {})[name] = {"specialisation": row}
-            print(f"  {name[-34:]:<34} {row['generic_ms']:>10.2f} {row['specialised_ms']:>10.2f} "
-                  f"{row['speedup']:>6.2f}x {row['max_abs_diff']:>9.1e}  {row['effects'].get('exponent')}",
-                  file=out)
+            rep[name] = {"specialisation": row}
+            g, s = row["generic"], row["specialised"]
+            mode = f"{scene.shading.mode} x{scene.shading.samples}"
+            p(f"  {_tail(name):<32} {mode:<14} {g['device_ms']:>8.2f} {s['device_ms']:>8.2f} "
+              f"{row['speedup_device']:>5.2f}   {g['cpu_ms']:>8.2f} {s['cpu_ms']:>8.2f} {row['speedup_cpu']:>5.2f}"
+              f"  {row['max_abs_diff']:>8.1e}  {row['effects'].get('exponent')}")
         wavy = wavy_plane_scene(size)
         a = bench_adaptive(r, wavy, repeats=repeats)
-        report[r.device_label]["adaptive"] = a
-        f = a["fixed"]
-        print(f"  adaptive on the wavy plane ({size}x{size}), error = RMSE vs footprint x256:", file=out)
-        print(f"    fixed x{f['samples']}: {f['shade_ms']:.2f} ms, rmse {f['rmse']:.3e}", file=out)
-        for row in a["adaptive"]:
-            mark = " <- at equal error" if row is a["at_equal_error"] else ""
-            print(f"    adaptive tol {row['tol']:<7g}: {row['shade_ms']:.2f} ms, rmse {row['rmse']:.3e}, "
-                  f"{row['mean_samples']:.2f} samples/px, {100 * row['refined']:.1f}% refined{mark}", file=out)
-        if a["time_ratio"] is not None:
-            print(f"    adaptive / fixed shading time at equal error: {a['time_ratio']:.2f}", file=out)
+        rep["adaptive"] = a
+        p(f"  adaptive vs fixed footprint sampling on the wavy plane ({size}x{size}); "
+          "error = RMSE against footprint x256")
+        for row in a["rows"]:
+            what = (f"fixed x{row['value']}" if row["kind"] == "fixed" else f"adaptive tol {row['value']:g}")
+            extra = "" if row["refined"] is None else f", {100 * row['refined']:.1f}% refined"
+            mark = "  <- at equal error" if row is a["at_equal_error"] else ""
+            p(f"    {what:<22} {row['device_ms']:>8.2f} ms {row['cpu_ms']:>8.2f} cpu ms  rmse {row['rmse']:.4e}  "
+              f"{row['mean_samples']:.2f} samples/px{extra}{mark}")
+        if a["at_equal_error"] is not None:
+            p(f"    adaptive / fixed x16 shading time at equal error: {a['ratio_cpu']:.2f} (cpu), "
+              f"{a['ratio_device']:.2f} (kernel events)")
         else:
-            print("    no tolerance reached the fixed count's error", file=out)
+            p("    no tolerance reached fixed x16's error")
     return report
+
+
+def _tail(name: str, width: int = 32) -> str:
+    return name if len(name) <= width else "..." + name[-(width - 3):]
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m clrender.effects", description=__doc__.splitlines()[0])
     p.add_argument("--bench", action="store_true", help="specialised vs generic, adaptive vs fixed")
-    p.add_argument("scenes", nargs="*", help="scene files (default: datasets/*.toml)")
+    p.add_argument("scenes", nargs="*", help="scene files (default: datasets/*.toml and datasets/bench/*.toml)")
     p.add_argument("--size", type=int, default=256)
     p.add_argument("--repeats", type=int, default=5, help="timed runs per case (the median is reported)")
     p.add_argument("--device", action="append", default=None, help="device index or name (repeatable; "

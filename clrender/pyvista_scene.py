@@ -303,6 +303,9 @@ def from_plotter(plotter, renderer=None, shading: Optional[ShadingOptions] = Non
     >>> scene = clrender.Scene.from_plotter(pl)
     >>> result = clrender.render(scene, mode="phong")
     """
+    if getattr(plotter, "_first_time", False) and hasattr(plotter, "_on_first_render_request"):
+        # not shown yet: place the default camera as PyVista's first show or screenshot will
+        plotter._on_first_render_request()
     ren = get_renderer(plotter, renderer)
     names = _actor_names(ren)
     objects = []

@@ -24,6 +24,7 @@ from .adaptive import check_adaptive, shade_adaptive
 from .effects import derive_effects
 
 MAX_PIXELS = 64 * 1024 * 1024          # refuse larger images before allocating
+PREPARED_CACHE_SIZE = 8               # prepared meshes kept per renderer
 MAX_VIS_ENTRIES = 64 * 1024 * 1024     # supersample visibility is done in sample chunks below this
 
 
@@ -93,6 +94,8 @@ class Renderer:
         if hit is None or not all(a is b for a, b in zip(hit[0], meshes)):
             prepared = prepare_scene(scene, opts)
             # keep the meshes alive so their ids stay unique while cached
+            while len(self._prepared) >= PREPARED_CACHE_SIZE:  # long-lived workers see many scenes
+                self._prepared.pop(next(iter(self._prepared)))
             self._prepared[key] = hit = (meshes, prepared)
         return hit[1]
 
@@ -138,7 +141,7 @@ class Renderer:
             vis_offsets = centre if opts.mode == "footprint" else offsets
             chunks = [(vis_offsets, offsets)]
         else:  # per-sample visibility, in chunks that bound the visibility buffer
-            per = max(1, min(S, MAX_VIS_ENTRIES // (rw * rh)))
+            per = max(1, min(S, MAX_VIS_ENTRIES // (W * H)))  # by the whole image: tiles chunk alike
             chunks = [(offsets[i:i + per], offsets[i:i + per]) for i in range(0, S, per)]
         acc = None
         for vis_off, shade_off in chunks:

@@ -185,8 +185,6 @@ def test_tiles_stitch_to_the_whole_render_bit_for_bit(client, device_index, tmp_
     assert len(workers) == 2, f"the tiles all ran on {workers}"
 
 
-@pytest.mark.xfail(strict=True, reason="render.py sizes supersample chunks by the region (rw * rh), not the "
-                   "whole image (W * H), so a tile sums its samples in another order than the whole render")
 def test_tiles_of_a_chunked_supersample_render_are_bit_identical(default_renderer, scenes, monkeypatch):
     # Images above MAX_VIS_ENTRIES visibility entries render their samples in chunks; shrink
     # the limit so this small image is one of them (a 4096 x 4096 frame at 4 samples is).
