@@ -12,12 +12,13 @@ covered pixel is refined: the image equals fixed sampling exactly.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
 from .errors import OptionError
 from .programs import get_kernel
-from .shade import centred_frame, default_lanes, shading_defines
+from .shade import centred_frame, default_lanes, shading_defines, work_group_shape
 
 PILOT_SAMPLES = 5  # the centre and the 4 corners
 
@@ -36,21 +37,12 @@ def check_adaptive(opts) -> None:
 
 
 def launch_shape(device, gx: int, gy: int | None = None):
-    """Global and local sizes, the global one padded (the kernels skip the padding).
-
-    PoCL picks work-groups of up to 4096 work-items by itself, and its CPU
-    build of shade_pilot crashes (SIGSEGV at the first enqueue) from 2048 on,
-    so the groups are fixed here: 8 work-items on CPUs, 64 elsewhere.
-    """
-    import pyopencl as cl
-
-    cpu = bool(device.type & cl.device_type.CPU)
-    n = 8 if cpu else 64
+    """Global and local sizes (clrender/shade.py's work-group shape), the global size padded:
+    the kernels skip the padding.  2-D for shade_pilot, 1-D (gy None) for shade_refine."""
+    lx = work_group_shape(device)[0]
     if gy is None:
-        return (-(-gx // n) * n,), (n,)
-    if cpu:  # one column of row segments per group: rows are the long dimension
-        return (gx, -(-gy // n) * n), (1, n)
-    return (-(-gx // n) * n, gy), (n, 1)
+        return (-(-gx // lx) * lx,), (lx,)
+    return (-(-gx // lx) * lx, gy), (lx, 1)
 
 
 def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam, offsets, background, opts,
@@ -64,7 +56,8 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
     (rgb, ms, info)
         rgb (h, w, 3) in the precision's dtype; ms the device time of both passes;
         info: mean_samples (per covered pixel, pilot included), refined_fraction,
-        covered_pixels, pilot_ms, refine_ms.
+        covered_pixels, pilot_ms / refine_ms (kernel events) and pilot_cpu_ms /
+        refine_cpu_ms (this process's CPU time in each pass).
     """
     import pyopencl as cl
 
@@ -91,8 +84,6 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
               rt(ambient), cam_buf)
     frame = (rt(opts.max_anisotropy), np.int32(w), np.int32(h), np.int32(col0), np.int32(row0),
              np.int32(H_full))
-    import time
-
     cpu0 = time.process_time()
     gsize, lsize = launch_shape(shader.device, -(-w // lanes), h)
     ev1 = pilot(q, gsize, lsize, *common, rt(opts.adaptive), *(rt(v) for v in background),

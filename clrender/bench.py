@@ -3,8 +3,9 @@
     clrender bench [SCENES...] --out DIR [--quick] [--device D] [--size WxH]
 
 The command is a list of **report sections** (:data:`SECTIONS`), each a class
-with ``configure(parser)`` (its own flags), ``enabled(args)``, ``steps(ctx)``
-(for the one progress bar) and ``run(ctx) -> SectionReport``.  Every section
+with a ``name``, ``configure(parser)`` (its own flags), ``enabled(args)``,
+optionally ``check(args)`` (validate flags before anything runs), ``steps(ctx)``
+(its share of the one progress bar) and ``run(ctx) -> SectionReport``.  Every section
 gets the same :class:`BenchContext`: the device's renderer, the loaded
 scenes, the reference cache and :meth:`BenchContext.measure`, the one timing
 rule (warm-up, then the median of at least 5 runs of device time).  The
@@ -131,6 +132,47 @@ class BenchContext:
         med = statistics.median
         return Measurement(result, med(device), med(raster), med(shade), med(wall), [round(v, 4) for v in device])
 
+    def measure_many(self, jobs: dict):
+        """Round-robin timing of several methods: a warm-up round, then ``runs`` timed rounds, so a
+        burst of load from elsewhere on the machine falls on every method alike.
+
+        Parameters
+        ----------
+        jobs : dict key -> (scene, mode, samples, options dict)
+
+        Returns
+        -------
+        (dict key -> Measurement, dict key -> the ClrenderError or ImportError that stopped it)
+        """
+        runs = {key: [] for key in jobs}
+        last, failed = {}, {}
+        for rnd in range(self.runs + 1):
+            for key, (scene, mode, samples, options) in jobs.items():
+                self.step(f"{key[0]}: {key[1]} x{samples}" if isinstance(key, tuple) else str(key))
+                if key in failed:
+                    continue
+                try:
+                    t0 = time.perf_counter()
+                    result = self.renderer.render(scene, mode=mode, samples=samples, **options)
+                    wall = (time.perf_counter() - t0) * 1e3
+                except (ClrenderError, ImportError) as err:
+                    failed[key] = err
+                    continue
+                if rnd:  # round 0 is the warm-up: program builds, first uploads
+                    t = result.timings
+                    runs[key].append((t["raster_setup_ms"] + t["raster_ms"], t["shade_ms"], wall))
+                    last[key] = result
+        out = {}
+        med = statistics.median
+        for key, rows in runs.items():
+            if key in failed or not rows:
+                continue
+            raster, shade, wall = zip(*rows)
+            device = [a + b for a, b in zip(raster, shade)]
+            out[key] = Measurement(last[key], med(device), med(raster), med(shade), med(wall),
+                                   [round(v, 4) for v in device])
+        return out, failed
+
     def step(self, text: str = "") -> None:
         if self.progress is not None:
             if text:
@@ -198,10 +240,14 @@ class AccuracySection:
     def enabled(self, args) -> bool:
         return True
 
-    def selected(self, ctx) -> list[Method]:
+    def check(self, args) -> None:
+        """Validate the section's flags before anything is measured or written."""
+        self.selected(args)
+
+    def selected(self, args) -> list[Method]:
         chosen = methods()
-        if getattr(ctx.args, "methods", None):
-            wanted = [w.strip() for w in ctx.args.methods.split(",") if w.strip()]
+        if getattr(args, "methods", None):
+            wanted = [w.strip() for w in args.methods.split(",") if w.strip()]
             known = {m.label for m in chosen}
             for w in wanted:
                 if w not in known:
@@ -210,14 +256,14 @@ class AccuracySection:
         return chosen
 
     def steps(self, ctx) -> int:
-        per_scene = sum(len(ctx.counts) if m.multi else 1 for m in self.selected(ctx))
-        return len(ctx.scenes) * (per_scene + 2)
+        per_scene = sum(len(ctx.counts) if m.multi else 1 for m in self.selected(ctx.args))
+        return len(ctx.scenes) * (per_scene * (ctx.runs + 1) + 2)
 
     def run(self, ctx) -> SectionReport:
         from . import bench_report
 
         records, skipped, scenes = [], [], {}
-        chosen = self.selected(ctx)
+        chosen = self.selected(ctx.args)
         for bs in ctx.scenes:
             rec, skip, shown, refs = self._scene(ctx, bs, chosen)
             records += rec
@@ -229,31 +275,41 @@ class AccuracySection:
 
     def _scene(self, ctx, bs: BenchScene, chosen):
         from .metrics import region_masks
-        from .references import compute_references, reference_precision
+        from .references import compute_references
 
         scene = bench_scene(bs.scene)
         ctx.step(f"{bs.name}: references")
         refs = compute_references(ctx.renderer, scene, cache=ctx.cache)
         masks = region_masks(refs.coverage, refs.silhouette)
-        records, skipped, shown = [], [], {}
-        for method in chosen:
-            for S in (ctx.counts if method.multi else (1,)):
-                ctx.step(f"{bs.name}: {method.label} x{S}")
-                try:
-                    m = ctx.measure(scene, method.mode, S, **method.opts())
-                except (ClrenderError, ImportError) as err:
-                    skipped.append({"scene": bs.name, "method": method.label, "samples": S, "error": str(err)})
-                    continue
-                records.append(self._record(ctx, bs, scene, method.label, S, m, refs, masks))
-                shown[method.label] = m.result.rgb
+        jobs = {(bs.name, m.label, S): (scene, m.mode, S, m.opts())
+                for m in chosen for S in (ctx.counts if m.multi else (1,))}
+        measured, failed = ctx.measure_many(jobs)
+        records, shown = [], {}
+        for key, m in measured.items():
+            records.append(self._record(ctx, bs, scene, key[1], key[2], m, refs, masks))
+            shown[key[1]] = m.result.rgb  # counts ascend: the largest stays
+        skipped = [{"scene": k[0], "method": k[1], "samples": k[2], "error": str(e)} for k, e in failed.items()]
         ctx.step(f"{bs.name}: reference")
-        precision = reference_precision(ctx.renderer)
-        m = ctx.measure(scene, "supersample", refs.samples, normals="quadratic", precision=precision)
-        rec = self._record(ctx, bs, scene, REFERENCE_LABEL, refs.samples, m, refs, masks,
-                           rgb=m.result.rgb_native if m.result.rgb_native is not None else m.result.rgb)
-        rec["reference_cached"] = bool(refs.info["model_quadratic"]["cached"])
-        records.append(rec)
+        records.append(self._reference_record(ctx, bs, scene, refs, masks))
         return records, skipped, shown, refs
+
+    def _reference_record(self, ctx, bs, scene, refs, masks) -> dict:
+        """The model reference rendered once more and compared with the (cached) one: its error must be
+        zero.  One timed run: it is not a method, and at 256 samples it is the sweep's slowest render."""
+        from .references import reference_precision
+
+        precision = reference_precision(ctx.renderer)
+        t0 = time.perf_counter()
+        res = ctx.renderer.render(scene, mode="supersample", samples=refs.samples, pattern="stratified",
+                                  normals="quadratic", precision=precision)
+        wall = (time.perf_counter() - t0) * 1e3
+        t = res.timings
+        raster = t["raster_setup_ms"] + t["raster_ms"]
+        m = Measurement(res, raster + t["shade_ms"], raster, t["shade_ms"], wall, [round(raster + t["shade_ms"], 4)])
+        rgb = res.rgb_native if res.rgb_native is not None else res.rgb
+        rec = self._record(ctx, bs, scene, REFERENCE_LABEL, refs.samples, m, refs, masks, rgb=rgb)
+        rec["reference_cached"] = bool(refs.info["model_quadratic"]["cached"])
+        return rec
 
     def _record(self, ctx, bs, scene, label, S, m: Measurement, refs, masks, rgb=None) -> dict:
         from .metrics import compare
@@ -274,8 +330,8 @@ class AccuracySection:
                **m.as_record(),
                "msamples_per_s": scene.render.width * scene.render.height * S / max(m.shade_ms, 1e-9) / 1e3}
         rec.update(compare(refs.model[model], rgb, masks))
-        if refs.surface is not None:
-            rec.update(compare(refs.surface, rgb, masks, prefix="surface_"))
+        if refs.surface is not None:  # --quick spares the second FLIP (about as costly as the render)
+            rec.update(compare(refs.surface, rgb, masks, flip=not ctx.quick, prefix="surface_"))
         rec["error_reference"] = "surface" if refs.surface is not None else "model"
         rec["error"] = rec["surface_rmse"] if refs.surface is not None else rec["rmse"]
         rec["device"] = ctx.device.label
@@ -409,6 +465,9 @@ def run(args) -> int:
     if size:
         _check_size(*size)
     sections = _chosen_sections(args)
+    for section in sections:
+        if hasattr(section, "check"):
+            section.check(args)
     scenes = _scenes(args, size)
     out = _check_out(args.out)
     renderer = get_renderer(args.device)

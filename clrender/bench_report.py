@@ -121,8 +121,12 @@ def _plot_panel(ax, records, key: str, title: str) -> None:
         ft, fe, _ = zip(*front)
         ax.step(ft, fe, where="post", color="k", lw=0.8, alpha=0.5, zorder=0)
         ax.plot(ft, fe, ls="none", marker="o", ms=10, mfc="none", mec="k", mew=0.8, label="Pareto front")
+    from matplotlib.ticker import NullFormatter
+
     ax.set_xscale("log")
     ax.set_yscale("log")
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.yaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("device time per frame (ms): raster + shading, median")
     ax.set_ylabel("RMSE, interior pixels")
     ax.set_title(title, fontsize=9)
@@ -144,7 +148,7 @@ def plot_scene(path: Path, name: str, records, has_surface: bool, subtitle: str)
     handles, labels = axes[0][-1].get_legend_handles_labels()
     fig.legend(handles, labels, loc="center right", fontsize=7, frameon=False)
     fig.suptitle(f"{name}: error versus time ({subtitle})", fontsize=10)
-    fig.tight_layout(rect=(0, 0, 0.83, 0.96))
+    fig.subplots_adjust(left=0.08 / len(panels), right=0.82, bottom=0.11, top=0.88, wspace=0.25)
     fig.savefig(path, dpi=110, format="png")
     plt.close(fig)
 
@@ -167,7 +171,8 @@ def plot_overview(path: Path, per_scene: dict, subtitle: str) -> None:
     handles, labels = axes.ravel()[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="center right", fontsize=8, frameon=False)
     fig.suptitle(f"clrender bench: error versus time ({subtitle})", fontsize=11)
-    fig.tight_layout(rect=(0, 0, 0.84, 0.97))
+    fig.subplots_adjust(left=0.06, right=0.83, bottom=0.08 / rows, top=1 - 0.08 / rows, wspace=0.22,
+                        hspace=0.3)
     fig.savefig(path, dpi=100, format="png")
     plt.close(fig)
 
@@ -198,7 +203,7 @@ def plot_grid(path: Path, name: str, shown: dict, samples: dict, reference: np.n
             axes[2 * r + 1][c].set_title(f"max {err.max():.3g}", fontsize=6)
     fig.suptitle(f"{name}: renders and |error| against the {ref_label} reference "
                  f"(magma, black 0 to white {vmax:.3g})", fontsize=8)
-    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=1 - 0.06 / rows, wspace=0.04, hspace=0.22)
     fig.savefig(path, dpi=110, format="png")
     plt.close(fig)
 

@@ -54,6 +54,19 @@ class PreparedMesh:
         return int(self.faces.shape[0])
 
 
+def unit_normals(normals) -> np.ndarray:
+    """Vertex normals scaled to unit length (zero ones stay zero: the kernels' guards take them).
+
+    Meshes built in Python need not come through clean_mesh, and the Gouraud path and eq. (5)
+    use vertex normals as they are: a normal of length 1e3 overflowed float32 at n = 40 (NaN,
+    hard case bad_normals rendered raw).  Normals already unit to rounding stay bit-exact."""
+    n = np.array(normals, np.float64)
+    length = np.linalg.norm(n, axis=-1)
+    rescale = (length > 0) & (np.abs(length - 1.0) > 4e-16)
+    n[rescale] /= length[rescale, None]
+    return n
+
+
 def flatten_scene(scene: Scene):
     """All objects' vertices, faces (offset), normals and the material index per face."""
     verts, faces, normals, mats = [], [], [], []
@@ -61,7 +74,7 @@ def flatten_scene(scene: Scene):
     for k, obj in enumerate(scene.objects):
         m = obj.mesh
         verts.append(np.asarray(m.vertices, float))
-        normals.append(np.asarray(m.normals, float))
+        normals.append(unit_normals(m.normals))
         faces.append(np.asarray(m.faces, np.int64) + offset)
         mats.append(np.full(m.n_faces, k, np.int32))
         offset += m.n_vertices

@@ -21,8 +21,16 @@ build_count = 0  # how many real builds happened (tests check camera moves never
 
 
 def kernel_dir() -> Path:
-    """Folder holding the installed *.cl / *.h sources."""
-    return Path(str(resources.files("clrender.kernels")))
+    """Folder holding the installed *.cl / *.h sources.
+
+    Where a source tree shadows the install (``python -m clrender.cli`` run in the
+    repository root puts the root first on sys.path) ``clrender.kernels`` is not
+    importable: the repository's kernels/ folder next to the package is the same thing.
+    """
+    try:
+        return Path(str(resources.files("clrender.kernels")))
+    except ModuleNotFoundError:
+        return Path(__file__).resolve().parent.parent / "kernels"
 
 
 def kernel_source(name: str) -> str:

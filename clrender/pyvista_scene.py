@@ -25,6 +25,10 @@ What is read, and how it maps (DESIGN.md, "Matching VTK"):
   in its current world placement (light kit and camera lights included):
   colour = diffuse colour, intensity; positional lights become ``"point"``
   lights with their attenuation and spot cone, headlights stay headlights.
+  Camera lights (the light kit) become world-fixed directional lights where
+  they are now: read the scene again after the camera moves.  Switched-off
+  lights are left out (in VTK a switched-off positional light still selects
+  its positional shader, which differs only for a lone headlight).
   ``scene.ambient`` is 1 (VTK's ambient term is ka C, no light colour).
 * Camera: position, focal point, view-up, vertical view angle, parallel
   projection and scale, clipping range; the renderer's size and background.
@@ -32,6 +36,7 @@ What is read, and how it maps (DESIGN.md, "Matching VTK"):
 from __future__ import annotations
 
 import warnings
+from contextlib import contextmanager
 from typing import Optional
 
 import numpy as np
@@ -277,6 +282,31 @@ def camera_from_vtk(cam, aspect: float = 1.0) -> Camera:
                   clipping_range=tuple(float(c) for c in cam.GetClippingRange()))
 
 
+@contextmanager
+def _first_show_camera(plotter, ren):
+    """The camera as the plotter shows it: before its first show or screenshot PyVista
+    has yet to place the default camera (Plotter._on_first_render_request), so place
+    it, read, and put everything back."""
+    cam = ren.GetActiveCamera()
+    pending = getattr(plotter, "_first_time", False) and hasattr(ren, "get_default_cam_pos") \
+        and not getattr(ren, "camera_set", True)
+    if not pending:
+        yield cam
+        return
+    import vtk
+
+    saved = vtk.vtkCamera()
+    saved.DeepCopy(cam)
+    try:
+        ren.camera_position = ren.get_default_cam_pos()
+        ren.ResetCamera()
+        yield cam
+    finally:
+        cam.DeepCopy(saved)
+        ren.camera_set = False
+        ren.UpdateLightsGeometryToFollowCamera()
+
+
 def from_plotter(plotter, renderer=None, shading: Optional[ShadingOptions] = None) -> Scene:
     """The scene a PyVista plotter shows, in VTK's lighting model.
 
@@ -303,9 +333,6 @@ def from_plotter(plotter, renderer=None, shading: Optional[ShadingOptions] = Non
     >>> scene = clrender.Scene.from_plotter(pl)
     >>> result = clrender.render(scene, mode="phong")
     """
-    if getattr(plotter, "_first_time", False) and hasattr(plotter, "_on_first_render_request"):
-        # not shown yet: place the default camera as PyVista's first show or screenshot will
-        plotter._on_first_render_request()
     ren = get_renderer(plotter, renderer)
     names = _actor_names(ren)
     objects = []
@@ -319,8 +346,10 @@ def from_plotter(plotter, renderer=None, shading: Optional[ShadingOptions] = Non
         raise SceneError(f"the renderer has size {W}x{H}; show or render the plotter first")
     if ren.GetGradientBackground():
         _warn("the renderer has a gradient background; clrender uses its first colour")
-    return Scene(objects=objects, lights=lights_from_renderer(ren),
-                 camera=camera_from_vtk(ren.GetActiveCamera(), W / H), ambient=1.0,
+    with _first_show_camera(plotter, ren) as cam:
+        camera = camera_from_vtk(cam, W / H)
+        lights = lights_from_renderer(ren)
+    return Scene(objects=objects, lights=lights, camera=camera, ambient=1.0,
                  render=RenderSettings(W, H, tuple(float(c) for c in ren.GetBackground())),
                  shading=shading or ShadingOptions(), lighting_model="vtk")
 

@@ -1,8 +1,14 @@
 """Visibility pass (host side of kernels/raster.cl).
 
-transform -> triangle setup -> tile binning (count on the device, prefix sum
-and a stable sort by tile on the host: deterministic, no atomics) -> one
-work-group per tile writing the front-most triangle id per sample.
+transform -> triangle setup (edge functions, each triangle's pixel box) ->
+tile binning on the device (a counting sort by tile and chunk of triangle
+ids: deterministic, no atomics, no host sort) -> per tile, the front-most
+triangle id per sample.  CPUs run one work-item per tile that visits, per
+triangle, only the pixels of its box; GPUs one work-item per pixel
+(``RASTER_PER_PIXEL``), from the same source and the same per-sample test.
+
+Every buffer is kept between frames and only grown: a camera move re-uploads
+the 4x4 matrix and nothing else (``allocations`` and ``uploads`` count).
 """
 from __future__ import annotations
 
@@ -12,6 +18,10 @@ from .programs import get_kernel
 
 TILE = 16
 MAX_SAMPLES_PER_PASS = 16
+CPU_WORKERS_PER_UNIT = 16   # tile workers per compute unit: PoCL balances work-groups across threads
+CPU_TRIANGLES_PER_CHUNK = 2048
+GPU_TRIANGLES_PER_CHUNK = 64
+MAX_BIN_ENTRIES = 1 << 24   # chunks x tiles counters
 
 
 def _event_ms(events) -> float:
@@ -32,13 +42,67 @@ def _region(region, W, H):
     return col0, row0, w, h, H
 
 
-class Rasterizer:
-    """Visibility buffers for one device; geometry buffers stay on the device across frames."""
+def is_cpu(device) -> bool:
+    import pyopencl as cl
 
-    def __init__(self, ctx, queue, device):
+    return bool(device.type & cl.device_type.CPU)
+
+
+class Rasterizer:
+    """Visibility buffers for one device; geometry and work buffers stay on the device across frames.
+
+    Attributes
+    ----------
+    uploads : int
+        geometry uploads (a new prepared mesh); a camera move adds none
+    allocations : int
+        device buffers created; a camera move (same image size, samples and mesh) adds none
+    per_pixel : bool
+        the GPU variant (one work-item per pixel) instead of one work-item per tile
+    """
+
+    def __init__(self, ctx, queue, device, per_pixel=None):
         self.ctx, self.queue, self.device = ctx, queue, device
+        self.per_pixel = (not is_cpu(device)) if per_pixel is None else bool(per_pixel)
         self._geometry_key = None
+        self._bufs: dict = {}
+        self._views: dict = {}
+        self._offsets_bytes = None
         self.uploads = 0
+        self.allocations = 0
+        self.n_vertices = self.n_tri = 0
+
+    # -- buffers ------------------------------------------------------------------
+    def _buffer(self, name: str, nbytes: int):
+        """The work buffer ``name`` with at least ``nbytes`` (grown by 1/4 when too small)."""
+        import pyopencl as cl
+
+        nbytes = max(int(nbytes), 4)
+        buf = self._bufs.get(name)
+        if buf is None or buf.size < nbytes:
+            size = nbytes if buf is None else max(nbytes, buf.size + buf.size // 4)
+            buf = cl.Buffer(self.ctx, cl.mem_flags.READ_WRITE, size)
+            self._bufs[name] = buf
+            self.allocations += 1
+        return buf
+
+    def _exact(self, name: str, nbytes: int):
+        """``name`` viewed as exactly ``nbytes`` (a sub-buffer when the buffer is larger)."""
+        import pyopencl as cl
+
+        buf = self._buffer(name, nbytes)
+        if buf.size == nbytes:
+            return buf
+        key = (name, nbytes)
+        view = self._views.get(key)
+        if view is None or view[0] is not buf:
+            view = (buf, buf.get_sub_region(0, nbytes, cl.mem_flags.READ_WRITE))
+            self._views[key] = view
+        return view[1]
+
+    def device_bytes(self) -> int:
+        """Bytes of device memory this rasterizer holds (geometry and work buffers)."""
+        return int(sum(b.size for b in self._bufs.values()))
 
     def _upload_geometry(self, prepared):
         import pyopencl as cl
@@ -46,81 +110,112 @@ class Rasterizer:
         key = id(prepared)
         if self._geometry_key == key:
             return
-        mf = cl.mem_flags
-        rel = (prepared.vertices - prepared.center).astype(np.float32)
+        rel = np.ascontiguousarray((prepared.vertices - prepared.center).astype(np.float32))
+        faces = np.ascontiguousarray(prepared.faces, np.int32)
         self.n_vertices = rel.shape[0]
         self.n_tri = prepared.n_triangles
-        self.verts_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=rel)
-        self.faces_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
-                                   hostbuf=np.ascontiguousarray(prepared.faces, np.int32))
-        self.hom_buf = cl.Buffer(self.ctx, mf.READ_WRITE, 16 * max(self.n_vertices, 1))
-        self.edges_buf = cl.Buffer(self.ctx, mf.READ_WRITE, 48 * max(self.n_tri, 1))
-        self.rect_buf = cl.Buffer(self.ctx, mf.READ_WRITE, 16 * max(self.n_tri, 1))
-        self.count_buf = cl.Buffer(self.ctx, mf.READ_WRITE, 4 * max(self.n_tri, 1))
+        for name, host in (("verts", rel), ("faces", faces)):
+            cl.enqueue_copy(self.queue, self._buffer(name, host.nbytes), host)
+        self._buffer("hom", 16 * self.n_vertices)
+        self._buffer("edges", 48 * self.n_tri)
+        self._buffer("rect", 16 * self.n_tri)
         self._geometry_key = key
-        self._prepared = prepared
+        self._prepared = prepared  # keeps id(prepared) unique while it is the key
         self.uploads += 1
 
+    def _upload_offsets(self, offsets) -> None:
+        import pyopencl as cl
+
+        host = np.ascontiguousarray(offsets, np.float32)
+        if self._offsets_bytes != host.tobytes():
+            cl.enqueue_copy(self.queue, self._buffer("offsets", host.nbytes), host)
+            self._offsets_bytes = host.tobytes()
+
+    def _kernel(self, name, **defines):
+        defines = {"TILE": TILE, **defines}
+        if self.per_pixel:
+            defines["RASTER_PER_PIXEL"] = True
+        return get_kernel(self.ctx, self.device, "raster.cl", name, defines)
+
+    def _chunks(self, n_tiles: int) -> tuple:
+        """(triangles per chunk, chunks) for the binning kernels: the result does not depend on it."""
+        per = CPU_TRIANGLES_PER_CHUNK if is_cpu(self.device) else GPU_TRIANGLES_PER_CHUNK
+        n_chunks = max(1, min(-(-self.n_tri // per), MAX_BIN_ENTRIES // max(n_tiles, 1)))
+        return -(-max(self.n_tri, 1) // n_chunks), n_chunks
+
+    # -- the pass -----------------------------------------------------------------
     def visibility(self, prepared, raycam, W, H, offsets, count_coverage=False, region=None):
         """Triangle id per (pixel, sample), image rows downwards: (h*w*S,) int32 device buffer.
 
         W, H is the full image; ``region`` (col0, row0, w, h) a part of it (default: all),
         computed exactly as in the whole image.  Returns (vis_buf, coverage or None, timings dict).
+        The buffer is the rasterizer's own: valid until its next call.
         """
-        col0, row0, W, H, H_full = _region(region, W, H)
-        wx0, wy0 = col0, H_full - row0 - H  # the region's lower-left corner in window coordinates
         import pyopencl as cl
 
+        W_full = W
+        col0, row0, W, H, H_full = _region(region, W, H)
+        wx0, wy0 = col0, H_full - row0 - H  # the region's lower-left corner in window coordinates
         self._upload_geometry(prepared)
-        mf = cl.mem_flags
         q = self.queue
-        kern = lambda name, defs={"TILE": TILE}: get_kernel(self.ctx, self.device, "raster.cl", name, defs)
         n_tx, n_ty = -(-W // TILE), -(-H // TILE)
-        M = raycam.homogeneous_matrix(prepared.center).astype(np.float32)
-        M_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=M)
+        n_tiles = n_tx * n_ty
+        M = np.ascontiguousarray(raycam.homogeneous_matrix(prepared.center), np.float32)
+        M_buf = self._buffer("M", M.nbytes)
+        cl.enqueue_copy(q, M_buf, M)
         near = np.float32(raycam.near)
-        events = [kern("transform_vertices")(q, (max(self.n_vertices, 1),), None, self.verts_buf,
-                                         np.int32(self.n_vertices), M_buf, self.hom_buf)]
-        events.append(kern("setup_triangles")(q, (max(self.n_tri, 1),), None, self.hom_buf, self.faces_buf,
-                                          np.int32(self.n_tri), np.int32(n_tx), np.int32(n_ty), near,
-                                          np.float32(wx0), np.float32(wy0), self.edges_buf, self.rect_buf, self.count_buf))
-        counts = np.empty(self.n_tri, np.int32)
-        cl.enqueue_copy(q, counts, self.count_buf, wait_for=events[-1:])
-        first = np.zeros(self.n_tri + 1, np.int64)
-        np.cumsum(counts, out=first[1:])
-        n_pairs = int(first[-1])
-        tile_first = np.zeros(n_tx * n_ty + 1, np.int32)
-        tile_tris_buf = cl.Buffer(self.ctx, mf.READ_WRITE, 4 * max(n_pairs, 1))
-        if n_pairs:
-            first_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=first[:-1].astype(np.int32))
-            pt_buf = cl.Buffer(self.ctx, mf.READ_WRITE, 4 * n_pairs)
-            ptri_buf = cl.Buffer(self.ctx, mf.READ_WRITE, 4 * n_pairs)
-            events.append(kern("scatter_tiles")(q, (self.n_tri,), None, self.rect_buf, first_buf,
-                                            np.int32(self.n_tri), np.int32(n_tx), pt_buf, ptri_buf))
-            pair_tile = np.empty(n_pairs, np.int32)
-            pair_tri = np.empty(n_pairs, np.int32)
-            cl.enqueue_copy(q, pair_tile, pt_buf, wait_for=events[-1:])
-            cl.enqueue_copy(q, pair_tri, ptri_buf)
-            order = np.argsort(pair_tile, kind="stable")  # by tile, triangles in id order
-            np.cumsum(np.bincount(pair_tile, minlength=n_tx * n_ty), out=tile_first[1:])
-            cl.enqueue_copy(q, tile_tris_buf, np.ascontiguousarray(pair_tri[order]))
-        tile_first_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=tile_first)
+        nv, nt = max(self.n_vertices, 1), max(self.n_tri, 1)
+        hom, edges, rect = self._bufs["hom"], self._bufs["edges"], self._bufs["rect"]
+        events = [self._kernel("transform_vertices")(q, (nv,), None, self._bufs["verts"], np.int32(self.n_vertices),
+                                                     M_buf, hom)]
+        events.append(self._kernel("setup_triangles")(
+            q, (nt,), None, hom, self._bufs["faces"], np.int32(self.n_tri), near, np.int32(wx0), np.int32(wy0),
+            np.int32(W), np.int32(H), np.float32(W_full + 1), np.float32(H_full + 1), edges, rect))
+        # binning: counts per (tile, chunk), their prefix sum, the scatter (kernels/raster.cl)
+        chunk, n_chunks = self._chunks(n_tiles)
+        cnt = self._buffer("bin_counts", 4 * n_tiles * n_chunks)
+        tile_first = self._buffer("tile_first", 4 * (n_tiles + 1))
+        region_args = (np.int32(wx0), np.int32(wy0))
+        events.append(self._kernel("count_bins")(q, (n_chunks,), (1,), rect, np.int32(self.n_tri), np.int32(chunk),
+                                                 np.int32(n_tx), np.int32(n_tiles), np.int32(n_chunks),
+                                                 *region_args, cnt))
+        events.append(self._kernel("bin_totals")(q, (n_tiles,), None, cnt, np.int32(n_tiles), np.int32(n_chunks),
+                                                 tile_first))
+        events.append(self._kernel("scan_bins")(q, (1,), (1,), tile_first, np.int32(n_tiles)))
+        events.append(self._kernel("bin_offsets")(q, (n_tiles,), None, cnt, tile_first, np.int32(n_tiles),
+                                                  np.int32(n_chunks)))
+        total = np.zeros(1, np.int32)
+        cl.enqueue_copy(q, total, tile_first, src_offset=4 * n_tiles, wait_for=events[-1:])
+        n_pairs = int(total[0])
+        tile_tris = self._buffer("tile_tris", 4 * n_pairs)
+        events.append(self._kernel("scatter_bins")(q, (n_chunks,), (1,), rect, np.int32(self.n_tri),
+                                                   np.int32(chunk), np.int32(n_tx), np.int32(n_chunks),
+                                                   *region_args, cnt, tile_tris))
         S = int(offsets.shape[0])
-        offsets_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
-                                hostbuf=np.ascontiguousarray(offsets, np.float32))
-        vis_buf = cl.Buffer(self.ctx, mf.READ_WRITE, 4 * W * H * S)
-        cov_buf = cl.Buffer(self.ctx, mf.READ_WRITE, 4 * W * H * S) if count_coverage else None
+        self._upload_offsets(offsets)
+        vis_buf = self._exact("vis", 4 * W * H * S)
+        cov_buf = self._exact("coverage", 4 * W * H * S) if count_coverage else None
         raster_events = []
         for base in range(0, S, MAX_SAMPLES_PER_PASS):
             n = min(MAX_SAMPLES_PER_PASS, S - base)
-            defines = {"TILE": TILE, "RASTER_SAMPLES": n, "COUNT_COVERAGE": bool(count_coverage)}
-            args = [tile_first_buf, tile_tris_buf, self.edges_buf, offsets_buf, np.int32(base), np.int32(S),
-                    near, np.int32(W), np.int32(H), np.int32(wx0), np.int32(wy0), vis_buf]
-            if count_coverage:
-                args.append(cov_buf)
-            raster_events.append(kern("rasterize", defines)(q, (n_tx * TILE, n_ty * TILE), (TILE, TILE), *args))
+            kern = self._kernel("rasterize_pixels" if self.per_pixel else "rasterize_tiles",
+                                RASTER_SAMPLES=n, COUNT_COVERAGE=bool(count_coverage))
+            args = [tile_first, tile_tris, edges, rect, self._bufs["offsets"], np.int32(base), np.int32(S), near,
+                    np.int32(W), np.int32(H), np.int32(wx0), np.int32(wy0), np.int32(n_tx), np.int32(n_tiles)]
+            if self.per_pixel:
+                args.append(vis_buf)
+                if count_coverage:
+                    args.append(cov_buf)
+                raster_events.append(kern(q, (n_tx * TILE, n_ty * TILE), (TILE, TILE), *args))
+            else:
+                workers = min(n_tiles, CPU_WORKERS_PER_UNIT * self.device.max_compute_units)
+                cell = 4 * TILE * TILE * n * workers
+                args += [self._buffer("zscratch", cell), self._buffer("iscratch", cell), vis_buf]
+                if count_coverage:
+                    args += [self._buffer("hscratch", cell), cov_buf]
+                raster_events.append(kern(q, (workers,), (1,), *args))
         timings = {"raster_setup_ms": _event_ms(events), "raster_ms": _event_ms(raster_events),
-                   "tile_pairs": n_pairs}
+                   "tile_pairs": n_pairs, "stage_ms": [round(_event_ms([e]), 2) for e in events]}
         coverage = None
         if count_coverage:
             coverage = np.empty(W * H * S, np.int32)

@@ -130,7 +130,7 @@ def _split_round(V, F, N, mat, bad):
     hint = np.zeros((pairs.shape[0], 3))
     np.add.at(hint, vinv.reshape(-1), np.repeat(face_n, 3, axis=0)[split.reshape(-1)])
     newP = 0.5 * (V[a] + V[b])
-    newN = 0.5 * (N[a] + N[b])
+    newN = spherical_midpoints(N[a], N[b], hint)
     mid = np.full((m, 3), -1, np.int64)
     mid[split] = V.shape[0] + vinv.reshape(-1)
 

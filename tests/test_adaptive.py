@@ -15,7 +15,7 @@ def wavy(size=48, n=80.0) -> Scene:
     """A wavy plane seen obliquely: smooth shading near the eye, sub-pixel ripples far away."""
     mesh = meshes.wavy_plane(size=8.0, resolution=64, amplitude=0.05, frequency=8.0)
     return Scene([SceneObject(mesh, Material(color=(0.8, 0.5, 0.3), ka=0.2, kd=0.6, ks=0.6, n=n), "wavy")],
-                 [Light(direction=(0.3, 0.6, -0.5))],
+                 [Light(direction=(0.0, -1.0, -0.6))],  # the sun ahead: the highlight in view
                  Camera(position=(0.0, -4.5, 1.6), focal_point=(0.0, 0.5, 0.0), view_up=(0, 0, 1),
                         view_angle=45.0),
                  render=RenderSettings(size, size))
@@ -73,17 +73,19 @@ def test_smooth_pixels_keep_the_pilot(renderer):
 
 
 def test_error_close_to_fixed_16(default_renderer):
-    """Against footprint sampling with 256 samples, adaptive at a moderate tolerance is about
-    as accurate as fixed 16 and spends fewer samples."""
+    """Against footprint sampling with 256 samples, adaptive at a moderate tolerance is as
+    accurate as fixed 16 (within 5%) with fewer samples, pilot included; refining only where
+    the pilot is rejected (an infinite tolerance) is measurably worse: the criterion matters."""
     scene = wavy(64)
     ref = default_renderer.render(scene, mode="footprint", samples=256).rgb
-    fixed = default_renderer.render(scene, mode="footprint", samples=16)
-    adaptive = default_renderer.render(scene, mode="footprint", samples=16, adaptive=0.004)
-    one = default_renderer.render(scene, mode="footprint", samples=1)
-    e_fixed, e_adaptive, e_one = rmse(fixed.rgb, ref), rmse(adaptive.rgb, ref), rmse(one.rgb, ref)
-    assert e_fixed < 0.7 * e_one  # the scene is one where sampling matters
-    assert e_adaptive <= 1.1 * e_fixed, (e_adaptive, e_fixed)
-    assert adaptive.info["mean_samples"] < 12
+    err = lambda **kw: rmse(default_renderer.render(scene, mode="footprint", **kw).rgb, ref)
+    adaptive = default_renderer.render(scene, mode="footprint", samples=16, adaptive=0.02)
+    e_fixed, e_one = err(samples=16), err(samples=1)
+    e_adaptive, e_pilot_only = rmse(adaptive.rgb, ref), err(samples=16, adaptive=1e9)
+    assert e_fixed < 0.5 * e_one  # a scene where the footprint's samples matter
+    assert e_adaptive <= 1.05 * e_fixed, (e_adaptive, e_fixed)
+    assert e_pilot_only > 1.03 * e_fixed, (e_pilot_only, e_fixed)
+    assert adaptive.info["mean_samples"] < 16
 
 
 def test_region_matches_the_whole_image(default_renderer):

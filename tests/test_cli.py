@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import tempfile
 
 import numpy as np
 import pytest
@@ -38,10 +39,12 @@ mesh = "{mesh}"
 
 
 def clrender(*args, env=None, cwd=None):
+    """Run the CLI; from a neutral folder, since `python -m` puts the working directory first on
+    sys.path and the repository root would shadow an installed package."""
     full_env = {k: v for k, v in os.environ.items() if k != "CLRENDER_DEVICE"}
     full_env.update(env or {})
     return subprocess.run([sys.executable, "-m", "clrender.cli", *map(str, args)], capture_output=True,
-                          text=True, env=full_env, cwd=cwd, timeout=600)
+                          text=True, env=full_env, cwd=cwd or tempfile.gettempdir(), timeout=600)
 
 
 def write_scene(folder, name="scene.toml", mesh="icosphere", params='params = { subdivisions = 1 }', text=None):

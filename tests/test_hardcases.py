@@ -16,6 +16,7 @@ geometry are also rendered raw, without clean_mesh, through the Python API.
 from __future__ import annotations
 
 import importlib.util
+import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -32,6 +33,7 @@ HARDCASES = Path(__file__).resolve().parent.parent / "datasets" / "hardcases"
 def _load_generator():
     spec = importlib.util.spec_from_file_location("hardcases_generate", HARDCASES / "generate.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up
     spec.loader.exec_module(module)
     return module
 
@@ -70,12 +72,12 @@ PARAMS = [pytest.param(c.name, v, s, id=f"{c.name}-{v}-{s}") for c in G.CASES if
           for v, s in runs(c)]
 
 
-def check_f32_against_f64(case, variant, f32, f64):
+def check_f32_against_f64(case, variant, f32, f64, raw=False):
     """The case's tolerance: every pixel within `tol`, or, for a tolerance given
     as (tol, fraction, bound), all but `fraction` of the pixels within tol and
     every pixel within `bound` (sample decisions at edges, see README)."""
     err = np.abs(f32.astype(np.float64) - f64).max(axis=-1)
-    t = case.tol(variant)
+    t = case.tol(variant, raw)
     if isinstance(t, tuple):
         tol, fraction, bound = t
         over = float(np.mean(err > tol))
@@ -164,7 +166,7 @@ def test_raw_degenerate_meshes_stay_finite(renderer, name):
         f32 = render_checked(renderer, scene, over, f"raw {name} {variant}")
         f64 = renderer.render(scene, precision="float64", **over).rgb_native
         assert_finite(f64, f"raw {name} {variant} float64")
-        check_f32_against_f64(G.case(name), variant, f32.rgb, f64)
+        check_f32_against_f64(G.case(name), variant, f32.rgb, f64, raw=True)
         again = renderer.render(scene, **over).rgb
         assert f32.rgb.tobytes() == again.tobytes(), f"raw {name} {variant}: not repeatable"
 
@@ -184,11 +186,14 @@ def test_bad_normals_are_repaired_to_unit_length():
 
 def test_4096_image_flat_one_sample(default_renderer):
     """A 4096 x 4096 image (cheap mode, float32, the default device only): finite,
-    repeatable, and its centre row agrees with a 4096 x 1 strip of the same view."""
-    case = G.case("image_4096")
+    repeatable, and tiles rendered alone (region=) equal the whole image's pixels."""
     scene = scene_of("image_4096")
     res = render_checked(default_renderer, scene, {"mode": "flat"}, "4096 x 4096 flat")
     assert res.rgb.shape == (4096, 4096, 3)
+    seen = np.any(np.abs(res.rgb - np.asarray(scene.render.background, np.float32)) > 1e-3, axis=-1)
+    assert 0.05 < seen.mean() < 0.95
+    for col0, row0 in ((0, 0), (2040, 2030), (4096 - 24, 4096 - 16)):
+        tile = default_renderer.render(scene, mode="flat", region=(col0, row0, 24, 16)).rgb
+        assert tile.tobytes() == res.rgb[row0:row0 + 16, col0:col0 + 24].tobytes(), (col0, row0)
     again = default_renderer.render(scene, mode="flat").rgb
     assert res.rgb.tobytes() == again.tobytes()
-    assert case.precisions == ("float32",)

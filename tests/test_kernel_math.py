@@ -190,6 +190,12 @@ def test_inside_triangle_vertices_and_edges(mk):
     A, B, C = np.array([0.0, 0, 0]), np.array([2.0, 0, 0]), np.array([0.0, 2, 0])
     P = np.array([[0.0, 0, 0], [2, 0, 0], [0, 2, 0], [1, 0, 0], [0.5, 0.5, 0], [3, 3, 0], [-0.1, 0.5, 0]])
     assert mk.inside_triangle(P, A, B, C, "signed").tolist() == [True] * 5 + [False] * 2
+    # 1e-2 either side of each edge: eq. (3) (sum > 1 outside) decides as the signed test does
+    d = 1e-2
+    near = np.array([[1.0, d, 0], [1, -d, 0], [d, 1, 0], [-d, 1, 0], [1 - d, 1 - 2 * d, 0], [1 + d, 1 + d, 0]])
+    want = [True, False, True, False, True, False]
+    for kind in ("signed", "sides", "kahan"):
+        assert mk.inside_triangle(near, A, B, C, kind).tolist() == want, kind
 
 
 # --------------------------------------------------------------------------
@@ -400,6 +406,31 @@ def test_footprint_random(mk, seed, projection):
     P_want = Pt[front] - (k_want * np.sum(rel * u1, axis=1))[:, None] * u1
     err = np.linalg.norm(got["P_clamped"][front] - P_want, axis=1)
     assert np.all(err <= 10 * tol(mk) * (1 + np.linalg.norm(rel, axis=1)))
+
+
+def test_footprint_clamp_grazing(mk):
+    """Planes tilted so the footprint's elongation is exactly 1/cos(tilt) (parallel view): the clamp
+    factor is k = 1 - A cos(tilt).  The minor axis must come from the area |Jx x Jy| / s1, not from
+    sqrt(trace/2 - disc), whose cancellation cost float32 1e-3 of k at elongation 1000."""
+    mesh = Mesh(np.eye(3), np.array([[0, 1, 2]], np.int32), np.tile([0.0, 0, 1], (3, 1)))
+    scene = Scene(objects=[SceneObject(mesh)], camera=Camera(position=(0, 0, 5.0), projection="parallel",
+                                                             parallel_scale=1.0)).with_size(32, 32)
+    ratio = np.array([1.5, 20.0, 50.0, 100.0, 300.0, 1000.0, 3000.0])
+    psi = np.radians([0.0, 10.0, 33.0, 57.0, 90.0, 121.0, 163.0])  # the tilt's direction in the image
+    phi = np.arccos(1.0 / ratio)
+    Ng = np.stack([np.sin(phi) * np.sin(psi), np.sin(phi) * np.cos(psi), np.cos(phi)], axis=1)
+    Ng = rounded(mk, Ng)
+    amax = 16.0
+    xy = np.tile([[16.5, 16.5]], (len(ratio), 1))
+    P = rounded(mk, np.tile([[0.01, 0.02, 0.0]], (len(ratio), 1)))
+    got = mk.footprint(ray_camera(scene), xy, np.zeros_like(Ng), Ng, P, amax)
+    for v in got.values():
+        assert_finite(v)
+    k_want = np.maximum(0.0, 1.0 - amax * Ng[:, 2])  # cos(tilt) = Ng.z for the rounded normal
+    np.testing.assert_allclose(got["k"], k_want, atol=tol(mk))
+    J = np.stack([got["Jx"], got["Jy"]], axis=-1).astype(np.float64)
+    sv = np.linalg.svd(J, compute_uv=False)
+    np.testing.assert_allclose(sv[:, 0] / sv[:, 1], 1.0 / Ng[:, 2], rtol=10 * tol(mk))
 
 
 def test_footprint_parallel_facing_is_the_pixel_square(mk):

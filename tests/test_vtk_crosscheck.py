@@ -264,3 +264,20 @@ def test_genuine_vtk_gouraud_matches_clrender_gouraud(default_renderer, vtk_rend
         # and it is not VTK's 'gouraud' (= its phong): genuine Gouraud differs from phong
         phong = vtk_renders[case][1].astype(int)
         assert np.abs(phong - img)[mask].max() > 8
+
+
+def test_from_plotter_before_the_first_show(default_renderer):
+    """A plotter not shown yet: the scene is what its first screenshot shows, and reading it
+    changes nothing."""
+    p = _plotter()
+    p.add_mesh(pv.Sphere(), smooth_shading=True, specular=0.5, specular_power=10)
+    before = from_plotter(p)
+    assert not p.camera_set
+    img = p.screenshot(return_img=True)
+    after = from_plotter(p)
+    p.close()
+    assert before.camera == after.camera and before.lights == after.lights
+    mine = to_uint8(default_renderer.render(before, mode="phong").rgb)
+    mask = compared_pixels(object_ids(default_renderer, before), img, before.render.background)
+    assert mask.sum() > 0.2 * SIZE * SIZE
+    assert np.abs(mine.astype(int) - img.astype(int))[mask].max() <= 1

@@ -83,6 +83,7 @@ class Case:
         Which VARIANTS to run (None: all).
     devices : "all" or "default"
     raw : whether test_hardcases also renders raw_mesh(name) uncleaned.
+    raw_tolerance : the raw render's own exceptions (variant name -> tolerance).
     """
 
     name: str
@@ -94,10 +95,11 @@ class Case:
     devices: str = "all"
     precisions: tuple = ("float32", "float64")
     raw: bool = False
-    meshes: dict = field(default_factory=dict)  # file name -> (vertices, faces, normals), filled by build
+    raw_tolerance: dict = field(default_factory=dict)  # the raw render's exceptions to `tolerance`
 
-    def tol(self, variant: str) -> float:
-        t = self.tolerance
+    def tol(self, variant: str, raw: bool = False):
+        """The tolerance of a variant: a float, or (tol, fraction, bound)."""
+        t = {**self.tolerance, **self.raw_tolerance} if raw else self.tolerance
         if variant in t:
             return t[variant]
         if variant in SIDE_LENGTH and "side-length" in t:
@@ -370,53 +372,75 @@ def _image_size(w, h):
     return lambda: _sphere_scene(size=(w, h))
 
 
-# Tolerances: measured max |f32 - f64| on both PoCL devices (see README), with
-# headroom; a case that needs a loose one says why in `what`.
+# Tolerances: the largest |f32 - f64| measured on both PoCL devices is 7.8e-6 (every
+# variant with the default signed barycentrics, every case); 2e-5 leaves headroom.
+# Where float32 and float64 can take a different discrete decision for a sample
+# (a sample on a triangle's edge, a vertex on the terminator), the tolerance is a
+# triple (tol, fraction, bound): all but `fraction` of the pixels within tol, every
+# pixel within bound.  The side-length barycentrics decide eq. (3) in float32 only
+# to about sqrt(eps) = 3e-4 of a triangle's size (tests/test_properties.py), so
+# they get such a triple everywhere.
+TOL = 2e-5
+SIDE_LENGTH_TOL = (TOL, 0.02, 0.05)
+
+
+def _tol(**special) -> dict:
+    """The default tolerances, with the variants in ``special`` (names with _ for -) replaced."""
+    out = {"default": TOL, "side-length": SIDE_LENGTH_TOL}
+    out.update({k.replace("_", "-"): v for k, v in special.items()})
+    return out
+
+
 CASES = [
     Case("normals_spread", "vertex normals 90, 120, 150, 170, 179, 179.99 and 180 degrees apart "
          "(antipodal); a tripod of normals that cancels; normals against the face; grazing normals",
          lambda: _scene([_obj("meshes/normals_spread.ply")], _look((4.0, 1.1, 7.0), (4.0, 1.1, 0.0), angle=45.0),
                         size=(48, 24)),
-         {"default": 2e-5}),
+         _tol(footprint_hybrid=(TOL, 0.01, 1e-3), toksvig=(TOL, 0.01, 5e-3))),
     Case("needles", "needle and sliver triangles of aspect 1e-6 fanned at 15-degree steps",
-         lambda: _needles(False), {"default": 2e-5}),
+         lambda: _needles(False), _tol()),
     Case("needles_zoom", "a parallel view 4e-6 high across a sliver of height 5e-7 (pixels of 1.7e-7 "
          "units at coordinates near 0.25: float32 resolves a fifth of a pixel)",
-         lambda: _needles(True), {"default": 2e-5}),
+         lambda: _needles(True), _tol(side_length=(TOL, 0.15, 0.05))),
     Case("degenerate", "zero-area triangles (collinear, repeated index, coincident vertices) and "
          "triangles of 0.1x and 10x clean_mesh's zero-area tolerance over a bent sheet",
          lambda: _scene([_obj("meshes/degenerate.ply")], _look((0.3, -0.4, 3.0), (0.0, 0.0, 0.2))),
-         {"default": 2e-5}, raw=True),
-    Case("bad_normals", "vertex normals of length 0, 1e-20, 1e-6, 1e-3, 0.5, 3, 1e3 and -0.0",
+         _tol(), raw=True),
+    Case("bad_normals", "vertex normals of length 0, 1e-20, 1e-6, 1e-3, 0.5, 3, 1e3 and -0.0 (raw: "
+         "zero normals make the enlarged field's edge switch a jump)",
          lambda: _scene([_obj("meshes/bad_normals.ply")], _look((0.5, -1.5, 3.0), (0.0, 0.0, 0.0))),
-         {"default": 2e-5}, raw=True),
+         _tol(), raw=True,
+         raw_tolerance={"footprint-hybrid": (TOL, 0.01, 5e-3), "footprint-enlarged": (TOL, 0.01, 5e-3)}),
     Case("grazing_80", "a wavy plane seen at 80 degrees at the centre (up to 90 at the horizon)",
-         lambda: _grazing(80.0), {"default": 2e-5}),
-    Case("grazing_89", "the same at 89 degrees", lambda: _grazing(89.0), {"default": 2e-5}),
-    Case("grazing_89_9", "the same at 89.9 degrees", lambda: _grazing(89.9), {"default": 2e-5}),
-    Case("grazing_89_99", "the same at 89.99 degrees", lambda: _grazing(89.99), {"default": 2e-5}),
+         lambda: _grazing(80.0), _tol()),
+    Case("grazing_89", "the same at 89 degrees", lambda: _grazing(89.0), _tol()),
+    Case("grazing_89_9", "the same at 89.9 degrees", lambda: _grazing(89.9), _tol()),
+    Case("grazing_89_99", "the same at 89.99 degrees", lambda: _grazing(89.99), _tol()),
     Case("inside", "the camera at the centre of a closed sphere (every face seen from behind)",
-         _inside, {"default": 2e-5}),
+         _inside, _tol()),
     Case("on_vertex", "the camera exactly on a vertex of the sphere, looking through it",
-         _on_vertex, {"default": 2e-5}),
+         _on_vertex, _tol()),
     Case("on_plane", "the eye exactly on a grid vertex of a plane, looking along it", _on_plane,
-         {"default": 2e-5}),
+         _tol()),
     Case("near_plane", "triangles crossing the near plane (0.3) and the eye plane, a sphere cut by the "
-         "near plane, another behind the eye", _near_plane, {"default": 2e-5}),
+         "near plane, another behind the eye", _near_plane, _tol()),
     Case("unit", "the reference scene of the scale and offset cases: a sphere, a torus, a point light",
-         lambda: _sphere_scene(), {"default": 2e-5}),
+         lambda: _sphere_scene(), _tol()),
     Case("far_origin", "the unit scene moved 1e6 units from the origin (to (1e6, -1e6, 1e6))",
-         lambda: _sphere_scene(offset=(1e6, -1e6, 1e6)), {"default": 2e-5}),
-    Case("scale_small", "the unit scene scaled by 1e-6", lambda: _sphere_scene(scale=1e-6), {"default": 2e-5}),
-    Case("scale_large", "the unit scene scaled by 1e6", lambda: _sphere_scene(scale=1e6), {"default": 2e-5}),
-    Case("exponents", "specular exponents 0, 1000 and 10000, a point light at the eye", _exponents,
-         {"default": 2e-5}),
-    Case("image_1x1", "a 1 x 1 image", _image_size(1, 1), {"default": 2e-5}),
+         lambda: _sphere_scene(offset=(1e6, -1e6, 1e6)), _tol()),
+    Case("scale_small", "the unit scene scaled by 1e-6", lambda: _sphere_scene(scale=1e-6), _tol()),
+    Case("scale_large", "the unit scene scaled by 1e6", lambda: _sphere_scene(scale=1e6), _tol()),
+    Case("exponents", "specular exponents 0, 1000 and 10000, a point light at the eye; with n = 0 "
+         "the specular term [N.L > 0] ks is a step and vertices lie on the terminator (gouraud), and "
+         "the poles face the camera, so samples fall on edges (footprint)", _exponents,
+         _tol(gouraud=(TOL, 0.01, 0.8), footprint_hybrid=(TOL, 0.01, 5e-3),
+              footprint_ellipse_clip=(TOL, 0.01, 0.1))),
+    Case("image_1x1", "a 1 x 1 image", _image_size(1, 1), _tol()),
     Case("samples_1_256", "1 and 256 samples per pixel (sampled modes only)", _image_size(16, 16),
-         {"default": 2e-5}, samples=(1, 256),
+         _tol(side_length=(TOL, 0.15, 0.05)), samples=(1, 256),
          variants=tuple(v for v, _ in VARIANTS if v not in CLASSIC)),
     Case("image_4096", "a 4096 x 4096 image, flat shading, float32, the default device only",
-         _image_size(4096, 4096), {"default": 0.0}, variants=("flat",), devices="default",
+         _image_size(4096, 4096), {"default": 0.0}, samples=(1,), variants=("flat",), devices="default",
          precisions=("float32",)),
 ]
 CASE_NAMES = [c.name for c in CASES]
@@ -459,24 +483,47 @@ raw, through the Python API without `clean_mesh`, so the kernels see zero-area
 triangles and zero or unnormalised normals themselves.
 
 Variants: flat, gouraud, phong, quadratic, supersample, toksvig, footprint-extend,
-footprint-hybrid, footprint-enlarged (the three normal fields), footprint-sides
-(the paper's side-length barycentrics, linear normals) and footprint-ellipse-clip
-(the Jacobian's ellipse, truncated at the triangle, Kahan's side lengths).
+footprint-hybrid, footprint-enlarged (the three normal fields), footprint-sides and
+footprint-kahan (the paper's side-length barycentrics, naive with linear normals and
+Kahan's), footprint-ellipse-clip (the Jacobian's ellipse, truncated at the triangle).
+Sampled variants take 4 samples unless the table says otherwise.
+
+**The tolerance** (largest |float32 - float64| of any pixel and channel): 2e-5 for
+every variant of every case (the largest measured on both PoCL devices is 7.8e-6),
+with these exceptions, each a discrete decision that float32 and float64 may take
+differently for a sample within rounding of its boundary, given as "all but F of
+the pixels within 2e-5, every pixel within B":
+
+* the side-length variants (footprint-sides, footprint-kahan): 2% of pixels up to
+  0.05 in every case.  Their rejection test (3) is decided in float32 only to about
+  sqrt(eps) = 3e-4 of a triangle's size, where the default signed form is exact to
+  rounding (tests/test_properties.py shows both);
+* the table's own entries below (samples exactly on edges, vertices on the
+  terminator, the hybrid field's switch at the triangle's edge).
 
 """
 
 
+def _tol_text(key: str, value) -> str:
+    if isinstance(value, tuple):
+        tol, fraction, bound = value
+        return f"{key}: {fraction:.0%} of pixels up to {bound:g}"
+    return f"{key}: {value:g}"
+
+
 def _readme() -> str:
-    head = README_HEAD
-    rows = ["| case | what it exercises | variants | samples | tolerance (max abs, f32 vs f64) |",
+    base = _tol()
+    rows = ["| case | what it exercises | variants | samples | exceptions to the tolerance |",
             "|---|---|---|---|---|"]
     for c in CASES:
         variants = "all" if c.variants is None else ", ".join(c.variants)
-        tol = ", ".join(f"{k}: {v:g}" for k, v in c.tolerance.items())
+        extra = [_tol_text(k, v) for k, v in c.tolerance.items() if base.get(k) != v]
+        extra += ["raw " + _tol_text(k, v) for k, v in c.raw_tolerance.items()]
+        tol = "; ".join(extra) or "none"
         if c.precisions == ("float32",):
-            tol = "float32 only (finite, repeatable)"
+            tol = "float32 only: finite, repeatable, tiles equal the whole image"
         rows.append(f"| `{c.name}` | {c.what} | {variants} | {', '.join(map(str, c.samples))} | {tol} |")
-    return head + "\n".join(rows) + "\n"
+    return README_HEAD + "\n".join(rows) + "\n"
 
 
 def outputs() -> dict:

@@ -1,0 +1,134 @@
+"""`clrender bench --quick`, run once in-process on the default device, and its outputs checked."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from clrender import bench, bench_report, metrics
+from conftest import DEVICES
+
+pytestmark = pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
+
+# figures that are None by design: options of other modes; the second FLIP --quick spares
+NONE_ALLOWED = {"field", "edges", "surface_flip", "surface_flip_silhouette"}
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    from clrender.cli import main
+
+    root = tmp_path_factory.mktemp("bench")
+    out = root / "out"
+    rc = main(["bench", "--quick", "--out", str(out), "--cache", str(root / "refs"), "--no-progress"])
+    assert rc == 0
+    return out, json.loads((out / "results.json").read_text())
+
+
+def test_every_method_on_every_scene(quick):
+    out, doc = quick
+    scenes = {p.stem for p in bench.default_scene_dir().glob("*.toml")}
+    assert len(scenes) >= 4
+    assert doc["sections"]["accuracy"]["skipped"] == []
+    seen = {(r["scene"], r["method"], r["samples"]) for r in doc["records"]}
+    for scene in scenes:
+        for m in bench.methods():
+            for S in (bench.QUICK_COUNTS if m.multi else (1,)):
+                assert (scene, m.label, S) in seen, (scene, m.label, S)
+        assert (scene, bench.REFERENCE_LABEL, 256) in seen
+    assert len(doc["records"]) == len(seen)
+
+
+def test_every_figure_is_finite(quick):
+    _, doc = quick
+    for r in doc["records"]:
+        for key in ("scene", "method", "samples", "rmse", "flip", "time_ms", "error"):
+            assert key in r
+        for key, value in r.items():
+            if value is None:
+                silhouette_empty = key.endswith("_silhouette") and r["pixels_silhouette"] == 0
+                flip_absent = "flip" in key and not metrics.flip_available()
+                assert key in NONE_ALLOWED or silhouette_empty or flip_absent, (r["method"], key)
+            elif isinstance(value, float):
+                assert math.isfinite(value), (r["scene"], r["method"], key)
+        assert r["time_ms"] > 0 and r["wall_ms"] >= r["time_ms"] * 0.5
+        assert r["runs"] >= 5 or r["method"] == bench.REFERENCE_LABEL
+        assert r["pixels_interior"] > 100
+
+
+def test_the_reference_against_itself_is_zero(quick):
+    _, doc = quick
+    refs = [r for r in doc["records"] if r["method"] == bench.REFERENCE_LABEL]
+    assert len(refs) >= 4
+    for r in refs:
+        assert r["rmse"] == 0.0 and r["max_abs"] == 0.0 and r["rmse_silhouette"] == 0.0
+        if metrics.flip_available():
+            assert r["flip"] == 0.0
+        assert r["precision"] == "float64" or not doc["device"]["fp64"]
+
+
+def test_supersample_error_falls_with_samples(quick):
+    _, doc = quick
+    for scene in {r["scene"] for r in doc["records"]}:
+        for label in ("supersample", "supersample normals=linear"):
+            curve = sorted((r["samples"], r["rmse"]) for r in doc["records"]
+                           if r["scene"] == scene and r["method"] == label)
+            errors = [e for _, e in curve]
+            assert len(errors) == len(bench.QUICK_COUNTS)
+            assert all(a > b for a, b in zip(errors, errors[1:])), (scene, label, curve)
+
+
+def test_surface_references_where_the_scene_has_one(quick):
+    _, doc = quick
+    by_scene = {r["scene"]: r for r in doc["records"] if r["method"] == "phong"}
+    assert by_scene["teapot"]["error_reference"] == "model" and "surface_rmse" not in by_scene["teapot"]
+    for name in ("coarse_sphere", "torus_grazing", "wavy_plane"):
+        r = by_scene[name]
+        assert r["error_reference"] == "surface" and r["error"] == r["surface_rmse"] > 0
+
+
+def test_device_versions_and_files(quick):
+    out, doc = quick
+    assert doc["device"]["label"] and doc["device"]["pocl"]
+    assert doc["versions"]["numpy"] and doc["command"].startswith("clrender bench")
+    assert doc["settings"]["runs"] >= 5 and doc["settings"]["counts"] == list(bench.QUICK_COUNTS)
+    with open(out / "results.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == len(doc["records"]) and rows[0]["scene"] and float(rows[0]["time_ms"]) > 0
+    md = (out / "results.md").read_text()
+    assert "## Accuracy versus time" in md and "| footprint | 16 |" in md
+    from PIL import Image
+
+    pngs = [out / "error_vs_time.png"] + [out / s / f for s in {r["scene"] for r in doc["records"]}
+                                          for f in ("error_vs_time.png", "grid.png")]
+    for p in pngs:
+        with Image.open(p) as im:
+            assert im.size[0] > 300 and np.asarray(im).std() > 5  # a drawing, not a blank page
+    assert not list(out.rglob(".*part*"))
+
+
+def test_user_errors_write_nothing(tmp_path, capsys):
+    from clrender.cli import main
+
+    out = tmp_path / "o"
+    assert main(["bench", str(tmp_path / "missing.toml"), "--out", str(out)]) == 2
+    assert main(["bench", "--out", str(out), "--runs", "3"]) == 2
+    assert main(["bench", "--out", str(out), "--methods", "phong,nonsense"]) == 2
+    assert main(["bench", "--out", str(out), "--size", "0x5"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 4 and all(line.startswith("clrender: error:") for line in err)
+    assert "missing.toml" in err[0] and "--runs" in err[1] and "nonsense" in err[2]
+    assert not out.exists()
+
+
+def test_pareto_front_and_time_to_reach():
+    pts = [(1.0, 0.5), (2.0, 0.6), (2.0, 0.2), (4.0, 0.3), (8.0, 0.1), (0.5, 0.9)]
+    assert bench_report.pareto_front(pts) == [5, 0, 2, 4]
+    recs = [{"method": "m", "samples": s, "time_ms": t, "error": e}
+            for s, t, e in ((1, 1.0, 0.4), (4, 4.0, 0.1), (16, 16.0, 0.05))]
+    assert bench_report.time_to_reach(recs, "m", 0.4) == 1.0
+    assert bench_report.time_to_reach(recs, "m", 0.2) == pytest.approx(2.0)  # log-log halfway
+    assert bench_report.time_to_reach(recs, "m", 0.01) is None
