@@ -202,8 +202,8 @@ def plot_grid(path: Path, name: str, shown: dict, samples: dict, reference: np.n
             axes[2 * r + 1][c].imshow(heatmap(err, vmax), interpolation="nearest")
             axes[2 * r + 1][c].set_title(f"max {err.max():.3g}", fontsize=6)
     fig.suptitle(f"{name}: renders and |error| against the {ref_label} reference "
-                 f"(magma, black 0 to white {vmax:.3g})", fontsize=8)
-    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=1 - 0.06 / rows, wspace=0.04, hspace=0.22)
+                 f"(magma, black 0 to white {vmax:.3g})", fontsize=8, y=0.995)
+    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=1 - 0.1 / rows, wspace=0.04, hspace=0.22)
     fig.savefig(path, dpi=110, format="png")
     plt.close(fig)
 

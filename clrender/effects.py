@@ -173,7 +173,7 @@ def _exponent_effect(scene: Scene, specular: bool) -> tuple[Effect, int | None]:
                       f"n = {n:g} is not an integer in 0..{MAX_INT_EXPONENT}: pow() (exp2(n log2 x))"), None
     return Effect("exponent", f"{int(n)}", (("SPEC_EXPONENT_INT", int(n)),),
                   f"every specular material has n = {int(n)}, an integer <= {MAX_INT_EXPONENT}: repeated "
-                  "squaring fixed at build time instead of pow() (DESIGN.md: pow() dominates)"), int(n)
+                  "squaring fixed at build time instead of exp2(n log2 x)"), int(n)
 
 
 def _normals_name(opts: ShadingOptions) -> str:
@@ -332,9 +332,10 @@ def back_face_analysis(scene: Scene) -> tuple[bool, str]:
 
 def build_defines(scene: Scene, opts: ShadingOptions, lanes: int, specialize: bool = True) -> dict:
     """Every -D switch of the shading program for ``scene`` (specialised or generic)."""
-    from .shade import shading_defines
+    from .shade import lighting_defines, shading_defines
 
     d = shading_defines(opts, scene.camera.projection == "parallel", lanes)
+    d.update(lighting_defines(scene))
     if specialize:
         d.update(derive_effects(scene, opts).defines)
     return d

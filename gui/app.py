@@ -50,7 +50,8 @@ def open_window(scene, device=None, panel_size=None):
     """A QApplication (reused if one exists) and a shown ComparisonWindow for ``scene``."""
     _check_display()
     QtWidgets = _import_qt()
-    os.environ.setdefault("QT_QPA_PLATFORM", "xcb") if sys.platform.startswith("linux") else None
+    if sys.platform.startswith("linux"):
+        os.environ.setdefault("QT_QPA_PLATFORM", "xcb")  # "offscreen" cannot host the QOpenGLWidget
     import pyvista as pv
 
     pv.OFF_SCREEN = False

@@ -28,7 +28,7 @@ typedef struct {
  * (1-y)^2 = 1 - y(2-y) and (1-z)(1-y) = 1 - (z + y(1-z)).  Plain b *= b doubles
  * b's relative error at every step (x^256 off by 4.8e-6 in float32); on y and
  * z the relative error does not grow, so x^n stays within 1.5 ulp of the exact
- * value for every n <= 256 (clrender/effects.py checks it against pow()). */
+ * value for every n <= 256 (tests/test_effects.py checks it against pow()). */
 inline real_v spec_pow(real_v x, real_v n)
 {
 #ifdef SPEC_EXPONENT_INT
