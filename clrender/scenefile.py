@@ -72,11 +72,13 @@ SHADING_CHOICES: dict[str, tuple[str, ...]] = {
 
 _TOP = ("render", "camera", "ambient", "light", "object", "shading")
 _ARRAYS = ("light", "object")  # written [[light]], [[object]]
-_RENDER_KEYS = ("width", "height", "background")
+_RENDER_KEYS = ("width", "height", "background", "lighting_model")
+LIGHTING_MODELS = ("clrender", "vtk")
 _CAMERA_KEYS = ("position", "focal_point", "view_up", "view_angle", "projection",
                 "parallel_scale", "clipping_range")
 _AMBIENT_KEYS = ("intensity",)
-_LIGHT_KEYS = ("type", "direction", "position", "color", "intensity", "attenuation")
+_LIGHT_KEYS = ("type", "direction", "position", "color", "intensity", "attenuation", "cone_angle",
+               "spot_exponent")
 _OBJECT_KEYS = ("mesh", "params", "material", "name")
 _MATERIAL_KEYS = ("color", "ka", "kd", "ks", "n")
 _SHADING_KEYS = tuple(f.name for f in fields(ShadingOptions))
@@ -227,6 +229,7 @@ def _read(table: dict, where: _Where, readers: dict[str, Callable[[Any, _Where],
 def _render(table: dict, where: _Where) -> RenderSettings:
     """[render]: image size within MAX_SIDE and MAX_PIXELS, background colour."""
     _table(table, where, _RENDER_KEYS)
+    table = {k: v for k, v in table.items() if k != "lighting_model"}  # a Scene field, read apart
     side = lambda v, w: _integer(v, w, 1, MAX_SIDE)  # noqa: E731
     kwargs = _read(table, where, {
         "width": side,
@@ -305,6 +308,8 @@ def _light(table: dict, where: _Where) -> Light:
         "color": lambda v, w: _vector(v, w, 3, nonneg=True),
         "intensity": lambda v, w: _number(v, w, 0.0),
         "attenuation": _attenuation,
+        "cone_angle": lambda v, w: _number(v, w, 0.0),
+        "spot_exponent": lambda v, w: _number(v, w, 0.0),
     }))
 
 
@@ -481,6 +486,10 @@ def scene_from_dict(data: dict, source: Optional[Path] = None) -> Scene:
             kwargs[key] = read(data[key], where.table(f"[{key}]"))
     if "light" in data:
         kwargs["lights"] = _lights(data["light"], where)
+    render_table = data.get("render", {})
+    if isinstance(render_table, dict) and "lighting_model" in render_table:
+        kwargs["lighting_model"] = _choice(render_table["lighting_model"],
+                                           where.table("[render]").key("lighting_model"), LIGHTING_MODELS)
     folder = Path(source).parent if source is not None else Path.cwd()
     kwargs["objects"] = _objects(data.get("object", []), where, folder)
     return Scene(**kwargs, source=Path(source) if source is not None else None)
@@ -589,7 +598,8 @@ def _light_dict(light: Light) -> dict:
     """One [[light]] table."""
     return {"type": light.type, "direction": list(light.direction),
             "position": list(light.position), "color": list(light.color),
-            "intensity": light.intensity, "attenuation": list(light.attenuation)}
+            "intensity": light.intensity, "attenuation": list(light.attenuation),
+            "cone_angle": light.cone_angle, "spot_exponent": light.spot_exponent}
 
 
 def _plain(obj) -> dict:
@@ -624,7 +634,7 @@ def scene_to_dict(scene: Scene, base: Optional[Path] = None) -> dict:
         An object whose mesh has no spec (built from arrays in Python).
     """
     data: dict[str, Any] = {
-        "render": _plain(scene.render),
+        "render": {**_plain(scene.render), "lighting_model": scene.lighting_model},
         "camera": _plain(scene.camera),
         "ambient": {"intensity": scene.ambient},
         "light": [_light_dict(light) for light in scene.lights],

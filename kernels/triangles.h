@@ -50,12 +50,20 @@ inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
     T.ENB = gather_vec3(tris, id, TRI_STRIDE, TRI_ENB);
     T.ENC = gather_vec3(tris, id, TRI_STRIDE, TRI_ENC);
 #endif
+#ifdef SINGLE_MATERIAL /* one material in the scene (clrender/effects.py): read once, not per lane */
+    T.m.color = v3_splat(mats[0], mats[1], mats[2]);
+    T.m.ka = (real_v)(mats[3]);
+    T.m.kd = (real_v)(mats[4]);
+    T.m.ks = (real_v)(mats[5]);
+    T.m.n = (real_v)(mats[6]);
+#else
     int_v mid = gather_int(tri_mat, id, 1, 0);
     T.m.color = gather_vec3(mats, mid, MAT_STRIDE, 0);
     T.m.ka = gather_real(mats, mid, MAT_STRIDE, 3);
     T.m.kd = gather_real(mats, mid, MAT_STRIDE, 4);
     T.m.ks = gather_real(mats, mid, MAT_STRIDE, 5);
     T.m.n = gather_real(mats, mid, MAT_STRIDE, 6);
+#endif
     return T;
 }
 
