@@ -55,6 +55,7 @@ class EffectSet:
     """
 
     light_types: tuple          # the scene's light types, in order
+    materials: int              # distinct materials
     ambient: bool
     diffuse: bool
     specular: bool
@@ -80,7 +81,7 @@ class EffectSet:
 
     def summary(self) -> dict:
         """A plain dict for RenderResult.info and reports."""
-        return {"lights": list(self.light_types), "ambient": self.ambient, "diffuse": self.diffuse,
+        return {"lights": list(self.light_types), "materials": self.materials, "ambient": self.ambient, "diffuse": self.diffuse,
                 "specular": self.specular, "specular_model": self.specular_model,
                 "exponent": self.exponent, "parallel": self.parallel, "normals": self.normals,
                 "footprint": self.footprint, "two_sided": self.two_sided}
@@ -158,9 +159,11 @@ def _term_effects(scene: Scene) -> tuple[Effect, Effect, Effect, bool, bool, boo
     return e_amb, e_dif, e_spe, ambient, diffuse, specular
 
 
-def _exponent_effect(scene: Scene, specular: bool) -> tuple[Effect, int | None]:
+def _exponent_effect(scene: Scene, specular: bool, mode: str) -> tuple[Effect, int | None]:
     if not specular:
         return Effect("exponent", "unused", (), "no specular term"), None
+    if mode == "toksvig":
+        return Effect("exponent", "per pixel", (), "Toksvig lowers the exponent per pixel: pow()"), None
     values = sorted({float(o.material.n) for o in scene.objects if o.material.ks != 0})
     if len(values) > 1:
         shown = ", ".join(f"{v:g}" for v in values[:4])
@@ -176,12 +179,26 @@ def _exponent_effect(scene: Scene, specular: bool) -> tuple[Effect, int | None]:
                   "squaring fixed at build time instead of exp2(n log2 x)"), int(n)
 
 
+def _material_effect(scene: Scene) -> Effect:
+    """SINGLE_MATERIAL where every object has the same material: its values are read once per
+    work-item instead of gathered per lane by each triangle's material index."""
+    from .prepare import pack_materials
+
+    rows = np.unique(pack_materials(scene), axis=0)
+    if len(rows) == 1:
+        return Effect("materials", "1", (("SINGLE_MATERIAL", True),),
+                      "one material for every triangle: read once from the buffer, not gathered per pixel")
+    return Effect("materials", str(len(rows)), (),
+                  f"{len(rows)} different materials: each pixel gathers its triangle's")
+
+
 def _normals_name(opts: ShadingOptions) -> str:
     if opts.mode == "flat":
         return "flat (geometric normal)"
     if opts.mode == "gouraud":
         return "gouraud (lit vertices, interpolated colours)"
-    if opts.mode == "quadratic" or (opts.mode in ("footprint", "supersample") and opts.normals == "quadratic"):
+    if opts.mode == "quadratic" or (opts.mode in ("footprint", "supersample", "toksvig")
+                                    and opts.normals == "quadratic"):
         return "quadratic (eq. 2)"
     return "linear (Phong)"
 
@@ -212,7 +229,7 @@ def derive_effects(scene: Scene, opts: ShadingOptions | None = None, back_faces:
     e_amb, e_dif, e_spe, ambient, diffuse, specular = _term_effects(scene)
     lit = diffuse or specular
     e_light = _light_effect(scene, lit)
-    e_exp, exponent = _exponent_effect(scene, specular)
+    e_exp, exponent = _exponent_effect(scene, specular, opts.mode)
     parallel = scene.camera.projection == "parallel"
     e_model = Effect("specular model", opts.specular if specular else "unused", (),
                      ("--specular phong: R.V (VTK's), SPECULAR_PHONG" if opts.specular == "phong"
@@ -221,17 +238,18 @@ def derive_effects(scene: Scene, opts: ShadingOptions | None = None, back_faces:
                     "parallel projection: V is the constant -f (PARALLEL)" if parallel else
                     "perspective projection: V = normalize(eye - P) per point, the paper's observer")
     normals = _normals_name(opts)
-    e_norm = Effect("normals", normals, (), f"--mode {opts.mode}" + (f" --normals {opts.normals}"
-                                                                        if opts.mode in ("footprint", "supersample")
-                                                                        else ""))
+    sampled = opts.mode in ("footprint", "supersample", "toksvig")
+    e_norm = Effect("normals", normals, (), f"--mode {opts.mode}" + (f" --normals {opts.normals}" if sampled else ""))
     footprint, e_fp = _footprint_effect(opts, lit)
     e_two = Effect("two-sided", "on", (),
                    "kept on in every build: turning it off is only right while the eye is outside every "
                    "closed, outward-facing mesh and the near plane cuts none, which depends on the camera, "
                    "and camera moves must never rebuild (the flip costs a dot product and a select per "
                    "sample)" + (f"; from this camera: {back_faces}" if back_faces else ""))
-    effects = (e_light, e_amb, e_dif, e_spe, e_model, e_exp, e_proj, e_norm, e_fp, e_two)
-    return EffectSet(tuple(light.type for light in scene.lights), ambient, diffuse, specular,
+    effects = (e_light, _material_effect(scene), e_amb, e_dif, e_spe, e_model, e_exp, e_proj, e_norm, e_fp,
+               e_two)
+    n_materials = int(effects[1].state)
+    return EffectSet(tuple(light.type for light in scene.lights), n_materials, ambient, diffuse, specular,
                      opts.specular, exponent, parallel, normals, footprint, True, effects)
 
 
@@ -251,14 +269,15 @@ def _footprint_effect(opts: ShadingOptions, lit: bool) -> tuple[bool, Effect]:
 
 # ---- back faces: can the camera see one? (for explain; the build never depends on it) ----
 
-def _weld(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Faces over vertices merged when they coincide to 1e-9 of the mesh size (seams, poles)."""
+def _weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(faces, positions) with vertices merged where they coincide to 1e-9 of the mesh size (seams,
+    poles) and the triangles that collapse dropped."""
     span = float(np.ptp(vertices, axis=0).max()) or 1.0
     keys = np.round(vertices / (1e-9 * span)).astype(np.int64)
-    _, inverse = np.unique(keys, axis=0, return_inverse=True)
+    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
     welded = inverse.reshape(-1)[faces]
     keep = (welded[:, 0] != welded[:, 1]) & (welded[:, 1] != welded[:, 2]) & (welded[:, 2] != welded[:, 0])
-    return welded[keep]
+    return welded[keep], vertices[first]
 
 
 def _components(faces: np.ndarray, n: int) -> np.ndarray:
@@ -277,7 +296,7 @@ def _components(faces: np.ndarray, n: int) -> np.ndarray:
 
 def closed_outward(vertices: np.ndarray, faces: np.ndarray) -> tuple[bool, str]:
     """Whether the mesh is closed, consistently oriented and every part faces outwards."""
-    f = _weld(np.asarray(vertices, float), np.asarray(faces, np.int64))
+    f, pos = _weld(np.asarray(vertices, float), np.asarray(faces, np.int64))
     if f.shape[0] == 0:
         return False, "it has no triangles of non-zero size"
     n = int(f.max()) + 1
@@ -286,11 +305,6 @@ def closed_outward(vertices: np.ndarray, faces: np.ndarray) -> tuple[bool, str]:
     uniq, counts = np.unique(key, return_counts=True)
     if counts.max() > 1 or not np.array_equal(uniq, np.unique(rev)):
         return False, "it is open or not consistently oriented (an edge lacks its opposite)"
-    v = np.asarray(vertices, float)
-    _, inverse = np.unique(np.round(v / (1e-9 * (float(np.ptp(v, axis=0).max()) or 1.0))).astype(np.int64),
-                           axis=0, return_inverse=True)
-    pos = np.zeros((n, 3))
-    pos[inverse.reshape(-1)] = v
     A, B, C = pos[f[:, 0]], pos[f[:, 1]], pos[f[:, 2]]
     vol = np.einsum("ij,ij->i", A, np.cross(B, C)) / 6.0
     labels = _components(f, n)
@@ -441,27 +455,34 @@ def rmse(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def bench_adaptive(renderer, scene, samples: int = 16, reference_samples: int = 256, repeats: int = 5,
-                   fixed_counts=(1, 4, 9, 16, 25), tolerances=(0.001, 0.004, 0.016, 0.064, 1e9)) -> dict:
-    """Fixed footprint sampling against adaptive (full count ``samples``) at equal error.
+                   fixed_counts=(1, 4, 9, 16, 25), refine_counts=(9, 16, 25),
+                   tolerances=(0.001, 0.004, 0.016, 1e9)) -> dict:
+    """Fixed footprint sampling against adaptive at the error of fixed ``samples``.
 
     The error is the RMSE against footprint sampling with ``reference_samples``
-    (the converged footprint average of the same method).  "At equal error" is
-    the fastest adaptive run whose error does not exceed fixed ``samples``'s;
-    its time is compared with that fixed run's.
+    (the converged footprint average of the same method).  Adaptive runs refine
+    with each of ``refine_counts`` at each tolerance (1e9: only where the pilot
+    is rejected).  "At equal error" is the cheapest run (by CPU time) of each
+    kind whose error does not exceed fixed ``samples``'s; its time is compared
+    with that fixed run's.
     """
     ref = renderer.render(scene, mode="footprint", samples=reference_samples).rgb
-    runs = {("fixed", n): (scene, {"mode": "footprint", "samples": n}) for n in fixed_counts}
-    runs.update({("adaptive", tol): (scene, {"mode": "footprint", "samples": samples, "adaptive": tol})
-                 for tol in tolerances})
+    runs = {("fixed", n, None): (scene, {"mode": "footprint", "samples": n}) for n in fixed_counts}
+    runs.update({("adaptive", n, tol): (scene, {"mode": "footprint", "samples": n, "adaptive": tol})
+                 for n in refine_counts for tol in tolerances})
     t, res = _timed(renderer, runs, repeats)
-    rows = [dict(kind=k[0], value=k[1], rmse=rmse(res[k].rgb, ref), mean_samples=res[k].info["mean_samples"],
-                 refined=res[k].info.get("refined_fraction"), **t[k]) for k in runs]
-    fixed = next(r for r in rows if r["kind"] == "fixed" and r["value"] == samples)
-    equal = [r for r in rows if r["kind"] == "adaptive" and r["rmse"] <= fixed["rmse"]]
-    best = min(equal, key=lambda r: r["cpu_ms"]) if equal else None
-    return {"rows": rows, "fixed": fixed, "at_equal_error": best,
-            "ratio_cpu": best["cpu_ms"] / fixed["cpu_ms"] if best else None,
-            "ratio_device": best["device_ms"] / fixed["device_ms"] if best else None}
+    rows = [dict(kind=k[0], samples=k[1], tol=k[2], rmse=rmse(res[k].rgb, ref),
+                 mean_samples=res[k].info["mean_samples"], refined=res[k].info.get("refined_fraction"), **t[k])
+            for k in runs]
+    fixed = next(r for r in rows if r["kind"] == "fixed" and r["samples"] == samples)
+    best = {}
+    for kind in ("adaptive", "fixed"):
+        equal = [r for r in rows if r["kind"] == kind and r["rmse"] <= fixed["rmse"]]
+        best[kind] = min(equal, key=lambda r: r["cpu_ms"]) if equal else None
+    a = best["adaptive"]
+    return {"rows": rows, "fixed": fixed, "at_equal_error": a, "fixed_at_equal_error": best["fixed"],
+            "ratio_cpu": a["cpu_ms"] / fixed["cpu_ms"] if a else None,
+            "ratio_device": a["device_ms"] / fixed["device_ms"] if a else None}
 
 
 def wavy_plane_scene(size: int = 256) -> Scene:
@@ -529,16 +550,20 @@ def run_bench(paths: list[str], devices: list, size: int, repeats: int, out=sys.
         p(f"  adaptive vs fixed footprint sampling on the wavy plane ({size}x{size}); "
           "error = RMSE against footprint x256")
         for row in a["rows"]:
-            what = (f"fixed x{row['value']}" if row["kind"] == "fixed" else f"adaptive tol {row['value']:g}")
+            what = (f"fixed x{row['samples']}" if row["kind"] == "fixed" else
+                    f"adaptive x{row['samples']} tol {row['tol']:g}")
             extra = "" if row["refined"] is None else f", {100 * row['refined']:.1f}% refined"
-            mark = "  <- at equal error" if row is a["at_equal_error"] else ""
-            p(f"    {what:<22} {row['device_ms']:>8.2f} ms {row['cpu_ms']:>8.2f} cpu ms  rmse {row['rmse']:.4e}  "
+            mark = "  <- cheapest at equal error" if row is a["at_equal_error"] or row is a["fixed_at_equal_error"] \
+                else ""
+            p(f"    {what:<26} {row['device_ms']:>8.2f} ms {row['cpu_ms']:>8.2f} cpu ms  rmse {row['rmse']:.4e}  "
               f"{row['mean_samples']:.2f} samples/px{extra}{mark}")
-        if a["at_equal_error"] is not None:
-            p(f"    adaptive / fixed x16 shading time at equal error: {a['ratio_cpu']:.2f} (cpu), "
-              f"{a['ratio_device']:.2f} (kernel events)")
+        f, best, fbest = a["fixed"], a["at_equal_error"], a["fixed_at_equal_error"]
+        if best is not None:
+            p(f"    at fixed x16's error ({f['rmse']:.4e}): adaptive x{best['samples']} tol {best['tol']:g} takes "
+              f"{a['ratio_cpu']:.2f} of its CPU time ({a['ratio_device']:.2f} of its kernel time); the cheapest "
+              f"fixed count there, x{fbest['samples']}, {fbest['cpu_ms'] / f['cpu_ms']:.2f}")
         else:
-            p("    no tolerance reached fixed x16's error")
+            p("    no adaptive run reached fixed x16's error")
     return report
 
 

@@ -50,6 +50,7 @@ from .mesh import Mesh
 MAX_SEGMENTS = 16384  # one row of a sphere this fine is already 2^15 triangles
 MAX_RESOLUTION = 4096
 MAX_SUBDIVISIONS = 8  # 20 * 4^8 = 1.3 M triangles
+MAX_TRIANGLES = 1 << 22  # 4.2 M: uv_sphere(segments=16384, rings=16384) would be 5e8 (20 GB of faces)
 
 
 # --------------------------------------------------------------------------
@@ -211,6 +212,12 @@ def _int(gen: str, name: str, value, lo: int, hi: int) -> int:
     return int(value)
 
 
+def _check_triangles(gen: str, n: int, how: str) -> None:
+    """Refuse a mesh of more than MAX_TRIANGLES before building it (``how`` names the parameters)."""
+    if n > MAX_TRIANGLES:
+        raise SceneError(f"{gen}: {how} gives {n} triangles, more than the limit of {MAX_TRIANGLES}")
+
+
 def _bool(gen: str, name: str, value) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise SceneError(f"{gen}: parameter '{name}' must be true or false (got {value!r})")
@@ -297,6 +304,7 @@ def uv_sphere(radius: float = 1.0, segments: int = 16, rings: int = 8,
     radius = _float(gen, "radius", radius, positive=True)
     segments = _int(gen, "segments", segments, 3, MAX_SEGMENTS)
     rings = _int(gen, "rings", rings, 2, MAX_SEGMENTS)
+    _check_triangles(gen, 2 * segments * (rings - 1), f"segments {segments} x rings {rings}")
     center = _vec3(gen, "center", center)
 
     cols = segments + 1
@@ -427,6 +435,7 @@ def torus(major_radius: float = 1.0, minor_radius: float = 0.35, segments: int =
                          f"self-intersect")
     segments = _int(gen, "segments", segments, 3, MAX_SEGMENTS)
     rings = _int(gen, "rings", rings, 3, MAX_SEGMENTS)
+    _check_triangles(gen, 2 * segments * rings, f"segments {segments} x rings {rings}")
     center = _vec3(gen, "center", center)
 
     # rows follow v (around the tube, upward at the outside), columns follow u (east)
@@ -497,6 +506,7 @@ def cylinder(radius: float = 0.5, height: float = 2.0, segments: int = 24, caps:
 
 
 def _plane_grid(gen: str, surface: PlaneSurface, size: float, resolution: int) -> Mesh:
+    _check_triangles(gen, 2 * resolution * resolution, f"resolution {resolution}")
     x = np.linspace(-0.5 * size, 0.5 * size, resolution + 1)
     uv = _grid_uv(x, x)  # columns follow +x, rows follow +y: CCW seen from +z
     index = np.arange(len(uv)).reshape(resolution + 1, resolution + 1)

@@ -97,7 +97,8 @@ def pack_materials(scene: Scene) -> np.ndarray:
     out = np.zeros((len(scene.objects), MAT_STRIDE))
     for k, obj in enumerate(scene.objects):
         m = obj.material
-        out[k, :7] = [*m.color, m.ka, m.kd, m.ks, m.n]
+        # x^n for n >= 1e30 is 0 or 1 in any precision; n = 1e39 is inf in float32, and inf * log2(1) NaN
+        out[k, :7] = [*m.color, m.ka, m.kd, m.ks, min(m.n, 1e30)]
     return out
 
 

@@ -48,6 +48,13 @@ def is_cpu(device) -> bool:
     return bool(device.type & cl.device_type.CPU)
 
 
+def raster_lanes(device) -> int:
+    """Pixels per SIMD step of the CPU kernel: the shading kernel's float32 lanes (16 on AVX-512, 8 on AVX2)."""
+    from .shade import default_lanes
+
+    return max(1, min(TILE, default_lanes(device, "float32"))) if is_cpu(device) else 1
+
+
 class Rasterizer:
     """Visibility buffers for one device; geometry and work buffers stay on the device across frames.
 
@@ -64,6 +71,7 @@ class Rasterizer:
     def __init__(self, ctx, queue, device, per_pixel=None):
         self.ctx, self.queue, self.device = ctx, queue, device
         self.per_pixel = (not is_cpu(device)) if per_pixel is None else bool(per_pixel)
+        self.lanes = raster_lanes(device)
         self._geometry_key = None
         self._bufs: dict = {}
         self._views: dict = {}
@@ -117,7 +125,9 @@ class Rasterizer:
         for name, host in (("verts", rel), ("faces", faces)):
             cl.enqueue_copy(self.queue, self._buffer(name, host.nbytes), host)
         self._buffer("hom", 16 * self.n_vertices)
+        self._buffer("org", 8 * self.n_vertices)
         self._buffer("edges", 48 * self.n_tri)
+        self._buffer("eorg", 24 * self.n_tri)
         self._buffer("rect", 16 * self.n_tri)
         self._geometry_key = key
         self._prepared = prepared  # keeps id(prepared) unique while it is the key
@@ -135,6 +145,8 @@ class Rasterizer:
         defines = {"TILE": TILE, **defines}
         if self.per_pixel:
             defines["RASTER_PER_PIXEL"] = True
+        else:
+            defines["RVW"] = self.lanes
         return get_kernel(self.ctx, self.device, "raster.cl", name, defines)
 
     def _chunks(self, n_tiles: int) -> tuple:
@@ -153,7 +165,6 @@ class Rasterizer:
         """
         import pyopencl as cl
 
-        W_full = W
         col0, row0, W, H, H_full = _region(region, W, H)
         wx0, wy0 = col0, H_full - row0 - H  # the region's lower-left corner in window coordinates
         self._upload_geometry(prepared)
@@ -165,12 +176,13 @@ class Rasterizer:
         cl.enqueue_copy(q, M_buf, M)
         near = np.float32(raycam.near)
         nv, nt = max(self.n_vertices, 1), max(self.n_tri, 1)
-        hom, edges, rect = self._bufs["hom"], self._bufs["edges"], self._bufs["rect"]
-        events = [self._kernel("transform_vertices")(q, (nv,), None, self._bufs["verts"], np.int32(self.n_vertices),
-                                                     M_buf, hom)]
+        b = self._bufs
+        hom, org, edges, eorg, rect = b["hom"], b["org"], b["edges"], b["eorg"], b["rect"]
+        events = [self._kernel("transform_vertices")(q, (nv,), None, b["verts"], np.int32(self.n_vertices),
+                                                     M_buf, hom, org)]
         events.append(self._kernel("setup_triangles")(
-            q, (nt,), None, hom, self._bufs["faces"], np.int32(self.n_tri), near, np.int32(wx0), np.int32(wy0),
-            np.int32(W), np.int32(H), np.float32(W_full + 1), np.float32(H_full + 1), edges, rect))
+            q, (nt,), None, hom, org, b["faces"], np.int32(self.n_tri), near, np.int32(wx0), np.int32(wy0),
+            np.int32(W), np.int32(H), edges, eorg, rect))
         # binning: counts per (tile, chunk), their prefix sum, the scatter (kernels/raster.cl)
         chunk, n_chunks = self._chunks(n_tiles)
         cnt = self._buffer("bin_counts", 4 * n_tiles * n_chunks)
@@ -200,7 +212,7 @@ class Rasterizer:
             n = min(MAX_SAMPLES_PER_PASS, S - base)
             kern = self._kernel("rasterize_pixels" if self.per_pixel else "rasterize_tiles",
                                 RASTER_SAMPLES=n, COUNT_COVERAGE=bool(count_coverage))
-            args = [tile_first, tile_tris, edges, rect, self._bufs["offsets"], np.int32(base), np.int32(S), near,
+            args = [tile_first, tile_tris, edges, eorg, rect, self._bufs["offsets"], np.int32(base), np.int32(S), near,
                     np.int32(W), np.int32(H), np.int32(wx0), np.int32(wy0), np.int32(n_tx), np.int32(n_tiles)]
             if self.per_pixel:
                 args.append(vis_buf)

@@ -147,10 +147,10 @@ class ReferenceCache:
     True
     """
 
-    def __init__(self, folder=..., enabled: bool = True):
+    def __init__(self, folder=...):
         if folder is ...:
             folder = default_cache_dir()
-        self.folder = Path(folder).expanduser() if (folder is not None and enabled) else None
+        self.folder = Path(folder).expanduser() if folder is not None else None
         self.hits = 0
         self.misses = 0
 
@@ -267,9 +267,12 @@ def model_reference(renderer, scene: Scene, normals: str = "quadratic", cache: O
 
 
 def has_surface(scene: Scene) -> bool:
-    """Every object's mesh keeps its analytic surface and parameters."""
-    return all(getattr(o.mesh, "surface", None) is not None and getattr(o.mesh, "uv", None) is not None
-               for o in scene.objects)
+    """Every object's mesh keeps its analytic surface and parameters, and the scene uses eq. (1) as
+    DESIGN.md states it (the host shading of :func:`clrender.reference.shade`; VTK's lighting model
+    is the kernels' alone)."""
+    return (getattr(scene, "lighting_model", "clrender") == "clrender"
+            and all(getattr(o.mesh, "surface", None) is not None and getattr(o.mesh, "uv", None) is not None
+                    for o in scene.objects))
 
 
 def sample_pass(renderer, scene: Scene, kinds=("surface",), cache: Optional[ReferenceCache] = None):
@@ -293,7 +296,10 @@ def sample_pass(renderer, scene: Scene, kinds=("surface",), cache: Optional[Refe
     """
     kinds = tuple(kinds)
     if "surface" in kinds and not has_surface(scene):
-        raise ValueError("surface reference: some object's mesh has no analytic surface")
+        raise ValueError("surface reference: an object's mesh has no analytic surface, or the scene "
+                         "uses VTK's lighting model")
+    if kinds and getattr(scene, "lighting_model", "clrender") != "clrender":
+        raise ValueError("the host shading of the sample pass implements eq. (1) only, not VTK's lighting")
     settings = {"kind": "pass", "kinds": list(kinds), "samples": REFERENCE_SAMPLES,
                 "specular": scene.shading.specular, "device": renderer.device_label}
     key = reference_key(scene, settings)

@@ -21,7 +21,6 @@ from .raster import Rasterizer
 from .scene import Scene, ShadingOptions
 from .shade import Shader, check_options, effective_samples, lighting_defines
 from .adaptive import check_adaptive, shade_adaptive
-from .effects import derive_effects
 
 MAX_PIXELS = 64 * 1024 * 1024          # refuse larger images before allocating
 PREPARED_CACHE_SIZE = 8               # prepared meshes kept per renderer
@@ -64,6 +63,41 @@ def _check_size(W: int, H: int) -> None:
         raise OptionError(f"--size {W}x{H}: width and height must be positive integers")
     if W * H > MAX_PIXELS:
         raise OptionError(f"--size {W}x{H}: {W * H} pixels exceeds the limit of {MAX_PIXELS} (64 Mpx)")
+
+
+# Largest shaded value and coordinate each precision takes (below float32's 3.4e38: a pixel
+# sums a few terms, and the kernels square coordinate differences).
+VALUE_LIMITS = {"float32": (1e37, 1e18), "float64": (1e300, 1e150)}
+
+
+def check_value_range(scene: Scene, precision: str, center) -> None:
+    """Refuse values that are finite in the scene (float64) but overflow the render precision.
+
+    A scene file may hold ks = 1e39 or a camera 1e39 away: valid numbers, but inf in float32,
+    and the image NaN (found by tests/test_fuzz.py).  The shading bound is eq. (1) with every
+    dot product and attenuation at 1: Ia ka C + sum_l |Lc| (kd C + ks).
+    """
+    value_limit, coord_limit = VALUE_LIMITS[precision]
+    where = f"{scene.source}: " if scene.source is not None else ""
+    hint = " or render with --precision float64" if precision == "float32" else ""
+    light = sum(max(l.color) * l.intensity for l in scene.lights)
+    for k, obj in enumerate(scene.objects, 1):
+        m = obj.material
+        c = max(m.color)
+        bound = scene.ambient * m.ka * c + light * (m.kd * c + m.ks)
+        if not bound <= value_limit:
+            raise SceneError(f"{where}[[object]] #{k} material: the shading reaches {bound:.3g} with these "
+                             f"material and light values, beyond {precision}'s range ({value_limit:g}); "
+                             f"use smaller values{hint}")
+    points = [("[camera] position", scene.camera.position)]
+    points += [(f"[[light]] #{i} position", l.position) for i, l in enumerate(scene.lights, 1) if l.type == "point"]
+    lo, hi = scene.bounds()
+    points += [("the meshes' extent", lo), ("the meshes' extent", hi)]
+    for what, xyz in points:
+        far = float(np.max(np.abs(np.asarray(xyz, float) - center)))
+        if not far <= coord_limit:
+            raise SceneError(f"{where}{what}: {far:.3g} from the scene's centre, beyond what {precision} "
+                             f"shading resolves ({coord_limit:g}){hint}")
 
 
 class Renderer:
@@ -120,11 +154,14 @@ class Renderer:
         rw, rh = (W, H) if region is None else (int(region[2]), int(region[3]))
         t0 = time.perf_counter()
         prepared = self.prepare(scene, opts)
+        check_value_range(scene, opts.precision, prepared.center)
         t_prep = time.perf_counter()
         raycam = ray_camera(scene, W, H)
         lights = pack_lights(scene, raycam.f)
         materials = pack_materials(scene)
         extra_defines = {**lighting_defines(scene), **(extra_defines or {})}
+        from .effects import derive_effects  # here, so `python -m clrender.effects` runs it once
+
         effects = derive_effects(scene, opts)
         if specialize:  # only the scene's code paths; values stay in buffers, so camera moves reuse it
             extra_defines = {**effects.defines, **extra_defines}

@@ -26,6 +26,11 @@ import numpy as np
 
 from .errors import OptionError
 
+MAX_SUBDIVIDED_TRIANGLES = 1 << 22
+"""The subdivision's triangle budget (4.2 M): a tiny subdivide_angle at depth 16 would
+otherwise quadruple a mesh 16 times (an icosphere reached 5 M triangles at round 8,
+then exhausted the memory)."""
+
 #: |Ni + Nj| below this: the normals are (numerically) antipodal and the
 #: spherical midpoint is undefined; see :func:`spherical_midpoints`.
 ANTIPODAL_EPS = 1e-9
@@ -208,6 +213,13 @@ def subdivide_for_enlarged(vertices, faces, normals, tri_mat, angle_deg: float =
     rounds = 0
     bad = rule_breakers(F, N, angle_deg) if m0 else np.zeros(0, bool)
     while rounds < max_depth and np.any(bad):
+        # a breaker splits its 3 edges, each also splitting the face across: <= 4 faces gain <= 3
+        if F.shape[0] + 12 * int(np.count_nonzero(bad)) > MAX_SUBDIVIDED_TRIANGLES:
+            raise OptionError(
+                f"subdivide_angle {angle_deg:g}, subdivide_depth {max_depth}: the 90-degree rule's "
+                f"subdivision would pass {MAX_SUBDIVIDED_TRIANGLES} triangles (round {rounds + 1}: "
+                f"{int(np.count_nonzero(bad))} of {F.shape[0]} faces to split); raise subdivide_angle "
+                f"or lower subdivide_depth")
         V, F, N, mat = _split_round(V, F, N, mat, bad)
         rounds += 1
         bad = rule_breakers(F, N, angle_deg)

@@ -33,6 +33,8 @@
 #define RASTER_SAMPLES 1
 #endif
 #define RS RASTER_SAMPLES
+#define CLR_CAT_(a, b) a##b
+#define CLR_CAT(a, b) CLR_CAT_(a, b)
 
 #if defined(cl_khr_fp64) && !defined(BOX_FLOAT)
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable
@@ -47,9 +49,11 @@ typedef float4 breal4;
 #define BOX_SLACK 0.25f /* float box vertices: about 1e-4 px of rounding at 4k, kept far inside */
 #endif
 
-/* h = M (v, 1) row by row; M's rows: x w, y w, w, depth along the view axis. */
+/* h = M (v, 1) row by row; M's rows: x w, y w, w, depth along the view axis.
+ * org: the vertex's pixel (rounded window position; 0 behind the eye), the
+ * origin of the edge functions of the edges it starts (setup_triangles). */
 __kernel void transform_vertices(global const float *verts, int n, global const float *M,
-                                 global float4 *hom)
+                                 global float4 *hom, global float2 *org)
 {
     int i = get_global_id(0);
     if (i >= n) return;
@@ -60,11 +64,35 @@ __kernel void transform_vertices(global const float *verts, int n, global const 
     h.z = M[8] * x + M[9] * y + M[10] * z + M[11];
     h.w = M[12] * x + M[13] * y + M[14] * z + M[15];
     hom[i] = h;
+    float2 o = (float2)(0.0f, 0.0f);
+    if (h.z > 0.0f) {
+        float2 p = (float2)(h.x / h.z, h.y / h.z);
+        if (isfinite(p.x) && isfinite(p.y)) o = rint(clamp(p, -4194304.0f, 4194304.0f));
+    }
+    org[i] = o;
 }
 
 inline float3 cross_exact(float3 a, float3 b)
 {
     return (float3)(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
+}
+
+/* h relative to the window point o: (x - o.x w, y - o.y w, w). */
+inline float3 moved(float4 h, float2 o)
+{
+    return (float3)(h.x - o.x * h.z, h.y - o.y * h.z, h.z);
+}
+
+/* The edge function of the edge a -> b, relative to the origin of its lower
+ * vertex index: the triangle on the other side computes the same origin, the
+ * same moved points and cross(b, a), the exact negative.  Relative to a point
+ * next to the edge its coefficients keep float32's precision; relative to the
+ * window corner e.z cancelled to about |h|^2 u, moving a small triangle's
+ * edges up to a pixel at 2k resolution. */
+inline float3 edge_function(global const float4 *hom, global const float2 *org, int a, int b, float2 *o)
+{
+    *o = org[min(a, b)];
+    return cross_exact(moved(hom[a], *o), moved(hom[b], *o));
 }
 
 inline breal3 cross_b(breal3 a, breal3 b)
@@ -78,27 +106,23 @@ inline int pixel_floor(breal v, int lo, int hi)
     return (int)floor(clamp(v, (breal)(lo - 1), (breal)(hi + 1)));
 }
 
-/* The box of every sample the edge test can accept, in pixels of the full image.
- * For a sample p inside the image (|sx| <= xlim, |sy| <= ylim) the float value
- * fl(e.x sx + e.y sy + e.z) differs from the exact one by at most
- * rho = 4u (|e.x| xlim + |e.y| ylim + |e.z|) (three roundings, u = 2^-24), so
- * "fl >= 0" implies e.p + rho >= 0: the triangle of the three lines moved out
- * by rho contains every accepted sample.  Its corners are the lines' pairwise
- * crossings.  It is bounded iff each corner lies on the inner side of the third
- * line (det(l0, l1, l2) / corner.z > 0); else (a sliver whose float edges do not
- * form a triangle) the caller falls back to the projected vertices' box.  The
- * vertices' own box is not enough: e.z loses up to ~|h|^2 u to cancellation, so
- * the float edges of a small triangle far from the window origin sit up to a
- * pixel away from h.xy / h.z. */
-inline int edge_box(float4 e0, float4 e1, float4 e2, float xlim, float ylim, breal4 *box)
+/* The edge line e.(p - o, 1) = 0 as l.(p, 1) = 0, moved out by rho: the float
+ * test fl(e.x (sx - o.x) + e.y (sy - o.y) + e.z) >= 0 at a sample within
+ * reach of o (|p - o| <= reach) implies l.(p, 1) + rho >= 0, with rho bounding
+ * four roundings, 5u (|e.x| reach + |e.y| reach + |e.z|), u = 2^-24. */
+inline breal3 moved_out_line(float4 e, float2 o, breal reach)
 {
-    const breal u4 = (breal)(4.0 / 16777216.0);
-    breal3 l0 = (breal3)((breal)e0.x, (breal)e0.y, (breal)e0.z);
-    breal3 l1 = (breal3)((breal)e1.x, (breal)e1.y, (breal)e1.z);
-    breal3 l2 = (breal3)((breal)e2.x, (breal)e2.y, (breal)e2.z);
-    l0.z += u4 * (fabs(l0.x) * xlim + fabs(l0.y) * ylim + fabs(l0.z)) + (breal)1e-30;
-    l1.z += u4 * (fabs(l1.x) * xlim + fabs(l1.y) * ylim + fabs(l1.z)) + (breal)1e-30;
-    l2.z += u4 * (fabs(l2.x) * xlim + fabs(l2.y) * ylim + fabs(l2.z)) + (breal)1e-30;
+    const breal u4 = (breal)(5.0 / 16777216.0); /* 4 roundings and then some */
+    breal3 l = (breal3)((breal)e.x, (breal)e.y, (breal)e.z - (breal)e.x * o.x - (breal)e.y * o.y);
+    l.z += u4 * ((fabs((breal)e.x) + fabs((breal)e.y)) * reach + fabs((breal)e.z)) + (breal)1e-30;
+    return l;
+}
+
+/* The box of the triangle of three lines (inside: all >= 0), 0 if they bound none:
+ * its corners are the pairwise crossings, and it is the lines' +++ cell iff each
+ * corner lies on the inner side of the third line (det(l0, l1, l2) / corner.z > 0). */
+inline int lines_box(breal3 l0, breal3 l1, breal3 l2, breal4 *box)
+{
     breal3 c2 = cross_b(l0, l1), c0 = cross_b(l1, l2), c1 = cross_b(l2, l0);
     breal D = dot(l2, c2);
     int ok = (D > 0 && c0.z > 0 && c1.z > 0 && c2.z > 0) || (D < 0 && c0.z < 0 && c1.z < 0 && c2.z < 0);
@@ -111,20 +135,27 @@ inline int edge_box(float4 e0, float4 e1, float4 e2, float xlim, float ylim, bre
 }
 
 /* Per triangle: the three oriented edge functions (w holds the opposite
- * vertex's depth) and the pixels to test: an int4 (x0, y0, x1, y1) of full-image
- * window pixels (y up) clamped to the region, empty when x1 < x0.  A pixel's
- * samples lie in [px, px + 1] x [py, py + 1]. */
-__kernel void setup_triangles(global const float4 *hom, global const int *faces, int n_tri,
-                              float near_depth, int wx0, int wy0, int W, int H, float xlim, float ylim,
-                              global float4 *edges, global int4 *rect)
+ * vertex's depth) with their origins, and the pixels to test: an int4
+ * (x0, y0, x1, y1) of full-image window pixels (y up) clamped to the region,
+ * empty when x1 < x0.  A pixel's samples lie in [px, px + 1] x [py, py + 1].
+ * The box is the float edges' own triangle, moved out by the test's rounding
+ * (every sample the test accepts is inside it), clipped to the projected
+ * vertices' box widened by its own size plus a pixel: a degenerate sliver whose
+ * float edges cross far away is held to its neighbourhood.  The same for every
+ * region: pixels are full-image pixels, the box depends on the triangle only. */
+__kernel void setup_triangles(global const float4 *hom, global const float2 *org, global const int *faces,
+                              int n_tri, float near_depth, int wx0, int wy0, int W, int H,
+                              global float4 *edges, global float2 *eorg, global int4 *rect)
 {
     int t = get_global_id(0);
     if (t >= n_tri) return;
-    float4 h0 = hom[faces[3 * t]], h1 = hom[faces[3 * t + 1]], h2 = hom[faces[3 * t + 2]];
-    float3 e0 = cross_exact(h1.xyz, h2.xyz);
-    float3 e1 = cross_exact(h2.xyz, h0.xyz);
-    float3 e2 = cross_exact(h0.xyz, h1.xyz);
-    float det = dot(h0.xyz, e0);
+    int v0 = faces[3 * t], v1 = faces[3 * t + 1], v2 = faces[3 * t + 2];
+    float4 h0 = hom[v0], h1 = hom[v1], h2 = hom[v2];
+    float2 o0, o1, o2;
+    float3 e0 = edge_function(hom, org, v1, v2, &o0);
+    float3 e1 = edge_function(hom, org, v2, v0, &o1);
+    float3 e2 = edge_function(hom, org, v0, v1, &o2);
+    float det = dot(moved(h0, o0), e0);
     int4 r = (int4)(0, 0, -1, -1);
     int in_front = (h0.w > near_depth) || (h1.w > near_depth) || (h2.w > near_depth);
     int xa = wx0, ya = wy0, xb = wx0 + W - 1, yb = wy0 + H - 1; /* the region, full-image pixels */
@@ -134,20 +165,27 @@ __kernel void setup_triangles(global const float4 *hom, global const int *faces,
         edges[3 * t] = f0;
         edges[3 * t + 1] = f1;
         edges[3 * t + 2] = f2;
+        eorg[3 * t] = o0;
+        eorg[3 * t + 1] = o1;
+        eorg[3 * t + 2] = o2;
         if (h0.z > 0.0f && h1.z > 0.0f && h2.z > 0.0f) {
+            float x0 = h0.x / h0.z, x1 = h1.x / h1.z, x2 = h2.x / h2.z;
+            float y0 = h0.y / h0.z, y1 = h1.y / h1.z, y2 = h2.y / h2.z;
+            breal4 v = (breal4)(fmin(x0, fmin(x1, x2)), fmin(y0, fmin(y1, y2)), fmax(x0, fmax(x1, x2)),
+                                fmax(y0, fmax(y1, y2)));
+            breal grow = fmax(v.z - v.x, v.w - v.y) + (breal)1.0;
+            breal4 lim = v + (breal4)(-grow, -grow, grow, grow);
+            breal reach = (breal)3.0 * grow + (breal)2.0; /* from any origin to any point of lim */
             breal4 b;
-            breal slack = BOX_SLACK;
-            if (!edge_box(f0, f1, f2, xlim, ylim, &b)) {
-                /* fallback: the projected vertices, a pixel wider */
-                float x0 = h0.x / h0.z, x1 = h1.x / h1.z, x2 = h2.x / h2.z;
-                float y0 = h0.y / h0.z, y1 = h1.y / h1.z, y2 = h2.y / h2.z;
-                b = (breal4)(fmin(x0, fmin(x1, x2)), fmin(y0, fmin(y1, y2)), fmax(x0, fmax(x1, x2)),
-                             fmax(y0, fmax(y1, y2)));
-                slack = (breal)1.0;
-            }
+            if (lines_box(moved_out_line(f0, o0, reach), moved_out_line(f1, o1, reach),
+                          moved_out_line(f2, o2, reach), &b))
+                b = (breal4)(fmax(b.x, lim.x), fmax(b.y, lim.y), fmin(b.z, lim.z), fmin(b.w, lim.w));
+            else
+                b = lim;
+            b += (breal4)(-BOX_SLACK, -BOX_SLACK, BOX_SLACK, BOX_SLACK);
             if (isfinite(b.x) && isfinite(b.y) && isfinite(b.z) && isfinite(b.w))
-                r = (int4)(max(pixel_floor(b.x - slack, xa, xb), xa), max(pixel_floor(b.y - slack, ya, yb), ya),
-                           min(pixel_floor(b.z + slack, xa, xb), xb), min(pixel_floor(b.w + slack, ya, yb), yb));
+                r = (int4)(max(pixel_floor(b.x, xa, xb), xa), max(pixel_floor(b.y, ya, yb), ya),
+                           min(pixel_floor(b.z, xa, xb), xb), min(pixel_floor(b.w, ya, yb), yb));
         } else if (h0.z > 0.0f || h1.z > 0.0f || h2.z > 0.0f) {
             r = (int4)(xa, ya, xb, yb); /* crosses the eye plane: every pixel */
         }
@@ -234,36 +272,35 @@ __kernel void scatter_bins(global const int4 *rect, int n_tri, int chunk, int n_
 
 /* Edge test with the tie rule: on the edge, inside iff the edge normal points
  * to +x (or, vertical edge... to +y), so exactly one of two neighbours wins. */
-inline int edge_inside(float s, float4 e)
+inline int edge_tie(float4 e)
 {
-    return s > 0.0f || (s == 0.0f && (e.x > 0.0f || (e.x == 0.0f && e.y > 0.0f)));
+    return e.x > 0.0f || (e.x == 0.0f && e.y > 0.0f);
 }
 
-/* One sample against one triangle: hit = the edge tests and the near plane
- * accept it, at depth d.  q_i = e_i.y * sy, so s_i is exactly
- * e_i.x * sx + e_i.y * sy + e_i.z as written. */
-#define SAMPLE_TEST(sx, q0, q1, q2, hit, d)                                                   \
-    do {                                                                                      \
-        float s0_ = e0.x * (sx) + (q0) + e0.z;                                                \
-        float s1_ = e1.x * (sx) + (q1) + e1.z;                                                \
-        float s2_ = e2.x * (sx) + (q2) + e2.z;                                                \
-        (hit) = 0;                                                                            \
-        if (edge_inside(s0_, e0) && edge_inside(s1_, e1) && edge_inside(s2_, e2)) {           \
-            float sum_ = s0_ + s1_ + s2_;                                                     \
-            if (sum_ > 0.0f) {                                                                \
-                (d) = (s0_ * e0.w + s1_ * e1.w + s2_ * e2.w) / sum_;                          \
-                (hit) = (d) > near_depth;                                                     \
-            }                                                                                 \
-        }                                                                                     \
-    } while (0)
+#define EDGE_VALUE(e, o, sx, sy) ((e).x * ((sx) - (o).x) + (e).y * ((sy) - (o).y) + (e).z)
 
 #ifndef RASTER_PER_PIXEL
 /* CPUs: worker w handles tiles w, w + n_workers, ...; per tile it walks the
- * tile's triangles and, per triangle, only the pixels of its box.  Depth and
- * id live in the worker's own TILE x TILE x RS scratch (no other work-item
- * touches them), written out to the image when the tile is done. */
+ * tile's triangles and, per triangle, only the rows of its box, RVW pixels of a
+ * row at a time in SIMD lanes (PoCL does not vectorise this loop nest itself).
+ * Depth and id live in the worker's own scratch, one TILE x TILE plane per
+ * sample (no other work-item touches it), written out when the tile is done.
+ * Lane for lane the arithmetic is the per-pixel kernel's, in the same order. */
+#ifndef RVW
+#define RVW 8
+#endif
+#if TILE % RVW
+#error "TILE must be a multiple of RVW"
+#endif
+constant int LANE_INDEX[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+typedef CLR_CAT(float, RVW) floatv;
+typedef CLR_CAT(int, RVW) intv;
+#define CONVERT_FLOATV CLR_CAT(convert_float, RVW)
+#define VLOADV CLR_CAT(vload, RVW)
+#define VSTOREV CLR_CAT(vstore, RVW)
+
 __kernel void rasterize_tiles(global const int *tile_first, global const int *tile_tris,
-                              global const float4 *edges, global const int4 *rect,
+                              global const float4 *edges, global const float2 *eorg, global const int4 *rect,
                               global const float *offsets, int sample_base, int n_samples_total,
                               float near_depth, int W, int H, int wx0, int wy0, int n_tx, int n_tiles,
                               global float *zscratch, global int *iscratch, global int *vis
@@ -272,12 +309,14 @@ __kernel void rasterize_tiles(global const int *tile_first, global const int *ti
 #endif
                               )
 {
+    const int plane = TILE * TILE;
     int worker = get_global_id(0), n_workers = get_global_size(0);
-    global float *zb = zscratch + (size_t)worker * (TILE * TILE * RS);
-    global int *ib = iscratch + (size_t)worker * (TILE * TILE * RS);
+    global float *zb = zscratch + (size_t)worker * (plane * RS);
+    global int *ib = iscratch + (size_t)worker * (plane * RS);
 #ifdef COUNT_COVERAGE
-    global int *hb = hscratch + (size_t)worker * (TILE * TILE * RS);
+    global int *hb = hscratch + (size_t)worker * (plane * RS);
 #endif
+    intv lane = VLOADV(0, LANE_INDEX);
     float ox[RS], oy[RS];
     for (int s = 0; s < RS; ++s) {
         ox[s] = offsets[2 * (sample_base + s)];
@@ -287,11 +326,11 @@ __kernel void rasterize_tiles(global const int *tile_first, global const int *ti
         int lx0 = (tile % n_tx) * TILE, ly0 = (tile / n_tx) * TILE;
         int tw = min(TILE, W - lx0), th = min(TILE, H - ly0);
         int ax0 = wx0 + lx0, ay0 = wy0 + ly0; /* full-image pixel of the tile's corner */
-        for (int i = 0; i < TILE * TILE * RS; ++i) {
-            zb[i] = INFINITY;
-            ib[i] = -1;
+        for (int i = 0; i < plane * RS; i += RVW) {
+            VSTOREV((floatv)INFINITY, 0, zb + i);
+            VSTOREV((intv)(-1), 0, ib + i);
 #ifdef COUNT_COVERAGE
-            hb[i] = 0;
+            VSTOREV((intv)(0), 0, hb + i);
 #endif
         }
         int end = tile_first[tile + 1];
@@ -301,29 +340,37 @@ __kernel void rasterize_tiles(global const int *tile_first, global const int *ti
             int x0 = max(r.x, ax0), x1 = min(r.z, ax0 + tw - 1);
             int y0 = max(r.y, ay0), y1 = min(r.w, ay0 + th - 1);
             float4 e0 = edges[3 * t], e1 = edges[3 * t + 1], e2 = edges[3 * t + 2];
+            float2 o0 = eorg[3 * t], o1 = eorg[3 * t + 1], o2 = eorg[3 * t + 2];
+            intv tie0 = (intv)(-edge_tie(e0)), tie1 = (intv)(-edge_tie(e1)), tie2 = (intv)(-edge_tie(e2));
+            int c0 = (x0 - ax0) / RVW, c1 = (x1 - ax0) / RVW; /* lane groups of the row */
             for (int py = y0; py <= y1; ++py) {
-                float q0[RS], q1[RS], q2[RS];
-                for (int s = 0; s < RS; ++s) {
-                    float sy = (float)py + oy[s];
-                    q0[s] = e0.y * sy;
-                    q1[s] = e1.y * sy;
-                    q2[s] = e2.y * sy;
-                }
-                int cell = ((py - ay0) * TILE + (x0 - ax0)) * RS;
-                for (int px = x0; px <= x1; ++px, cell += RS) {
+                for (int c = c0; c <= c1; ++c) {
+                    intv px = (intv)(ax0 + c * RVW) + lane;
+                    intv in_box = (px >= (intv)x0) & (px <= (intv)x1);
+                    floatv fx = CONVERT_FLOATV(px);
+                    int cell = (py - ay0) * TILE + c * RVW;
                     for (int s = 0; s < RS; ++s) {
-                        float depth;
-                        int hit;
-                        SAMPLE_TEST((float)px + ox[s], q0[s], q1[s], q2[s], hit, depth);
-                        if (hit) {
+                        float sy = (float)py + oy[s];
+                        float q0 = e0.y * (sy - o0.y), q1 = e1.y * (sy - o1.y), q2 = e2.y * (sy - o2.y);
+                        floatv sx = fx + ox[s];
+                        floatv s0 = e0.x * (sx - o0.x) + q0 + e0.z;
+                        floatv s1 = e1.x * (sx - o1.x) + q1 + e1.z;
+                        floatv s2 = e2.x * (sx - o2.x) + q2 + e2.z;
+                        intv m = in_box & ((s0 > 0.0f) | ((s0 == 0.0f) & tie0))
+                                        & ((s1 > 0.0f) | ((s1 == 0.0f) & tie1))
+                                        & ((s2 > 0.0f) | ((s2 == 0.0f) & tie2));
+                        if (!any(m)) continue;
+                        floatv sum = s0 + s1 + s2;
+                        floatv d = (s0 * e0.w + s1 * e1.w + s2 * e2.w) / sum;
+                        m = m & (sum > 0.0f) & (d > near_depth);
+                        int at = s * plane + cell;
 #ifdef COUNT_COVERAGE
-                            hb[cell + s] += 1;
+                        VSTOREV(VLOADV(0, hb + at) - m, 0, hb + at); /* m is -1 where hit */
 #endif
-                            if (depth < zb[cell + s]) {
-                                zb[cell + s] = depth;
-                                ib[cell + s] = t;
-                            }
-                        }
+                        floatv z = VLOADV(0, zb + at);
+                        intv nearer = m & (d < z);
+                        VSTOREV(select(z, d, nearer), 0, zb + at);
+                        VSTOREV(select(VLOADV(0, ib + at), (intv)t, nearer), 0, ib + at);
                     }
                 }
             }
@@ -331,12 +378,12 @@ __kernel void rasterize_tiles(global const int *tile_first, global const int *ti
         for (int ly = 0; ly < th; ++ly) {
             /* image rows run downwards */
             size_t out = ((size_t)(H - 1 - (ly0 + ly)) * W + lx0) * n_samples_total + sample_base;
-            int cell = ly * TILE * RS;
-            for (int lx = 0; lx < tw; ++lx, out += n_samples_total, cell += RS)
+            for (int lx = 0; lx < tw; ++lx, out += n_samples_total)
                 for (int s = 0; s < RS; ++s) {
-                    vis[out + s] = ib[cell + s];
+                    int at = s * plane + ly * TILE + lx;
+                    vis[out + s] = ib[at];
 #ifdef COUNT_COVERAGE
-                    coverage[out + s] = hb[cell + s];
+                    coverage[out + s] = hb[at];
 #endif
                 }
         }
@@ -346,7 +393,7 @@ __kernel void rasterize_tiles(global const int *tile_first, global const int *ti
 /* GPUs: one work-group per TILE x TILE tile, one work-item per pixel, its
  * samples in registers; a triangle whose box misses the pixel is skipped. */
 __kernel void rasterize_pixels(global const int *tile_first, global const int *tile_tris,
-                               global const float4 *edges, global const int4 *rect,
+                               global const float4 *edges, global const float2 *eorg, global const int4 *rect,
                                global const float *offsets, int sample_base, int n_samples_total,
                                float near_depth, int W, int H, int wx0, int wy0, int n_tx, int n_tiles,
                                global int *vis
@@ -378,16 +425,22 @@ __kernel void rasterize_pixels(global const int *tile_first, global const int *t
         int4 r = rect[t];
         if (px < r.x || px > r.z || py < r.y || py > r.w) continue;
         float4 e0 = edges[3 * t], e1 = edges[3 * t + 1], e2 = edges[3 * t + 2];
+        float2 o0 = eorg[3 * t], o1 = eorg[3 * t + 1], o2 = eorg[3 * t + 2];
+        int tie0 = edge_tie(e0), tie1 = edge_tie(e1), tie2 = edge_tie(e2);
         for (int s = 0; s < RS; ++s) {
-            float depth;
-            int hit;
-            SAMPLE_TEST(sx[s], e0.y * sy[s], e1.y * sy[s], e2.y * sy[s], hit, depth);
-            if (hit) {
+            float s0 = EDGE_VALUE(e0, o0, sx[s], sy[s]);
+            float s1 = EDGE_VALUE(e1, o1, sx[s], sy[s]);
+            float s2 = EDGE_VALUE(e2, o2, sx[s], sy[s]);
+            if (!((s0 > 0.0f || (s0 == 0.0f && tie0)) && (s1 > 0.0f || (s1 == 0.0f && tie1))
+                  && (s2 > 0.0f || (s2 == 0.0f && tie2))))
+                continue;
+            float sum = s0 + s1 + s2;
+            float d = (s0 * e0.w + s1 * e1.w + s2 * e2.w) / sum;
+            if (!(sum > 0.0f && d > near_depth)) continue;
 #ifdef COUNT_COVERAGE
-                hits[s] += 1;
+            hits[s] += 1;
 #endif
-                if (depth < best[s]) { best[s] = depth; id[s] = t; }
-            }
+            if (d < best[s]) { best[s] = d; id[s] = t; }
         }
     }
     if (lx >= W || ly >= H) return;

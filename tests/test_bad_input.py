@@ -203,6 +203,31 @@ def test_python_api_refuses_a_huge_size_before_preparing(monkeypatch):
         Renderer.render(renderer, scene)
 
 
+@pytest.mark.parametrize("mesh, params, needles", [
+    ("uv_sphere", "{ segments = 16384, rings = 16384 }", ["segments 16384", "rings 16384"]),
+    ("torus", "{ segments = 4096, rings = 1024 }", ["segments 4096"]),
+    ("wavy_plane", "{ resolution = 4096 }", ["resolution 4096"]),
+])
+def test_generator_beyond_the_triangle_limit_is_refused_before_building(tmp_path, out_dir, capsys, monkeypatch,
+                                                                        mesh, params, needles):
+    from clrender.meshes import MAX_TRIANGLES
+
+    _no_device_work(monkeypatch)
+    text = SCENE.format(mesh=mesh) + f"params = {params}\n"
+    assert_clean_failure(capsys, ["render", write_scene(tmp_path, text=text), "-o", out_dir / "o.png"], out_dir,
+                         "scene.toml", mesh, "limit", str(MAX_TRIANGLES), *needles)
+
+
+@pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
+def test_subdivision_beyond_the_triangle_budget_is_refused(tmp_path, out_dir, capsys):
+    """A tiny subdivide_angle at depth 16 quadrupled an icosphere 16 times (memory exhausted);
+    now the 90-degree rule's subdivision stops at its budget with one line."""
+    text = SCENE.format(mesh="icosphere") + ("params = { subdivisions = 1 }\n[shading]\nmode = \"footprint\"\n"
+                                             "field = \"enlarged\"\nsubdivide_angle = 0.01\nsubdivide_depth = 16\n")
+    assert_clean_failure(capsys, ["render", write_scene(tmp_path, text=text), "-o", out_dir / "o.png"], out_dir,
+                         "subdivide_angle 0.01", "subdivide_depth 16", "4194304")
+
+
 @pytest.mark.parametrize("device_index", DEVICES or [pytest.param(None, marks=pytest.mark.skip("no device"))])
 def test_the_largest_allowed_image_fits_every_device(device_index):
     """Every buffer the size limit allows fits the device's largest allocation: the float64

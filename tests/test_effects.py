@@ -115,6 +115,12 @@ def test_unlit_scene_compiles_the_light_loop_out_and_skips_the_footprint():
     assert lit.footprint
 
 
+def test_single_material_only_when_all_equal():
+    assert derive_effects(Scene([sphere(), sphere()])).defines["SINGLE_MATERIAL"]
+    two = derive_effects(Scene([sphere(), sphere(kd=0.5)]))
+    assert "SINGLE_MATERIAL" not in two.defines and two.materials == 2
+
+
 def test_effect_set_ignores_the_camera_pose():
     a = Scene([sphere()], [Light(type="headlight"), Light(type="point")])
     b = replace(a, camera=Camera(position=(3, -2, 1), focal_point=(0.1, 0, 0), view_angle=50))
@@ -247,7 +253,7 @@ def test_effect_change_rebuilds_specialised_only(default_renderer):
 
 # ---- explain ----
 
-EFFECT_NAMES = ("lights", "ambient", "diffuse", "specular", "specular model", "exponent", "view vectors",
+EFFECT_NAMES = ("lights", "materials", "ambient", "diffuse", "specular", "specular model", "exponent", "view vectors",
                 "normals", "footprint", "two-sided")
 
 

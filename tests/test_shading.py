@@ -147,6 +147,22 @@ def test_quad_matches_hand_computed_shading(renderer, mode, lighting):
         assert np.ptp(want[10:20, 12:28], axis=(0, 1)).max() > 0.02
 
 
+@pytest.mark.parametrize("mode", ["flat", "gouraud", "phong", "footprint"])
+def test_back_face_is_lit_with_the_flipped_normal(renderer, mode):
+    """Two-sided lighting: the quad wound the other way with normals -z, seen from +z, shades
+    exactly as the front face (N is flipped towards the viewer)."""
+    lights, specular = QUAD_LIGHTS["point"]
+    scene = quad_scene(lights, specular)
+    m = scene.objects[0].mesh
+    m.faces = np.ascontiguousarray(m.faces[:, ::-1])
+    m.normals = -m.normals
+    samples = 4 if mode == "footprint" else None
+    res = renderer.render(scene, mode=mode, samples=samples)
+    assert_finite(res.rgb)
+    err = np.abs(res.rgb - expected_quad(mode, lights, specular, samples or 1))
+    assert err.max() <= 1e-5, f"{mode}: back face max error {err.max():.2e}"
+
+
 # --------------------------------------------------------------------------
 # (b) a sphere against the float64 numpy reference
 # --------------------------------------------------------------------------

@@ -1,0 +1,328 @@
+"""Every kernel runs clean under Oclgrind (issue 8: memory safety).
+
+Oclgrind (the Debian package) simulates an OpenCL device and checks every
+memory access of every work-item: out-of-bounds and invalid accesses always,
+data races with --data-races, reads and writes of uninitialised values with
+--uninitialized.  Under `oclgrind python ...` its simulator is the only
+OpenCL platform in the process, so this file re-runs itself as a driver
+(``python tests/test_oclgrind.py JOB``) under oclgrind: tiny images
+(16 x 16, 4 samples), every kernel of raster.cl (both rasteriser variants),
+shade.cl in every mode, normal field, edge policy, barycentric form,
+footprint shape, precision and lane width (and the adaptive pair), and every
+kernel of mathtest.cl.  The test requires zero Oclgrind reports and checks
+that every ``__kernel`` of the sources actually ran.
+
+Oclgrind 21.10's uninitialised-value plugin cannot check raster.cl: it reports
+every store of a vector assembled from scalars (``float4 h; h.x = ...;
+hom[i] = h``) as uninitialised (Oclgrind issue #126, still open) and it
+segfaults in setup_triangles.  So the raster kernels run with --data-races
+(and the always-on access checks), the shading and maths kernels with both
+--data-races and --uninitialized, on visibility buffers the first job saved.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).resolve()
+KERNELS = HERE.parent.parent / "kernels"
+OCLGRIND = shutil.which("oclgrind")
+W = H = 16
+SAMPLES = 4
+
+# (name, render options): every mode and the footprint's open choices (the default lane width
+# on Oclgrind, a "GPU": one pixel per work-item), then the CPU builds' explicit SIMD lanes.
+SHADE_RUNS = [
+    ("flat", {"mode": "flat"}),
+    ("gouraud", {"mode": "gouraud"}),
+    ("phong", {"mode": "phong"}),
+    ("quadratic", {"mode": "quadratic"}),
+    ("supersample", {"mode": "supersample", "samples": SAMPLES}),
+    ("toksvig", {"mode": "toksvig", "samples": SAMPLES}),
+    ("footprint-extend", {"mode": "footprint", "samples": SAMPLES, "field": "extend"}),
+    ("footprint-hybrid", {"mode": "footprint", "samples": SAMPLES, "field": "hybrid"}),
+    ("footprint-enlarged", {"mode": "footprint", "samples": SAMPLES, "field": "enlarged"}),
+    ("footprint-clip", {"mode": "footprint", "samples": SAMPLES, "edges": "clip"}),
+    ("footprint-sides", {"mode": "footprint", "samples": SAMPLES, "barycentric": "sides", "normals": "linear"}),
+    ("footprint-kahan", {"mode": "footprint", "samples": SAMPLES, "barycentric": "kahan"}),
+    ("footprint-ellipse", {"mode": "footprint", "samples": SAMPLES, "footprint": "ellipse"}),
+    ("footprint-adaptive", {"mode": "footprint", "samples": SAMPLES, "adaptive": 0.01}),
+    ("footprint-float64", {"mode": "footprint", "samples": SAMPLES, "precision": "float64"}),
+    ("phong-specular-phong", {"mode": "phong", "specular": "phong"}),
+    ("phong-generic", {"mode": "phong", "specialize": False}),
+    ("footprint-lanes16", {"mode": "footprint", "samples": SAMPLES, "lanes": 16}),
+    ("supersample-lanes16", {"mode": "supersample", "samples": SAMPLES, "lanes": 16}),
+    ("gouraud-lanes16", {"mode": "gouraud", "lanes": 16}),
+    ("footprint-float64-lanes8", {"mode": "footprint", "samples": SAMPLES, "precision": "float64", "lanes": 8}),
+]
+PROJECTIONS = ("perspective", "parallel")
+
+
+def kernels_in(source: str) -> set:
+    return set(re.findall(r"__kernel\s+void\s+(\w+)", (KERNELS / source).read_text()))
+
+
+# ---------------------------------------------------------------- the driver (runs under oclgrind)
+
+def _scene(projection: str):
+    """A sphere over a plane, a directional and a point light: every triangle kind of the tiles."""
+    from clrender import meshes
+    from clrender.scene import Camera, Light, Material, Scene, SceneObject
+
+    objects = [SceneObject(meshes.uv_sphere(0.7, 10, 6, center=(0.0, 0.0, 0.3))),
+               SceneObject(meshes.wavy_plane(3.0, 4, 0.1, 2.0, center=(0.0, 0.0, -0.5)),
+                           Material(color=(0.3, 0.7, 0.9), n=12.0))]
+    lights = [Light("directional", direction=(-1.0, -1.0, -1.0)),
+              Light("point", position=(2.0, 1.0, 3.0), intensity=0.5)]
+    camera = Camera(position=(0.4, -2.5, 2.5), view_up=(0.0, 0.0, 1.0), projection=projection, parallel_scale=1.2)
+    return Scene(objects=objects, lights=lights, camera=camera).with_size(W, H)
+
+
+def _trace_kernels(ran: set):
+    """Record every kernel enqueued through the one builder."""
+    import clrender.programs as programs
+
+    real = programs.get_kernel
+
+    def traced(ctx, device, name, kernel, defines=None):
+        ran.add(kernel)
+        return real(ctx, device, name, kernel, defines)
+
+    for module in ("clrender.programs", "clrender.raster", "clrender.shade", "clrender.adaptive",
+                   "clrender.mathtest"):
+        mod = sys.modules.get(module) or __import__(module, fromlist=["x"])
+        if getattr(mod, "get_kernel", None) is real:
+            mod.get_kernel = traced
+
+
+def _job_raster(out_dir: Path) -> dict:
+    """Renders through both rasterisers; saves each shade run's visibility buffer and inputs."""
+    import numpy as np
+    import pyopencl as cl
+
+    from clrender.camera import ray_camera
+    from clrender.patterns import sample_offsets
+    from clrender.render import get_renderer
+
+    ran: set = set()
+    _trace_kernels(ran)
+    renderer = get_renderer(0)
+    saved = {}
+    for per_pixel in (True, False):
+        renderer.rasterizer.per_pixel = per_pixel
+        for projection in PROJECTIONS:
+            scene = _scene(projection)
+            for S in (1, SAMPLES):
+                prepared = renderer.prepare(scene, scene.shading)
+                offsets = sample_offsets("stratified", S)
+                vis_buf, _, _ = renderer.rasterizer.visibility(prepared, ray_camera(scene, W, H), W, H, offsets)
+                vis = np.empty(W * H * S, np.int32)
+                cl.enqueue_copy(renderer.queue, vis, vis_buf)
+                key = f"{projection}-{S}"
+                if per_pixel:
+                    np.save(out_dir / f"vis-{key}.npy", vis)
+                else:  # the two rasterisers agree
+                    ref = np.load(out_dir / f"vis-{key}.npy")
+                    saved[f"rasterizers-agree-{key}"] = bool(np.array_equal(ref, vis))
+                saved[f"covered-{key}"] = int((vis >= 0).sum())
+    return {"ran": sorted(ran), **saved}
+
+
+def _job_shade(out_dir: Path) -> dict:
+    """Every shading run on both projections, through the renderer (raster included)."""
+    import numpy as np
+
+    from clrender.render import get_renderer
+
+    ran: set = set()
+    _trace_kernels(ran)
+    renderer = get_renderer(0)
+    finite = {}
+    for projection in PROJECTIONS:
+        scene = _scene(projection)
+        for name, opts in SHADE_RUNS:
+            res = renderer.render(scene, **opts)
+            finite[f"{projection}-{name}"] = bool(np.isfinite(res.rgb).all())
+    return {"ran": sorted(ran), "finite": finite}
+
+
+def _job_shade_only(out_dir: Path) -> dict:
+    """The shading kernels alone, on the visibility buffers job 'raster' saved (the
+    uninitialised-value plugin cannot run the raster kernels, see the module docstring)."""
+    import numpy as np
+    import pyopencl as cl
+
+    from clrender.camera import ray_camera
+    from clrender.lights import pack_lights
+    from clrender.patterns import sample_offsets
+    from clrender.prepare import pack_materials
+    from clrender.render import get_renderer
+    from clrender.shade import check_options, effective_samples
+
+    ran: set = set()
+    _trace_kernels(ran)
+    renderer = get_renderer(0)
+    finite = {}
+    for projection in PROJECTIONS:
+        scene = _scene(projection)
+        raycam = ray_camera(scene, W, H)
+        for name, opts in SHADE_RUNS:
+            opts = dict(opts)
+            lanes = opts.pop("lanes", None)
+            opts.pop("specialize", None)
+            shading = scene.shading.with_(samples=1, **opts)
+            check_options(shading)
+            S = effective_samples(shading)
+            offsets = sample_offsets(shading.pattern, S)
+            vis_S = 1 if shading.mode == "footprint" else S
+            vis = np.load(out_dir / f"vis-{projection}-{vis_S}.npy")
+            vis_buf = cl.Buffer(renderer.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=vis)
+            prepared = renderer.prepare(scene, shading)
+            args = (vis_buf, prepared, pack_materials(scene), pack_lights(scene, raycam.f), scene.ambient, raycam,
+                    offsets, scene.render.background, shading, W, H)
+            if shading.adaptive is not None:
+                from clrender.adaptive import shade_adaptive
+
+                img = shade_adaptive(renderer.shader, *args, lanes=lanes)[0]
+            else:
+                img = renderer.shader.shade(*args, lanes=lanes)[0]
+            finite[f"{projection}-{name}"] = bool(np.isfinite(img).all())
+    return {"ran": sorted(ran), "finite": finite}
+
+
+def _job_math(out_dir: Path) -> dict:
+    """Every mathtest.cl kernel in both precisions, a few rows each."""
+    import numpy as np
+
+    from clrender.camera import ray_camera
+    from clrender.mathtest import MathKernels
+
+    ran: set = set()
+    _trace_kernels(ran)
+    rng = np.random.default_rng(7)
+    k = 8
+    P, A, B, C = (rng.uniform(-1, 1, (k, 3)) for _ in range(4))
+    N = rng.normal(size=(k, 3))
+    N /= np.linalg.norm(N, axis=1, keepdims=True)
+    c = np.abs(rng.uniform(0, 1, (k, 3)))
+    c /= c.sum(axis=1, keepdims=True)
+    finite = {}
+    for precision in ("float32", "float64"):
+        mk = MathKernels(0, precision)
+        outs = [mk.bary_signed(P, A, B, C), mk.bary_sides(P, A, B, C), mk.bary_sides(P, A, B, C, kahan=True),
+                mk.inside_triangle(P, A, B, C), mk.inside_triangle(P, A, B, C, "sides"),
+                mk.spherical_midpoint(N, N[::-1]), mk.normal_linear(c, N, N[::-1], A / 2),
+                mk.normal_quadratic(c, N, N[::-1], N[::-1]), mk.extrapolate_normal(N, N[::-1])]
+        mats = np.tile([0.9, 0.6, 0.3, 0.2, 0.7, 0.5, 40.0, 0.0], (k, 1))
+        lights = np.zeros((2, 12))
+        lights[0, :7] = [0, -0.5, -0.5, -0.7, 1, 1, 1]
+        lights[1, :10] = [1, 2, 2, 2, 1, 1, 1, 1, 0, 0]
+        outs.append(mk.shade_point(P, N, N, mats, lights, 0.2))
+        outs += list(mk.ray_plane(P, N, A, N))
+        scene = _scene("perspective")
+        got = mk.footprint(ray_camera(scene, W, H), rng.uniform(0, W, (k, 2)), A, N, P)
+        outs += list(got.values())
+        outs.append(mk.concentric_disk(rng.uniform(0, 1, (k, 2))))
+        finite[precision] = bool(all(np.isfinite(np.asarray(o, float)).all() for o in outs))
+    return {"ran": sorted(ran), "finite": finite}
+
+
+JOBS = {"raster": _job_raster, "shade": _job_shade, "shade_only": _job_shade_only, "math": _job_math}
+
+
+def _driver(job: str, out_dir: str) -> None:
+    result = JOBS[job](Path(out_dir))
+    print("DRIVER-RESULT " + json.dumps(result), flush=True)
+
+
+# ---------------------------------------------------------------- the tests (run normally)
+
+pytestmark = pytest.mark.skipif(OCLGRIND is None, reason="oclgrind is not installed (Debian package oclgrind)")
+
+_runs: dict = {}
+
+
+def run_under_oclgrind(job: str, tmp_dir: Path, checks=("--data-races",)) -> tuple[dict, str]:
+    """(the driver's result, Oclgrind's log) of one job, memoised per (job, checks)."""
+    key = (job, checks)
+    if key in _runs:
+        return _runs[key]
+    log = tmp_dir / f"oclgrind-{job}-{'-'.join(c.strip('-') for c in checks)}.log"
+    env = {k: v for k, v in os.environ.items() if k not in ("CLRENDER_DEVICE", "OCLGRIND_DATA_RACES",
+                                                            "OCLGRIND_UNINITIALIZED")}
+    env["POCL_CACHE_DIR"] = env.get("POCL_CACHE_DIR", str(tmp_dir / "pocl-cache"))
+    proc = subprocess.run([OCLGRIND, *checks, "--log", str(log), sys.executable, str(HERE), job, str(tmp_dir)],
+                          capture_output=True, text=True, env=env, timeout=900)
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("DRIVER-RESULT ")]
+    assert proc.returncode == 0 and lines, (f"{job} under oclgrind {checks}: exit {proc.returncode}\n"
+                                            f"{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+    report = log.read_text() if log.exists() else ""
+    _runs[key] = (json.loads(lines[-1][len("DRIVER-RESULT "):]), report)
+    return _runs[key]
+
+
+def assert_no_reports(report: str, what: str) -> None:
+    blocks = [b.strip() for b in report.split("\n\n") if b.strip()]
+    assert not blocks, f"{what}: {len(blocks)} Oclgrind report(s), the first:\n" + "\n\n".join(blocks[:3])
+
+
+@pytest.fixture(scope="module")
+def work(tmp_path_factory):
+    return tmp_path_factory.mktemp("oclgrind")
+
+
+def test_raster_kernels_clean_and_the_rasterisers_agree(work):
+    result, report = run_under_oclgrind("raster", work)
+    assert_no_reports(report, "raster.cl under --data-races")
+    assert kernels_in("raster.cl") <= set(result["ran"]), kernels_in("raster.cl") - set(result["ran"])
+    assert all(v for k, v in result.items() if k.startswith("rasterizers-agree")), result
+    assert all(v > 0 for k, v in result.items() if k.startswith("covered")), result
+
+
+def test_shade_kernels_clean_with_data_race_checks(work):
+    result, report = run_under_oclgrind("shade", work)
+    assert_no_reports(report, "shade.cl (and raster.cl) under --data-races")
+    assert kernels_in("shade.cl") <= set(result["ran"]), kernels_in("shade.cl") - set(result["ran"])
+    assert all(result["finite"].values()), result["finite"]
+
+
+def test_shade_kernels_clean_with_uninitialised_value_checks(work):
+    run_under_oclgrind("raster", work)  # the visibility buffers
+    result, report = run_under_oclgrind("shade_only", work, ("--data-races", "--uninitialized"))
+    assert_no_reports(report, "shade.cl under --data-races --uninitialized")
+    assert kernels_in("shade.cl") <= set(result["ran"]), kernels_in("shade.cl") - set(result["ran"])
+    assert len(result["finite"]) == 2 * len(SHADE_RUNS) and all(result["finite"].values()), result["finite"]
+
+
+def test_math_kernels_clean_with_every_check(work):
+    result, report = run_under_oclgrind("math", work, ("--data-races", "--uninitialized"))
+    assert_no_reports(report, "mathtest.cl under --data-races --uninitialized")
+    assert kernels_in("mathtest.cl") <= set(result["ran"]), kernels_in("mathtest.cl") - set(result["ran"])
+    assert all(result["finite"].values()), result["finite"]
+
+
+def test_oclgrind_reports_a_planted_out_of_bounds_read(tmp_path):
+    """The harness can fail: a kernel reading one element past its buffer is reported."""
+    script = tmp_path / "oob.py"
+    script.write_text(
+        "import numpy as np, pyopencl as cl\n"
+        "ctx = cl.Context([cl.get_platforms()[0].get_devices()[0]]); q = cl.CommandQueue(ctx)\n"
+        "prg = cl.Program(ctx, '__kernel void k(global const float *a, global float *o)"
+        " { int i = get_global_id(0); o[i] = a[i + 1]; }').build()\n"
+        "a = cl.Buffer(ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=np.ones(4, np.float32))\n"
+        "o = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, 16)\n"
+        "prg.k(q, (4,), None, a, o); q.finish()\n")
+    log = tmp_path / "oob.log"
+    subprocess.run([OCLGRIND, "--log", str(log), sys.executable, str(script)], capture_output=True, timeout=300)
+    assert "Invalid read" in log.read_text()
+
+
+if __name__ == "__main__":
+    _driver(sys.argv[1], sys.argv[2])
