@@ -332,8 +332,6 @@ class AccuracySection:
         rec.update(compare(refs.model[model], rgb, masks))
         if refs.surface is not None:  # --quick spares the second FLIP (about as costly as the render)
             rec.update(compare(refs.surface, rgb, masks, flip=not ctx.quick, prefix="surface_"))
-        rec["error_reference"] = "surface" if refs.surface is not None else "model"
-        rec["error"] = rec["surface_rmse"] if refs.surface is not None else rec["rmse"]
         rec["device"] = ctx.device.label
         return rec
 
@@ -415,6 +413,12 @@ def _device_record(info) -> dict:
             "platform_version": info.platform_version, "driver_version": info.driver_version,
             "pocl": pocl_version(info), "type": info.type, "compute_units": info.compute_units,
             "fp64": info.fp64}
+
+
+def _shown_path(path: Path) -> str:
+    """Relative to the working folder where it is inside it (results stay valid in a clone)."""
+    rel = os.path.relpath(Path(path).resolve())
+    return str(path) if rel.startswith("..") else rel
 
 
 def _command(args) -> str:
@@ -505,7 +509,7 @@ def _write_outputs(ctx, reports, seconds: float) -> None:
               "seconds": round(seconds, 1), "device": _device_record(ctx.device), "versions": _versions(),
               "settings": {"quick": ctx.quick, "runs": ctx.runs, "warmup": 1, "counts": list(ctx.counts),
                            "size": ctx.args.size or (f"{QUICK_SIZE[0]}x{QUICK_SIZE[1]}" if ctx.quick else None),
-                           "scenes": {s.name: str(s.path) for s in ctx.scenes}}}
+                           "scenes": {s.name: _shown_path(s.path) for s in ctx.scenes}}}
     doc = {**header, "records": records, "sections": {r.name: r.data for r in reports}}
     writers: dict[str, Callable[[Path], None]] = {
         "results.json": lambda p: p.write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n"),

@@ -1,12 +1,14 @@
 """The accuracy section's report: error-versus-time plots, image grids, tables.
 
 Drawn from the records of :class:`clrender.bench.AccuracySection` (one per
-scene, method and sample count).  The *headline error* of a record is the
-RMSE over interior pixels against the surface reference where the scene has
-an analytic surface (the true surface: normal interpolation counts), else
-against the model reference of the method's normal model.  Plots are
-matplotlib (Agg), log-log, one line per method through its sample counts,
-the Pareto front (no other point both faster and more accurate) marked.
+scene, method and sample count).  The headline error of a record is
+``rmse``: the RMSE over interior pixels against the model reference of the
+method's own normal model, i.e. what the method's sampling costs (every
+scene has one).  ``surface_rmse``, against the analytic surface where a
+scene has one, adds the mesh's normal-interpolation error; it gets its own
+plot panel and table column.  Plots are matplotlib (Agg), log-log, one line
+per method through its sample counts, the Pareto front (no other point both
+faster and more accurate) marked.
 """
 from __future__ import annotations
 
@@ -35,7 +37,7 @@ STYLE = {  # label -> (colour, marker, line style)
     "reference": ("#000000", "*", "-"),
 }
 
-CSV_FIRST = ("scene", "method", "mode", "samples", "error", "error_reference", "rmse", "surface_rmse", "flip",
+CSV_FIRST = ("scene", "method", "mode", "samples", "rmse", "surface_rmse", "flip",
              "surface_flip", "psnr", "max_abs", "time_ms", "raster_ms", "shade_ms", "wall_ms")
 
 
@@ -69,13 +71,13 @@ def pareto_front(points) -> list[int]:
     return front
 
 
-def _curve(records, label, key="error"):
+def _curve(records, label, key="rmse"):
     pts = sorted(((r["samples"], r["time_ms"], r[key]) for r in records
                   if r["method"] == label and r.get(key) is not None), key=lambda p: p[0])
     return pts
 
 
-def time_to_reach(records, label: str, target: float, key: str = "error") -> Optional[float]:
+def time_to_reach(records, label: str, target: float, key: str = "rmse") -> Optional[float]:
     """Device time (ms) at which ``label``'s curve first reaches ``target``, log-log interpolated."""
     pts = _curve(records, label, key)
     prev = None
@@ -90,7 +92,7 @@ def time_to_reach(records, label: str, target: float, key: str = "error") -> Opt
     return None
 
 
-def mark_pareto(records, key: str = "error") -> None:
+def mark_pareto(records, key: str = "rmse") -> None:
     """Set ``pareto`` on every record of one scene (the reference excluded where its error is 0)."""
     pts = [(i, r["time_ms"], r[key]) for i, r in enumerate(records) if r.get(key) and r[key] > 0]
     front = {pts[j][0] for j in pareto_front([(t, e) for _, t, e in pts])}
@@ -163,9 +165,8 @@ def plot_overview(path: Path, per_scene: dict, subtitle: str) -> None:
     cols = min(2, n)
     rows = -(-n // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(6.2 * cols, 4.8 * rows), squeeze=False)
-    for ax, (name, (records, has_surface)) in zip(axes.ravel(), per_scene.items()):
-        ref = "surface" if has_surface else "model"
-        _plot_panel(ax, records, "error", f"{name} (against the {ref} reference)")
+    for ax, (name, records) in zip(axes.ravel(), per_scene.items()):
+        _plot_panel(ax, records, "rmse", f"{name} (against the model reference)")
     for ax in axes.ravel()[n:]:
         ax.axis("off")
     handles, labels = axes.ravel()[0].get_legend_handles_labels()
@@ -177,45 +178,56 @@ def plot_overview(path: Path, per_scene: dict, subtitle: str) -> None:
     plt.close(fig)
 
 
-def plot_grid(path: Path, name: str, shown: dict, samples: dict, reference: np.ndarray, ref_label: str,
-              vmax: float) -> None:
-    """Render and error heatmap (against the headline reference) of every method at its largest count."""
+def plot_grid(path: Path, name: str, entries: list, vmax: float) -> None:
+    """Renders and error heatmaps: ``entries`` (title, rgb, reference or None), the first the reference."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from .metrics import error_image, heatmap
 
-    entries = [(f"reference ({ref_label})", reference, None)]
-    entries += [(f"{label} x{samples[label]}" if samples[label] > 1 else label, rgb, error_image(reference, rgb))
-                for label, rgb in shown.items()]
     cols = min(7, len(entries))
     rows = -(-len(entries) // cols)
     fig, axes = plt.subplots(2 * rows, cols, figsize=(1.9 * cols, 2.0 * 2 * rows), squeeze=False)
     for ax in axes.ravel():
         ax.axis("off")
-    for k, (title, rgb, err) in enumerate(entries):
+    for k, (title, rgb, reference) in enumerate(entries):
         r, c = divmod(k, cols)
         axes[2 * r][c].imshow(np.clip(rgb, 0.0, 1.0), interpolation="nearest")
         axes[2 * r][c].set_title(title, fontsize=6)
-        if err is not None:
+        if reference is not None:
+            err = error_image(reference, rgb)
             axes[2 * r + 1][c].imshow(heatmap(err, vmax), interpolation="nearest")
             axes[2 * r + 1][c].set_title(f"max {err.max():.3g}", fontsize=6)
-    fig.suptitle(f"{name}: renders and |error| against the {ref_label} reference "
-                 f"(magma, black 0 to white {vmax:.3g})", fontsize=8, y=0.995)
+    fig.suptitle(f"{name}: renders (largest sample count) and |error| against the model reference of each "
+                 f"method's normal model (magma, black 0 to white {vmax:.3g})", fontsize=8, y=0.995)
     fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=1 - 0.1 / rows, wspace=0.04, hspace=0.22)
     fig.savefig(path, dpi=110, format="png")
     plt.close(fig)
 
 
-def _heat_scale(shown: dict, reference: np.ndarray, interior: np.ndarray) -> float:
+def grid_entries(records, shown: dict, refs) -> list:
+    """(title, image, its reference) per method at its largest count, the quadratic model reference first."""
+    largest, normals = {}, {}
+    for r in records:
+        if r["method"] in shown and r["samples"] >= largest.get(r["method"], 0):
+            largest[r["method"]] = r["samples"]
+            normals[r["method"]] = r["reference_normals"]
+    entries = [("reference (model, quadratic)", refs.model["quadratic"], None)]
+    for label, rgb in shown.items():
+        title = f"{label} x{largest[label]}" if largest[label] > 1 else label
+        entries.append((title, rgb, refs.model[normals[label]]))
+    return entries
+
+
+def heat_scale(entries: list, interior: np.ndarray) -> float:
     """Phong's 99th-percentile interior error: the baseline every heatmap is drawn against."""
     from .metrics import error_image
 
-    base = shown.get("phong")
-    if base is None or not interior.any():
-        return 0.1
-    return max(float(np.percentile(error_image(reference, base)[interior], 99)), 1e-3)
+    for title, rgb, reference in entries:
+        if title == "phong" and interior.any():
+            return max(float(np.percentile(error_image(reference, rgb)[interior], 99)), 1e-3)
+    return 0.1
 
 
 # --------------------------------------------------------------------------
@@ -235,44 +247,48 @@ def markdown_header(header: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+SUMMARY_METHODS = ("phong", "quadratic", "toksvig", "toksvig normals=linear", "footprint",
+                   "footprint normals=linear", "supersample")
+
+
 def _summary_rows(records, phong) -> list[str]:
     rows = []
-    picks = [r for r in records if r["method"] in ("phong", "quadratic", "toksvig", "toksvig normals=linear")]
-    picks += [r for r in records if r["method"] in ("footprint", "supersample")]
-    for r in picks:
-        ratio_e = r["error"] / phong["error"] if phong["error"] else None
-        ratio_t = r["time_ms"] / phong["time_ms"] if phong["time_ms"] else None
-        gain = None
-        if r["time_ms"] > phong["time_ms"] and r is not phong:
-            gain = (phong["error"] - r["error"]) / (r["time_ms"] - phong["time_ms"])
-        rows.append(f"| {r['method']} | {r['samples']} | {_fmt(r['error'])} | {_fmt(r['time_ms'])} | "
-                    f"{_fmt(ratio_e)} | {_fmt(ratio_t)} | {_fmt(gain)} |")
+    for label in SUMMARY_METHODS:
+        for r in (r for r in records if r["method"] == label):
+            gain = None
+            if r["time_ms"] > phong["time_ms"] and r is not phong:
+                gain = (phong["rmse"] - r["rmse"]) / (r["time_ms"] - phong["time_ms"])
+            rows.append(f"| {r['method']} | {r['samples']} | {_fmt(r['time_ms'])} | {_fmt(r['rmse'])} | "
+                        f"{_fmt(r['rmse'] / phong['rmse'] if phong['rmse'] else None)} | "
+                        f"{_fmt(r['time_ms'] / phong['time_ms'])} | {_fmt(gain)} | "
+                        f"{_fmt(r.get('surface_rmse'))} | {_fmt(r['flip'])} |")
     return rows
 
 
 def scene_summary(name: str, records, has_surface: bool) -> str:
     """Footprint against phong, Toksvig and supersampling on one scene, in numbers."""
-    ref = "surface" if has_surface else "model"
     phong = next((r for r in records if r["method"] == "phong"), None)
-    out = [f"### {name}: footprint against phong, Toksvig and supersampling",
-           "", f"Error: RMSE over interior pixels against the {ref} reference.", ""]
+    out = [f"### {name}: footprint against phong, Toksvig and supersampling", "",
+           "RMSE over interior pixels against the model reference of each method's normal model"
+           + ("; the surface column against the analytic surface." if has_surface else
+              " (a mesh file: no analytic surface)."), ""]
     if phong is None:
         return "\n".join(out + ["(phong was not run)", ""])
-    out += ["| method | samples | error | device ms | error / phong | time / phong | "
-            "error removed per extra ms |", "|---|---:|---:|---:|---:|---:|---:|"]
+    out += ["| method | samples | device ms | RMSE | RMSE / phong | time / phong | RMSE removed per extra ms | "
+            "RMSE surface | FLIP |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     out += _summary_rows(records, phong)
     out.append("")
     for frac in (0.5, 0.25):
-        target = phong["error"] * frac
-        tf = time_to_reach(records, "footprint", target)
-        ts = time_to_reach(records, "supersample", target)
-        out.append(f"- to reach {frac:g} x phong's error ({_fmt(target)}): footprint "
-                   f"{_fmt(tf) + ' ms' if tf else 'never (in this sweep)'}, supersample "
-                   f"{_fmt(ts) + ' ms' if ts else 'never (in this sweep)'}; phong itself takes "
-                   f"{_fmt(phong['time_ms'])} ms")
+        target = phong["rmse"] * frac
+        reach = []
+        for label in ("footprint", "footprint normals=linear", "supersample", "toksvig"):
+            t = time_to_reach(records, label, target)
+            reach.append(f"{label} {_fmt(t) + ' ms' if t else 'never (in this sweep)'}")
+        out.append(f"- to reach {frac:g} x phong's RMSE ({_fmt(target)}): " + ", ".join(reach)
+                   + f"; phong itself takes {_fmt(phong['time_ms'])} ms")
     front = [f"{r['method']} x{r['samples']}" for r in sorted(records, key=lambda r: r["time_ms"])
              if r.get("pareto")]
-    out += [f"- Pareto front: {', '.join(front)}", ""]
+    out += [f"- Pareto front (RMSE against the model reference): {', '.join(front)}", ""]
     return "\n".join(out)
 
 
@@ -296,10 +312,13 @@ def accuracy_report(ctx, records, skipped, scenes: dict):
     size = f"{ctx.scenes[0].scene.render.width}x{ctx.scenes[0].scene.render.height}" if ctx.scenes else ""
     subtitle = f"{ctx.device.name}, PoCL {pocl_version(ctx.device) or '?'}, {size}"
     md = ["## Accuracy versus time", "",
-          "Headline error: RMSE over interior pixels (covered, away from silhouettes) against the surface "
-          "reference (analytic normals) where the scene has one, else against the model reference (256 "
-          "stratified samples, float64, same mesh and normal model). Silhouette pixels are reported apart. "
-          "Plots: `<scene>/error_vs_time.png`, `<scene>/grid.png`, all scenes in `error_vs_time.png`.", ""]
+          "RMSE: over interior pixels (covered, away from silhouettes) against the model reference (256 "
+          "stratified samples per pixel, float64, the same mesh and the method's own normal model): what "
+          "the method's sampling costs. RMSE surface: against the surface reference (the analytic surface's "
+          "normals), where the scene has one: the mesh's normal interpolation counts too. Silhouette pixels "
+          "are reported apart (RMSE silhouette). FLIP: mean over interior pixels, against the model "
+          "reference. Plots: `error_vs_time.png` (all scenes), `<scene>/error_vs_time.png`, "
+          "`<scene>/grid.png` (renders and error heatmaps).", ""]
     if FLIP_NOTE:
         md += [f"Note: {FLIP_NOTE}.", ""]
     if skipped:
@@ -309,18 +328,13 @@ def accuracy_report(ctx, records, skipped, scenes: dict):
     for name, (recs, shown, refs) in scenes.items():
         has_surface = refs.surface is not None
         mark_pareto(recs)
-        overview[name] = (recs, has_surface)
+        overview[name] = recs
         md += [scene_summary(name, recs, has_surface), scene_table(name, recs)]
         files[f"{name}/error_vs_time.png"] = (lambda p, n=name, r=recs, h=has_surface:
                                               plot_scene(p, n, r, h, subtitle))
-        samples = {}
-        for r in recs:
-            samples[r["method"]] = max(samples.get(r["method"], 0), r["samples"])
-        reference = refs.surface if has_surface else refs.model["quadratic"]
-        interior = region_masks(refs.coverage, refs.silhouette)["interior"]
-        vmax = _heat_scale(shown, reference, interior)
-        files[f"{name}/grid.png"] = (lambda p, n=name, s=shown, sm=samples, ref=reference, h=has_surface, v=vmax:
-                                     plot_grid(p, n, s, sm, ref, "surface" if h else "model", v))
+        entries = grid_entries(recs, shown, refs)
+        vmax = heat_scale(entries, region_masks(refs.coverage, refs.silhouette)["interior"])
+        files[f"{name}/grid.png"] = lambda p, n=name, e=entries, v=vmax: plot_grid(p, n, e, v)
     if overview:
         files["error_vs_time.png"] = lambda p: plot_overview(p, overview, subtitle)
     return SectionReport("accuracy", "\n".join(md), records, None, files)

@@ -9,7 +9,9 @@ the options and the relevant lines of the log.
 from __future__ import annotations
 
 import re
+import os
 import threading
+import time
 from importlib import resources
 from pathlib import Path
 
@@ -72,7 +74,14 @@ def get_program(ctx, device, name: str, defines: dict | None = None, extra_optio
         if prg is not None:
             return prg
         try:
-            prg = cl.Program(ctx, kernel_source(name)).build(options=opts, devices=[device])
+            source = kernel_source(name)
+            prg = cl.Program(ctx, source).build(options=opts, devices=[device])
+            if not prg.kernel_names.strip():
+                # PoCL 3.0-rc2 (the pip wheel) loads some programs back from its disk cache without
+                # their kernels (seen with 512-bit vector types on its AVX2 target): clCreateKernel
+                # would fail with INVALID_KERNEL_NAME.  Options no cache entry has build afresh.
+                salt = f"-DCLR_UNCACHED_BUILD={os.getpid()}_{time.time_ns()}"
+                prg = cl.Program(ctx, source).build(options=opts + [salt], devices=[device])
         except cl.Error as exc:  # build failure: show the options and the log's errors
             log = str(exc)
             raise BuildError(f"building {name} with {' '.join(o for o in opts if not o.startswith('-I'))} "

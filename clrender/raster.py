@@ -22,6 +22,33 @@ CPU_WORKERS_PER_UNIT = 16   # tile workers per compute unit: PoCL balances work-
 CPU_TRIANGLES_PER_CHUNK = 2048
 GPU_TRIANGLES_PER_CHUNK = 64
 MAX_BIN_ENTRIES = 1 << 24   # chunks x tiles counters
+CPU_MAX_CHUNKS_PER_UNIT = 32
+LOCAL = 64                  # work-group size of the per-vertex / per-triangle / per-tile kernels
+
+
+def _padded(n: int) -> tuple:
+    """A global size: n rounded up to LOCAL (an explicit local size: PoCL compiles each new one)."""
+    return (-(-max(int(n), 1) // LOCAL) * LOCAL,)
+
+
+def front_orientation(prepared, raycam, M, n_probe: int = 256) -> float:
+    """The window orientation (+1 / -1, the sign setup_triangles orients edges by) of most
+    triangles that face the eye, from a few evenly spaced triangles in float64.  Only the
+    order of the tile kernel's two passes depends on it (its speed, never its result)."""
+    faces = prepared.faces
+    if len(faces) == 0:
+        return 1.0
+    pick = faces[np.linspace(0, len(faces) - 1, min(n_probe, len(faces))).astype(np.int64)]
+    v = prepared.vertices[pick] - prepared.center                     # (n, 3, 3)
+    h = np.einsum("ij,nkj->nki", np.asarray(M, np.float64)[:3, :3], v) + np.asarray(M, np.float64)[:3, 3]
+    orient = np.sign(np.einsum("ni,ni->n", h[:, 0], np.cross(h[:, 1], h[:, 2])))
+    normal = prepared.normals[pick].sum(axis=1)
+    if raycam.parallel:
+        facing = normal @ -np.asarray(raycam.f, np.float64) > 0
+    else:
+        facing = np.einsum("ni,ni->n", normal, np.asarray(raycam.eye) - prepared.vertices[pick].mean(axis=1)) > 0
+    votes = orient[facing & (orient != 0)]
+    return -1.0 if votes.size and votes.sum() < 0 else 1.0
 
 
 def _event_ms(events) -> float:
@@ -125,9 +152,9 @@ class Rasterizer:
         for name, host in (("verts", rel), ("faces", faces)):
             cl.enqueue_copy(self.queue, self._buffer(name, host.nbytes), host)
         self._buffer("hom", 16 * self.n_vertices)
-        self._buffer("org", 8 * self.n_vertices)
+        self._buffer("vpos", 16 * self.n_vertices)
         self._buffer("edges", 48 * self.n_tri)
-        self._buffer("eorg", 24 * self.n_tri)
+        self._buffer("aux", 32 * self.n_tri)
         self._buffer("rect", 16 * self.n_tri)
         self._geometry_key = key
         self._prepared = prepared  # keeps id(prepared) unique while it is the key
@@ -151,8 +178,10 @@ class Rasterizer:
 
     def _chunks(self, n_tiles: int) -> tuple:
         """(triangles per chunk, chunks) for the binning kernels: the result does not depend on it."""
-        per = CPU_TRIANGLES_PER_CHUNK if is_cpu(self.device) else GPU_TRIANGLES_PER_CHUNK
-        n_chunks = max(1, min(-(-self.n_tri // per), MAX_BIN_ENTRIES // max(n_tiles, 1)))
+        cpu = is_cpu(self.device)
+        per = CPU_TRIANGLES_PER_CHUNK if cpu else GPU_TRIANGLES_PER_CHUNK
+        most = CPU_MAX_CHUNKS_PER_UNIT * self.device.max_compute_units if cpu else MAX_BIN_ENTRIES
+        n_chunks = max(1, min(-(-self.n_tri // per), most, MAX_BIN_ENTRIES // max(n_tiles, 1)))
         return -(-max(self.n_tri, 1) // n_chunks), n_chunks
 
     # -- the pass -----------------------------------------------------------------
@@ -177,34 +206,36 @@ class Rasterizer:
         near = np.float32(raycam.near)
         nv, nt = max(self.n_vertices, 1), max(self.n_tri, 1)
         b = self._bufs
-        hom, org, edges, eorg, rect = b["hom"], b["org"], b["edges"], b["eorg"], b["rect"]
-        events = [self._kernel("transform_vertices")(q, (nv,), None, b["verts"], np.int32(self.n_vertices),
-                                                     M_buf, hom, org)]
+        hom, vpos, edges, aux, rect = b["hom"], b["vpos"], b["edges"], b["aux"], b["rect"]
+        events = [self._kernel("transform_vertices")(q, _padded(nv), (LOCAL,), b["verts"],
+                                                     np.int32(self.n_vertices), M_buf, hom, vpos)]
         events.append(self._kernel("setup_triangles")(
-            q, (nt,), None, hom, org, b["faces"], np.int32(self.n_tri), near, np.int32(wx0), np.int32(wy0),
-            np.int32(W), np.int32(H), edges, eorg, rect))
+            q, _padded(nt), (LOCAL,), hom, vpos, b["faces"], np.int32(self.n_tri), near, np.int32(wx0),
+            np.int32(wy0), np.int32(W), np.int32(H), edges, aux, rect))
         # binning: counts per (tile, chunk), their prefix sum, the scatter (kernels/raster.cl)
         chunk, n_chunks = self._chunks(n_tiles)
-        cnt = self._buffer("bin_counts", 4 * n_tiles * n_chunks)
-        tile_first = self._buffer("tile_first", 4 * (n_tiles + 1))
-        region_args = (np.int32(wx0), np.int32(wy0))
-        events.append(self._kernel("count_bins")(q, (n_chunks,), (1,), rect, np.int32(self.n_tri), np.int32(chunk),
-                                                 np.int32(n_tx), np.int32(n_tiles), np.int32(n_chunks),
-                                                 *region_args, cnt))
-        events.append(self._kernel("bin_totals")(q, (n_tiles,), None, cnt, np.int32(n_tiles), np.int32(n_chunks),
+        n16 = -(-n_tiles // 16) * 16  # the kernels read and write 16 tiles at a time
+        cnt = self._buffer("bin_counts", 4 * n16 * n_chunks)
+        tile_first = self._buffer("tile_first", 4 * (n16 + 1))
+        ints = lambda *v: [np.int32(x) for x in v]
+        region_args = ints(wx0, wy0)
+        events.append(self._kernel("count_bins")(q, (n_chunks,), (1,), rect, *ints(self.n_tri, chunk, n_tx, n16,
+                                                                                    n_chunks), *region_args, cnt))
+        events.append(self._kernel("bin_totals")(q, _padded(n16 // 16), (LOCAL,), cnt, *ints(n_tiles, n16, n_chunks),
                                                  tile_first))
         events.append(self._kernel("scan_bins")(q, (1,), (1,), tile_first, np.int32(n_tiles)))
-        events.append(self._kernel("bin_offsets")(q, (n_tiles,), None, cnt, tile_first, np.int32(n_tiles),
-                                                  np.int32(n_chunks)))
+        events.append(self._kernel("bin_offsets")(q, _padded(n16 // 16), (LOCAL,), cnt, tile_first,
+                                                  *ints(n_tiles, n16, n_chunks)))
         total = np.zeros(1, np.int32)
         cl.enqueue_copy(q, total, tile_first, src_offset=4 * n_tiles, wait_for=events[-1:])
         n_pairs = int(total[0])
         tile_tris = self._buffer("tile_tris", 4 * n_pairs)
-        events.append(self._kernel("scatter_bins")(q, (n_chunks,), (1,), rect, np.int32(self.n_tri),
-                                                   np.int32(chunk), np.int32(n_tx), np.int32(n_chunks),
-                                                   *region_args, cnt, tile_tris))
+        events.append(self._kernel("scatter_bins")(q, (n_chunks,), (1,), rect, *ints(self.n_tri, chunk, n_tx, n16,
+                                                                                      n_chunks), *region_args,
+                                                   cnt, tile_tris))
         S = int(offsets.shape[0])
         self._upload_offsets(offsets)
+        front = np.float32(front_orientation(prepared, raycam, M))
         vis_buf = self._exact("vis", 4 * W * H * S)
         cov_buf = self._exact("coverage", 4 * W * H * S) if count_coverage else None
         raster_events = []
@@ -212,10 +243,11 @@ class Rasterizer:
             n = min(MAX_SAMPLES_PER_PASS, S - base)
             kern = self._kernel("rasterize_pixels" if self.per_pixel else "rasterize_tiles",
                                 RASTER_SAMPLES=n, COUNT_COVERAGE=bool(count_coverage))
-            args = [tile_first, tile_tris, edges, eorg, rect, self._bufs["offsets"], np.int32(base), np.int32(S), near,
-                    np.int32(W), np.int32(H), np.int32(wx0), np.int32(wy0), np.int32(n_tx), np.int32(n_tiles)]
+            args = [tile_first, tile_tris, edges, aux, rect, self._bufs["offsets"], np.int32(base), np.int32(S), near,
+                    np.int32(W), np.int32(H), np.int32(wx0), np.int32(wy0), np.int32(n_tx), np.int32(n_tiles),
+                    front]
             if self.per_pixel:
-                args.append(vis_buf)
+                args.append(vis_buf)  # front: unused (no passes)
                 if count_coverage:
                     args.append(cov_buf)
                 raster_events.append(kern(q, (n_tx * TILE, n_ty * TILE), (TILE, TILE), *args))

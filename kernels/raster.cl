@@ -50,10 +50,11 @@ typedef float4 breal4;
 #endif
 
 /* h = M (v, 1) row by row; M's rows: x w, y w, w, depth along the view axis.
- * org: the vertex's pixel (rounded window position; 0 behind the eye), the
- * origin of the edge functions of the edges it starts (setup_triangles). */
+ * vpos: the window position h.xy / h.z and its rounded pixel, the origin of the
+ * edge functions of the edges the vertex starts (setup_triangles); zero behind
+ * the eye. */
 __kernel void transform_vertices(global const float *verts, int n, global const float *M,
-                                 global float4 *hom, global float2 *org)
+                                 global float4 *hom, global float4 *vpos)
 {
     int i = get_global_id(0);
     if (i >= n) return;
@@ -64,12 +65,13 @@ __kernel void transform_vertices(global const float *verts, int n, global const 
     h.z = M[8] * x + M[9] * y + M[10] * z + M[11];
     h.w = M[12] * x + M[13] * y + M[14] * z + M[15];
     hom[i] = h;
-    float2 o = (float2)(0.0f, 0.0f);
+    float4 v = (float4)(0.0f);
     if (h.z > 0.0f) {
         float2 p = (float2)(h.x / h.z, h.y / h.z);
-        if (isfinite(p.x) && isfinite(p.y)) o = rint(clamp(p, -4194304.0f, 4194304.0f));
+        /* rint by the 1.5 * 2^23 trick (|p| <= 2^22, round to nearest even): builtin rint is a call */
+        if (isfinite(p.x) && isfinite(p.y)) v = (float4)(p, (clamp(p, -4194304.0f, 4194304.0f) + 12582912.0f) - 12582912.0f);
     }
-    org[i] = o;
+    vpos[i] = v;
 }
 
 inline float3 cross_exact(float3 a, float3 b)
@@ -89,10 +91,10 @@ inline float3 moved(float4 h, float2 o)
  * next to the edge its coefficients keep float32's precision; relative to the
  * window corner e.z cancelled to about |h|^2 u, moving a small triangle's
  * edges up to a pixel at 2k resolution. */
-inline float3 edge_function(global const float4 *hom, global const float2 *org, int a, int b, float2 *o)
+inline float3 edge_function(float4 ha, float4 hb, float4 pa, float4 pb, int a, int b, float2 *o)
 {
-    *o = org[min(a, b)];
-    return cross_exact(moved(hom[a], *o), moved(hom[b], *o));
+    *o = a < b ? pa.zw : pb.zw;
+    return cross_exact(moved(ha, *o), moved(hb, *o));
 }
 
 inline breal3 cross_b(breal3 a, breal3 b)
@@ -118,79 +120,85 @@ inline breal3 moved_out_line(float4 e, float2 o, breal reach)
     return l;
 }
 
-/* The box of the triangle of three lines (inside: all >= 0), 0 if they bound none:
+/* The box of the triangle of three lines (inside: all >= 0); 0 if they bound none:
  * its corners are the pairwise crossings, and it is the lines' +++ cell iff each
- * corner lies on the inner side of the third line (det(l0, l1, l2) / corner.z > 0). */
-inline int lines_box(breal3 l0, breal3 l1, breal3 l2, breal4 *box)
+ * corner lies on the inner side of the third line (det(l0, l1, l2) / corner.z > 0).
+ * Branch-free, so that PoCL can run several work-items in SIMD lanes. */
+__attribute__((always_inline)) inline int lines_box(breal3 l0, breal3 l1, breal3 l2, breal4 *box)
 {
     breal3 c2 = cross_b(l0, l1), c0 = cross_b(l1, l2), c1 = cross_b(l2, l0);
-    breal D = dot(l2, c2);
-    int ok = (D > 0 && c0.z > 0 && c1.z > 0 && c2.z > 0) || (D < 0 && c0.z < 0 && c1.z < 0 && c2.z < 0);
-    if (!ok) return 0;
-    breal x0 = c0.x / c0.z, x1 = c1.x / c1.z, x2 = c2.x / c2.z;
-    breal y0 = c0.y / c0.z, y1 = c1.y / c1.z, y2 = c2.y / c2.z;
+    breal D = l2.x * c2.x + l2.y * c2.y + l2.z * c2.z;
+    breal i0 = D / c0.z, i1 = D / c1.z, i2 = D / c2.z; /* > 0 iff the corner is on the inner side */
+    int ok = i0 > 0 && i1 > 0 && i2 > 0;
+    i0 = (breal)1 / c0.z;
+    i1 = (breal)1 / c1.z;
+    i2 = (breal)1 / c2.z;
+    breal x0 = c0.x * i0, x1 = c1.x * i1, x2 = c2.x * i2;
+    breal y0 = c0.y * i0, y1 = c1.y * i1, y2 = c2.y * i2;
     *box = (breal4)(fmin(x0, fmin(x1, x2)), fmin(y0, fmin(y1, y2)), fmax(x0, fmax(x1, x2)),
                     fmax(y0, fmax(y1, y2)));
-    return isfinite(box->x) && isfinite(box->y) && isfinite(box->z) && isfinite(box->w);
+    return ok && isfinite(box->x) && isfinite(box->y) && isfinite(box->z) && isfinite(box->w);
 }
 
 /* Per triangle: the three oriented edge functions (w holds the opposite
- * vertex's depth) with their origins, and the pixels to test: an int4
- * (x0, y0, x1, y1) of full-image window pixels (y up) clamped to the region,
- * empty when x1 < x0.  A pixel's samples lie in [px, px + 1] x [py, py + 1].
- * The box is the float edges' own triangle, moved out by the test's rounding
- * (every sample the test accepts is inside it), clipped to the projected
- * vertices' box widened by its own size plus a pixel: a degenerate sliver whose
- * float edges cross far away is held to its neighbourhood.  The same for every
- * region: pixels are full-image pixels, the box depends on the triangle only. */
-__kernel void setup_triangles(global const float4 *hom, global const float2 *org, global const int *faces,
+ * vertex's depth); aux: their origins o0 o1 | o2, the orientation (+-1: the
+ * sign the edges were flipped by, which side faces the window) and zlo, a lower
+ * bound of every depth the triangle's samples can get (0: none); and the pixels
+ * to test: an int4 (x0, y0, x1, y1) of full-image window pixels (y up) clamped
+ * to the region, empty when x1 < x0.  A pixel's samples lie in
+ * [px, px + 1] x [py, py + 1].  The box is the float edges' own triangle,
+ * moved out by the test's rounding (every sample the test accepts is inside
+ * it), clipped to the projected vertices' box widened by its own size plus a
+ * pixel: a degenerate sliver whose float edges cross far away is held to its
+ * neighbourhood.  The same for every region: pixels are full-image pixels, the
+ * box depends on the triangle only. */
+__kernel void setup_triangles(global const float4 *hom, global const float4 *vpos, global const int *faces,
                               int n_tri, float near_depth, int wx0, int wy0, int W, int H,
-                              global float4 *edges, global float2 *eorg, global int4 *rect)
+                              global float4 *edges, global float4 *aux, global int4 *rect)
 {
     int t = get_global_id(0);
     if (t >= n_tri) return;
     int v0 = faces[3 * t], v1 = faces[3 * t + 1], v2 = faces[3 * t + 2];
     float4 h0 = hom[v0], h1 = hom[v1], h2 = hom[v2];
+    float4 p0 = vpos[v0], p1 = vpos[v1], p2 = vpos[v2];
     float2 o0, o1, o2;
-    float3 e0 = edge_function(hom, org, v1, v2, &o0);
-    float3 e1 = edge_function(hom, org, v2, v0, &o1);
-    float3 e2 = edge_function(hom, org, v0, v1, &o2);
-    float det = dot(moved(h0, o0), e0);
-    int4 r = (int4)(0, 0, -1, -1);
+    float3 e0 = edge_function(h1, h2, p1, p2, v1, v2, &o0);
+    float3 e1 = edge_function(h2, h0, p2, p0, v2, v0, &o1);
+    float3 e2 = edge_function(h0, h1, p0, p1, v0, v1, &o2);
+    float3 m0 = moved(h0, o0);
+    float det = m0.x * e0.x + m0.y * e0.y + m0.z * e0.z;
     int in_front = (h0.w > near_depth) || (h1.w > near_depth) || (h2.w > near_depth);
+    int valid = det != 0.0f && isfinite(det) && in_front;
+    float sgn = det > 0.0f ? 1.0f : -1.0f; /* orient the edges inwards */
+    float4 f0 = (float4)(sgn * e0, h0.w), f1 = (float4)(sgn * e1, h1.w), f2 = (float4)(sgn * e2, h2.w);
+    /* depth = sum s_i w_i / sum s_i with s_i >= 0: at least min w (1 - 6u) in float */
+    float wmin = fmin(h0.w, fmin(h1.w, h2.w));
+    float zlo = wmin > 0.0f && isfinite(wmin) ? wmin * (1.0f - 16.0f / 16777216.0f) : 0.0f;
+    edges[3 * t] = f0;
+    edges[3 * t + 1] = f1;
+    edges[3 * t + 2] = f2;
+    aux[2 * t] = (float4)(o0, o1);
+    aux[2 * t + 1] = (float4)(o2, sgn, zlo);
+    /* the box: all three vertices in front of the eye plane */
+    breal4 v = (breal4)(fmin(p0.x, fmin(p1.x, p2.x)), fmin(p0.y, fmin(p1.y, p2.y)),
+                        fmax(p0.x, fmax(p1.x, p2.x)), fmax(p0.y, fmax(p1.y, p2.y)));
+    breal grow = fmax(v.z - v.x, v.w - v.y) + (breal)1.0;
+    breal4 lim = v + (breal4)(-grow, -grow, grow, grow);
+    breal reach = (breal)3.0 * grow + (breal)2.0; /* from any origin to any point of lim */
+    breal4 b;
+    int tight = lines_box(moved_out_line(f0, o0, reach), moved_out_line(f1, o1, reach),
+                          moved_out_line(f2, o2, reach), &b);
+    b = tight ? (breal4)(fmax(b.x, lim.x), fmax(b.y, lim.y), fmin(b.z, lim.z), fmin(b.w, lim.w)) : lim;
+    b += (breal4)(-BOX_SLACK, -BOX_SLACK, BOX_SLACK, BOX_SLACK);
     int xa = wx0, ya = wy0, xb = wx0 + W - 1, yb = wy0 + H - 1; /* the region, full-image pixels */
-    if (det != 0.0f && isfinite(det) && in_front) {
-        float sgn = det > 0.0f ? 1.0f : -1.0f; /* orient the edges inwards */
-        float4 f0 = (float4)(sgn * e0, h0.w), f1 = (float4)(sgn * e1, h1.w), f2 = (float4)(sgn * e2, h2.w);
-        edges[3 * t] = f0;
-        edges[3 * t + 1] = f1;
-        edges[3 * t + 2] = f2;
-        eorg[3 * t] = o0;
-        eorg[3 * t + 1] = o1;
-        eorg[3 * t + 2] = o2;
-        if (h0.z > 0.0f && h1.z > 0.0f && h2.z > 0.0f) {
-            float x0 = h0.x / h0.z, x1 = h1.x / h1.z, x2 = h2.x / h2.z;
-            float y0 = h0.y / h0.z, y1 = h1.y / h1.z, y2 = h2.y / h2.z;
-            breal4 v = (breal4)(fmin(x0, fmin(x1, x2)), fmin(y0, fmin(y1, y2)), fmax(x0, fmax(x1, x2)),
-                                fmax(y0, fmax(y1, y2)));
-            breal grow = fmax(v.z - v.x, v.w - v.y) + (breal)1.0;
-            breal4 lim = v + (breal4)(-grow, -grow, grow, grow);
-            breal reach = (breal)3.0 * grow + (breal)2.0; /* from any origin to any point of lim */
-            breal4 b;
-            if (lines_box(moved_out_line(f0, o0, reach), moved_out_line(f1, o1, reach),
-                          moved_out_line(f2, o2, reach), &b))
-                b = (breal4)(fmax(b.x, lim.x), fmax(b.y, lim.y), fmin(b.z, lim.z), fmin(b.w, lim.w));
-            else
-                b = lim;
-            b += (breal4)(-BOX_SLACK, -BOX_SLACK, BOX_SLACK, BOX_SLACK);
-            if (isfinite(b.x) && isfinite(b.y) && isfinite(b.z) && isfinite(b.w))
-                r = (int4)(max(pixel_floor(b.x, xa, xb), xa), max(pixel_floor(b.y, ya, yb), ya),
-                           min(pixel_floor(b.z, xa, xb), xb), min(pixel_floor(b.w, ya, yb), yb));
-        } else if (h0.z > 0.0f || h1.z > 0.0f || h2.z > 0.0f) {
-            r = (int4)(xa, ya, xb, yb); /* crosses the eye plane: every pixel */
-        }
-        if (r.z < r.x || r.w < r.y) r = (int4)(0, 0, -1, -1);
-    }
+    int4 r = (int4)(max(pixel_floor(b.x, xa, xb), xa), max(pixel_floor(b.y, ya, yb), ya),
+                    min(pixel_floor(b.z, xa, xb), xb), min(pixel_floor(b.w, ya, yb), yb));
+    int all_front = h0.z > 0.0f && h1.z > 0.0f && h2.z > 0.0f;
+    int any_front = h0.z > 0.0f || h1.z > 0.0f || h2.z > 0.0f;
+    int finite = isfinite(b.x) && isfinite(b.y) && isfinite(b.z) && isfinite(b.w);
+    if (!(all_front && finite)) r = (int4)(0, 0, -1, -1);
+    if (any_front && !all_front) r = (int4)(xa, ya, xb, yb); /* crosses the eye plane: every pixel */
+    if (!valid || r.z < r.x || r.w < r.y) r = (int4)(0, 0, -1, -1);
     rect[t] = r;
 }
 
@@ -202,28 +210,31 @@ inline int4 tile_rect(int4 r, int wx0, int wy0)
 }
 
 /* Binning, a counting sort without atomics: chunk c (one work-item) counts its
- * triangles [c chunk, (c + 1) chunk) per tile into cnt[tile][c]. */
-__kernel void count_bins(global const int4 *rect, int n_tri, int chunk, int n_tx, int n_tiles, int n_chunks,
+ * triangles [c chunk, (c + 1) chunk) per tile into cnt[c][tile]. */
+__kernel void count_bins(global const int4 *rect, int n_tri, int chunk, int n_tx, int n_tiles16, int n_chunks,
                          int wx0, int wy0, global int *cnt)
 {
     int c = get_global_id(0);
     if (c >= n_chunks) return;
-    for (int k = 0; k < n_tiles; ++k) cnt[k * n_chunks + c] = 0;
+    global int *mine = cnt + (size_t)c * n_tiles16;
+    for (int k = 0; k < n_tiles16; k += 16) vstore16((int16)(0), 0, mine + k);
     int end = min(n_tri, (c + 1) * chunk);
     for (int t = c * chunk; t < end; ++t) {
         int4 tr = tile_rect(rect[t], wx0, wy0);
         for (int ty = tr.y; ty <= tr.w; ++ty)
-            for (int tx = tr.x; tx <= tr.z; ++tx) cnt[(ty * n_tx + tx) * n_chunks + c] += 1;
+            for (int tx = tr.x; tx <= tr.z; ++tx) mine[ty * n_tx + tx] += 1;
     }
 }
 
-__kernel void bin_totals(global const int *cnt, int n_tiles, int n_chunks, global int *tile_first)
+/* Tile totals and offsets, 16 tiles per work-item (int16 rows of cnt, whose
+ * rows are n_tiles16 = n_tiles rounded up to 16 long). */
+__kernel void bin_totals(global const int *cnt, int n_tiles, int n_tiles16, int n_chunks, global int *tile_first)
 {
-    int k = get_global_id(0);
+    int k = 16 * get_global_id(0);
     if (k >= n_tiles) return;
-    int sum = 0;
-    for (int c = 0; c < n_chunks; ++c) sum += cnt[k * n_chunks + c];
-    tile_first[k + 1] = sum;
+    int16 sum = (int16)(0);
+    for (int c = 0; c < n_chunks; ++c) sum += vload16(0, cnt + (size_t)c * n_tiles16 + k);
+    vstore16(sum, 0, tile_first + k + 1); /* tile_first has n_tiles16 + 1 entries */
 }
 
 /* One work-item: tile_first[k] = pairs in tiles before k (tile_first[n_tiles]: all). */
@@ -238,35 +249,33 @@ __kernel void scan_bins(global int *tile_first, int n_tiles)
     }
 }
 
-/* cnt[tile][c] -> where chunk c's first triangle of that tile goes. */
-__kernel void bin_offsets(global int *cnt, global const int *tile_first, int n_tiles, int n_chunks)
+/* cnt[c][tile] -> where chunk c's first triangle of that tile goes. */
+__kernel void bin_offsets(global int *cnt, global const int *tile_first, int n_tiles, int n_tiles16, int n_chunks)
 {
-    int k = get_global_id(0);
+    int k = 16 * get_global_id(0);
     if (k >= n_tiles) return;
-    int run = tile_first[k];
+    int16 run = vload16(0, tile_first + k);
     for (int c = 0; c < n_chunks; ++c) {
-        int n = cnt[k * n_chunks + c];
-        cnt[k * n_chunks + c] = run;
+        global int *at = cnt + (size_t)c * n_tiles16 + k;
+        int16 n = vload16(0, at);
+        vstore16(run, 0, at);
         run += n;
     }
 }
 
 /* Each chunk writes its triangles, in id order, into the tiles' lists: per tile,
  * chunk by chunk, so a tile's list ascends in triangle id. */
-__kernel void scatter_bins(global const int4 *rect, int n_tri, int chunk, int n_tx, int n_chunks,
+__kernel void scatter_bins(global const int4 *rect, int n_tri, int chunk, int n_tx, int n_tiles16, int n_chunks,
                            int wx0, int wy0, global int *cnt, global int *tile_tris)
 {
     int c = get_global_id(0);
     if (c >= n_chunks) return;
+    global int *next = cnt + (size_t)c * n_tiles16;
     int end = min(n_tri, (c + 1) * chunk);
     for (int t = c * chunk; t < end; ++t) {
         int4 tr = tile_rect(rect[t], wx0, wy0);
         for (int ty = tr.y; ty <= tr.w; ++ty)
-            for (int tx = tr.x; tx <= tr.z; ++tx) {
-                int slot = (ty * n_tx + tx) * n_chunks + c;
-                tile_tris[cnt[slot]] = t;
-                cnt[slot] += 1;
-            }
+            for (int tx = tr.x; tx <= tr.z; ++tx) tile_tris[next[ty * n_tx + tx]++] = t;
     }
 }
 
@@ -285,7 +294,14 @@ inline int edge_tie(float4 e)
  * row at a time in SIMD lanes (PoCL does not vectorise this loop nest itself).
  * Depth and id live in the worker's own scratch, one TILE x TILE plane per
  * sample (no other work-item touches it), written out when the tile is done.
- * Lane for lane the arithmetic is the per-pixel kernel's, in the same order. */
+ * Lane for lane the arithmetic is the per-pixel kernel's, in the same order.
+ *
+ * Two passes over the list: first the triangles whose orientation is
+ * front_sign (the side facing the eye on closed meshes), then the others,
+ * skipping a triangle whose depth bound zlo exceeds the tile's farthest
+ * depth so far (a hidden back face, usually).  The result is the order-free
+ * minimum of (depth, id), so it equals the per-pixel kernel's id-order scan;
+ * the coverage count visits every triangle. */
 #ifndef RVW
 #define RVW 8
 #endif
@@ -299,11 +315,32 @@ typedef CLR_CAT(int, RVW) intv;
 #define VLOADV CLR_CAT(vload, RVW)
 #define VSTOREV CLR_CAT(vstore, RVW)
 
+/* max over RVW lanes */
+inline float lanes_max(floatv v)
+{
+#if RVW == 16
+    float8 a = fmax(v.lo, v.hi);
+    float4 b = fmax(a.lo, a.hi);
+#elif RVW == 8
+    float4 b = fmax(v.lo, v.hi);
+#elif RVW == 4
+    float4 b = v;
+#endif
+#if RVW >= 4
+    float2 c = fmax(b.lo, b.hi);
+    return fmax(c.x, c.y);
+#elif RVW == 2
+    return fmax(v.x, v.y);
+#else
+    return v;
+#endif
+}
+
 __kernel void rasterize_tiles(global const int *tile_first, global const int *tile_tris,
-                              global const float4 *edges, global const float2 *eorg, global const int4 *rect,
+                              global const float4 *edges, global const float4 *aux, global const int4 *rect,
                               global const float *offsets, int sample_base, int n_samples_total,
                               float near_depth, int W, int H, int wx0, int wy0, int n_tx, int n_tiles,
-                              global float *zscratch, global int *iscratch, global int *vis
+                              float front_sign, global float *zscratch, global int *iscratch, global int *vis
 #ifdef COUNT_COVERAGE
                               , global int *hscratch, global int *coverage
 #endif
@@ -333,47 +370,65 @@ __kernel void rasterize_tiles(global const int *tile_first, global const int *ti
             VSTOREV((intv)(0), 0, hb + i);
 #endif
         }
-        int end = tile_first[tile + 1];
-        for (int k = tile_first[tile]; k < end; ++k) {
-            int t = tile_tris[k];
-            int4 r = rect[t];
-            int x0 = max(r.x, ax0), x1 = min(r.z, ax0 + tw - 1);
-            int y0 = max(r.y, ay0), y1 = min(r.w, ay0 + th - 1);
-            float4 e0 = edges[3 * t], e1 = edges[3 * t + 1], e2 = edges[3 * t + 2];
-            float2 o0 = eorg[3 * t], o1 = eorg[3 * t + 1], o2 = eorg[3 * t + 2];
-            intv tie0 = (intv)(-edge_tie(e0)), tie1 = (intv)(-edge_tie(e1)), tie2 = (intv)(-edge_tie(e2));
-            int c0 = (x0 - ax0) / RVW, c1 = (x1 - ax0) / RVW; /* lane groups of the row */
-            for (int py = y0; py <= y1; ++py) {
-                for (int c = c0; c <= c1; ++c) {
-                    intv px = (intv)(ax0 + c * RVW) + lane;
-                    intv in_box = (px >= (intv)x0) & (px <= (intv)x1);
-                    floatv fx = CONVERT_FLOATV(px);
-                    int cell = (py - ay0) * TILE + c * RVW;
-                    for (int s = 0; s < RS; ++s) {
-                        float sy = (float)py + oy[s];
-                        float q0 = e0.y * (sy - o0.y), q1 = e1.y * (sy - o1.y), q2 = e2.y * (sy - o2.y);
-                        floatv sx = fx + ox[s];
-                        floatv s0 = e0.x * (sx - o0.x) + q0 + e0.z;
-                        floatv s1 = e1.x * (sx - o1.x) + q1 + e1.z;
-                        floatv s2 = e2.x * (sx - o2.x) + q2 + e2.z;
-                        intv m = in_box & ((s0 > 0.0f) | ((s0 == 0.0f) & tie0))
-                                        & ((s1 > 0.0f) | ((s1 == 0.0f) & tie1))
-                                        & ((s2 > 0.0f) | ((s2 == 0.0f) & tie2));
-                        if (!any(m)) continue;
-                        floatv sum = s0 + s1 + s2;
-                        floatv d = (s0 * e0.w + s1 * e1.w + s2 * e2.w) / sum;
-                        m = m & (sum > 0.0f) & (d > near_depth);
-                        int at = s * plane + cell;
-#ifdef COUNT_COVERAGE
-                        VSTOREV(VLOADV(0, hb + at) - m, 0, hb + at); /* m is -1 where hit */
+        int first = tile_first[tile], end = tile_first[tile + 1];
+        float zfar = INFINITY; /* the farthest depth in the tile after pass 0 */
+        for (int pass = 0; pass < 2; ++pass) {
+            for (int k = first; k < end; ++k) {
+                int t = tile_tris[k];
+                float4 a0 = aux[2 * t], a1 = aux[2 * t + 1];
+                if ((a1.z == front_sign) != (pass == 0)) continue;
+#ifndef COUNT_COVERAGE
+                if (a1.w > zfar) continue; /* every sample of it lies behind the tile's */
 #endif
-                        floatv z = VLOADV(0, zb + at);
-                        intv nearer = m & (d < z);
-                        VSTOREV(select(z, d, nearer), 0, zb + at);
-                        VSTOREV(select(VLOADV(0, ib + at), (intv)t, nearer), 0, ib + at);
+                int4 r = rect[t];
+                int x0 = max(r.x, ax0), x1 = min(r.z, ax0 + tw - 1);
+                int y0 = max(r.y, ay0), y1 = min(r.w, ay0 + th - 1);
+                float4 e0 = edges[3 * t], e1 = edges[3 * t + 1], e2 = edges[3 * t + 2];
+                float2 o0 = a0.xy, o1 = a0.zw, o2 = a1.xy;
+                intv tie0 = (intv)(-edge_tie(e0)), tie1 = (intv)(-edge_tie(e1)), tie2 = (intv)(-edge_tie(e2));
+                int c0 = (x0 - ax0) / RVW, c1 = (x1 - ax0) / RVW; /* lane groups of the row */
+                for (int py = y0; py <= y1; ++py) {
+                    for (int c = c0; c <= c1; ++c) {
+                        intv px = (intv)(ax0 + c * RVW) + lane;
+                        intv in_box = (px >= (intv)x0) & (px <= (intv)x1);
+                        floatv fx = CONVERT_FLOATV(px);
+                        int cell = (py - ay0) * TILE + c * RVW;
+                        for (int s = 0; s < RS; ++s) {
+                            float sy = (float)py + oy[s];
+                            float q0 = e0.y * (sy - o0.y), q1 = e1.y * (sy - o1.y), q2 = e2.y * (sy - o2.y);
+                            floatv sx = fx + ox[s];
+                            floatv s0 = e0.x * (sx - o0.x) + q0 + e0.z;
+                            floatv s1 = e1.x * (sx - o1.x) + q1 + e1.z;
+                            floatv s2 = e2.x * (sx - o2.x) + q2 + e2.z;
+                            intv m = in_box & ((s0 > 0.0f) | ((s0 == 0.0f) & tie0))
+                                            & ((s1 > 0.0f) | ((s1 == 0.0f) & tie1))
+                                            & ((s2 > 0.0f) | ((s2 == 0.0f) & tie2));
+                            if (!any(m)) continue;
+                            floatv sum = s0 + s1 + s2;
+                            floatv d = (s0 * e0.w + s1 * e1.w + s2 * e2.w) / sum;
+                            m = m & (sum > 0.0f) & (d > near_depth);
+                            int at = s * plane + cell;
+#ifdef COUNT_COVERAGE
+                            VSTOREV(VLOADV(0, hb + at) - m, 0, hb + at); /* m is -1 where hit */
+#endif
+                            floatv z = VLOADV(0, zb + at);
+                            intv id = VLOADV(0, ib + at);
+                            intv nearer = m & ((d < z) | ((d == z) & ((intv)t < id)));
+                            VSTOREV(select(z, d, nearer), 0, zb + at);
+                            VSTOREV(select(id, (intv)t, nearer), 0, ib + at);
+                        }
                     }
                 }
             }
+            /* the farthest depth over the tile's samples (inf while one is empty) */
+            zfar = -INFINITY;
+            for (int s = 0; s < RS; ++s)
+                for (int ly = 0; ly < th; ++ly)
+                    for (int c = 0; c < TILE; c += RVW) {
+                        floatv z = VLOADV(0, zb + s * plane + ly * TILE + c);
+                        z = select(z, (floatv)(-INFINITY), (intv)(c) + lane >= (intv)tw);
+                        zfar = fmax(zfar, lanes_max(z));
+                    }
         }
         for (int ly = 0; ly < th; ++ly) {
             /* image rows run downwards */
@@ -393,10 +448,10 @@ __kernel void rasterize_tiles(global const int *tile_first, global const int *ti
 /* GPUs: one work-group per TILE x TILE tile, one work-item per pixel, its
  * samples in registers; a triangle whose box misses the pixel is skipped. */
 __kernel void rasterize_pixels(global const int *tile_first, global const int *tile_tris,
-                               global const float4 *edges, global const float2 *eorg, global const int4 *rect,
+                               global const float4 *edges, global const float4 *aux, global const int4 *rect,
                                global const float *offsets, int sample_base, int n_samples_total,
                                float near_depth, int W, int H, int wx0, int wy0, int n_tx, int n_tiles,
-                               global int *vis
+                               float front_sign, global int *vis
 #ifdef COUNT_COVERAGE
                                , global int *coverage
 #endif
@@ -425,7 +480,8 @@ __kernel void rasterize_pixels(global const int *tile_first, global const int *t
         int4 r = rect[t];
         if (px < r.x || px > r.z || py < r.y || py > r.w) continue;
         float4 e0 = edges[3 * t], e1 = edges[3 * t + 1], e2 = edges[3 * t + 2];
-        float2 o0 = eorg[3 * t], o1 = eorg[3 * t + 1], o2 = eorg[3 * t + 2];
+        float4 a0 = aux[2 * t], a1 = aux[2 * t + 1];
+        float2 o0 = a0.xy, o1 = a0.zw, o2 = a1.xy;
         int tie0 = edge_tie(e0), tie1 = edge_tie(e1), tie2 = edge_tie(e2);
         for (int s = 0; s < RS; ++s) {
             float s0 = EDGE_VALUE(e0, o0, sx[s], sy[s]);

@@ -45,7 +45,7 @@ def test_every_method_on_every_scene(quick):
 def test_every_figure_is_finite(quick):
     _, doc = quick
     for r in doc["records"]:
-        for key in ("scene", "method", "samples", "rmse", "flip", "time_ms", "error"):
+        for key in ("scene", "method", "samples", "rmse", "flip", "time_ms", "device"):
             assert key in r
         for key, value in r.items():
             if value is None:
@@ -84,10 +84,9 @@ def test_supersample_error_falls_with_samples(quick):
 def test_surface_references_where_the_scene_has_one(quick):
     _, doc = quick
     by_scene = {r["scene"]: r for r in doc["records"] if r["method"] == "phong"}
-    assert by_scene["teapot"]["error_reference"] == "model" and "surface_rmse" not in by_scene["teapot"]
+    assert "surface_rmse" not in by_scene["teapot"]  # a mesh file: no analytic surface
     for name in ("coarse_sphere", "torus_grazing", "wavy_plane"):
-        r = by_scene[name]
-        assert r["error_reference"] == "surface" and r["error"] == r["surface_rmse"] > 0
+        assert by_scene[name]["surface_rmse"] > 0
 
 
 def test_device_versions_and_files(quick):
@@ -127,7 +126,7 @@ def test_user_errors_write_nothing(tmp_path, capsys):
 def test_pareto_front_and_time_to_reach():
     pts = [(1.0, 0.5), (2.0, 0.6), (2.0, 0.2), (4.0, 0.3), (8.0, 0.1), (0.5, 0.9)]
     assert bench_report.pareto_front(pts) == [5, 0, 2, 4]
-    recs = [{"method": "m", "samples": s, "time_ms": t, "error": e}
+    recs = [{"method": "m", "samples": s, "time_ms": t, "rmse": e}
             for s, t, e in ((1, 1.0, 0.4), (4, 4.0, 0.1), (16, 16.0, 0.05))]
     assert bench_report.time_to_reach(recs, "m", 0.4) == 1.0
     assert bench_report.time_to_reach(recs, "m", 0.2) == pytest.approx(2.0)  # log-log halfway

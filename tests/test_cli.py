@@ -130,7 +130,7 @@ OBJ_EMPTY = "# no vertices, no faces\n"
 def _case_obj(text):
     def make(folder):
         (folder / "bad.obj").write_text(text)
-        return ["render", write_scene(folder, mesh="bad.obj", params=""), "-o"], ["bad.obj"]
+        return ["render", write_scene(folder, mesh="bad.obj", params=""), "-o"], ["scene.toml", "[[object]]", "bad.obj"]
     return make
 
 

@@ -2,22 +2,37 @@
 
 Oclgrind (the Debian package) simulates an OpenCL device and checks every
 memory access of every work-item: out-of-bounds and invalid accesses always,
-data races with --data-races, reads and writes of uninitialised values with
+data races with --data-races, uses of uninitialised values with
 --uninitialized.  Under `oclgrind python ...` its simulator is the only
 OpenCL platform in the process, so this file re-runs itself as a driver
-(``python tests/test_oclgrind.py JOB``) under oclgrind: tiny images
-(16 x 16, 4 samples), every kernel of raster.cl (both rasteriser variants),
-shade.cl in every mode, normal field, edge policy, barycentric form,
-footprint shape, precision and lane width (and the adaptive pair), and every
-kernel of mathtest.cl.  The test requires zero Oclgrind reports and checks
-that every ``__kernel`` of the sources actually ran.
+(``python tests/test_oclgrind.py JOB DIR``) under oclgrind: tiny images
+(16 x 16, 4 samples), every kernel of raster.cl (both rasteriser variants,
+1 and 4 samples, both projections), shade.cl in every mode, normal field,
+edge policy, barycentric form, footprint shape, precision and lane width
+(the adaptive pair included), and every kernel of mathtest.cl in both
+precisions.  Each test requires zero Oclgrind reports and checks that every
+``__kernel`` of its source ran:
 
-Oclgrind 21.10's uninitialised-value plugin cannot check raster.cl: it reports
-every store of a vector assembled from scalars (``float4 h; h.x = ...;
-hom[i] = h``) as uninitialised (Oclgrind issue #126, still open) and it
-segfaults in setup_triangles.  So the raster kernels run with --data-races
-(and the always-on access checks), the shading and maths kernels with both
---data-races and --uninitialized, on visibility buffers the first job saved.
+* raster.cl, and shade.cl behind the real raster pass: --data-races;
+* shade.cl alone, on the visibility buffers the raster job saved, and
+  mathtest.cl: --data-races --uninitialized;
+* raster.cl under --uninitialized too, where Oclgrind survives it (below).
+
+Workarounds for Oclgrind 21.10 itself, each reproduced on a three-line kernel
+while writing this test:
+
+* programs are built with -cl-opt-disable: the optimiser's inlining emits
+  ``llvm.experimental.noalias.scope.decl``, which Oclgrind 21.10 cannot run
+  (every PARALLEL shade.cl build failed to create its kernel), and on
+  optimised vector code the uninitialised-value plugin reports vectors
+  assembled from scalars as uninitialised (Oclgrind issue #126);
+* the driver keeps every buffer alive: when a released buffer's slot is
+  reused by a larger buffer, the plugin keeps the old size's shadow and
+  reports every write past it as uninitialised;
+* the plugin segfaults on some of raster.cl's vector code (a float4 built
+  from two float2, setup_triangles' double vectors): that test is an xfail
+  naming the crash, never a pass; raster.cl's accesses and races are still
+  checked by the --data-races run.
 """
 from __future__ import annotations
 
@@ -37,8 +52,9 @@ OCLGRIND = shutil.which("oclgrind")
 W = H = 16
 SAMPLES = 4
 
-# (name, render options): every mode and the footprint's open choices (the default lane width
-# on Oclgrind, a "GPU": one pixel per work-item), then the CPU builds' explicit SIMD lanes.
+# (name, render options): every mode and the footprint's open choices at the default lane width
+# (Oclgrind's device has both the CPU and the GPU type bits: clrender gives it the CPU builds,
+# 8 lanes), then one pixel per work-item (the GPU builds) and 16 lanes (AVX-512 builds).
 SHADE_RUNS = [
     ("flat", {"mode": "flat"}),
     ("gouraud", {"mode": "gouraud"}),
@@ -57,6 +73,13 @@ SHADE_RUNS = [
     ("footprint-float64", {"mode": "footprint", "samples": SAMPLES, "precision": "float64"}),
     ("phong-specular-phong", {"mode": "phong", "specular": "phong"}),
     ("phong-generic", {"mode": "phong", "specialize": False}),
+    ("footprint-lanes1", {"mode": "footprint", "samples": SAMPLES, "lanes": 1}),
+    ("footprint-enlarged-lanes1", {"mode": "footprint", "samples": SAMPLES, "field": "enlarged", "lanes": 1}),
+    ("supersample-lanes1", {"mode": "supersample", "samples": SAMPLES, "lanes": 1}),
+    ("gouraud-lanes1", {"mode": "gouraud", "lanes": 1}),
+    ("toksvig-lanes1", {"mode": "toksvig", "samples": SAMPLES, "lanes": 1}),
+    ("footprint-float64-lanes1", {"mode": "footprint", "samples": SAMPLES, "precision": "float64", "lanes": 1}),
+    ("footprint-adaptive-lanes1", {"mode": "footprint", "samples": SAMPLES, "adaptive": 0.01, "lanes": 1}),
     ("footprint-lanes16", {"mode": "footprint", "samples": SAMPLES, "lanes": 16}),
     ("supersample-lanes16", {"mode": "supersample", "samples": SAMPLES, "lanes": 16}),
     ("gouraud-lanes16", {"mode": "gouraud", "lanes": 16}),
@@ -154,17 +177,18 @@ def _job_shade(out_dir: Path) -> dict:
 
 
 def _job_shade_only(out_dir: Path) -> dict:
-    """The shading kernels alone, on the visibility buffers job 'raster' saved (the
-    uninitialised-value plugin cannot run the raster kernels, see the module docstring)."""
+    """The shading kernels alone, on the visibility buffers the raster job saved (the
+    uninitialised-value plugin cannot always run the raster kernels, see the module docstring)."""
     import numpy as np
     import pyopencl as cl
 
     from clrender.camera import ray_camera
+    from clrender.effects import derive_effects
     from clrender.lights import pack_lights
     from clrender.patterns import sample_offsets
     from clrender.prepare import pack_materials
     from clrender.render import get_renderer
-    from clrender.shade import check_options, effective_samples
+    from clrender.shade import check_options, effective_samples, lighting_defines
 
     ran: set = set()
     _trace_kernels(ran)
@@ -176,23 +200,25 @@ def _job_shade_only(out_dir: Path) -> dict:
         for name, opts in SHADE_RUNS:
             opts = dict(opts)
             lanes = opts.pop("lanes", None)
-            opts.pop("specialize", None)
-            shading = scene.shading.with_(samples=1, **opts)
+            specialize = opts.pop("specialize", True)
+            shading = scene.shading.with_(**{"samples": 1, **opts})
             check_options(shading)
             S = effective_samples(shading)
             offsets = sample_offsets(shading.pattern, S)
-            vis_S = 1 if shading.mode == "footprint" else S
-            vis = np.load(out_dir / f"vis-{projection}-{vis_S}.npy")
+            vis = np.load(out_dir / f"vis-{projection}-{1 if shading.mode == 'footprint' else S}.npy")
             vis_buf = cl.Buffer(renderer.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=vis)
-            prepared = renderer.prepare(scene, shading)
-            args = (vis_buf, prepared, pack_materials(scene), pack_lights(scene, raycam.f), scene.ambient, raycam,
-                    offsets, scene.render.background, shading, W, H)
+            defines = lighting_defines(scene)
+            if specialize:  # the program Renderer.render would build
+                defines = {**derive_effects(scene, shading).defines, **defines}
+            args = (vis_buf, renderer.prepare(scene, shading), pack_materials(scene),
+                    pack_lights(scene, raycam.f), scene.ambient, raycam, offsets, scene.render.background,
+                    shading, W, H)
             if shading.adaptive is not None:
                 from clrender.adaptive import shade_adaptive
 
-                img = shade_adaptive(renderer.shader, *args, lanes=lanes)[0]
+                img = shade_adaptive(renderer.shader, *args, lanes=lanes, extra_defines=defines)[0]
             else:
-                img = renderer.shader.shade(*args, lanes=lanes)[0]
+                img = renderer.shader.shade(*args, lanes=lanes, extra_defines=defines)[0]
             finite[f"{projection}-{name}"] = bool(np.isfinite(img).all())
     return {"ran": sorted(ran), "finite": finite}
 
@@ -237,7 +263,22 @@ def _job_math(out_dir: Path) -> dict:
 JOBS = {"raster": _job_raster, "shade": _job_shade, "shade_only": _job_shade_only, "math": _job_math}
 
 
+def _keep_buffers_alive() -> None:
+    """No buffer is ever released (the second Oclgrind workaround of the module docstring)."""
+    import pyopencl as cl
+
+    alive, real = [], cl.Buffer
+
+    def kept(*args, **kwargs):
+        buf = real(*args, **kwargs)
+        alive.append(buf)
+        return buf
+
+    cl.Buffer = kept
+
+
 def _driver(job: str, out_dir: str) -> None:
+    _keep_buffers_alive()
     result = JOBS[job](Path(out_dir))
     print("DRIVER-RESULT " + json.dumps(result), flush=True)
 
@@ -249,19 +290,28 @@ pytestmark = pytest.mark.skipif(OCLGRIND is None, reason="oclgrind is not instal
 _runs: dict = {}
 
 
-def run_under_oclgrind(job: str, tmp_dir: Path, checks=("--data-races",)) -> tuple[dict, str]:
+RACES = ("--data-races", "--build-options", "-cl-opt-disable")
+EVERY_CHECK = ("--data-races", "--uninitialized", "--build-options", "-cl-opt-disable")
+
+
+class OclgrindCrashed(Exception):
+    pass
+
+
+def run_under_oclgrind(job: str, tmp_dir: Path, checks=RACES) -> tuple[dict, str]:
     """(the driver's result, Oclgrind's log) of one job, memoised per (job, checks)."""
     key = (job, checks)
     if key in _runs:
         return _runs[key]
-    log = tmp_dir / f"oclgrind-{job}-{'-'.join(c.strip('-') for c in checks)}.log"
-    env = {k: v for k, v in os.environ.items() if k not in ("CLRENDER_DEVICE", "OCLGRIND_DATA_RACES",
-                                                            "OCLGRIND_UNINITIALIZED")}
-    env["POCL_CACHE_DIR"] = env.get("POCL_CACHE_DIR", str(tmp_dir / "pocl-cache"))
+    log = tmp_dir / f"oclgrind-{job}-{len(checks)}.log"
+    env = {k: v for k, v in os.environ.items() if k != "CLRENDER_DEVICE"}
+    env["PYOPENCL_NO_CACHE"] = "1"  # build every program with the options above, never a cached binary
     proc = subprocess.run([OCLGRIND, *checks, "--log", str(log), sys.executable, str(HERE), job, str(tmp_dir)],
                           capture_output=True, text=True, env=env, timeout=900)
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("DRIVER-RESULT ")]
-    assert proc.returncode == 0 and lines, (f"{job} under oclgrind {checks}: exit {proc.returncode}\n"
+    if proc.returncode == -11 and not lines:
+        raise OclgrindCrashed(f"oclgrind {' '.join(checks)} segfaulted running job {job}")
+    assert proc.returncode == 0 and lines, (f"{job} under oclgrind {' '.join(checks)}: exit {proc.returncode}\n"
                                             f"{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
     report = log.read_text() if log.exists() else ""
     _runs[key] = (json.loads(lines[-1][len("DRIVER-RESULT "):]), report)
@@ -278,31 +328,46 @@ def work(tmp_path_factory):
     return tmp_path_factory.mktemp("oclgrind")
 
 
-def test_raster_kernels_clean_and_the_rasterisers_agree(work):
-    result, report = run_under_oclgrind("raster", work)
-    assert_no_reports(report, "raster.cl under --data-races")
+def check_raster(result: dict) -> None:
     assert kernels_in("raster.cl") <= set(result["ran"]), kernels_in("raster.cl") - set(result["ran"])
     assert all(v for k, v in result.items() if k.startswith("rasterizers-agree")), result
     assert all(v > 0 for k, v in result.items() if k.startswith("covered")), result
 
 
-def test_shade_kernels_clean_with_data_race_checks(work):
+def test_raster_kernels_clean_and_the_rasterisers_agree(work):
+    result, report = run_under_oclgrind("raster", work)
+    assert_no_reports(report, "raster.cl under --data-races")
+    check_raster(result)
+
+
+def test_raster_kernels_clean_of_uninitialised_values(tmp_path):
+    try:
+        result, report = run_under_oclgrind("raster", tmp_path, EVERY_CHECK)
+    except OclgrindCrashed as crash:
+        pytest.xfail(f"{crash} (Oclgrind 21.10's uninitialised-value plugin; see the module docstring)")
+    assert_no_reports(report, "raster.cl under --data-races --uninitialized")
+    check_raster(result)
+
+
+def test_shade_kernels_clean_behind_the_raster_pass(work):
     result, report = run_under_oclgrind("shade", work)
-    assert_no_reports(report, "shade.cl (and raster.cl) under --data-races")
+    assert_no_reports(report, "shade.cl and raster.cl under --data-races")
     assert kernels_in("shade.cl") <= set(result["ran"]), kernels_in("shade.cl") - set(result["ran"])
-    assert all(result["finite"].values()), result["finite"]
+    assert len(result["finite"]) == len(PROJECTIONS) * len(SHADE_RUNS) and all(result["finite"].values()), \
+        result["finite"]
 
 
-def test_shade_kernels_clean_with_uninitialised_value_checks(work):
-    run_under_oclgrind("raster", work)  # the visibility buffers
-    result, report = run_under_oclgrind("shade_only", work, ("--data-races", "--uninitialized"))
+def test_shade_kernels_clean_of_uninitialised_values(work):
+    run_under_oclgrind("raster", work)  # saves the visibility buffers
+    result, report = run_under_oclgrind("shade_only", work, EVERY_CHECK)
     assert_no_reports(report, "shade.cl under --data-races --uninitialized")
     assert kernels_in("shade.cl") <= set(result["ran"]), kernels_in("shade.cl") - set(result["ran"])
-    assert len(result["finite"]) == 2 * len(SHADE_RUNS) and all(result["finite"].values()), result["finite"]
+    assert len(result["finite"]) == len(PROJECTIONS) * len(SHADE_RUNS) and all(result["finite"].values()), \
+        result["finite"]
 
 
-def test_math_kernels_clean_with_every_check(work):
-    result, report = run_under_oclgrind("math", work, ("--data-races", "--uninitialized"))
+def test_math_kernels_clean(work):
+    result, report = run_under_oclgrind("math", work, EVERY_CHECK)
     assert_no_reports(report, "mathtest.cl under --data-races --uninitialized")
     assert kernels_in("mathtest.cl") <= set(result["ran"]), kernels_in("mathtest.cl") - set(result["ran"])
     assert all(result["finite"].values()), result["finite"]
@@ -320,8 +385,27 @@ def test_oclgrind_reports_a_planted_out_of_bounds_read(tmp_path):
         "o = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, 16)\n"
         "prg.k(q, (4,), None, a, o); q.finish()\n")
     log = tmp_path / "oob.log"
-    subprocess.run([OCLGRIND, "--log", str(log), sys.executable, str(script)], capture_output=True, timeout=300)
+    env = {**os.environ, "PYOPENCL_NO_CACHE": "1"}
+    subprocess.run([OCLGRIND, *EVERY_CHECK, "--log", str(log), sys.executable, str(script)], capture_output=True,
+                   env=env, timeout=300)
     assert "Invalid read" in log.read_text()
+
+
+def test_oclgrind_reports_a_planted_uninitialised_write(tmp_path):
+    """... and a kernel copying a private array it never filled."""
+    script = tmp_path / "uninit.py"
+    script.write_text(
+        "import numpy as np, pyopencl as cl\n"
+        "ctx = cl.Context([cl.get_platforms()[0].get_devices()[0]]); q = cl.CommandQueue(ctx)\n"
+        "prg = cl.Program(ctx, '__kernel void k(global float *o)"
+        " { float a[4]; a[0] = 1.0f; o[get_global_id(0)] = a[get_global_id(0)]; }').build()\n"
+        "o = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, 16)\n"
+        "prg.k(q, (4,), None, o); q.finish()\n")
+    log = tmp_path / "uninit.log"
+    env = {**os.environ, "PYOPENCL_NO_CACHE": "1"}
+    subprocess.run([OCLGRIND, *EVERY_CHECK, "--log", str(log), sys.executable, str(script)], capture_output=True,
+                   env=env, timeout=300)
+    assert "Uninitialized value" in log.read_text()
 
 
 if __name__ == "__main__":

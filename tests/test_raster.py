@@ -187,6 +187,26 @@ def test_near_plane_crossing_ground(renderer):
     assert agree >= 0.999, f"ground: {agree:.4%} agreement with the ray cast"
 
 
+def test_near_plane_is_a_depth_test(renderer):
+    """The near plane cuts the sphere's front cap off: through the hole the inside of the back
+    half shows (two-sided), exactly where the ray cast's depth > near test says."""
+    cam = Camera(position=(0.0, 0.0, 3.0), focal_point=(0.0, 0.0, 0.0), view_angle=45.0,
+                 clipping_range=(2.5, 10.0))
+    mesh = meshes.icosphere(1.0, 2)
+    scene = make_scene([mesh], cam, 48, 40)
+    ids, cov = visibility(renderer, scene)
+    ids = ids[:, :, 0]
+    face, interior = reference_ids(scene)
+    assert (ids == face)[interior].mean() >= 0.999
+    # the hole: pixels that see a triangle facing away from the eye, covered once (the cap is gone)
+    A, B, C = (mesh.vertices[mesh.faces[:, k]] for k in range(3))
+    away = np.einsum("ij,ij->i", np.cross(B - A, C - A), A) > 0  # outward normal . (A - 0): all outward
+    centre = (A + B + C) / 3.0
+    back = (ids >= 0) & (centre[np.maximum(ids, 0), 2] < 0.0)
+    assert away.all() and back.sum() > 100, "the near plane did not cut the front cap"
+    assert (cov[:, :, 0][back & interior] == 1).all()
+
+
 def test_triangles_behind_the_eye_produce_nothing(renderer):
     cam = Camera(position=(0.0, 0.0, 4.0), focal_point=(0.0, 0.0, 0.0), view_angle=50.0,
                  clipping_range=(0.1, 20.0))
