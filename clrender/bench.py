@@ -21,8 +21,29 @@ bench writes what the sections return, once all of them have run:
 The accuracy section (:class:`AccuracySection`, this module) sweeps every
 method at every sample count against the references of
 :mod:`clrender.references` with the metrics of :mod:`clrender.metrics`; its
-plots and tables are drawn by :mod:`clrender.bench_report`.  Another
-section is added by naming its class in :data:`SECTIONS` ("module:Class").
+plots and tables are drawn by :mod:`clrender.bench_report`.
+
+Another section (specialised against generic programs, ``--perf``) is a
+class named in :data:`SECTIONS` ("module:Class")::
+
+    class PerfSection:
+        name = "perf"
+        def configure(self, parser):
+            parser.add_argument("--perf", action="store_true", help="...")
+        def enabled(self, args):
+            return args.perf
+        def steps(self, ctx):
+            return len(ctx.scenes)
+        def run(self, ctx):
+            rows = []
+            for bs in ctx.scenes:
+                m = ctx.measure(bench_scene(bs.scene), "footprint", 16)
+                rows.append({"scene": bs.name, "method": "footprint", "samples": 16, **m.as_record()})
+                ctx.step(bs.name)
+            return SectionReport("perf", "## Performance\n...", records=rows, files={})
+
+Its records land in results.json and results.csv with ``section`` set to its
+name; ``--sections perf`` runs it alone.
 """
 from __future__ import annotations
 
@@ -104,6 +125,11 @@ class SectionReport:
 
 @dataclass
 class BenchContext:
+    """What every section gets: the parsed arguments, the output folder, the device's renderer and
+    DeviceInfo, the scenes, the reference cache, the timing settings and the progress bar.  Time with
+    :meth:`measure` (one method) or :meth:`measure_many` (several, round-robin), so that every section
+    follows one rule; call :meth:`step` once per unit of work the section's ``steps`` announced."""
+
     args: argparse.Namespace
     out: Path
     renderer: Any
@@ -504,7 +530,7 @@ def _run_sections(ctx, sections) -> list:
 def _write_outputs(ctx, reports, seconds: float) -> None:
     from . import bench_report
 
-    records = [r for rep in reports for r in rep.records]
+    records = [{"section": rep.name, **r} for rep in reports for r in rep.records]
     header = {"command": _command(ctx.args), "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
               "seconds": round(seconds, 1), "device": _device_record(ctx.device), "versions": _versions(),
               "settings": {"quick": ctx.quick, "runs": ctx.runs, "warmup": 1, "counts": list(ctx.counts),

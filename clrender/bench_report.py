@@ -37,7 +37,7 @@ STYLE = {  # label -> (colour, marker, line style)
     "reference": ("#000000", "*", "-"),
 }
 
-CSV_FIRST = ("scene", "method", "mode", "samples", "rmse", "surface_rmse", "flip",
+CSV_FIRST = ("section", "scene", "method", "mode", "samples", "rmse", "surface_rmse", "flip",
              "surface_flip", "psnr", "max_abs", "time_ms", "raster_ms", "shade_ms", "wall_ms")
 
 
@@ -144,13 +144,14 @@ def plot_scene(path: Path, name: str, records, has_surface: bool, subtitle: str)
     panels = [("rmse", "against the model reference (same mesh and normal model)")]
     if has_surface:
         panels.append(("surface_rmse", "against the surface reference (analytic normals)"))
-    fig, axes = plt.subplots(1, len(panels), figsize=(6.4 * len(panels), 5.2), squeeze=False)
+    width = 6.0 * len(panels) + 2.4  # room for the legend on the right
+    fig, axes = plt.subplots(1, len(panels), figsize=(width, 5.2), squeeze=False)
     for ax, (key, title) in zip(axes[0], panels):
         _plot_panel(ax, records, key, title)
     handles, labels = axes[0][-1].get_legend_handles_labels()
     fig.legend(handles, labels, loc="center right", fontsize=7, frameon=False)
     fig.suptitle(f"{name}: error versus time ({subtitle})", fontsize=10)
-    fig.subplots_adjust(left=0.08 / len(panels), right=0.82, bottom=0.11, top=0.88, wspace=0.25)
+    fig.subplots_adjust(left=0.8 / width, right=1 - 2.5 / width, bottom=0.11, top=0.86, wspace=0.25)
     fig.savefig(path, dpi=110, format="png")
     plt.close(fig)
 
@@ -164,16 +165,17 @@ def plot_overview(path: Path, per_scene: dict, subtitle: str) -> None:
     n = len(per_scene)
     cols = min(2, n)
     rows = -(-n // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(6.2 * cols, 4.8 * rows), squeeze=False)
-    for ax, (name, records) in zip(axes.ravel(), per_scene.items()):
-        _plot_panel(ax, records, "rmse", f"{name} (against the model reference)")
+    width, height = 5.6 * cols + 2.4, 4.6 * rows + 0.6
+    fig, axes = plt.subplots(rows, cols, figsize=(width, height), squeeze=False)
+    for ax, (name, (records, size)) in zip(axes.ravel(), per_scene.items()):
+        _plot_panel(ax, records, "rmse", f"{name}, {size} (against the model reference)")
     for ax in axes.ravel()[n:]:
         ax.axis("off")
     handles, labels = axes.ravel()[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="center right", fontsize=8, frameon=False)
     fig.suptitle(f"clrender bench: error versus time ({subtitle})", fontsize=11)
-    fig.subplots_adjust(left=0.06, right=0.83, bottom=0.08 / rows, top=1 - 0.08 / rows, wspace=0.22,
-                        hspace=0.3)
+    fig.subplots_adjust(left=0.8 / width, right=1 - 2.6 / width, bottom=0.6 / height, top=1 - 0.7 / height,
+                        wspace=0.22, hspace=0.35)
     fig.savefig(path, dpi=100, format="png")
     plt.close(fig)
 
@@ -309,8 +311,8 @@ def accuracy_report(ctx, records, skipped, scenes: dict):
     from .bench import SectionReport, pocl_version
     from .metrics import FLIP_NOTE, region_masks
 
-    size = f"{ctx.scenes[0].scene.render.width}x{ctx.scenes[0].scene.render.height}" if ctx.scenes else ""
-    subtitle = f"{ctx.device.name}, PoCL {pocl_version(ctx.device) or '?'}, {size}"
+    subtitle = f"{ctx.device.name}, PoCL {pocl_version(ctx.device) or '?'}"
+    sizes = {s.name: f"{s.scene.render.width}x{s.scene.render.height}" for s in ctx.scenes}
     md = ["## Accuracy versus time", "",
           "RMSE: over interior pixels (covered, away from silhouettes) against the model reference (256 "
           "stratified samples per pixel, float64, the same mesh and the method's own normal model): what "
@@ -328,10 +330,10 @@ def accuracy_report(ctx, records, skipped, scenes: dict):
     for name, (recs, shown, refs) in scenes.items():
         has_surface = refs.surface is not None
         mark_pareto(recs)
-        overview[name] = recs
+        overview[name] = (recs, sizes[name])
         md += [scene_summary(name, recs, has_surface), scene_table(name, recs)]
         files[f"{name}/error_vs_time.png"] = (lambda p, n=name, r=recs, h=has_surface:
-                                              plot_scene(p, n, r, h, subtitle))
+                                              plot_scene(p, n, r, h, f"{subtitle}, {sizes[n]}"))
         entries = grid_entries(recs, shown, refs)
         vmax = heat_scale(entries, region_masks(refs.coverage, refs.silhouette)["interior"])
         files[f"{name}/grid.png"] = lambda p, n=name, e=entries, v=vmax: plot_grid(p, n, e, v)

@@ -142,6 +142,26 @@ class Shader:
         self.ctx, self.queue, self.device = ctx, queue, device
         self._key = None
         self.uploads = 0
+        self.allocations = 0  # per-frame buffers are kept and grown, never reallocated for a camera move
+        self._frame_bufs: dict = {}
+
+    def _frame_buffer(self, name, host=None, nbytes=0):
+        """The kept buffer ``name`` (at least ``nbytes`` or host's size), ``host`` copied in."""
+        import pyopencl as cl
+
+        nbytes = max(int(host.nbytes if host is not None else nbytes), 4)
+        buf = self._frame_bufs.get(name)
+        if buf is None or buf.size < nbytes:
+            buf = self._frame_bufs[name] = cl.Buffer(self.ctx, cl.mem_flags.READ_WRITE, nbytes)
+            self.allocations += 1
+        if host is not None:
+            cl.enqueue_copy(self.queue, buf, np.ascontiguousarray(host))
+        return buf
+
+    def device_bytes(self) -> int:
+        """Bytes of device memory held: geometry, materials and the per-frame buffers."""
+        held = [getattr(self, n, None) for n in ("tris_buf", "mat_buf", "mats_buf")] + list(self._frame_bufs.values())
+        return int(sum(b.size for b in held if b is not None))
 
     def _upload(self, prepared, materials, precision):
         import pyopencl as cl
@@ -179,13 +199,11 @@ class Shader:
         defines.update(extra_defines or {})
         kernel = get_kernel(self.ctx, self.device, "shade.cl", "shade", defines)
         self._upload(prepared, materials, precision)
-        mf = cl.mem_flags
         lights, cam = centred_frame(prepared.center, lights, raycam)
-        lights_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=lights.astype(rt))
-        cam_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=cam.astype(rt))
-        off_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
-                            hostbuf=np.ascontiguousarray(offsets, np.float32))
-        out_buf = cl.Buffer(self.ctx, mf.WRITE_ONLY, 3 * W * H * np.dtype(rt).itemsize)
+        lights_buf = self._frame_buffer("lights", lights.astype(rt))
+        cam_buf = self._frame_buffer("camera", cam.astype(rt))
+        off_buf = self._frame_buffer("offsets", np.asarray(offsets, np.float32))
+        out_buf = self._frame_buffer("out", nbytes=3 * W * H * np.dtype(rt).itemsize)
         bg = [rt(v) for v in background]
         local = work_group_shape(self.device)
         groups_x = -(-(-(-W // lanes)) // local[0])

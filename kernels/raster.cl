@@ -217,7 +217,7 @@ __kernel void count_bins(global const int4 *rect, int n_tri, int chunk, int n_tx
     int c = get_global_id(0);
     if (c >= n_chunks) return;
     global int *mine = cnt + (size_t)c * n_tiles16;
-    for (int k = 0; k < n_tiles16; k += 16) vstore16((int16)(0), 0, mine + k);
+    for (int k = 0; k < n_tiles16; ++k) mine[k] = 0;
     int end = min(n_tri, (c + 1) * chunk);
     for (int t = c * chunk; t < end; ++t) {
         int4 tr = tile_rect(rect[t], wx0, wy0);
@@ -226,15 +226,20 @@ __kernel void count_bins(global const int4 *rect, int n_tri, int chunk, int n_tx
     }
 }
 
-/* Tile totals and offsets, 16 tiles per work-item (int16 rows of cnt, whose
- * rows are n_tiles16 = n_tiles rounded up to 16 long). */
+/* Tile totals and offsets, 16 tiles per work-item along rows of cnt (whose rows
+ * are n_tiles16 = n_tiles rounded up to 16 long): cache lines, not strides.
+ * Plain arrays, not int16: PoCL 3.0's LLVM cannot lower int16 here. */
 __kernel void bin_totals(global const int *cnt, int n_tiles, int n_tiles16, int n_chunks, global int *tile_first)
 {
     int k = 16 * get_global_id(0);
     if (k >= n_tiles) return;
-    int16 sum = (int16)(0);
-    for (int c = 0; c < n_chunks; ++c) sum += vload16(0, cnt + (size_t)c * n_tiles16 + k);
-    vstore16(sum, 0, tile_first + k + 1); /* tile_first has n_tiles16 + 1 entries */
+    int sum[16];
+    for (int j = 0; j < 16; ++j) sum[j] = 0;
+    for (int c = 0; c < n_chunks; ++c) {
+        global const int *row = cnt + (size_t)c * n_tiles16 + k;
+        for (int j = 0; j < 16; ++j) sum[j] += row[j];
+    }
+    for (int j = 0; j < 16; ++j) tile_first[k + j + 1] = sum[j]; /* tile_first has n_tiles16 + 1 entries */
 }
 
 /* One work-item: tile_first[k] = pairs in tiles before k (tile_first[n_tiles]: all). */
@@ -254,12 +259,15 @@ __kernel void bin_offsets(global int *cnt, global const int *tile_first, int n_t
 {
     int k = 16 * get_global_id(0);
     if (k >= n_tiles) return;
-    int16 run = vload16(0, tile_first + k);
+    int run[16];
+    for (int j = 0; j < 16; ++j) run[j] = tile_first[k + j];
     for (int c = 0; c < n_chunks; ++c) {
-        global int *at = cnt + (size_t)c * n_tiles16 + k;
-        int16 n = vload16(0, at);
-        vstore16(run, 0, at);
-        run += n;
+        global int *row = cnt + (size_t)c * n_tiles16 + k;
+        for (int j = 0; j < 16; ++j) {
+            int n = row[j];
+            row[j] = run[j];
+            run[j] += n;
+        }
     }
 }
 

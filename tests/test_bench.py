@@ -25,7 +25,9 @@ def quick(tmp_path_factory):
     out = root / "out"
     rc = main(["bench", "--quick", "--out", str(out), "--cache", str(root / "refs"), "--no-progress"])
     assert rc == 0
-    return out, json.loads((out / "results.json").read_text())
+    doc = json.loads((out / "results.json").read_text())
+    doc["records"] = [r for r in doc["records"] if r["section"] == "accuracy"]
+    return out, doc
 
 
 def test_every_method_on_every_scene(quick):
@@ -96,6 +98,7 @@ def test_device_versions_and_files(quick):
     assert doc["settings"]["runs"] >= 5 and doc["settings"]["counts"] == list(bench.QUICK_COUNTS)
     with open(out / "results.csv") as fh:
         rows = list(csv.DictReader(fh))
+    rows = [row for row in rows if row["section"] == "accuracy"]
     assert len(rows) == len(doc["records"]) and rows[0]["scene"] and float(rows[0]["time_ms"]) > 0
     md = (out / "results.md").read_text()
     assert "## Accuracy versus time" in md and "| footprint | 16 |" in md

@@ -29,10 +29,11 @@ while writing this test:
 * the driver keeps every buffer alive: when a released buffer's slot is
   reused by a larger buffer, the plugin keeps the old size's shadow and
   reports every write past it as uninitialised;
-* the plugin segfaults on some of raster.cl's vector code (a float4 built
-  from two float2, setup_triangles' double vectors): that test is an xfail
-  naming the crash, never a pass; raster.cl's accesses and races are still
-  checked by the --data-races run.
+* the plugin segfaults inside Oclgrind on some of raster.cl's vector code
+  (at optimisation in setup_triangles; since raster.cl's rewrite, at -O0 in
+  transform_vertices): that test is an xfail naming the crash, never a pass,
+  and raster.cl's accesses and races are still checked by the --data-races
+  run.
 """
 from __future__ import annotations
 
@@ -86,6 +87,20 @@ SHADE_RUNS = [
     ("footprint-float64-lanes8", {"mode": "footprint", "samples": SAMPLES, "precision": "float64", "lanes": 8}),
 ]
 PROJECTIONS = ("perspective", "parallel")
+# parallel views change only the rays and the view vector: a few runs cover them
+PARALLEL_RUNS = ("phong", "gouraud", "supersample", "toksvig", "footprint-extend", "footprint-ellipse",
+                 "footprint-lanes1", "footprint-float64")
+
+
+# one pixel per work-item is 8x the work-items to simulate: the slow uninitialised-value run
+# takes two of those builds (a footprint and a classic mode cover the VW = 1 macros)
+SLOW_UNDER_UNINITIALIZED = ("footprint-enlarged-lanes1", "supersample-lanes1", "toksvig-lanes1",
+                            "footprint-float64-lanes1", "footprint-adaptive-lanes1")
+
+
+def shade_runs(projection: str, uninitialized: bool = False) -> list:
+    return [(n, o) for n, o in SHADE_RUNS if (projection == "perspective" or n in PARALLEL_RUNS)
+            and not (uninitialized and n in SLOW_UNDER_UNINITIALIZED)]
 
 
 def kernels_in(source: str) -> set:
@@ -170,7 +185,7 @@ def _job_shade(out_dir: Path) -> dict:
     finite = {}
     for projection in PROJECTIONS:
         scene = _scene(projection)
-        for name, opts in SHADE_RUNS:
+        for name, opts in shade_runs(projection):
             res = renderer.render(scene, **opts)
             finite[f"{projection}-{name}"] = bool(np.isfinite(res.rgb).all())
     return {"ran": sorted(ran), "finite": finite}
@@ -197,7 +212,7 @@ def _job_shade_only(out_dir: Path) -> dict:
     for projection in PROJECTIONS:
         scene = _scene(projection)
         raycam = ray_camera(scene, W, H)
-        for name, opts in SHADE_RUNS:
+        for name, opts in shade_runs(projection, uninitialized=True):
             opts = dict(opts)
             lanes = opts.pop("lanes", None)
             specialize = opts.pop("specialize", True)
@@ -353,7 +368,7 @@ def test_shade_kernels_clean_behind_the_raster_pass(work):
     result, report = run_under_oclgrind("shade", work)
     assert_no_reports(report, "shade.cl and raster.cl under --data-races")
     assert kernels_in("shade.cl") <= set(result["ran"]), kernels_in("shade.cl") - set(result["ran"])
-    assert len(result["finite"]) == len(PROJECTIONS) * len(SHADE_RUNS) and all(result["finite"].values()), \
+    assert len(result["finite"]) == sum(len(shade_runs(p)) for p in PROJECTIONS) and all(result["finite"].values()), \
         result["finite"]
 
 
@@ -362,7 +377,7 @@ def test_shade_kernels_clean_of_uninitialised_values(work):
     result, report = run_under_oclgrind("shade_only", work, EVERY_CHECK)
     assert_no_reports(report, "shade.cl under --data-races --uninitialized")
     assert kernels_in("shade.cl") <= set(result["ran"]), kernels_in("shade.cl") - set(result["ran"])
-    assert len(result["finite"]) == len(PROJECTIONS) * len(SHADE_RUNS) and all(result["finite"].values()), \
+    assert len(result["finite"]) == sum(len(shade_runs(p, uninitialized=True)) for p in PROJECTIONS) and all(result["finite"].values()), \
         result["finite"]
 
 

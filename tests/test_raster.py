@@ -161,6 +161,8 @@ def test_visible_ids_match_numpy_ray_cast(renderer):
         # silhouettes: covered vs not, everywhere except pixels next to a silhouette
         sil = interior_mask(face >= 0)
         assert ((ids[:, :, 0] >= 0) == (face >= 0))[sil].all()
+        # edges included, float32 against float64 may differ only on a rare knife-edge pixel
+        assert (ids[:, :, 0] != face).mean() <= 0.005
 
 
 def ground_scene(W=48, H=40):
@@ -185,6 +187,7 @@ def test_near_plane_crossing_ground(renderer):
     assert (ids[sky] == -1).all(), "a triangle behind the eye was drawn into the sky"
     agree = (ids == face)[interior].mean()
     assert agree >= 0.999, f"ground: {agree:.4%} agreement with the ray cast"
+    assert (ids != face).mean() <= 0.005
 
 
 def test_near_plane_is_a_depth_test(renderer):
@@ -198,6 +201,9 @@ def test_near_plane_is_a_depth_test(renderer):
     ids = ids[:, :, 0]
     face, interior = reference_ids(scene)
     assert (ids == face)[interior].mean() >= 0.999
+    # the straddling triangles' rims too: drawing their parts nearer than the near plane
+    # (no per-sample depth test) changes about 70 pixels here
+    assert (ids != face).sum() <= 8, f"{int((ids != face).sum())} pixels differ from the ray cast"
     # the hole: pixels that see a triangle facing away from the eye, covered once (the cap is gone)
     A, B, C = (mesh.vertices[mesh.faces[:, k]] for k in range(3))
     away = np.einsum("ij,ij->i", np.cross(B - A, C - A), A) > 0  # outward normal . (A - 0): all outward

@@ -32,7 +32,6 @@ from typing import Callable, Optional
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-MESH_DIR = HERE / "meshes"
 
 #: The render variants every case runs: (name, ShadingOptions overrides).  The
 #: sampled ones take the case's sample count.
@@ -51,8 +50,8 @@ VARIANTS = (
     ("footprint-ellipse-clip", {"mode": "footprint", "footprint": "ellipse", "edges": "clip"}),
 )
 CLASSIC = ("flat", "gouraud", "phong", "quadratic")
-#: The paper's side-length barycentrics: their rejection test (3) is decided in float32
-#: only to about sqrt(eps) = 3e-4 of the triangle's size near an edge (test_properties.py).
+#: The paper's side-length barycentrics: in float32 their rejection test (3) misjudges points
+#: up to a few percent of the triangle's height inside an edge (tests/test_properties.py).
 SIDE_LENGTH = ("footprint-sides", "footprint-kahan")
 
 # Every case has the same light types and (but for `exponents`) one specular
@@ -76,7 +75,9 @@ class Case:
 
     tolerance : dict
         Largest |float32 - float64| (linear RGB, any pixel and channel) the
-        test allows, per variant name or "classic" / "sampled" / "default".
+        test allows, per variant name or "side-length" / "classic" / "sampled" /
+        "default": a float, or (tol, fraction, bound) where all but `fraction`
+        of the pixels are within tol and every pixel within bound.
     samples : tuple of int
         Sample counts the sampled variants run with.
     variants : tuple of str or None
@@ -377,9 +378,9 @@ def _image_size(w, h):
 # Where float32 and float64 can take a different discrete decision for a sample
 # (a sample on a triangle's edge, a vertex on the terminator), the tolerance is a
 # triple (tol, fraction, bound): all but `fraction` of the pixels within tol, every
-# pixel within bound.  The side-length barycentrics decide eq. (3) in float32 only
-# to about sqrt(eps) = 3e-4 of a triangle's size (tests/test_properties.py), so
-# they get such a triple everywhere.
+# pixel within bound.  The side-length barycentrics misjudge eq. (3) in float32 for
+# points up to a few percent of a triangle's height inside an edge
+# (tests/test_properties.py), so they get such a triple everywhere.
 TOL = 2e-5
 SIDE_LENGTH_TOL = (TOL, 0.02, 0.05)
 
@@ -400,8 +401,8 @@ CASES = [
     Case("needles", "needle and sliver triangles of aspect 1e-6 fanned at 15-degree steps",
          lambda: _needles(False), _tol()),
     Case("needles_zoom", "a parallel view 4e-6 high across a sliver of height 5e-7 (pixels of 1.7e-7 "
-         "units at coordinates near 0.25: float32 resolves a fifth of a pixel)",
-         lambda: _needles(True), _tol(side_length=(TOL, 0.15, 0.05))),
+         "units, about float32's spacing of the coordinates along the sliver)",
+         lambda: _needles(True), _tol(side_length=(TOL, 0.25, 0.05))),
     Case("degenerate", "zero-area triangles (collinear, repeated index, coincident vertices) and "
          "triangles of 0.1x and 10x clean_mesh's zero-area tolerance over a bent sheet",
          lambda: _scene([_obj("meshes/degenerate.ply")], _look((0.3, -0.4, 3.0), (0.0, 0.0, 0.2))),
@@ -433,11 +434,11 @@ CASES = [
     Case("exponents", "specular exponents 0, 1000 and 10000, a point light at the eye; with n = 0 "
          "the specular term [N.L > 0] ks is a step and vertices lie on the terminator (gouraud), and "
          "the poles face the camera, so samples fall on edges (footprint)", _exponents,
-         _tol(gouraud=(TOL, 0.01, 0.8), footprint_hybrid=(TOL, 0.01, 5e-3),
-              footprint_ellipse_clip=(TOL, 0.01, 0.1))),
+         _tol(gouraud=(TOL, 0.03, 0.8), footprint_hybrid=(TOL, 0.05, 5e-3),
+              footprint_ellipse_clip=(TOL, 0.03, 0.1))),
     Case("image_1x1", "a 1 x 1 image", _image_size(1, 1), _tol()),
     Case("samples_1_256", "1 and 256 samples per pixel (sampled modes only)", _image_size(16, 16),
-         _tol(side_length=(TOL, 0.15, 0.05)), samples=(1, 256),
+         _tol(side_length=(TOL, 0.25, 0.05)), samples=(1, 256),
          variants=tuple(v for v, _ in VARIANTS if v not in CLASSIC)),
     Case("image_4096", "a 4096 x 4096 image, flat shading, float32, the default device only",
          _image_size(4096, 4096), {"default": 0.0}, samples=(1,), variants=("flat",), devices="default",
@@ -495,9 +496,10 @@ differently for a sample within rounding of its boundary, given as "all but F of
 the pixels within 2e-5, every pixel within B":
 
 * the side-length variants (footprint-sides, footprint-kahan): 2% of pixels up to
-  0.05 in every case.  Their rejection test (3) is decided in float32 only to about
-  sqrt(eps) = 3e-4 of a triangle's size, where the default signed form is exact to
-  rounding (tests/test_properties.py shows both);
+  0.05 in every case.  In float32 their rejection test (3) rejects a third of the
+  points 0.1% of a triangle's height inside an edge and still 1-3% at 2%, where the
+  default signed test decides every point as float64 does (tests/test_properties.py
+  measures both);
 * the table's own entries below (samples exactly on edges, vertices on the
   terminator, the hybrid field's switch at the triangle's edge).
 

@@ -1,0 +1,70 @@
+"""Issue 7's memory item, by counters rather than timings: when only the camera moves,
+no device buffer is created, no geometry re-uploaded and no program rebuilt, and the
+buffers are the very same objects (speed is reported by `python -m clrender.perf`,
+never asserted here)."""
+from __future__ import annotations
+
+import numpy as np
+
+from clrender import meshes, programs
+from clrender.render import Renderer
+from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject
+
+from conftest import assert_finite
+
+
+def orbit_scene(azimuth, W=40, H=32):
+    a = np.radians(azimuth)
+    cam = Camera(position=(4.0 * np.cos(a), 4.0 * np.sin(a), 1.5), focal_point=(0.0, 0.0, 0.0),
+                 view_up=(0.0, 0.0, 1.0), view_angle=35.0)
+    objs = [SceneObject(meshes.torus(0.8, 0.3, 24, 12), Material(n=16.0))]
+    return Scene(objects=objs, lights=[Light()], camera=cam, render=RenderSettings(W, H))
+
+
+def held(renderer) -> dict:
+    """Every device buffer the renderer holds, by name."""
+    out = {f"raster.{k}": v for k, v in renderer.rasterizer.buffers().items()}
+    out.update({f"shade.{k}": v for k, v in renderer.shader._frame_bufs.items()})
+    out.update({f"shade.{k}": getattr(renderer.shader, k) for k in ("tris_buf", "mat_buf", "mats_buf")})
+    return out
+
+
+def counters(renderer) -> tuple:
+    r, s = renderer.rasterizer, renderer.shader
+    return r.allocations, r.uploads, s.allocations, s.uploads, programs.build_count
+
+
+def test_camera_moves_reallocate_and_reupload_nothing(device_index):
+    renderer = Renderer(device_index)  # its own buffers and counters
+    mesh_scene = orbit_scene(0.0)
+    for mode, S in (("footprint", 4), ("supersample", 4)):
+        first = renderer.render(mesh_scene, mode=mode, samples=S).rgb  # builds, uploads, allocates
+        before, buffers, nbytes = counters(renderer), held(renderer), renderer.rasterizer.device_bytes()
+        images = [first]
+        for az in (25.0, 50.0, 75.0):
+            scene = orbit_scene(az)
+            scene.objects[0] = mesh_scene.objects[0]  # the same mesh: only the camera moved
+            images.append(renderer.render(scene, mode=mode, samples=S).rgb)
+            assert counters(renderer) == before, f"{mode}: a camera move allocated, uploaded or built"
+            now = held(renderer)
+            assert now.keys() == buffers.keys()
+            assert all(now[k] is buffers[k] for k in buffers), f"{mode}: a buffer was replaced"
+            assert renderer.rasterizer.device_bytes() == nbytes
+        for img in images:
+            assert_finite(img)
+        # the moves were real: every frame differs from the one before
+        assert all(np.abs(a - b).max() > 1e-3 for a, b in zip(images, images[1:]))
+
+
+def test_the_counters_see_new_sizes_and_meshes(device_index):
+    """The invariant above is not vacuous: a larger image allocates, a new mesh uploads."""
+    renderer = Renderer(device_index)
+    scene = orbit_scene(10.0)
+    renderer.render(scene, mode="phong")
+    alloc, uploads = renderer.rasterizer.allocations, renderer.rasterizer.uploads
+    renderer.render(scene.with_size(96, 80), mode="phong")
+    assert renderer.rasterizer.allocations > alloc
+    other = orbit_scene(10.0)  # a new mesh object
+    renderer.render(other, mode="phong")
+    assert renderer.rasterizer.uploads == uploads + 1
+    assert renderer.rasterizer.device_bytes() > 0 and renderer.shader.device_bytes() > 0
