@@ -64,6 +64,7 @@ from .errors import ClrenderError, OptionError
 
 SECTIONS = [
     "clrender.bench:AccuracySection",
+    "clrender.perf:PerfSection",  # --perf: issue 7's figures
 ]
 """Report sections in the order they run and appear in results.md ("module:Class")."""
 
@@ -494,6 +495,8 @@ def run(args) -> int:
     size = parse_size(args.size) or (QUICK_SIZE if args.quick else None)
     if size:
         _check_size(*size)
+    if getattr(args, "perf", False) and not args.sections:
+        args.sections = "perf"  # --perf: that report alone (clrender/perf.py)
     sections = _chosen_sections(args)
     for section in sections:
         if hasattr(section, "check"):
