@@ -32,6 +32,16 @@ typedef float real;
 #define CLR_CAT_(a, b) a##b
 #define CLR_CAT(a, b) CLR_CAT_(a, b)
 
+/* Forced inlining of a hot function called in a loop, so the optimiser hoists what does
+ * not change from one call to the next (PoCL keeps large functions out of line).  Not at
+ * -cl-opt-disable (__OPTIMIZE__ unset): there the forced inliner's noalias scopes are
+ * what Oclgrind 21.10 cannot run (tests/test_oclgrind.py). */
+#ifdef __OPTIMIZE__
+#define CLR_INLINE_HOT __attribute__((always_inline))
+#else
+#define CLR_INLINE_HOT
+#endif
+
 #if VW == 1
 typedef real real_v;
 typedef int int_v;

@@ -43,6 +43,7 @@ inline vec3 face_viewer(vec3 N, vec3 Ng, vec3 V)
 
 #ifdef MODE_FOOTPRINT
 /* One footprint sample at plane point P: its colour, and whether it counts. */
+CLR_INLINE_HOT /* called per sample: inlined, the sample loop hoists the per-triangle work */
 inline vec3 footprint_sample(tri_v T, vec3 P, global const real *cam, global const real *lights,
                              int n_lights, real ambient, mask_v *accepted)
 {

@@ -26,15 +26,66 @@
 typedef struct {
     vec3 A, B, C, NA, NB, NC, Ng;
 #ifdef NEED_ENLARGED
-    vec3 EA, EB, EC, ENA, ENB, ENC;
+    vec3 EA, EB, EC;
+#endif
+#if defined(FIELD_ENLARGED) || defined(FIELD_HYBRID) /* the only readers of the enlarged normals */
+    vec3 ENA, ENB, ENC;
 #endif
     material_v m;
 } tri_v;
+
+#if VW > 1
+/* Lane l's record reals [k0, k0 + n) into rows[j][l]: one pass over the lanes, each
+ * reading a contiguous span of its record, where a gather per real passes over the
+ * lanes once per real (the same loads and values, about half the instructions). */
+#define TRI_SPAN_MAX 18
+inline void gather_span(global const real *tris, const int *ids, int k0, int n, real rows[TRI_SPAN_MAX][VW])
+{
+    for (int l = 0; l < VW; ++l) {
+        global const real *p = tris + ids[l] * TRI_STRIDE + k0;
+        for (int j = 0; j < n; ++j)
+            rows[j][l] = p[j];
+    }
+}
+
+inline vec3 span_vec3(real rows[TRI_SPAN_MAX][VW], int j)
+{
+    return v3(VLOAD(rows[j]), VLOAD(rows[j + 1]), VLOAD(rows[j + 2]));
+}
+#endif
 
 inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
                              global const real *mats, int_v id)
 {
     tri_v T;
+#if VW > 1
+    int ids[VW];
+    real rows[TRI_SPAN_MAX][VW];
+    VSTORE(id, ids);
+    gather_span(tris, ids, TRI_A, 18, rows);
+    T.A = span_vec3(rows, 0);
+    T.B = span_vec3(rows, 3);
+    T.C = span_vec3(rows, 6);
+    T.NA = span_vec3(rows, 9);
+    T.NB = span_vec3(rows, 12);
+    T.NC = span_vec3(rows, 15);
+#if defined(FIELD_ENLARGED) || defined(FIELD_HYBRID)
+    gather_span(tris, ids, TRI_EA, 18, rows);
+    T.EA = span_vec3(rows, 0);
+    T.EB = span_vec3(rows, 3);
+    T.EC = span_vec3(rows, 6);
+    T.ENA = span_vec3(rows, 9);
+    T.ENB = span_vec3(rows, 12);
+    T.ENC = span_vec3(rows, 15);
+#elif defined(NEED_ENLARGED)
+    gather_span(tris, ids, TRI_EA, 9, rows);
+    T.EA = span_vec3(rows, 0);
+    T.EB = span_vec3(rows, 3);
+    T.EC = span_vec3(rows, 6);
+#endif
+    gather_span(tris, ids, TRI_NG, 3, rows);
+    T.Ng = span_vec3(rows, 0);
+#else
     T.A = gather_vec3(tris, id, TRI_STRIDE, TRI_A);
     T.B = gather_vec3(tris, id, TRI_STRIDE, TRI_B);
     T.C = gather_vec3(tris, id, TRI_STRIDE, TRI_C);
@@ -46,9 +97,12 @@ inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
     T.EA = gather_vec3(tris, id, TRI_STRIDE, TRI_EA);
     T.EB = gather_vec3(tris, id, TRI_STRIDE, TRI_EB);
     T.EC = gather_vec3(tris, id, TRI_STRIDE, TRI_EC);
+#endif
+#if defined(FIELD_ENLARGED) || defined(FIELD_HYBRID)
     T.ENA = gather_vec3(tris, id, TRI_STRIDE, TRI_ENA);
     T.ENB = gather_vec3(tris, id, TRI_STRIDE, TRI_ENB);
     T.ENC = gather_vec3(tris, id, TRI_STRIDE, TRI_ENC);
+#endif
 #endif
 #ifdef SINGLE_MATERIAL /* one material in the scene (clrender/effects.py): read once, not per lane */
     T.m.color = v3_splat(mats[0], mats[1], mats[2]);
