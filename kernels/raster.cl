@@ -128,11 +128,9 @@ __attribute__((always_inline)) inline int lines_box(breal3 l0, breal3 l1, breal3
 {
     breal3 c2 = cross_b(l0, l1), c0 = cross_b(l1, l2), c1 = cross_b(l2, l0);
     breal D = l2.x * c2.x + l2.y * c2.y + l2.z * c2.z;
-    breal i0 = D / c0.z, i1 = D / c1.z, i2 = D / c2.z; /* > 0 iff the corner is on the inner side */
-    int ok = i0 > 0 && i1 > 0 && i2 > 0;
-    i0 = (breal)1 / c0.z;
-    i1 = (breal)1 / c1.z;
-    i2 = (breal)1 / c2.z;
+    int ok = D * c0.z > 0 && D * c1.z > 0 && D * c2.z > 0; /* each corner on the inner side */
+    breal i012 = (breal)1 / (c0.z * c1.z * c2.z); /* one division for the three reciprocals */
+    breal i0 = c1.z * c2.z * i012, i1 = c0.z * c2.z * i012, i2 = c0.z * c1.z * i012;
     breal x0 = c0.x * i0, x1 = c1.x * i1, x2 = c2.x * i2;
     breal y0 = c0.y * i0, y1 = c1.y * i1, y2 = c2.y * i2;
     *box = (breal4)(fmin(x0, fmin(x1, x2)), fmin(y0, fmin(y1, y2)), fmax(x0, fmax(x1, x2)),

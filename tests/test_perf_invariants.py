@@ -68,3 +68,20 @@ def test_the_counters_see_new_sizes_and_meshes(device_index):
     renderer.render(other, mode="phong")
     assert renderer.rasterizer.uploads == uploads + 1
     assert renderer.rasterizer.device_bytes() > 0 and renderer.shader.device_bytes() > 0
+
+
+def test_the_perf_report_runs_and_is_complete(default_renderer):
+    """`python -m clrender.perf --report` at toy sizes (no VTK): every section, positive figures."""
+    from clrender import perf
+
+    doc = perf.collect([default_renderer.device_index], 48, perf.MIN_RUNS, vis_triangles=(500, 2000),
+                       vis_sizes=(32, 48), frame_triangles=2000, vtk=False)
+    text = perf.report_markdown(doc)
+    for heading in ("Shading pass", "Visibility pass", "Whole frame", "Memory"):
+        assert heading in text
+    shade = doc["shading"]["devices"][str(default_renderer.device_index)]
+    assert shade["msamples_per_s"]["median"] > 0 and len(shade["shade_ms"]["runs"]) == perf.MIN_RUNS
+    assert [(r["size"]) for r in doc["visibility"]["rows"]] == [48, 48, 32]
+    assert all(r["device_ms"]["median"] > 0 for r in doc["visibility"]["rows"])
+    assert doc["memory"]["camera_move_allocations"] == 0 and doc["memory"]["camera_move_geometry_uploads"] == 0
+    assert doc["memory"]["device_bytes"] > 0 and doc["memory"]["host_peak_bytes"] > 0
