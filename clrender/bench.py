@@ -65,6 +65,7 @@ from .errors import ClrenderError, OptionError
 SECTIONS = [
     "clrender.bench:AccuracySection",
     "clrender.perf:PerfSection",  # --perf: issue 7's figures
+    "clrender.effects:EffectsSection",  # --effects: issue 6's figures
 ]
 """Report sections in the order they run and appear in results.md ("module:Class")."""
 

@@ -592,3 +592,64 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+class EffectsSection:
+    """`clrender bench --effects`: per bench scene, the specialised against the generic shading
+    program, and adaptive against fixed footprint sampling at equal error on the wavy plane."""
+
+    name = "effects"
+
+    def configure(self, parser) -> None:
+        parser.add_argument("--effects", action="store_true",
+                            help="also measure specialised vs generic programs and adaptive vs fixed sampling")
+
+    def enabled(self, args) -> bool:
+        return bool(getattr(args, "effects", False))
+
+    def check(self, args) -> None:
+        pass
+
+    def steps(self, ctx) -> int:
+        return len(ctx.scenes) + 1
+
+    def run(self, ctx):
+        from .bench import SectionReport, bench_scene
+
+        records, lines = [], ["## Specialised against generic programs", "",
+                              "| scene | mode | generic ms | specialised ms | speedup (device) | speedup (CPU) | max diff |",
+                              "|---|---|---:|---:|---:|---:|---:|"]
+        wavy = None
+        for bs in ctx.scenes:
+            scene = _bench_mode(bench_scene(bs.scene))
+            row = bench_specialisation(ctx.renderer, scene, repeats=ctx.runs)
+            g, s = row["generic"], row["specialised"]
+            records.append({"scene": bs.name, "method": "specialised/generic", "samples": scene.shading.samples,
+                            "generic_ms": g["device_ms"], "specialised_ms": s["device_ms"],
+                            "speedup_device": row["speedup_device"], "speedup_cpu": row["speedup_cpu"],
+                            "max_abs_diff": row["max_abs_diff"]})
+            lines.append(f"| {bs.name} | {scene.shading.mode} x{scene.shading.samples} | {g['device_ms']:.2f} | "
+                         f"{s['device_ms']:.2f} | {row['speedup_device']:.2f} | {row['speedup_cpu']:.2f} | "
+                         f"{row['max_abs_diff']:.1e} |")
+            if "wavy" in bs.name:
+                wavy = bench_scene(bs.scene).with_shading(mode="footprint", samples=16)
+            ctx.step(bs.name)
+        a = bench_adaptive(ctx.renderer, wavy if wavy is not None else wavy_plane_scene(64 if ctx.quick else 256),
+                           repeats=ctx.runs)
+        ctx.step("adaptive")
+        lines += ["", "## Adaptive against fixed footprint sampling (wavy plane, error against footprint x256)", "",
+                  "| run | device ms | CPU ms | RMSE | samples/px |", "|---|---:|---:|---:|---:|"]
+        for row in a["rows"]:
+            what = f"fixed x{row['samples']}" if row["kind"] == "fixed" else \
+                f"adaptive x{row['samples']} tol {row['tol']:g}"
+            lines.append(f"| {what} | {row['device_ms']:.2f} | {row['cpu_ms']:.2f} | {row['rmse']:.3e} | "
+                         f"{row['mean_samples']:.2f} |")
+            records.append({"scene": "wavy_plane", "method": what, "samples": row["samples"],
+                            "rmse": row["rmse"], "time_ms": row["device_ms"], "cpu_ms": row["cpu_ms"],
+                            "mean_samples": row["mean_samples"]})
+        ratio = a["ratio_cpu"]
+        lines.append("")
+        lines.append(f"At fixed x16's error, the cheapest adaptive run takes {ratio:.2f} of its CPU time."
+                     if ratio is not None else "No adaptive run reached fixed x16's error.")
+        return SectionReport("effects", "\n".join(lines) + "\n", records=records,
+                             data={"adaptive_ratio_cpu": ratio})
