@@ -76,7 +76,11 @@ MIN_RUNS = 5
 
 
 def default_scene_dir() -> Path:
-    """datasets/bench of the source tree."""
+    """datasets/bench of the working directory (a checkout), else of the source tree this
+    module sits in (an editable install)."""
+    here = Path.cwd() / "datasets" / "bench"
+    if here.is_dir():
+        return here
     return Path(__file__).resolve().parent.parent / "datasets" / "bench"
 
 
