@@ -500,8 +500,8 @@ def run(args) -> int:
     size = parse_size(args.size) or (QUICK_SIZE if args.quick else None)
     if size:
         _check_size(*size)
-    if getattr(args, "perf", False) and not args.sections:
-        args.sections = "perf"  # --perf: that report alone (clrender/perf.py)
+    if getattr(args, "perf", False) and not args.sections:  # --perf (clrender/perf.py): no accuracy sweep
+        args.sections = ",".join(s.name for s in _load_sections() if s.enabled(args) and s.name != "accuracy")
     sections = _chosen_sections(args)
     for section in sections:
         if hasattr(section, "check"):

@@ -119,7 +119,7 @@ def run_benchmark(device_indices, sizes, repeat: int, scene: Scene, out=sys.stdo
                 row += (f" |       {r['raster_setup_ms']:6.1f} {r['raster_ms']:7.1f} {r['shade_ms']:7.1f}"
                         f" {r['msamples_per_s']:10.1f} {r['total_ms']:7.1f}")
             print(row, file=out)
-    print("(ms per frame; setup = transform + triangle setup + tile scatter, device time; "
+    print("(ms per frame; setup = transform + triangle setup + tile binning, device time; "
           "total = the host's wall time for the frame, readback included)", file=out)
     return results
 
@@ -149,8 +149,6 @@ LIGHT_DIRECTION = (-0.8, -0.5, -0.6)
 
 def sphere_scene(mesh, size: int):
     """The clrender scene: one directional light, ambient, an integer exponent."""
-    from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject
-
     pos, focal, up, angle = CAMERA
     return Scene(objects=[SceneObject(mesh, Material(n=EXPONENT), "sphere")],
                  lights=[Light(direction=LIGHT_DIRECTION)], ambient=1.0,
@@ -163,7 +161,6 @@ def vtk_plotter(mesh, size: int):
     import pyvista as pv
 
     from .pyvista_scene import mesh_polydata
-    from .scene import Material
 
     m = Material(n=EXPONENT)
     pl = pv.Plotter(off_screen=True, window_size=(size, size), lighting="none")
@@ -429,8 +426,7 @@ def _default_devices() -> list:
 
 
 def parse_devices(text) -> list:
-    from .devices import select_device_index
-
+    """Device indices from "0,1" or names (default: the first two devices)."""
     return [select_device_index(t.strip()) for t in text.split(",") if t.strip()] if text else _default_devices()
 
 

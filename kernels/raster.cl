@@ -4,25 +4,29 @@
  * or behind the eye is tested exactly, and the near plane is a per-sample
  * depth test.  Stages, all on the device, no atomics, deterministic:
  *
- *   transform_vertices -> setup_triangles (edge functions, the pixel box of
- *   every sample the edge test can accept) -> count_bins -> bin_totals ->
- *   scan_bins -> bin_offsets -> scatter_bins (per tile, its triangles in id
- *   order: a counting sort by (tile, chunk of triangle ids)) ->
- *   rasterize_tiles (CPUs: one work-item walks a tile's list and, per
- *   triangle, only the pixels of its box) or rasterize_pixels (GPUs,
- *   RASTER_PER_PIXEL: one work-item per pixel of a TILE x TILE work-group).
+ *   transform_vertices -> setup_triangles (edge functions, a depth bound, the
+ *   pixel box of every sample the edge test can accept) -> count_bins ->
+ *   bin_totals -> scan_bins -> bin_offsets -> scatter_bins (per tile, its
+ *   triangles in id order: a counting sort by (tile, chunk of triangle ids))
+ *   -> rasterize_tiles (CPUs: one work-item walks a tile's list and, per
+ *   triangle, only the rows of its box, RVW pixels at a time; front faces
+ *   first, then the others unless hidden behind the tile's farthest depth)
+ *   or rasterize_pixels (GPUs, RASTER_PER_PIXEL: one work-item per pixel of a
+ *   TILE x TILE work-group).
  *
  * Every (pixel, sample) gets the triangle with the smallest depth > near that
- * passes the three edge tests, ties to the lowest id (lists are in id order,
- * the depth compare is strict).  Which samples are tested depends only on the
- * sample and the triangle, never on the tile, the region or the variant, and
- * the edge value is always e.x * sx + e.y * sy + e.z from the same stored
- * coefficients: a region of the image is bit-identical to the whole.
+ * passes the three edge tests, ties to the lowest id (the order-free minimum
+ * of (depth, id)).  Which samples are tested depends only on the sample and
+ * the triangle, never on the tile, the region or the kernel, and an edge's
+ * value at a sample is always e.x (sx - o.x) + e.y (sy - o.y) + e.z, from the
+ * same stored coefficients and origin o: a region of the image is
+ * bit-identical to the whole, and the two kernels to each other.
  *
  * Watertight: a shared edge's function is cross(h_a, h_b) in one triangle and
- * cross(h_b, h_a) in the other, exact negatives of each other as long as no
- * multiply-add is fused (FP_CONTRACT OFF); ties (a sample exactly on the
- * edge) go to the side the edge normal points into by a fixed rule.
+ * cross(h_b, h_a) in the other (both relative to the pixel of the edge's lower
+ * vertex index), exact negatives of each other as long as no multiply-add is
+ * fused (FP_CONTRACT OFF); ties (a sample exactly on the edge) go to the side
+ * the edge normal points into by a fixed rule.
  */
 #pragma OPENCL FP_CONTRACT OFF
 
@@ -128,9 +132,11 @@ __attribute__((always_inline)) inline int lines_box(breal3 l0, breal3 l1, breal3
 {
     breal3 c2 = cross_b(l0, l1), c0 = cross_b(l1, l2), c1 = cross_b(l2, l0);
     breal D = l2.x * c2.x + l2.y * c2.y + l2.z * c2.z;
-    int ok = D * c0.z > 0 && D * c1.z > 0 && D * c2.z > 0; /* each corner on the inner side */
-    breal i012 = (breal)1 / (c0.z * c1.z * c2.z); /* one division for the three reciprocals */
-    breal i0 = c1.z * c2.z * i012, i1 = c0.z * c2.z * i012, i2 = c0.z * c1.z * i012;
+    breal i0 = D / c0.z, i1 = D / c1.z, i2 = D / c2.z; /* > 0 iff the corner is on the inner side */
+    int ok = i0 > 0 && i1 > 0 && i2 > 0;
+    i0 = (breal)1 / c0.z;
+    i1 = (breal)1 / c1.z;
+    i2 = (breal)1 / c2.z;
     breal x0 = c0.x * i0, x1 = c1.x * i1, x2 = c2.x * i2;
     breal y0 = c0.y * i0, y1 = c1.y * i1, y2 = c2.y * i2;
     *box = (breal4)(fmin(x0, fmin(x1, x2)), fmin(y0, fmin(y1, y2)), fmax(x0, fmax(x1, x2)),
