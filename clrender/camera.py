@@ -39,12 +39,14 @@ def camera_frame(camera: Camera) -> CameraFrame:
     return CameraFrame(eye, f, r, np.cross(r, f))
 
 
-def clipping_range(scene: Scene) -> tuple[float, float]:
-    """(near, far) depths: the camera's own, else from the bounding box as VTK does."""
+def clipping_range(scene: Scene, bounds=None) -> tuple[float, float]:
+    """(near, far) depths: the camera's own, else from the bounding box as VTK does.
+
+    ``bounds`` (lo, hi) saves recomputing the box per frame (PreparedMesh.bounds)."""
     if scene.camera.clipping_range is not None:
         return tuple(float(v) for v in scene.camera.clipping_range)
     frame = camera_frame(scene.camera)
-    lo, hi = scene.bounds()
+    lo, hi = scene.bounds() if bounds is None else bounds
     corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
     depth = (corners - frame.eye) @ frame.f
     far = 1.01 * float(depth.max()) + 1e-9
@@ -103,14 +105,14 @@ class RayCamera:
         return M
 
 
-def ray_camera(scene: Scene, width: int | None = None, height: int | None = None) -> RayCamera:
+def ray_camera(scene: Scene, width: int | None = None, height: int | None = None, bounds=None) -> RayCamera:
     """The ray map for ``scene``'s camera at the given image size."""
     W = width or scene.render.width
     H = height or scene.render.height
     cam = scene.camera
     fr = camera_frame(cam)
     aspect = W / H
-    near, far = clipping_range(scene)
+    near, far = clipping_range(scene, bounds)
     zero = np.zeros(3)
     if cam.projection == "parallel":
         s = float(cam.parallel_scale)

@@ -48,6 +48,7 @@ class PreparedMesh:
     tri_data: np.ndarray          # (m, TRI_STRIDE) float64
     center: np.ndarray            # vertices are uploaded relative to this (float32 precision)
     info: dict = field(default_factory=dict)
+    bounds: tuple | None = None   # (lo, hi) of the vertices: the scene's bounding box, computed once
 
     @property
     def n_triangles(self) -> int:
@@ -119,4 +120,4 @@ def prepare_scene(scene: Scene, options) -> PreparedMesh:
         info.update(sub_info)
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
     return PreparedMesh(vertices, faces, normals, tri_mat, pack_triangles(vertices, faces, normals),
-                        0.5 * (lo + hi), info)
+                        0.5 * (lo + hi), info, (lo, hi))

@@ -70,7 +70,7 @@ def _check_size(W: int, H: int) -> None:
 VALUE_LIMITS = {"float32": (1e37, 1e18), "float64": (1e300, 1e150)}
 
 
-def check_value_range(scene: Scene, precision: str, center) -> None:
+def check_value_range(scene: Scene, precision: str, center, bounds=None) -> None:
     """Refuse values that are finite in the scene (float64) but overflow the render precision.
 
     A scene file may hold ks = 1e39 or a camera 1e39 away: valid numbers, but inf in float32,
@@ -91,7 +91,7 @@ def check_value_range(scene: Scene, precision: str, center) -> None:
                              f"use smaller values{hint}")
     points = [("[camera] position", scene.camera.position)]
     points += [(f"[[light]] #{i} position", l.position) for i, l in enumerate(scene.lights, 1) if l.type == "point"]
-    lo, hi = scene.bounds()
+    lo, hi = scene.bounds() if bounds is None else bounds
     points += [("the meshes' extent", lo), ("the meshes' extent", hi)]
     for what, xyz in points:
         far = float(np.max(np.abs(np.asarray(xyz, float) - center)))
@@ -154,9 +154,9 @@ class Renderer:
         rw, rh = (W, H) if region is None else (int(region[2]), int(region[3]))
         t0 = time.perf_counter()
         prepared = self.prepare(scene, opts)
-        check_value_range(scene, opts.precision, prepared.center)
+        check_value_range(scene, opts.precision, prepared.center, prepared.bounds)
         t_prep = time.perf_counter()
-        raycam = ray_camera(scene, W, H)
+        raycam = ray_camera(scene, W, H, prepared.bounds)
         lights = pack_lights(scene, raycam.f)
         materials = pack_materials(scene)
         extra_defines = {**lighting_defines(scene), **(extra_defines or {})}
