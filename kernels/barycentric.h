@@ -26,6 +26,45 @@ inline vec3 bary_signed(vec3 P, vec3 A, vec3 B, vec3 C, vec3 Ng)
     return v3_select(v3_splat(R(1.0), R(0.0), R(0.0)), r, ok);
 }
 
+/* The signed barycentrics as affine functions of the plane point, for the many
+ * samples of one footprint: c(P) = c0 + (G1.d, G2.d, G3.d), d = P - P0.
+ * w1 = Ng.((B - P) x (C - P)) has the gradient Ng x (C - B) (and cyclically)
+ * and w1 + w2 + w3 = Ng.((B - A) x (C - A)) does not depend on P, so a sample
+ * costs three dot products where bary_signed costs three cross products.  c0
+ * is bary_signed's at P0 (the footprint's centre), so d stays small. */
+typedef struct { vec3 P0, c0, G1, G2, G3; } bary_affine;
+
+inline bary_affine bary_affine_at(vec3 P0, vec3 A, vec3 B, vec3 C, vec3 Ng)
+{
+    bary_affine b;
+    b.P0 = P0;
+    b.c0 = bary_signed(P0, A, B, C, Ng);
+    real_v sum = v3_dot(v3_cross_fma(v3_sub(B, A), v3_sub(C, A)), Ng);
+    mask_v ok = fabs(sum) > (real_v)(REAL_TINY);
+    real_v inv = SEL((real_v)(R(0.0)), R(1.0) / SEL((real_v)(R(1.0)), sum, ok), ok);
+    b.G1 = v3_scale(v3_cross(Ng, v3_sub(C, B)), inv); /* degenerate: G = 0, c stays c0 = (1, 0, 0) */
+    b.G2 = v3_scale(v3_cross(Ng, v3_sub(A, C)), inv);
+    b.G3 = v3_scale(v3_cross(Ng, v3_sub(B, A)), inv);
+    return b;
+}
+
+inline vec3 bary_eval(bary_affine b, vec3 P)
+{
+    vec3 d = v3_sub(P, b.P0);
+    return v3(b.c0.x + v3_dot(b.G1, d), b.c0.y + v3_dot(b.G2, d), b.c0.z + v3_dot(b.G3, d));
+}
+
+/* Barycentrics w.r.t. eq. (4)'s enlarged triangle A' = 2A - C, B' = 2B - A,
+ * C' = 2C - B from those w.r.t. (A, B, C): P = e1 A' + e2 B' + e3 C' gives
+ * c = M e with M = [[2, -1, 0], [0, 2, -1], [-1, 0, 2]] (det 7), so e = M^-1 c.
+ * The enlarged triangle's vertices are never needed for its signed coordinates. */
+inline vec3 bary_enlarged(vec3 c)
+{
+    const real s = R(1.0) / R(7.0);
+    return v3((R(4.0) * c.x + R(2.0) * c.y + c.z) * s, (c.x + R(4.0) * c.y + R(2.0) * c.z) * s,
+              (R(2.0) * c.x + c.y + R(4.0) * c.z) * s);
+}
+
 /* 4*Area from three side lengths, as the paper writes it: sqrt(4a²b² - (a²+b²-c²)²). */
 inline real_v area4_heron_naive(real_v a, real_v b, real_v c)
 {
@@ -71,6 +110,12 @@ inline vec3 bary_sides(vec3 P, vec3 A, vec3 B, vec3 C)
 #define SIDES_TOLERANCE R(1e-5)
 #endif
 
+/* Eq. (3) on signed barycentrics: no coordinate negative. */
+inline mask_v inside_signed(vec3 c)
+{
+    return (c.x >= (real_v)(R(0.0))) && (c.y >= (real_v)(R(0.0))) && (c.z >= (real_v)(R(0.0)));
+}
+
 /* Is P inside (A, B, C)?  Signed: every coordinate >= 0.  Side lengths: eq. (3),
  * outside when c1 + c2 + c3 > 1 (a tolerance absorbs the rounding of the sum). */
 inline mask_v inside_triangle(vec3 P, vec3 A, vec3 B, vec3 C, vec3 Ng, vec3 c_signed)
@@ -79,8 +124,7 @@ inline mask_v inside_triangle(vec3 P, vec3 A, vec3 B, vec3 C, vec3 Ng, vec3 c_si
     vec3 u = bary_sides(P, A, B, C);
     return (u.x + u.y + u.z) <= (real_v)(R(1.0) + SIDES_TOLERANCE);
 #else
-    return (c_signed.x >= (real_v)(R(0.0))) && (c_signed.y >= (real_v)(R(0.0))) &&
-           (c_signed.z >= (real_v)(R(0.0)));
+    return inside_signed(c_signed);
 #endif
 }
 

@@ -35,6 +35,25 @@ __kernel void t_bary_signed(global const real *P, global const real *A, global c
     st3(out, i, bary_signed(ld3(P, i), ld3(A, i), ld3(B, i), ld3(C, i), ld3(Ng, i)));
 }
 
+/* bary_eval(bary_affine_at(P0, A, B, C, Ng), P): the footprint's per-sample barycentrics */
+__kernel void t_bary_affine(global const real *P0, global const real *P, global const real *A,
+                            global const real *B, global const real *C, global const real *Ng, int n,
+                            global real *out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    bary_affine b = bary_affine_at(ld3(P0, i), ld3(A, i), ld3(B, i), ld3(C, i), ld3(Ng, i));
+    st3(out, i, bary_eval(b, ld3(P, i)));
+}
+
+/* bary_enlarged(c): eq. (4)'s enlarged triangle's coordinates from the original's */
+__kernel void t_bary_enlarged(global const real *c, int n, global real *out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    st3(out, i, bary_enlarged(ld3(c, i)));
+}
+
 /* bary_sides(P, A, B, C): naive Heron, or Kahan's with BARY_KAHAN */
 __kernel void t_bary_sides(global const real *P, global const real *A, global const real *B,
                            global const real *C, int n, global real *out)

@@ -42,36 +42,11 @@ inline vec3 face_viewer(vec3 N, vec3 Ng, vec3 V)
 }
 
 #ifdef MODE_FOOTPRINT
-/* One footprint sample at plane point P: its colour, and whether it counts. */
-CLR_INLINE_HOT /* called per sample: inlined, the sample loop hoists the per-triangle work */
-inline vec3 footprint_sample(tri_v T, vec3 P, global const real *cam, global const real *lights,
-                             int n_lights, real ambient, mask_v *accepted)
-{
-    vec3 c = bary_signed(P, T.A, T.B, T.C, T.Ng);
-#ifdef NEED_ENLARGED
-    vec3 ce = bary_signed(P, T.EA, T.EB, T.EC, T.Ng);
-#endif
-#ifdef EDGES_CLIP
-    *accepted = inside_triangle(P, T.A, T.B, T.C, T.Ng, c);
-#else
-    *accepted = inside_triangle(P, T.EA, T.EB, T.EC, T.Ng, ce); /* eq. (3) on the enlarged triangle */
-#endif
-#if defined(FIELD_ENLARGED)
-    vec3 N = normal_field(ce, T.ENA, T.ENB, T.ENC);
-#elif defined(FIELD_HYBRID)
-    mask_v inside = (c.x >= (real_v)(R(0.0))) && (c.y >= (real_v)(R(0.0))) && (c.z >= (real_v)(R(0.0)));
-    vec3 N = v3_select(normal_field(ce, T.ENA, T.ENB, T.ENC), normal_field(c, T.NA, T.NB, T.NC), inside);
-#else /* FIELD_EXTEND: the original field continued past the edges */
-    vec3 N = normal_field(c, T.NA, T.NB, T.NC);
-#endif
-    vec3 V = view_vector(cam, P);
-    return shade_point(P, face_viewer(N, T.Ng, V), V, T.m, lights, n_lights, ambient);
-}
-
 /* The pixel's footprint on the plane of T (METHOD.md, the whole method, step 3):
  * the centre point, the Jacobian of the plane point under the pixel, the
- * anisotropy clamp. */
-typedef struct { vec3 Pc, Jx, Jy; aniso_clamp clamp; mask_v centre_ok; } footprint_v;
+ * anisotropy clamp, and the signed barycentrics as affine functions of the
+ * plane point, which every sample of the footprint shares. */
+typedef struct { vec3 Pc, Jx, Jy; aniso_clamp clamp; mask_v centre_ok; bary_affine bary; } footprint_v;
 
 inline footprint_v pixel_footprint(tri_v T, global const real *cam, real_v px, real_v py, real max_aniso)
 {
@@ -82,7 +57,40 @@ inline footprint_v pixel_footprint(tri_v T, global const real *cam, real_v px, r
     F.Pc = ray_plane(ray_origin(cam, xc, yc), Dc, T.A, T.Ng, &F.centre_ok, &tc);
     footprint_jacobian(cam, Dc, tc, T.Ng, &F.Jx, &F.Jy);
     F.clamp = footprint_clamp(F.Jx, F.Jy, max_aniso);
+    F.bary = bary_affine_at(F.Pc, T.A, T.B, T.C, T.Ng);
     return F;
+}
+
+/* Eq. (3): whether plane point P, with signed barycentrics c w.r.t. (A, B, C),
+ * counts: inside the enlarged triangle, or the original one under EDGES_CLIP. */
+inline mask_v footprint_accepts(tri_v T, vec3 P, vec3 c)
+{
+#if defined(EDGES_CLIP)
+    return inside_triangle(P, T.A, T.B, T.C, T.Ng, c);
+#elif defined(NEED_ENLARGED_VERTICES) /* the paper's side-length test */
+    return inside_triangle(P, T.EA, T.EB, T.EC, T.Ng, bary_enlarged(c));
+#else
+    return inside_signed(bary_enlarged(c));
+#endif
+}
+
+/* One footprint sample at plane point P: its colour, and whether it counts. */
+CLR_INLINE_HOT /* called per sample: inlined, the sample loop hoists the per-triangle work */
+inline vec3 footprint_sample(tri_v T, footprint_v F, vec3 P, global const real *cam, global const real *lights,
+                             int n_lights, real ambient, mask_v *accepted)
+{
+    vec3 c = bary_eval(F.bary, P);
+    *accepted = footprint_accepts(T, P, c);
+#if defined(FIELD_ENLARGED)
+    vec3 N = normal_field(bary_enlarged(c), T.ENA, T.ENB, T.ENC);
+#elif defined(FIELD_HYBRID)
+    vec3 N = v3_select(normal_field(bary_enlarged(c), T.ENA, T.ENB, T.ENC), normal_field(c, T.NA, T.NB, T.NC),
+                       inside_signed(c));
+#else /* FIELD_EXTEND: the original field continued past the edges */
+    vec3 N = normal_field(c, T.NA, T.NB, T.NC);
+#endif
+    vec3 V = view_vector(cam, P);
+    return shade_point(P, face_viewer(N, T.Ng, V), V, T.m, lights, n_lights, ambient);
 }
 
 /* The plane point of pixel offset (ox, oy) in [0, 1]^2, clamped; `hit` is false
@@ -114,7 +122,7 @@ inline vec3 footprint_average(tri_v T, footprint_v F, global const real *cam, re
     for (int s = 0; s < n_samples; ++s) {
         mask_v hit, accepted;
         vec3 P = footprint_point(F, T, cam, px, py, offsets[2 * s], offsets[2 * s + 1], &hit);
-        vec3 I = footprint_sample(T, P, cam, lights, n_lights, ambient, &accepted);
+        vec3 I = footprint_sample(T, F, P, cam, lights, n_lights, ambient, &accepted);
         accepted = accepted && hit;
         sum = v3_add(sum, v3_select(v3_splat(R(0.0), R(0.0), R(0.0)), I, accepted));
         count += SEL((real_v)(R(0.0)), (real_v)(R(1.0)), accepted);
@@ -123,21 +131,10 @@ inline vec3 footprint_average(tri_v T, footprint_v F, global const real *cam, re
     mask_v none = count == (real_v)(R(0.0));
     if (ANY(none)) { /* no sample accepted: the centre sample's shading */
         mask_v unused;
-        vec3 Ic = footprint_sample(T, F.Pc, cam, lights, n_lights, ambient, &unused);
+        vec3 Ic = footprint_sample(T, F, F.Pc, cam, lights, n_lights, ambient, &unused);
         rgb = v3_select(rgb, Ic, none);
     }
     return rgb;
-}
-
-/* Eq. (3) alone: whether plane point P counts (inside the enlarged triangle, or
- * the original one under EDGES_CLIP), as footprint_sample decides it. */
-inline mask_v footprint_accepts(tri_v T, vec3 P)
-{
-#ifdef EDGES_CLIP
-    return inside_triangle(P, T.A, T.B, T.C, T.Ng, bary_signed(P, T.A, T.B, T.C, T.Ng));
-#else
-    return inside_triangle(P, T.EA, T.EB, T.EC, T.Ng, bary_signed(P, T.EA, T.EB, T.EC, T.Ng));
-#endif
 }
 
 /* Adaptive sampling's pilot (clrender/adaptive.py): eq. (1) at the footprint's
@@ -152,20 +149,20 @@ inline vec3 footprint_pilot(tri_v T, footprint_v F, global const real *cam, real
                             global const real *lights, int n_lights, real ambient, real_v *variation)
 {
     vec3 Pk[4];
-    mask_v ok = F.centre_ok && footprint_accepts(T, F.Pc);
+    mask_v ok = F.centre_ok && footprint_accepts(T, F.Pc, F.bary.c0);
     for (int k = 0; k < 4; ++k) {
         mask_v hit;
         Pk[k] = footprint_point(F, T, cam, px, py, (real)(k & 1), (real)(k >> 1), &hit);
-        ok = ok && hit && footprint_accepts(T, Pk[k]);
+        ok = ok && hit && footprint_accepts(T, Pk[k], bary_eval(F.bary, Pk[k]));
     }
     *variation = (real_v)(INFINITY);
     if (!ANY(ok))
         return F.Pc; /* unused: every lane is refined */
     mask_v unused;
-    vec3 Ic = footprint_sample(T, F.Pc, cam, lights, n_lights, ambient, &unused);
+    vec3 Ic = footprint_sample(T, F, F.Pc, cam, lights, n_lights, ambient, &unused);
     vec3 corners = v3_splat(R(0.0), R(0.0), R(0.0));
     for (int k = 0; k < 4; ++k)
-        corners = v3_add(corners, footprint_sample(T, Pk[k], cam, lights, n_lights, ambient, &unused));
+        corners = v3_add(corners, footprint_sample(T, F, Pk[k], cam, lights, n_lights, ambient, &unused));
     corners = v3_scale(corners, (real_v)(R(0.25)));
 #ifdef FOOTPRINT_ELLIPSE
     const real w_centre = R(0.5);

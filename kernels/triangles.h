@@ -23,9 +23,15 @@
 #define TRI_NG 36
 #define MAT_STRIDE 8
 
+/* The enlarged triangle's signed barycentrics come from the original's
+ * (bary_enlarged, eq. (4)); only the paper's side-length test reads its vertices. */
+#if defined(NEED_ENLARGED) && !defined(EDGES_CLIP) && (defined(BARY_SIDES) || defined(BARY_KAHAN))
+#define NEED_ENLARGED_VERTICES
+#endif
+
 typedef struct {
     vec3 A, B, C, NA, NB, NC, Ng;
-#ifdef NEED_ENLARGED
+#ifdef NEED_ENLARGED_VERTICES
     vec3 EA, EB, EC;
 #endif
 #if defined(FIELD_ENLARGED) || defined(FIELD_HYBRID) /* the only readers of the enlarged normals */
@@ -69,19 +75,17 @@ inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
     T.NA = span_vec3(rows, 9);
     T.NB = span_vec3(rows, 12);
     T.NC = span_vec3(rows, 15);
-#if defined(FIELD_ENLARGED) || defined(FIELD_HYBRID)
-    gather_span(tris, ids, TRI_EA, 18, rows);
-    T.EA = span_vec3(rows, 0);
-    T.EB = span_vec3(rows, 3);
-    T.EC = span_vec3(rows, 6);
-    T.ENA = span_vec3(rows, 9);
-    T.ENB = span_vec3(rows, 12);
-    T.ENC = span_vec3(rows, 15);
-#elif defined(NEED_ENLARGED)
+#ifdef NEED_ENLARGED_VERTICES
     gather_span(tris, ids, TRI_EA, 9, rows);
     T.EA = span_vec3(rows, 0);
     T.EB = span_vec3(rows, 3);
     T.EC = span_vec3(rows, 6);
+#endif
+#if defined(FIELD_ENLARGED) || defined(FIELD_HYBRID)
+    gather_span(tris, ids, TRI_ENA, 9, rows);
+    T.ENA = span_vec3(rows, 0);
+    T.ENB = span_vec3(rows, 3);
+    T.ENC = span_vec3(rows, 6);
 #endif
     gather_span(tris, ids, TRI_NG, 3, rows);
     T.Ng = span_vec3(rows, 0);
@@ -93,7 +97,7 @@ inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
     T.NB = gather_vec3(tris, id, TRI_STRIDE, TRI_NB);
     T.NC = gather_vec3(tris, id, TRI_STRIDE, TRI_NC);
     T.Ng = gather_vec3(tris, id, TRI_STRIDE, TRI_NG);
-#ifdef NEED_ENLARGED
+#ifdef NEED_ENLARGED_VERTICES
     T.EA = gather_vec3(tris, id, TRI_STRIDE, TRI_EA);
     T.EB = gather_vec3(tris, id, TRI_STRIDE, TRI_EB);
     T.EC = gather_vec3(tris, id, TRI_STRIDE, TRI_EC);

@@ -128,6 +128,50 @@ def test_bary_signed_fixed(mk):
 
 
 @SETTINGS
+@given(tris=tri_arrays, w=weight_arrays, w0=weight_arrays)
+def test_bary_affine_random(mk, tris, w, w0):
+    """The footprint's affine barycentrics (set up at one plane point, evaluated at another)
+    against the float64 signed barycentrics computed directly at the second point."""
+    A, B, C, P, _ = fat_triangles(*rounded(mk, tris, w))
+    c0 = np.stack([1.0 - w0[:, 0] - w0[:, 1], w0[:, 0], w0[:, 1]], axis=1)[:len(A)]
+    P0, P = rounded(mk, c0[:, 0:1] * A + c0[:, 1:2] * B + c0[:, 2:3] * C, P)
+    got = mk.bary_affine(P0, P, A, B, C)
+    assert_finite(got)
+    np.testing.assert_allclose(got, ref.signed_barycentrics(P, A, B, C), rtol=0, atol=2 * tol(mk))
+
+
+def test_bary_affine_hard_cases(mk):
+    """A needle (width 1e-4 of its length), a triangle 1e3 from the origin, a degenerate one
+    (every coordinate stays (1, 0, 0), as bary_signed gives there), points off the plane."""
+    A, B, C = np.array([0.0, 0, 0]), np.array([1.0, 0, 0]), np.array([0.5, 1e-4, 0])
+    P0 = np.array([0.5, 0.5e-4, 0.0])
+    P = np.array([[0.5, 0.25e-4, 0.0], [0.1, 0.1e-4, 0.0], [0.9, -1e-5, 0.0], [0.5, 0.5e-4, 3.0]])
+    Aq, Bq, Cq, P0q, Pq = rounded(mk, A, B, C, P0, P)
+    want = ref.signed_barycentrics(Pq, Aq, Bq, Cq)
+    np.testing.assert_allclose(mk.bary_affine(P0q, Pq, Aq, Bq, Cq), want, atol=tol(mk, 1e-3 if mk.precision ==
+                                                                                     "float32" else 1e-12))
+    off = np.array([1000.0, -2000.0, 500.0])
+    Aq, Bq, Cq = rounded(mk, A * 1e3 + off, B * 1e3 + off, np.array([0.0, 1e3, 0]) + off)
+    P0q, Pq = rounded(mk, np.array([300.0, 300, 0]) + off, np.array([[310.0, 290, 0], [-5, 2, 0]]) + off)
+    np.testing.assert_allclose(mk.bary_affine(P0q, Pq, Aq, Bq, Cq), ref.signed_barycentrics(Pq, Aq, Bq, Cq),
+                               atol=tol(mk))
+    got = mk.bary_affine(P0, P, A, A, A, Ng=[0.0, 0, 1])
+    assert np.all(got == [1.0, 0.0, 0.0])
+
+
+@SETTINGS
+@given(tris=tri_arrays, w=weight_arrays)
+def test_bary_enlarged_random(mk, tris, w):
+    """Eq. (4)'s enlarged triangle's signed barycentrics from the original's against the
+    float64 barycentrics computed on the enlarged vertices themselves."""
+    A, B, C, P, c = fat_triangles(*rounded(mk, tris, w))
+    got = mk.bary_enlarged(ref.signed_barycentrics(P, A, B, C))
+    assert_finite(got)
+    EA, EB, EC = ref.enlarge_triangle(A, B, C)
+    np.testing.assert_allclose(got, ref.signed_barycentrics(P, EA, EB, EC), rtol=0, atol=tol(mk))
+
+
+@SETTINGS
 @given(tris=tri_arrays, w=weight_arrays, kahan=st.booleans())
 def test_bary_sides_random(mk, tris, w, kahan):
     """The paper's unsigned side-length form.  Its float32 error is the formula's own: the
