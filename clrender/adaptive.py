@@ -100,12 +100,11 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
         ev2.wait()
         ms_refine = (ev2.profile.end - ev2.profile.start) * 1e-6
     cpu2 = time.process_time()
-    planar = np.empty(3 * w * h, rt)
-    cl.enqueue_copy(q, planar, out_buf)
+    rgb = np.empty((h, w, 3), rt)
+    cl.enqueue_copy(q, rgb, out_buf)
     S = int(offsets.shape[0])
     info = {"mean_samples": (PILOT_SAMPLES * covered + S * n_refine) / covered if covered else 0.0,
             "refined_fraction": n_refine / covered if covered else 0.0, "covered_pixels": covered,
             "pilot_ms": ms_pilot, "refine_ms": ms_refine,
             "pilot_cpu_ms": (cpu1 - cpu0) * 1e3, "refine_cpu_ms": (cpu2 - cpu1) * 1e3}
-    rgb = np.ascontiguousarray(planar.reshape(3, h, w).transpose(1, 2, 0))
     return rgb, ms_pilot + ms_refine, info

@@ -90,7 +90,9 @@ def pack_triangles(vertices, faces, normals) -> np.ndarray:
     EA, EB, EC = enlarge_triangles(A, B, C)
     ENA, ENB, ENC = extrapolate_normals(NA, NB, NC)
     data = np.zeros((faces.shape[0], TRI_STRIDE))
-    data[:, :39] = np.concatenate([A, B, C, NA, NB, NC, EA, EB, EC, ENA, ENB, ENC, face_normals(A, B, C)], axis=1)
+    # what every mode reads, as one span (0..20), then the enlarged triangle (21..38)
+    data[:, :21] = np.concatenate([A, B, C, NA, NB, NC, face_normals(A, B, C)], axis=1)
+    data[:, 21:39] = np.concatenate([EA, EB, EC, ENA, ENB, ENC], axis=1)
     return data
 
 

@@ -42,12 +42,23 @@ def kernel_source(name: str) -> str:
     return path.read_text()
 
 
-def _source_with_headers(name: str) -> str:
-    """The entry file's text plus its headers' text: part of the cache key, so
-    editing a header rebuilds."""
+_source_hashes: dict = {}
+
+
+def _source_hash(name: str) -> int:
+    """A hash of the entry file's text and its headers' text: part of the cache key, so
+    editing a header rebuilds.  Re-read only when a file's size or mtime changes (a frame
+    calls this for every kernel it runs; stat calls cost a fraction of reading the files)."""
     d = kernel_dir()
-    parts = [kernel_source(name)] + [p.read_text() for p in sorted(d.glob("*.h"))]
-    return "\n".join(parts)
+    if not (d / name).is_file():
+        kernel_source(name)  # the one-line BuildError naming the missing file
+    files = [d / name] + sorted(d.glob("*.h"))
+    stamp = tuple((str(p), p.stat().st_mtime_ns, p.stat().st_size) for p in files)
+    hit = _source_hashes.get(name)
+    if hit is None or hit[0] != stamp:
+        text = "\n".join([kernel_source(name)] + [p.read_text() for p in files[1:]])
+        hit = _source_hashes[name] = (stamp, hash(text))
+    return hit[1]
 
 
 # PoCL compiles a copy of the entry file and reports its errors against that copy
@@ -68,7 +79,7 @@ def get_program(ctx, device, name: str, defines: dict | None = None, extra_optio
             if v is not False]
     opts += list(extra_options)
     opts.append(f"-I{kernel_dir()}")
-    key = (device.int_ptr, name, tuple(opts), hash(_source_with_headers(name)))
+    key = (device.int_ptr, name, tuple(opts), _source_hash(name))
     with _lock:
         prg = _cache.get(key)
         if prg is not None:

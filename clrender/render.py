@@ -195,8 +195,11 @@ class Renderer:
                 img, ms = self.shader.shade(*shade_args, lanes=lanes, extra_defines=extra_defines, region=region)
             timings["shade_ms"] += ms
             timings["shade_cpu_ms"] += (time.process_time() - cpu0) * 1e3
-            weight = shade_off.shape[0] / (S if len(chunks) > 1 else shade_off.shape[0])
-            acc = img * weight if acc is None else acc + img * weight
+            if len(chunks) == 1:  # the image itself: no scaled copy
+                acc = img
+            else:
+                weight = shade_off.shape[0] / S
+                acc = img * weight if acc is None else acc + img * weight
         t_end = time.perf_counter()
         timings["prepare_ms"] = (t_prep - t0) * 1e3
         timings["total_ms"] = (t_end - t0) * 1e3

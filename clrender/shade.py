@@ -41,7 +41,7 @@ def check_options(opts: ShadingOptions) -> None:
 # origin too): float32 keeps about 7 digits of a coordinate, so a mesh 1e6 units
 # from the origin was shaded on a 0.06-unit grid (hard case far_origin: errors of
 # 0.5 in float32).  Shading is translation invariant, so float64 is unchanged.
-TRI_POSITION_COLUMNS = np.r_[0:9, 18:27]  # A B C and the enlarged A' B' C' (kernels/triangles.h)
+TRI_POSITION_COLUMNS = np.r_[0:9, 21:30]  # A B C and the enlarged A' B' C' (kernels/triangles.h)
 CAM_POSITION_COLUMNS = np.r_[0:3, 18:21]  # O0 and the eye (kernels/footprint.h CAM_O0, CAM_EYE)
 LIGHT_POSITION_TYPES = (1, 4)             # LIGHT_POINT and LIGHT_VTK_EYE rows hold a position at 1..3
 
@@ -62,15 +62,6 @@ def centred_frame(center, lights, raycam):
     cam = np.array(raycam.packed(), np.float64)
     cam[CAM_POSITION_COLUMNS] -= np.tile(center, 2)
     return lights, cam
-
-
-def interleave_planes(planar, H: int, W: int) -> np.ndarray:
-    """The kernel's (3, H, W) colour planes as an (H, W, 3) image: three plane copies, a
-    quarter of the time of one transposed copy (1.5 against 6 ms at 1024x1024)."""
-    out = np.empty((H, W, 3), planar.dtype)
-    for k, plane in enumerate(planar.reshape(3, H, W)):
-        out[..., k] = plane
-    return out
 
 
 def effective_samples(opts: ShadingOptions) -> int:
@@ -220,8 +211,8 @@ class Shader:
                        self.mats_buf, lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf,
                        np.int32(offsets.shape[0]), bg[0], bg[1], bg[2], rt(opts.max_anisotropy),
                        np.int32(W), np.int32(H), np.int32(col0), np.int32(row0), np.int32(H_full), out_buf)
-        planar = np.empty(3 * W * H, rt)
-        cl.enqueue_copy(self.queue, planar, out_buf, wait_for=[ev])
+        rgb = np.empty((H, W, 3), rt)  # the kernel writes it interleaved
+        cl.enqueue_copy(self.queue, rgb, out_buf, wait_for=[ev])
         ev.wait()
         ms = (ev.profile.end - ev.profile.start) * 1e-6
-        return interleave_planes(planar, H, W), ms
+        return rgb, ms

@@ -54,9 +54,11 @@ typedef int mask_v;
 #define SEL(a, b, m) ((m) ? (b) : (a))
 /* any() tests the sign bit, which a scalar comparison's 1 does not set */
 #define ANY(m) (m)
+#define ALL(m) (m)
 #else
 #define SEL(a, b, m) select((a), (b), (m))
 #define ANY(m) any(m)
+#define ALL(m) all(m)
 typedef CLR_CAT(REAL_NAME, VW) real_v;
 typedef CLR_CAT(int, VW) int_v;
 #ifdef REAL_DOUBLE
@@ -100,6 +102,15 @@ inline vec3 v3_normalize_or(vec3 a, vec3 fallback)
     mask_v ok = len > (real_v)(R(1e-20));
     real_v inv = R(1.0) / SEL((real_v)(R(1.0)), len, ok);
     return v3_select(fallback, v3_scale(a, inv), ok);
+}
+/* v3_normalize_or's unit vector and where it holds (*ok); the caller picks a
+ * fallback only if some lane needs one, so a costly fallback is not computed
+ * per sample. */
+inline vec3 v3_normalize_ok(vec3 a, mask_v *ok)
+{
+    real_v len = v3_len(a);
+    *ok = len > (real_v)(R(1e-20));
+    return v3_scale(a, R(1.0) / SEL((real_v)(R(1.0)), len, *ok));
 }
 inline vec3 v3_normalize(vec3 a) { return v3_normalize_or(a, v3_splat(R(0.0), R(0.0), R(1.0))); }
 

@@ -60,7 +60,8 @@ inline vec3 ray_plane(vec3 O, vec3 D, vec3 A, vec3 Ng, mask_v *ok, real_v *t_out
 {
     real_v denom = v3_dot(Ng, D);
     real_v num = v3_dot(Ng, v3_sub(A, O));
-    mask_v hit = fabs(denom) > (real_v)(R(1e-12)) * v3_len(D) * v3_len(Ng);
+    /* |denom| > 1e-12 |D| |Ng|, squared: no square root per footprint sample */
+    mask_v hit = denom * denom > (real_v)(R(1e-24)) * v3_dot(D, D) * v3_dot(Ng, Ng);
     real_v t = num / SEL((real_v)(R(1.0)), denom, hit);
     hit = hit && (t > (real_v)(R(0.0)));
     t = SEL((real_v)(R(0.0)), t, hit);

@@ -25,13 +25,24 @@ inline vec3 dominant_normal(vec3 c, vec3 N1, vec3 N2, vec3 N3)
     return v3_select(v3_select(N3, N2, two), N1, one);
 }
 
+/* The blend n normalised; the dominant vertex normal where it cancels (only
+ * computed when some lane needs it: the blends run per sample). */
+inline vec3 normalize_or_dominant(vec3 n, vec3 c, vec3 N1, vec3 N2, vec3 N3)
+{
+    mask_v ok;
+    vec3 u = v3_normalize_ok(n, &ok);
+    if (!ALL(ok))
+        u = v3_select(dominant_normal(c, N1, N2, N3), u, ok);
+    return u;
+}
+
 /* Phong's normal: N1 c1 + N2 c2 + N3 c3, normalised. */
 inline vec3 normal_linear(vec3 c, vec3 N1, vec3 N2, vec3 N3)
 {
     vec3 n = v3_scale(N1, c.x);
     n = v3_madd(n, c.y, N2);
     n = v3_madd(n, c.z, N3);
-    return v3_normalize_or(n, dominant_normal(c, N1, N2, N3));
+    return normalize_or_dominant(n, c, N1, N2, N3);
 }
 
 /* Eq. (2): the 6-node quadratic triangle through the vertex normals and the
@@ -47,7 +58,7 @@ inline vec3 normal_quadratic(vec3 c, vec3 N1, vec3 N2, vec3 N3)
     n = v3_madd(n, R(4.0) * c.x * c.y, M12);
     n = v3_madd(n, R(4.0) * c.y * c.z, M23);
     n = v3_madd(n, R(4.0) * c.z * c.x, M31);
-    return v3_normalize_or(n, dominant_normal(c, N1, N2, N3));
+    return normalize_or_dominant(n, c, N1, N2, N3);
 }
 
 /* The build's normal interpolation (--normals). */

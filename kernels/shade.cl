@@ -15,6 +15,9 @@
  *   SPEC_EXPONENT_INT, N_LIGHTS, LIGHT<k>_TYPE, NO_{AMBIENT,DIFFUSE,SPECULAR},
  *   ONE_SIDED (scene specialisation, clrender/effects.py), VW, REAL_DOUBLE
  */
+#if defined(MODE_FOOTPRINT) && !defined(FIELD_EXTEND) && !defined(FIELD_ENLARGED) && !defined(FIELD_HYBRID)
+#error "MODE_FOOTPRINT needs one of FIELD_EXTEND, FIELD_ENLARGED, FIELD_HYBRID (clrender/shade.py sets it)"
+#endif
 #if defined(MODE_TOKSVIG) && defined(SPEC_EXPONENT_INT)
 #undef SPEC_EXPONENT_INT /* Toksvig lowers the exponent per pixel: no build-time constant */
 #endif
@@ -42,6 +45,34 @@ inline vec3 face_viewer(vec3 N, vec3 Ng, vec3 V)
 }
 
 #ifdef MODE_FOOTPRINT
+/* face_viewer once per pixel: every point P of T's plane has Ng.(eye - P) =
+ * Ng.(eye - A), so whether the observer sees T's back does not change over the
+ * footprint; a back face's vertex normals are flipped instead of every
+ * sample's normal (the field is linear in its node normals and eq. (2)'s
+ * midpoints flip with them, so N comes out exactly negated). */
+inline tri_v facing_observer(tri_v T, global const real *cam)
+{
+#ifndef ONE_SIDED
+    mask_v back = v3_dot(T.Ng, view_vector(cam, T.A)) < (real_v)(R(0.0));
+    T.NA = v3_select(T.NA, v3_neg(T.NA), back);
+    T.NB = v3_select(T.NB, v3_neg(T.NB), back);
+    T.NC = v3_select(T.NC, v3_neg(T.NC), back);
+#if defined(FIELD_ENLARGED) || defined(FIELD_HYBRID)
+    T.ENA = v3_select(T.ENA, v3_neg(T.ENA), back);
+    T.ENB = v3_select(T.ENB, v3_neg(T.ENB), back);
+    T.ENC = v3_select(T.ENC, v3_neg(T.ENC), back);
+#endif
+#endif
+    return T;
+}
+
+/* The pixel's triangle, facing the observer. */
+inline tri_v footprint_triangle(global const real *tris, global const int *tri_mat, global const real *mats,
+                                int_v id, global const real *cam)
+{
+    return facing_observer(gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0))), cam);
+}
+
 /* The pixel's footprint on the plane of T (METHOD.md, the whole method, step 3):
  * the centre point, the Jacobian of the plane point under the pixel, the
  * anisotropy clamp, and the signed barycentrics as affine functions of the
@@ -89,14 +120,14 @@ inline vec3 footprint_sample(tri_v T, footprint_v F, vec3 P, global const real *
 #else /* FIELD_EXTEND: the original field continued past the edges */
     vec3 N = normal_field(c, T.NA, T.NB, T.NC);
 #endif
-    vec3 V = view_vector(cam, P);
-    return shade_point(P, face_viewer(N, T.Ng, V), V, T.m, lights, n_lights, ambient);
+    return shade_point(P, N, view_vector(cam, P), T.m, lights, n_lights, ambient); /* T faces the observer */
 }
 
-/* The plane point of pixel offset (ox, oy) in [0, 1]^2, clamped; `hit` is false
- * where its ray misses the plane. */
+/* The plane point of pixel offset (ox, oy) in [0, 1]^2, clamped where `clamp`;
+ * `hit` is false where its ray misses the plane. */
+CLR_INLINE_HOT
 inline vec3 footprint_point(footprint_v F, tri_v T, global const real *cam, real_v px, real_v py,
-                            real ox, real oy, mask_v *hit)
+                            real ox, real oy, mask_v *hit, const bool clamp)
 {
 #ifdef FOOTPRINT_ELLIPSE
     real dx, dy;
@@ -108,7 +139,27 @@ inline vec3 footprint_point(footprint_v F, tri_v T, global const real *cam, real
     real_v t;
     vec3 P = ray_plane(ray_origin(cam, x, y), ray_direction(cam, x, y), T.A, T.Ng, hit, &t);
 #endif
-    return apply_clamp(F.clamp, P, F.Pc);
+    return clamp ? apply_clamp(F.clamp, P, F.Pc) : P;
+}
+
+/* The sum of eq. (1) over the footprint's accepted samples, and their count. */
+CLR_INLINE_HOT
+inline vec3 footprint_sum(tri_v T, footprint_v F, global const real *cam, real_v px, real_v py,
+                          global const float *offsets, int n_samples, global const real *lights, int n_lights,
+                          real ambient, const bool clamp, real_v *count_out)
+{
+    vec3 sum = v3_splat(R(0.0), R(0.0), R(0.0));
+    real_v count = (real_v)(R(0.0));
+    for (int s = 0; s < n_samples; ++s) {
+        mask_v hit, accepted;
+        vec3 P = footprint_point(F, T, cam, px, py, offsets[2 * s], offsets[2 * s + 1], &hit, clamp);
+        vec3 I = footprint_sample(T, F, P, cam, lights, n_lights, ambient, &accepted);
+        accepted = accepted && hit;
+        sum = v3_add(sum, v3_select(v3_splat(R(0.0), R(0.0), R(0.0)), I, accepted));
+        count += SEL((real_v)(R(0.0)), (real_v)(R(1.0)), accepted);
+    }
+    *count_out = count;
+    return sum;
 }
 
 /* Step 4: the average of eq. (1) over the footprint's accepted samples; the
@@ -117,16 +168,14 @@ inline vec3 footprint_average(tri_v T, footprint_v F, global const real *cam, re
                               global const float *offsets, int n_samples,
                               global const real *lights, int n_lights, real ambient)
 {
-    vec3 sum = v3_splat(R(0.0), R(0.0), R(0.0));
-    real_v count = (real_v)(R(0.0));
-    for (int s = 0; s < n_samples; ++s) {
-        mask_v hit, accepted;
-        vec3 P = footprint_point(F, T, cam, px, py, offsets[2 * s], offsets[2 * s + 1], &hit);
-        vec3 I = footprint_sample(T, F, P, cam, lights, n_lights, ambient, &accepted);
-        accepted = accepted && hit;
-        sum = v3_add(sum, v3_select(v3_splat(R(0.0), R(0.0), R(0.0)), I, accepted));
-        count += SEL((real_v)(R(0.0)), (real_v)(R(1.0)), accepted);
-    }
+    real_v count;
+    vec3 sum;
+    /* most footprints are not clamped (k = 0 leaves every point as it is): their
+     * sample loop is the copy without apply_clamp */
+    if (ANY(F.clamp.k != (real_v)(R(0.0))))
+        sum = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, ambient, true, &count);
+    else
+        sum = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, ambient, false, &count);
     vec3 rgb = v3_scale(sum, R(1.0) / fmax(count, (real_v)(R(1.0))));
     mask_v none = count == (real_v)(R(0.0));
     if (ANY(none)) { /* no sample accepted: the centre sample's shading */
@@ -152,7 +201,7 @@ inline vec3 footprint_pilot(tri_v T, footprint_v F, global const real *cam, real
     mask_v ok = F.centre_ok && footprint_accepts(T, F.Pc, F.bary.c0);
     for (int k = 0; k < 4; ++k) {
         mask_v hit;
-        Pk[k] = footprint_point(F, T, cam, px, py, (real)(k & 1), (real)(k >> 1), &hit);
+        Pk[k] = footprint_point(F, T, cam, px, py, (real)(k & 1), (real)(k >> 1), &hit, true);
         ok = ok && hit && footprint_accepts(T, Pk[k], bary_eval(F.bary, Pk[k]));
     }
     *variation = (real_v)(INFINITY);
@@ -240,24 +289,23 @@ inline int_v lane_columns(int first)
 #endif
 }
 
-/* Planar RGB output, masked at the row's end. */
+/* Interleaved RGB output (the host's (h, w, 3) image as it is read back, no
+ * reordering pass), masked at the row's end. */
 inline void store_rgb(global real *out, vec3 rgb, int row, int col0, int W, int H)
 {
-    int base = row * W + col0;
-    int plane = W * H;
-    if (col0 + VW <= W) {
-        VSTORE(rgb.x, out + base);
-        VSTORE(rgb.y, out + plane + base);
-        VSTORE(rgb.z, out + 2 * plane + base);
-        return;
-    }
-#if VW > 1
+    global real *p = out + 3 * (row * W + col0);
+#if VW == 1
+    p[0] = rgb.x;
+    p[1] = rgb.y;
+    p[2] = rgb.z;
+#else
     real r[VW], g[VW], b[VW];
     VSTORE(rgb.x, r); VSTORE(rgb.y, g); VSTORE(rgb.z, b);
-    for (int l = 0; col0 + l < W; ++l) {
-        out[base + l] = r[l];
-        out[plane + base + l] = g[l];
-        out[2 * plane + base + l] = b[l];
+    int n = min(VW, W - col0);
+    for (int l = 0; l < n; ++l) {
+        p[3 * l] = r[l];
+        p[3 * l + 1] = g[l];
+        p[3 * l + 2] = b[l];
     }
 #endif
 }
@@ -288,7 +336,7 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
         store_rgb(out, background, row, col0, W, H);
         return;
     }
-    tri_v T = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));
+    tri_v T = footprint_triangle(tris, tri_mat, mats, id, cam);
     real_v pyv = (real_v)(py);
     footprint_v F = pixel_footprint(T, cam, px, pyv, MAX_ANISOTROPY);
     vec3 rgb = footprint_average(T, F, cam, px, pyv, offsets, n_samples, lights, n_lights, ambient);
@@ -349,7 +397,7 @@ __kernel void shade_pilot(global const int *vis, global const real *tris, global
         store_rgb(out, v3_splat(bg_r, bg_g, bg_b), row, col0, W, H);
         return;
     }
-    tri_v T = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));
+    tri_v T = footprint_triangle(tris, tri_mat, mats, id, cam);
     footprint_v F = pixel_footprint(T, cam, px, py, MAX_ANISOTROPY);
     real_v variation;
     vec3 rgb = footprint_pilot(T, F, cam, px, py, lights, n_lights, ambient, &variation);
@@ -393,23 +441,22 @@ __kernel void shade_refine(global const int *vis, global const real *tris, globa
     real_v px = TO_REAL_V(col + (int_v)(col_base));
     real_v py = TO_REAL_V((int_v)(H_full - 1 - row_base) - row);
     int_v id = gather_int(vis, pix, 1, 0);
-    tri_v T = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));
+    tri_v T = footprint_triangle(tris, tri_mat, mats, id, cam);
     footprint_v F = pixel_footprint(T, cam, px, py, MAX_ANISOTROPY);
     vec3 rgb = footprint_average(T, F, cam, px, py, offsets, n_samples, lights, n_lights, ambient);
-    int plane = W * H;
 #if VW == 1
-    out[pix] = rgb.x;
-    out[plane + pix] = rgb.y;
-    out[2 * plane + pix] = rgb.z;
+    out[3 * pix] = rgb.x;
+    out[3 * pix + 1] = rgb.y;
+    out[3 * pix + 2] = rgb.z;
 #else
     real rr[VW], gg[VW], bb[VW];
     int p[VW];
     VSTORE(rgb.x, rr); VSTORE(rgb.y, gg); VSTORE(rgb.z, bb);
     CLR_CAT(vstore, VW)(pix, 0, p);
     for (int l = 0; l < VW && first + l < n_refine; ++l) {
-        out[p[l]] = rr[l];
-        out[plane + p[l]] = gg[l];
-        out[2 * plane + p[l]] = bb[l];
+        out[3 * p[l]] = rr[l];
+        out[3 * p[l] + 1] = gg[l];
+        out[3 * p[l] + 2] = bb[l];
     }
 #endif
 }

@@ -14,13 +14,13 @@
 #define TRI_NA 9
 #define TRI_NB 12
 #define TRI_NC 15
-#define TRI_EA 18
-#define TRI_EB 21
-#define TRI_EC 24
-#define TRI_ENA 27
-#define TRI_ENB 30
-#define TRI_ENC 33
-#define TRI_NG 36
+#define TRI_NG 18 /* reals 0 .. 20: what every mode reads, one span */
+#define TRI_EA 21
+#define TRI_EB 24
+#define TRI_EC 27
+#define TRI_ENA 30
+#define TRI_ENB 33
+#define TRI_ENC 36 /* 39 unused */
 #define MAT_STRIDE 8
 
 /* The enlarged triangle's signed barycentrics come from the original's
@@ -44,7 +44,7 @@ typedef struct {
 /* Lane l's record reals [k0, k0 + n) into rows[j][l]: one pass over the lanes, each
  * reading a contiguous span of its record, where a gather per real passes over the
  * lanes once per real (the same loads and values, about half the instructions). */
-#define TRI_SPAN_MAX 18
+#define TRI_SPAN_MAX 21
 inline void gather_span(global const real *tris, const int *ids, int k0, int n, real rows[TRI_SPAN_MAX][VW])
 {
     for (int l = 0; l < VW; ++l) {
@@ -68,13 +68,14 @@ inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
     int ids[VW];
     real rows[TRI_SPAN_MAX][VW];
     VSTORE(id, ids);
-    gather_span(tris, ids, TRI_A, 18, rows);
+    gather_span(tris, ids, TRI_A, 21, rows);
     T.A = span_vec3(rows, 0);
     T.B = span_vec3(rows, 3);
     T.C = span_vec3(rows, 6);
     T.NA = span_vec3(rows, 9);
     T.NB = span_vec3(rows, 12);
     T.NC = span_vec3(rows, 15);
+    T.Ng = span_vec3(rows, 18);
 #ifdef NEED_ENLARGED_VERTICES
     gather_span(tris, ids, TRI_EA, 9, rows);
     T.EA = span_vec3(rows, 0);
@@ -87,8 +88,6 @@ inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
     T.ENB = span_vec3(rows, 3);
     T.ENC = span_vec3(rows, 6);
 #endif
-    gather_span(tris, ids, TRI_NG, 3, rows);
-    T.Ng = span_vec3(rows, 0);
 #else
     T.A = gather_vec3(tris, id, TRI_STRIDE, TRI_A);
     T.B = gather_vec3(tris, id, TRI_STRIDE, TRI_B);

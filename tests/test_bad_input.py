@@ -307,8 +307,8 @@ def test_build_failure_in_a_header_shows_its_log_lines():
 
 @pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
 def test_build_failure_in_the_entry_file_names_it_not_a_temporary_copy():
-    with pytest.raises(BuildError) as err:  # footprint with enlarged edges needs NEED_ENLARGED
-        _program({"VW": 1, "MODE_FOOTPRINT": True, "FIELD_EXTEND": True})
+    with pytest.raises(BuildError) as err:  # footprint without a FIELD_* switch: shade.cl's #error
+        _program({"VW": 1, "MODE_FOOTPRINT": True})
     line = str(err.value)
     assert "\n" not in line and "tempfile" not in line
     assert "shade.cl:" in line and "error:" in line, line
