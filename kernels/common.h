@@ -163,6 +163,22 @@ inline int_v gather_int(global const int *buf, int_v idx, int stride, int k)
 }
 #endif
 
+/* buf[first + l] for the VW lanes, lane l >= n_valid repeating the last valid
+ * one (a row's end): consecutive pixels are one vector load, not a gather. */
+inline int_v load_row_ints(global const int *buf, int first, int n_valid)
+{
+#if VW == 1
+    return buf[first];
+#else
+    if (n_valid >= VW)
+        return CLR_CAT(vload, VW)(0, buf + first);
+    int tmp[VW];
+    for (int l = 0; l < VW; ++l)
+        tmp[l] = buf[first + min(l, n_valid - 1)];
+    return CLR_CAT(vload, VW)(0, tmp);
+#endif
+}
+
 inline vec3 gather_vec3(global const real *buf, int_v idx, int stride, int k)
 {
     return v3(gather_real(buf, idx, stride, k), gather_real(buf, idx, stride, k + 1),

@@ -70,6 +70,32 @@ inline vec3 ray_plane(vec3 O, vec3 D, vec3 A, vec3 Ng, mask_v *ok, real_v *t_out
     return v3_madd(O, t, D);
 }
 
+/* ray_plane where the ray is known to meet the plane in front (pixel_rays_hit):
+ * the same arithmetic, without the test. */
+inline vec3 ray_plane_hit(vec3 O, vec3 D, vec3 A, vec3 Ng)
+{
+    return v3_madd(O, v3_dot(Ng, v3_sub(A, O)) / v3_dot(Ng, D), D);
+}
+
+/* Whether every ray through the pixel square [x, x + 1] x [y, y + 1] passes
+ * ray_plane's test, by a wide margin: Ng.D and Ng.(A - O) are affine in the
+ * window coordinates and one of them is constant (perspective: O; parallel:
+ * D), so where t > 0 and |Ng.D| > 1e-6 |D| |Ng| at the four corners they hold
+ * inside (|D| is convex: largest at a corner), and the per-sample test, 1e-12,
+ * passes.  Such footprints skip it (shade.cl). */
+inline mask_v pixel_rays_hit(global const real *cam, real_v x, real_v y, vec3 A, vec3 Ng)
+{
+    mask_v ok;
+    for (int k = 0; k < 4; ++k) {
+        real_v cx = x + (real)(k & 1), cy = y + (real)(k >> 1);
+        vec3 O = ray_origin(cam, cx, cy), D = ray_direction(cam, cx, cy);
+        real_v w = v3_dot(Ng, D), num = v3_dot(Ng, v3_sub(A, O));
+        mask_v corner = (w * w > (real_v)(R(1e-12)) * v3_dot(D, D) * v3_dot(Ng, Ng)) && (num * w > (real_v)(R(0.0)));
+        ok = k ? (ok && corner) : corner;
+    }
+    return ok;
+}
+
 /* dP/dx and dP/dy of the plane point under the pixel (ray differentials):
  *   dP/dx = Ox + t Dx - D (Ng.Ox + t Ng.Dx) / (Ng.D), likewise for y. */
 inline void footprint_jacobian(global const real *cam, vec3 D, real_v t, vec3 Ng, vec3 *Jx, vec3 *Jy)

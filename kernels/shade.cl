@@ -77,7 +77,7 @@ inline tri_v footprint_triangle(global const real *tris, global const int *tri_m
  * the centre point, the Jacobian of the plane point under the pixel, the
  * anisotropy clamp, and the signed barycentrics as affine functions of the
  * plane point, which every sample of the footprint shares. */
-typedef struct { vec3 Pc, Jx, Jy; aniso_clamp clamp; mask_v centre_ok; bary_affine bary; } footprint_v;
+typedef struct { vec3 Pc, Jx, Jy; aniso_clamp clamp; mask_v centre_ok, rays_hit; bary_affine bary; } footprint_v;
 
 inline footprint_v pixel_footprint(tri_v T, global const real *cam, real_v px, real_v py, real max_aniso)
 {
@@ -89,6 +89,11 @@ inline footprint_v pixel_footprint(tri_v T, global const real *cam, real_v px, r
     footprint_jacobian(cam, Dc, tc, T.Ng, &F.Jx, &F.Jy);
     F.clamp = footprint_clamp(F.Jx, F.Jy, max_aniso);
     F.bary = bary_affine_at(F.Pc, T.A, T.B, T.C, T.Ng);
+#ifdef FOOTPRINT_ELLIPSE
+    F.rays_hit = F.centre_ok; /* the ellipse's points are the centre's plane point's neighbours */
+#else
+    F.rays_hit = pixel_rays_hit(cam, px, py, T.A, T.Ng);
+#endif
     return F;
 }
 
@@ -124,10 +129,11 @@ inline vec3 footprint_sample(tri_v T, footprint_v F, vec3 P, global const real *
 }
 
 /* The plane point of pixel offset (ox, oy) in [0, 1]^2, clamped where `clamp`;
- * `hit` is false where its ray misses the plane. */
+ * `hit` is false where its ray misses the plane.  `checked` false: the pixel's
+ * rays are known to hit (F.rays_hit), and neither test runs. */
 CLR_INLINE_HOT
 inline vec3 footprint_point(footprint_v F, tri_v T, global const real *cam, real_v px, real_v py,
-                            real ox, real oy, mask_v *hit, const bool clamp)
+                            real ox, real oy, mask_v *hit, const bool clamp, const bool checked)
 {
 #ifdef FOOTPRINT_ELLIPSE
     real dx, dy;
@@ -137,7 +143,11 @@ inline vec3 footprint_point(footprint_v F, tri_v T, global const real *cam, real
 #else
     real_v x = px + ox, y = py + oy;
     real_v t;
-    vec3 P = ray_plane(ray_origin(cam, x, y), ray_direction(cam, x, y), T.A, T.Ng, hit, &t);
+    vec3 P;
+    if (checked)
+        P = ray_plane(ray_origin(cam, x, y), ray_direction(cam, x, y), T.A, T.Ng, hit, &t);
+    else
+        P = ray_plane_hit(ray_origin(cam, x, y), ray_direction(cam, x, y), T.A, T.Ng);
 #endif
     return clamp ? apply_clamp(F.clamp, P, F.Pc) : P;
 }
@@ -146,15 +156,16 @@ inline vec3 footprint_point(footprint_v F, tri_v T, global const real *cam, real
 CLR_INLINE_HOT
 inline vec3 footprint_sum(tri_v T, footprint_v F, global const real *cam, real_v px, real_v py,
                           global const float *offsets, int n_samples, global const real *lights, int n_lights,
-                          real ambient, const bool clamp, real_v *count_out)
+                          real ambient, const bool clamp, const bool checked, real_v *count_out)
 {
     vec3 sum = v3_splat(R(0.0), R(0.0), R(0.0));
     real_v count = (real_v)(R(0.0));
     for (int s = 0; s < n_samples; ++s) {
         mask_v hit, accepted;
-        vec3 P = footprint_point(F, T, cam, px, py, offsets[2 * s], offsets[2 * s + 1], &hit, clamp);
+        vec3 P = footprint_point(F, T, cam, px, py, offsets[2 * s], offsets[2 * s + 1], &hit, clamp, checked);
         vec3 I = footprint_sample(T, F, P, cam, lights, n_lights, ambient, &accepted);
-        accepted = accepted && hit;
+        if (checked)
+            accepted = accepted && hit;
         sum = v3_add(sum, v3_select(v3_splat(R(0.0), R(0.0), R(0.0)), I, accepted));
         count += SEL((real_v)(R(0.0)), (real_v)(R(1.0)), accepted);
     }
@@ -166,16 +177,23 @@ inline vec3 footprint_sum(tri_v T, footprint_v F, global const real *cam, real_v
  * centre's shading where none is accepted. */
 inline vec3 footprint_average(tri_v T, footprint_v F, global const real *cam, real_v px, real_v py,
                               global const float *offsets, int n_samples,
-                              global const real *lights, int n_lights, real ambient)
+                              global const real *lights, int n_lights, real ambient, mask_v covered)
 {
     real_v count;
     vec3 sum;
-    /* most footprints are not clamped (k = 0 leaves every point as it is): their
-     * sample loop is the copy without apply_clamp */
-    if (ANY(F.clamp.k != (real_v)(R(0.0))))
-        sum = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, ambient, true, &count);
+    /* Most footprints are neither clamped (k = 0 leaves every point as it is)
+     * nor near a grazing plane: where that holds for every covered lane, the
+     * sample loop is the copy without apply_clamp and the ray tests (the same
+     * values); lanes not covered show the background whatever they compute. */
+    mask_v general = covered && ((F.clamp.k != (real_v)(R(0.0))) || !F.rays_hit);
+#ifdef CLR_GENERAL_LOOP /* tests/test_shading.py: both loops give the same image */
+    general = covered;
+#endif
+    if (ANY(general))
+        sum = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, ambient, true, true, &count);
     else
-        sum = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, ambient, false, &count);
+        sum = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, ambient, false, false,
+                            &count);
     vec3 rgb = v3_scale(sum, R(1.0) / fmax(count, (real_v)(R(1.0))));
     mask_v none = count == (real_v)(R(0.0));
     if (ANY(none)) { /* no sample accepted: the centre sample's shading */
@@ -201,7 +219,7 @@ inline vec3 footprint_pilot(tri_v T, footprint_v F, global const real *cam, real
     mask_v ok = F.centre_ok && footprint_accepts(T, F.Pc, F.bary.c0);
     for (int k = 0; k < 4; ++k) {
         mask_v hit;
-        Pk[k] = footprint_point(F, T, cam, px, py, (real)(k & 1), (real)(k >> 1), &hit, true);
+        Pk[k] = footprint_point(F, T, cam, px, py, (real)(k & 1), (real)(k >> 1), &hit, true, true);
         ok = ok && hit && footprint_accepts(T, Pk[k], bary_eval(F.bary, Pk[k]));
     }
     *variation = (real_v)(INFINITY);
@@ -330,7 +348,7 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
     vec3 sum = v3_splat(R(0.0), R(0.0), R(0.0));
 
 #ifdef MODE_FOOTPRINT
-    int_v id = gather_int(vis, pix, 1, 0);
+    int_v id = load_row_ints(vis, row * W + col0, W - col0); /* = vis[pix] */
     mask_v covered = TO_MASK_V(id >= (int_v)(0));
     if (!ANY(covered)) { /* background only: no footprint to shade */
         store_rgb(out, background, row, col0, W, H);
@@ -339,7 +357,7 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
     tri_v T = footprint_triangle(tris, tri_mat, mats, id, cam);
     real_v pyv = (real_v)(py);
     footprint_v F = pixel_footprint(T, cam, px, pyv, MAX_ANISOTROPY);
-    vec3 rgb = footprint_average(T, F, cam, px, pyv, offsets, n_samples, lights, n_lights, ambient);
+    vec3 rgb = footprint_average(T, F, cam, px, pyv, offsets, n_samples, lights, n_lights, ambient, covered);
     rgb = v3_select(background, rgb, covered);
 #else
     for (int s = 0; s < n_samples; ++s) {
@@ -391,7 +409,7 @@ __kernel void shade_pilot(global const int *vis, global const real *tris, global
     real_v px = TO_REAL_V(col + (int_v)(col_base));
     real_v py = (real_v)((real)(H_full - 1 - (row + row_base)));
     int_v pix = (int_v)(row * W) + col;
-    int_v id = gather_int(vis, pix, 1, 0);
+    int_v id = load_row_ints(vis, row * W + col0, W - col0); /* = vis[pix] */
     mask_v covered = TO_MASK_V(id >= (int_v)(0));
     if (!ANY(covered)) { /* background only */
         store_rgb(out, v3_splat(bg_r, bg_g, bg_b), row, col0, W, H);
@@ -443,7 +461,8 @@ __kernel void shade_refine(global const int *vis, global const real *tris, globa
     int_v id = gather_int(vis, pix, 1, 0);
     tri_v T = footprint_triangle(tris, tri_mat, mats, id, cam);
     footprint_v F = pixel_footprint(T, cam, px, py, MAX_ANISOTROPY);
-    vec3 rgb = footprint_average(T, F, cam, px, py, offsets, n_samples, lights, n_lights, ambient);
+    vec3 rgb = footprint_average(T, F, cam, px, py, offsets, n_samples, lights, n_lights, ambient,
+                                  TO_MASK_V(id >= (int_v)(0)));
 #if VW == 1
     out[3 * pix] = rgb.x;
     out[3 * pix + 1] = rgb.y;

@@ -60,6 +60,44 @@ inline vec3 span_vec3(real rows[TRI_SPAN_MAX][VW], int j)
 }
 #endif
 
+#if VW == 16 && !defined(CLR_NO_TRANSPOSE)
+/* Reals [k0, k0 + 16) of every lane's record as one vector per real, out[j]
+ * holding real k0 + j of each lane: one vector load per lane, then an
+ * in-register transpose, four rounds of zipping vector i with vector i + 8 (a
+ * perfect shuffle: after log2(16) of them row l, column j sits at row j,
+ * column l).  Written out in full: PoCL keeps the vectors in registers only
+ * unrolled.  Measured on this machine: Debian's PoCL 3.1 (AVX-512) spends
+ * 5.7 ms of a 1024x1024 frame's CPU time on it against the span copies' 9.3;
+ * at 8 lanes it is no faster there and slower on the wheel's PoCL 3.0, so
+ * other widths keep the copies. */
+#define TRI_TRANSPOSE
+#ifdef REAL_DOUBLE
+typedef ulong16 lane_mask_t;
+#else
+typedef uint16 lane_mask_t;
+#endif
+#define ZIP_LO ((lane_mask_t)(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23))
+#define ZIP_HI ((lane_mask_t)(8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31))
+#define CLR_ZIP(a, b, w, i) w[2 * (i)] = shuffle2(a, b, ZIP_LO); w[2 * (i) + 1] = shuffle2(a, b, ZIP_HI);
+#define CLR_ZIP_ROUND(v, w) CLR_ZIP(v[0], v[8], w, 0) CLR_ZIP(v[1], v[9], w, 1) CLR_ZIP(v[2], v[10], w, 2) \
+    CLR_ZIP(v[3], v[11], w, 3) CLR_ZIP(v[4], v[12], w, 4) CLR_ZIP(v[5], v[13], w, 5) \
+    CLR_ZIP(v[6], v[14], w, 6) CLR_ZIP(v[7], v[15], w, 7)
+#define CLR_TRANSPOSE(v, w) CLR_ZIP_ROUND(v, w) CLR_ZIP_ROUND(w, v) CLR_ZIP_ROUND(v, w) CLR_ZIP_ROUND(w, v)
+
+CLR_INLINE_HOT
+inline void gather_block(global const real *tris, const int *ids, int k0, real_v *out)
+{
+    real_v v[VW], w[VW];
+#pragma unroll
+    for (int l = 0; l < VW; ++l)
+        v[l] = VLOAD(tris + ids[l] * TRI_STRIDE + k0);
+    CLR_TRANSPOSE(v, w)
+#pragma unroll
+    for (int l = 0; l < VW; ++l)
+        out[l] = v[l];
+}
+#endif
+
 inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
                              global const real *mats, int_v id)
 {
@@ -68,6 +106,19 @@ inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
     int ids[VW];
     real rows[TRI_SPAN_MAX][VW];
     VSTORE(id, ids);
+#ifdef TRI_TRANSPOSE
+    real_v f[32]; /* reals 0 .. 31: two blocks */
+#pragma unroll
+    for (int k0 = 0; k0 < 21; k0 += VW)
+        gather_block(tris, ids, k0, f + k0);
+    T.A = v3(f[0], f[1], f[2]);
+    T.B = v3(f[3], f[4], f[5]);
+    T.C = v3(f[6], f[7], f[8]);
+    T.NA = v3(f[9], f[10], f[11]);
+    T.NB = v3(f[12], f[13], f[14]);
+    T.NC = v3(f[15], f[16], f[17]);
+    T.Ng = v3(f[18], f[19], f[20]);
+#else
     gather_span(tris, ids, TRI_A, 21, rows);
     T.A = span_vec3(rows, 0);
     T.B = span_vec3(rows, 3);
@@ -76,6 +127,7 @@ inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
     T.NB = span_vec3(rows, 12);
     T.NC = span_vec3(rows, 15);
     T.Ng = span_vec3(rows, 18);
+#endif
 #ifdef NEED_ENLARGED_VERTICES
     gather_span(tris, ids, TRI_EA, 9, rows);
     T.EA = span_vec3(rows, 0);
