@@ -22,6 +22,9 @@ _cache: dict = {}
 build_count = 0  # how many real builds happened (tests check camera moves never rebuild)
 
 
+_kernel_dir = None
+
+
 def kernel_dir() -> Path:
     """Folder holding the installed *.cl / *.h sources.
 
@@ -29,10 +32,13 @@ def kernel_dir() -> Path:
     repository root puts the root first on sys.path) ``clrender.kernels`` is not
     importable: the repository's kernels/ folder next to the package is the same thing.
     """
-    try:
-        return Path(str(resources.files("clrender.kernels")))
-    except ModuleNotFoundError:
-        return Path(__file__).resolve().parent.parent / "kernels"
+    global _kernel_dir
+    if _kernel_dir is None:  # asked for by every kernel of every frame: found once
+        try:
+            _kernel_dir = Path(str(resources.files("clrender.kernels")))
+        except ModuleNotFoundError:
+            _kernel_dir = Path(__file__).resolve().parent.parent / "kernels"
+    return _kernel_dir
 
 
 def kernel_source(name: str) -> str:
@@ -50,15 +56,20 @@ def _source_hash(name: str) -> int:
     editing a header rebuilds.  Re-read only when a file's size or mtime changes (a frame
     calls this for every kernel it runs; stat calls cost a fraction of reading the files)."""
     d = kernel_dir()
+    hit = _source_hashes.get((d, name))
+    if hit is not None:
+        try:
+            if hit[0] == tuple((p.stat().st_mtime_ns, p.stat().st_size) for p in hit[1]):
+                return hit[2]
+        except OSError:  # a file went away: look again
+            pass
     if not (d / name).is_file():
         kernel_source(name)  # the one-line BuildError naming the missing file
     files = [d / name] + sorted(d.glob("*.h"))
-    stamp = tuple((str(p), p.stat().st_mtime_ns, p.stat().st_size) for p in files)
-    hit = _source_hashes.get(name)
-    if hit is None or hit[0] != stamp:
-        text = "\n".join([kernel_source(name)] + [p.read_text() for p in files[1:]])
-        hit = _source_hashes[name] = (stamp, hash(text))
-    return hit[1]
+    stamp = tuple((p.stat().st_mtime_ns, p.stat().st_size) for p in files)
+    text = "\n".join([kernel_source(name)] + [p.read_text() for p in files[1:]])
+    _source_hashes[(d, name)] = (stamp, files, hash(text))
+    return hash(text)
 
 
 # PoCL compiles a copy of the entry file and reports its errors against that copy

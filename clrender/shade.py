@@ -2,6 +2,8 @@
 scene's shading options, buffers, the kernel launch."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .errors import DeviceError, OptionError
@@ -135,6 +137,12 @@ def shading_defines(opts: ShadingOptions, parallel: bool, lanes: int) -> dict:
     return d
 
 
+@dataclass
+class _Output:
+    buf: object
+    hostbuf_shared: bool
+
+
 class Shader:
     """Runs the shading kernel; triangle and material buffers stay on the device."""
 
@@ -157,6 +165,18 @@ class Shader:
         if host is not None:
             cl.enqueue_copy(self.queue, buf, np.ascontiguousarray(host))
         return buf
+
+    def _output_buffer(self, rgb):
+        """Where the kernel writes the image: on a device that shares host memory (PoCL on the
+        CPU) ``rgb`` itself (CL_MEM_USE_HOST_PTR: no device buffer, no copy back, and the page
+        faults of the fresh image taken by the kernel's threads); elsewhere the kept "out"
+        buffer, copied back."""
+        import pyopencl as cl
+
+        if self.device.host_unified_memory:
+            buf = cl.Buffer(self.ctx, cl.mem_flags.WRITE_ONLY | cl.mem_flags.USE_HOST_PTR, hostbuf=rgb)
+            return _Output(buf, True)
+        return _Output(self._frame_buffer("out", nbytes=rgb.nbytes), False)
 
     def device_bytes(self) -> int:
         """Bytes of device memory held: geometry, materials and the per-frame buffers."""
@@ -203,16 +223,21 @@ class Shader:
         lights_buf = self._frame_buffer("lights", lights.astype(rt))
         cam_buf = self._frame_buffer("camera", cam.astype(rt))
         off_buf = self._frame_buffer("offsets", np.asarray(offsets, np.float32))
-        out_buf = self._frame_buffer("out", nbytes=3 * W * H * np.dtype(rt).itemsize)
+        rgb = np.empty((H, W, 3), rt)  # the kernel writes it interleaved
+        out_buf = self._output_buffer(rgb)
         bg = [rt(v) for v in background]
         local = work_group_shape(self.device)
         groups_x = -(-(-(-W // lanes)) // local[0])
         ev = kernel(self.queue, (groups_x * local[0], H), local, vis_buf, self.tris_buf, self.mat_buf,
                        self.mats_buf, lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf,
                        np.int32(offsets.shape[0]), bg[0], bg[1], bg[2], rt(opts.max_anisotropy),
-                       np.int32(W), np.int32(H), np.int32(col0), np.int32(row0), np.int32(H_full), out_buf)
-        rgb = np.empty((H, W, 3), rt)  # the kernel writes it interleaved
-        cl.enqueue_copy(self.queue, rgb, out_buf, wait_for=[ev])
+                       np.int32(W), np.int32(H), np.int32(col0), np.int32(row0), np.int32(H_full), out_buf.buf)
+        if out_buf.hostbuf_shared:  # the kernel wrote into rgb itself; map/unmap makes that visible
+            mapped, _ = cl.enqueue_map_buffer(self.queue, out_buf.buf, cl.map_flags.READ, 0, rgb.shape, rt,
+                                              wait_for=[ev], is_blocking=True)
+            mapped.base.release(self.queue)
+        else:
+            cl.enqueue_copy(self.queue, rgb, out_buf.buf, wait_for=[ev])
         ev.wait()
         ms = (ev.profile.end - ev.profile.start) * 1e-6
         return rgb, ms
