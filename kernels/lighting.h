@@ -68,6 +68,7 @@ inline real_v specular_term(vec3 N, vec3 L, vec3 V, real_v n)
  * camera move (a headlight's direction) never rebuilds.  Without them, the
  * generic program, every path is present and reads the buffers. */
 #ifdef N_LIGHTS
+#define CLR_FIXED_LIGHTS
 #define CLR_LIGHT_LOOP _Pragma("unroll") for (int l = 0; l < N_LIGHTS; ++l)
 #else
 #define N_LIGHTS n_lights
@@ -104,6 +105,56 @@ inline int light_type(int l, global const real *lp)
     return (int)lp[0];
 }
 
+/* Eq. (1) is linear in each light's two factors at a point,
+ *   I = Ia ka C + sum_l Lc_l (kd C df_l + ks sf_l)           (clrender)
+ *   I = C (Ia ka + sum_l Lc_l (kd df_l + ks sf_l))           (VTK_LIGHTING)
+ * (df: the diffuse factor, sf: the specular one, attenuation included), so a
+ * footprint's average sums the factors over its samples and applies colours
+ * and material once per pixel (light_colour).  Where the light count is fixed
+ * at build time (N_LIGHTS) each light keeps its two sums, two scalars a lane;
+ * the generic program sums the coloured terms. */
+typedef struct {
+    real_v count; /* points summed */
+#ifdef CLR_FIXED_LIGHTS
+    real_v df[N_LIGHTS], sf[N_LIGHTS];
+#else
+    vec3 D, S; /* sum_l Lc_l df_l, sum_l Lc_l sf_l */
+#endif
+} light_sums;
+
+inline light_sums light_sums_zero(void)
+{
+    light_sums a;
+    a.count = (real_v)(R(0.0));
+#ifdef CLR_FIXED_LIGHTS
+    for (int l = 0; l < N_LIGHTS; ++l) {
+        a.df[l] = (real_v)(R(0.0));
+        a.sf[l] = (real_v)(R(0.0));
+    }
+#else
+    a.D = v3_splat(R(0.0), R(0.0), R(0.0));
+    a.S = a.D;
+#endif
+    return a;
+}
+
+inline vec3 light_color(global const real *lp) { return v3_splat(lp[4], lp[5], lp[6]); }
+
+/* Light l's factors added where `take` holds. */
+inline void light_sums_add(light_sums *a, int l, global const real *lp, real_v df, real_v sf, mask_v take)
+{
+    df = SEL((real_v)(R(0.0)), df, take);
+    sf = SEL((real_v)(R(0.0)), sf, take);
+#ifdef CLR_FIXED_LIGHTS
+    a->df[l] += df;
+    a->sf[l] += sf;
+#else
+    vec3 Lc = light_color(lp);
+    a->D = v3_madd(a->D, df, Lc);
+    a->S = v3_madd(a->S, sf, Lc);
+#endif
+}
+
 #ifdef VTK_LIGHTING
 /* VTK_LIGHTING: VTK's own lighting, for scenes taken from a PyVista plotter
  * (clrender/pyvista_scene.py; DESIGN.md "Matching VTK"), as the fragment
@@ -121,11 +172,14 @@ inline int light_type(int l, global const real *lp)
 #define LIGHT_SPOT_AXIS 3
 #define LIGHT_VTK_EYE 4
 
-inline vec3 shade_point_vtk(vec3 P, vec3 N, vec3 V, material_v m, global const real *lights,
-                            int n_lights, real ambient)
+inline int is_light_row(int type) { return type != LIGHT_SPOT_AXIS && type != LIGHT_VTK_EYE; }
+
+/* Every light's factors at P, added to `a` where `take` holds. */
+CLR_INLINE_HOT /* per footprint sample: inlined, so each light's sums stay in registers */
+inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m, global const real *lights,
+                             int n_lights, mask_v take)
 {
     const real_v zero = (real_v)(R(0.0));
-    vec3 diffuse = v3_splat(R(0.0), R(0.0), R(0.0)), specular = diffuse;
 #ifdef PARALLEL
     global const real *eye = lights + (N_LIGHTS - 1) * LIGHT_STRIDE;
     V = v3_normalize_or(v3_sub(v3_splat(eye[1], eye[2], eye[3]), P), V);
@@ -133,8 +187,7 @@ inline vec3 shade_point_vtk(vec3 P, vec3 N, vec3 V, material_v m, global const r
     CLR_LIGHT_LOOP {
         global const real *lp = lights + l * LIGHT_STRIDE;
         int type = light_type(l, lp);
-        if (type == LIGHT_SPOT_AXIS || type == LIGHT_VTK_EYE) continue; /* not lights */
-        vec3 Lc = v3_splat(lp[4], lp[5], lp[6]);
+        if (!is_light_row(type)) continue; /* not lights */
         vec3 L = v3_splat(-lp[1], -lp[2], -lp[3]); /* towards the light */
         real_v df, sf;
         if (type == LIGHT_VTK_HEADLIGHT) {
@@ -160,61 +213,82 @@ inline vec3 shade_point_vtk(vec3 P, vec3 N, vec3 V, material_v m, global const r
             vec3 Rv = v3_sub(v3_scale(N, R(2.0) * ndl), L);
             sf = SEL(zero, att * spec_pow(fmax(v3_dot(Rv, V), (real_v)(R(1e-5))), m.n), df > zero);
         }
-        diffuse = v3_madd(diffuse, df, Lc);
-        specular = v3_madd(specular, sf, Lc);
+        light_sums_add(a, l, lp, df, sf, take);
     }
-    real_v a = ambient * m.ka;
-    return v3(m.color.x * (a + m.kd * diffuse.x + m.ks * specular.x),
-              m.color.y * (a + m.kd * diffuse.y + m.ks * specular.y),
-              m.color.z * (a + m.kd * diffuse.z + m.ks * specular.z));
+    a->count += SEL(zero, (real_v)(R(1.0)), take);
+}
+#else
+inline int is_light_row(int type) { return 1; }
+
+/* Every light's factors at P (eq. (1)), added to `a` where `take` holds. */
+CLR_INLINE_HOT /* per footprint sample: inlined, so each light's sums stay in registers */
+inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m, global const real *lights,
+                             int n_lights, mask_v take)
+{
+    const real_v zero = (real_v)(R(0.0));
+    CLR_LIGHT_LOOP {
+        global const real *lp = lights + l * LIGHT_STRIDE;
+        vec3 L;
+        real_v att = (real_v)(R(1.0));
+        if (light_type(l, lp) == LIGHT_POINT) {
+            vec3 d = v3_sub(v3_splat(lp[1], lp[2], lp[3]), P);
+            real_v dist = v3_len(d);
+            L = v3_normalize_or(d, N);
+            att = R(1.0) / fmax(lp[7] + dist * (lp[8] + dist * lp[9]), (real_v)(REAL_TINY));
+        } else {
+            L = v3_splat(-lp[1], -lp[2], -lp[3]); /* towards the light */
+        }
+        real_v ndl = v3_dot(N, L);
+        real_v df = zero, sf = zero;
+#ifndef NO_DIFFUSE
+        df = att * fmax(ndl, zero);
+#endif
+#ifndef NO_SPECULAR
+        sf = SEL(zero, att * specular_term(N, L, V, m.n), ndl > zero);
+#endif
+        light_sums_add(a, l, lp, df, sf, take);
+    }
+    a->count += SEL(zero, (real_v)(R(1.0)), take);
 }
 #endif /* VTK_LIGHTING */
+
+/* The colour of the summed points (eq. (1) summed, see light_sums). */
+inline vec3 light_colour(light_sums a, material_v m, global const real *lights, int n_lights, real ambient)
+{
+#ifdef CLR_FIXED_LIGHTS
+    vec3 D = v3_splat(R(0.0), R(0.0), R(0.0)), S = D;
+    CLR_LIGHT_LOOP {
+        global const real *lp = lights + l * LIGHT_STRIDE;
+        if (!is_light_row(light_type(l, lp))) continue;
+        vec3 Lc = light_color(lp);
+        D = v3_madd(D, a.df[l], Lc);
+        S = v3_madd(S, a.sf[l], Lc);
+    }
+#else
+    vec3 D = a.D, S = a.S;
+#endif
+    real_v amb = (ambient * m.ka) * a.count;
+#ifdef VTK_LIGHTING
+    return v3(m.color.x * (amb + m.kd * D.x + m.ks * S.x),
+              m.color.y * (amb + m.kd * D.y + m.ks * S.y),
+              m.color.z * (amb + m.kd * D.z + m.ks * S.z));
+#else
+#ifdef NO_AMBIENT
+    amb = (real_v)(R(0.0));
+#endif
+    return v3(m.color.x * (amb + m.kd * D.x) + m.ks * S.x,
+              m.color.y * (amb + m.kd * D.y) + m.ks * S.y,
+              m.color.z * (amb + m.kd * D.z) + m.ks * S.z);
+#endif
+}
 
 /* Eq. (1) at surface point P with unit normal N and unit view vector V. */
 inline vec3 shade_point(vec3 P, vec3 N, vec3 V, material_v m, global const real *lights,
                         int n_lights, real ambient)
 {
-#ifdef VTK_LIGHTING
-    return shade_point_vtk(P, N, V, m, lights, n_lights, ambient);
-#endif
-#ifdef NO_AMBIENT
-    vec3 I = v3_splat(R(0.0), R(0.0), R(0.0));
-#else
-    vec3 I = v3_scale(m.color, ambient * m.ka);
-#endif
-    CLR_LIGHT_LOOP {
-        global const real *lp = lights + l * LIGHT_STRIDE;
-        vec3 L, Lc = v3_splat(lp[4], lp[5], lp[6]);
-        if (light_type(l, lp) == LIGHT_POINT) {
-            vec3 d = v3_sub(v3_splat(lp[1], lp[2], lp[3]), P);
-            real_v dist = v3_len(d);
-            L = v3_normalize_or(d, N);
-            real_v att = lp[7] + dist * (lp[8] + dist * lp[9]);
-            Lc = v3_scale(Lc, R(1.0) / fmax(att, (real_v)(REAL_TINY)));
-        } else {
-            L = v3_splat(-lp[1], -lp[2], -lp[3]); /* towards the light */
-        }
-        real_v ndl = v3_dot(N, L);
-#ifndef NO_DIFFUSE
-        real_v diffuse = m.kd * fmax(ndl, (real_v)(R(0.0)));
-#endif
-#ifndef NO_SPECULAR
-        real_v spec = SEL((real_v)(R(0.0)), m.ks * specular_term(N, L, V, m.n),
-                          ndl > (real_v)(R(0.0)));
-#endif
-#if defined(NO_DIFFUSE) && !defined(NO_SPECULAR)
-        I = v3_madd(I, spec, Lc); /* kd = 0: kd C max(0, N.L) is exactly 0 */
-#elif defined(NO_SPECULAR) && !defined(NO_DIFFUSE)
-        I.x += Lc.x * (diffuse * m.color.x);
-        I.y += Lc.y * (diffuse * m.color.y);
-        I.z += Lc.z * (diffuse * m.color.z);
-#elif !defined(NO_SPECULAR)
-        I.x += Lc.x * (diffuse * m.color.x + spec);
-        I.y += Lc.y * (diffuse * m.color.y + spec);
-        I.z += Lc.z * (diffuse * m.color.z + spec);
-#endif
-    }
-    return I;
+    light_sums a = light_sums_zero();
+    light_sums_point(&a, P, N, V, m, lights, n_lights, (real_v)(R(0.0)) == (real_v)(R(0.0)));
+    return light_colour(a, m, lights, n_lights, ambient);
 }
 
 #endif /* CLR_LIGHTING_H */

@@ -110,10 +110,9 @@ inline mask_v footprint_accepts(tri_v T, vec3 P, vec3 c)
 #endif
 }
 
-/* One footprint sample at plane point P: its colour, and whether it counts. */
+/* The normal field at footprint point P, and whether P counts. */
 CLR_INLINE_HOT /* called per sample: inlined, the sample loop hoists the per-triangle work */
-inline vec3 footprint_sample(tri_v T, footprint_v F, vec3 P, global const real *cam, global const real *lights,
-                             int n_lights, real ambient, mask_v *accepted)
+inline vec3 footprint_normal(tri_v T, footprint_v F, vec3 P, mask_v *accepted)
 {
     vec3 c = bary_eval(F.bary, P);
     *accepted = footprint_accepts(T, P, c);
@@ -125,7 +124,15 @@ inline vec3 footprint_sample(tri_v T, footprint_v F, vec3 P, global const real *
 #else /* FIELD_EXTEND: the original field continued past the edges */
     vec3 N = normal_field(c, T.NA, T.NB, T.NC);
 #endif
-    return shade_point(P, N, view_vector(cam, P), T.m, lights, n_lights, ambient); /* T faces the observer */
+    return N; /* T faces the observer */
+}
+
+/* One footprint sample at plane point P: its colour, and whether it counts. */
+inline vec3 footprint_sample(tri_v T, footprint_v F, vec3 P, global const real *cam, global const real *lights,
+                             int n_lights, real ambient, mask_v *accepted)
+{
+    vec3 N = footprint_normal(T, F, P, accepted);
+    return shade_point(P, N, view_vector(cam, P), T.m, lights, n_lights, ambient);
 }
 
 /* The plane point of pixel offset (ox, oy) in [0, 1]^2, clamped where `clamp`;
@@ -152,25 +159,22 @@ inline vec3 footprint_point(footprint_v F, tri_v T, global const real *cam, real
     return clamp ? apply_clamp(F.clamp, P, F.Pc) : P;
 }
 
-/* The sum of eq. (1) over the footprint's accepted samples, and their count. */
+/* Eq. (1)'s light sums over the footprint's accepted samples (their count in .count). */
 CLR_INLINE_HOT
-inline vec3 footprint_sum(tri_v T, footprint_v F, global const real *cam, real_v px, real_v py,
-                          global const float *offsets, int n_samples, global const real *lights, int n_lights,
-                          real ambient, const bool clamp, const bool checked, real_v *count_out)
+inline light_sums footprint_sum(tri_v T, footprint_v F, global const real *cam, real_v px, real_v py,
+                                global const float *offsets, int n_samples, global const real *lights,
+                                int n_lights, const bool clamp, const bool checked)
 {
-    vec3 sum = v3_splat(R(0.0), R(0.0), R(0.0));
-    real_v count = (real_v)(R(0.0));
+    light_sums sums = light_sums_zero();
     for (int s = 0; s < n_samples; ++s) {
         mask_v hit, accepted;
         vec3 P = footprint_point(F, T, cam, px, py, offsets[2 * s], offsets[2 * s + 1], &hit, clamp, checked);
-        vec3 I = footprint_sample(T, F, P, cam, lights, n_lights, ambient, &accepted);
+        vec3 N = footprint_normal(T, F, P, &accepted);
         if (checked)
             accepted = accepted && hit;
-        sum = v3_add(sum, v3_select(v3_splat(R(0.0), R(0.0), R(0.0)), I, accepted));
-        count += SEL((real_v)(R(0.0)), (real_v)(R(1.0)), accepted);
+        light_sums_point(&sums, P, N, view_vector(cam, P), T.m, lights, n_lights, accepted);
     }
-    *count_out = count;
-    return sum;
+    return sums;
 }
 
 /* Step 4: the average of eq. (1) over the footprint's accepted samples; the
@@ -179,8 +183,7 @@ inline vec3 footprint_average(tri_v T, footprint_v F, global const real *cam, re
                               global const float *offsets, int n_samples,
                               global const real *lights, int n_lights, real ambient, mask_v covered)
 {
-    real_v count;
-    vec3 sum;
+    light_sums sums;
     /* Most footprints are neither clamped (k = 0 leaves every point as it is)
      * nor near a grazing plane: where that holds for every covered lane, the
      * sample loop is the copy without apply_clamp and the ray tests (the same
@@ -190,11 +193,11 @@ inline vec3 footprint_average(tri_v T, footprint_v F, global const real *cam, re
     general = covered;
 #endif
     if (ANY(general))
-        sum = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, ambient, true, true, &count);
+        sums = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, true, true);
     else
-        sum = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, ambient, false, false,
-                            &count);
-    vec3 rgb = v3_scale(sum, R(1.0) / fmax(count, (real_v)(R(1.0))));
+        sums = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, false, false);
+    real_v count = sums.count;
+    vec3 rgb = v3_scale(light_colour(sums, T.m, lights, n_lights, ambient), R(1.0) / fmax(count, (real_v)(R(1.0))));
     mask_v none = count == (real_v)(R(0.0));
     if (ANY(none)) { /* no sample accepted: the centre sample's shading */
         mask_v unused;
