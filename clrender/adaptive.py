@@ -71,25 +71,31 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
     pilot = get_kernel(shader.ctx, shader.device, "shade.cl", "shade_pilot", defines)
     refine = get_kernel(shader.ctx, shader.device, "shade.cl", "shade_refine", defines)
     shader._upload(prepared, materials, opts.precision)
-    mf, q = cl.mem_flags, shader.queue
-    ro = lambda a: cl.Buffer(shader.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=a)
-    lights, cam = centred_frame(prepared.center, lights, raycam)  # as Shader.shade
-    lights_buf, cam_buf = ro(lights.astype(rt)), ro(cam.astype(rt))
-    off_buf = ro(np.ascontiguousarray(offsets, np.float32))
-    out_buf = cl.Buffer(shader.ctx, mf.READ_WRITE, 3 * w * h * np.dtype(rt).itemsize)
-    list_buf = cl.Buffer(shader.ctx, mf.READ_WRITE, 4 * w * h)
-    counters = np.zeros(2, np.int32)
-    count_buf = cl.Buffer(shader.ctx, mf.READ_WRITE | mf.COPY_HOST_PTR, hostbuf=counters)
+    q = shader.queue
+    # the shader's kept buffers (grown, never reallocated for a camera move), as Shader.shade
+    lights, cam = centred_frame(prepared.center, lights, raycam)
+    lights_buf = shader._frame_buffer("lights", lights.astype(rt))
+    cam_buf = shader._frame_buffer("camera", cam.astype(rt))
+    off_buf = shader._frame_buffer("offsets", np.ascontiguousarray(offsets, np.float32))
+    rgb = np.empty((h, w, 3), rt)
+    out = shader._output_buffer(rgb)
+    out_buf = out.buf
+    list_buf = shader._frame_buffer("refine_list", nbytes=4 * w * h)
+    counters = np.zeros(1, np.int32)
+    count_buf = shader._frame_buffer("refine_count", counters)
+    gsize, lsize = launch_shape(shader.device, -(-w // lanes), h)
+    covered_counts = np.zeros(gsize[0] * gsize[1], np.int32)  # padding work-items write none: zeros
+    covered_buf = shader._frame_buffer("covered_counts", covered_counts)
     common = (vis_buf, shader.tris_buf, shader.mat_buf, shader.mats_buf, lights_buf, np.int32(lights.shape[0]),
               rt(ambient), cam_buf)
     frame = (rt(opts.max_anisotropy), np.int32(w), np.int32(h), np.int32(col0), np.int32(row0),
              np.int32(H_full))
     cpu0 = time.process_time()
-    gsize, lsize = launch_shape(shader.device, -(-w // lanes), h)
     ev1 = pilot(q, gsize, lsize, *common, rt(opts.adaptive), *(rt(v) for v in background),
-                *frame, out_buf, list_buf, count_buf)
+                *frame, out_buf, list_buf, count_buf, covered_buf)
     cl.enqueue_copy(q, counters, count_buf, wait_for=[ev1])
-    n_refine, covered = int(counters[0]), int(counters[1])
+    cl.enqueue_copy(q, covered_counts, covered_buf, wait_for=[ev1])
+    n_refine, covered = int(counters[0]), int(covered_counts.sum(dtype=np.int64))
     cpu1 = time.process_time()
     ms_pilot = (ev1.profile.end - ev1.profile.start) * 1e-6
     ms_refine = 0.0
@@ -100,8 +106,7 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
         ev2.wait()
         ms_refine = (ev2.profile.end - ev2.profile.start) * 1e-6
     cpu2 = time.process_time()
-    rgb = np.empty((h, w, 3), rt)
-    cl.enqueue_copy(q, rgb, out_buf)
+    shader._read_output(out, rgb)
     S = int(offsets.shape[0])
     info = {"mean_samples": (PILOT_SAMPLES * covered + S * n_refine) / covered if covered else 0.0,
             "refined_fraction": n_refine / covered if covered else 0.0, "covered_pixels": covered,

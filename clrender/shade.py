@@ -178,6 +178,17 @@ class Shader:
             return _Output(buf, True)
         return _Output(self._frame_buffer("out", nbytes=rgb.nbytes), False)
 
+    def _read_output(self, out, rgb, wait_for=None) -> None:
+        """The image the kernels wrote to ``out`` (an _output_buffer) in ``rgb``."""
+        import pyopencl as cl
+
+        if out.hostbuf_shared:  # the kernel wrote into rgb itself; map/unmap makes that visible
+            mapped, _ = cl.enqueue_map_buffer(self.queue, out.buf, cl.map_flags.READ, 0, rgb.shape, rgb.dtype,
+                                              wait_for=wait_for, is_blocking=True)
+            mapped.base.release(self.queue)
+        else:
+            cl.enqueue_copy(self.queue, rgb, out.buf, wait_for=wait_for)
+
     def device_bytes(self) -> int:
         """Bytes of device memory held: geometry, materials and the per-frame buffers."""
         held = [getattr(self, n, None) for n in ("tris_buf", "mat_buf", "mats_buf")] + list(self._frame_bufs.values())
@@ -232,12 +243,7 @@ class Shader:
                        self.mats_buf, lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf,
                        np.int32(offsets.shape[0]), bg[0], bg[1], bg[2], rt(opts.max_anisotropy),
                        np.int32(W), np.int32(H), np.int32(col0), np.int32(row0), np.int32(H_full), out_buf.buf)
-        if out_buf.hostbuf_shared:  # the kernel wrote into rgb itself; map/unmap makes that visible
-            mapped, _ = cl.enqueue_map_buffer(self.queue, out_buf.buf, cl.map_flags.READ, 0, rgb.shape, rt,
-                                              wait_for=[ev], is_blocking=True)
-            mapped.base.release(self.queue)
-        else:
-            cl.enqueue_copy(self.queue, rgb, out_buf.buf, wait_for=[ev])
+        self._read_output(out_buf, rgb, [ev])
         ev.wait()
         ms = (ev.profile.end - ev.profile.start) * 1e-6
         return rgb, ms

@@ -73,6 +73,9 @@ typedef CLR_CAT(int, VW) mask_v;
 #define TO_REAL_V(x) CLR_CAT(CLR_CAT(convert_, REAL_NAME), VW)(x)
 #endif
 
+/* Every lane set, whatever the mask's width. */
+#define MASK_TRUE ((real_v)(R(0.0)) == (real_v)(R(0.0)))
+
 /* A lane-wide 3-vector: struct of arrays, so every operation is VW-wide. */
 typedef struct { real_v x, y, z; } vec3;
 

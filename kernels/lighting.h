@@ -287,7 +287,7 @@ inline vec3 shade_point(vec3 P, vec3 N, vec3 V, material_v m, global const real 
                         int n_lights, real ambient)
 {
     light_sums a = light_sums_zero();
-    light_sums_point(&a, P, N, V, m, lights, n_lights, (real_v)(R(0.0)) == (real_v)(R(0.0)));
+    light_sums_point(&a, P, N, V, m, lights, n_lights, MASK_TRUE);
     return light_colour(a, m, lights, n_lights, ambient);
 }
 

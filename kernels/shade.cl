@@ -77,7 +77,7 @@ inline tri_v footprint_triangle(global const real *tris, global const int *tri_m
  * the centre point, the Jacobian of the plane point under the pixel, the
  * anisotropy clamp, and the signed barycentrics as affine functions of the
  * plane point, which every sample of the footprint shares. */
-typedef struct { vec3 Pc, Jx, Jy; aniso_clamp clamp; mask_v centre_ok, rays_hit; bary_affine bary; } footprint_v;
+typedef struct { vec3 Pc, Jx, Jy; aniso_clamp clamp; mask_v centre_ok; bary_affine bary; } footprint_v;
 
 inline footprint_v pixel_footprint(tri_v T, global const real *cam, real_v px, real_v py, real max_aniso)
 {
@@ -89,11 +89,6 @@ inline footprint_v pixel_footprint(tri_v T, global const real *cam, real_v px, r
     footprint_jacobian(cam, Dc, tc, T.Ng, &F.Jx, &F.Jy);
     F.clamp = footprint_clamp(F.Jx, F.Jy, max_aniso);
     F.bary = bary_affine_at(F.Pc, T.A, T.B, T.C, T.Ng);
-#ifdef FOOTPRINT_ELLIPSE
-    F.rays_hit = F.centre_ok; /* the ellipse's points are the centre's plane point's neighbours */
-#else
-    F.rays_hit = pixel_rays_hit(cam, px, py, T.A, T.Ng);
-#endif
     return F;
 }
 
@@ -110,24 +105,31 @@ inline mask_v footprint_accepts(tri_v T, vec3 P, vec3 c)
 #endif
 }
 
-/* The normal field at footprint point P, and whether P counts. */
+/* The normal field at barycentrics c of the footprint's plane. */
+CLR_INLINE_HOT
+inline vec3 footprint_field(tri_v T, vec3 c)
+{
+#if defined(FIELD_ENLARGED)
+    return normal_field(bary_enlarged(c), T.ENA, T.ENB, T.ENC);
+#elif defined(FIELD_HYBRID)
+    return v3_select(normal_field(bary_enlarged(c), T.ENA, T.ENB, T.ENC), normal_field(c, T.NA, T.NB, T.NC),
+                     inside_signed(c));
+#else /* FIELD_EXTEND: the original field continued past the edges */
+    return normal_field(c, T.NA, T.NB, T.NC);
+#endif
+}
+
+/* The normal field at footprint point P, and whether P counts (T faces the observer). */
 CLR_INLINE_HOT /* called per sample: inlined, the sample loop hoists the per-triangle work */
 inline vec3 footprint_normal(tri_v T, footprint_v F, vec3 P, mask_v *accepted)
 {
     vec3 c = bary_eval(F.bary, P);
     *accepted = footprint_accepts(T, P, c);
-#if defined(FIELD_ENLARGED)
-    vec3 N = normal_field(bary_enlarged(c), T.ENA, T.ENB, T.ENC);
-#elif defined(FIELD_HYBRID)
-    vec3 N = v3_select(normal_field(bary_enlarged(c), T.ENA, T.ENB, T.ENC), normal_field(c, T.NA, T.NB, T.NC),
-                       inside_signed(c));
-#else /* FIELD_EXTEND: the original field continued past the edges */
-    vec3 N = normal_field(c, T.NA, T.NB, T.NC);
-#endif
-    return N; /* T faces the observer */
+    return footprint_field(T, c);
 }
 
 /* One footprint sample at plane point P: its colour, and whether it counts. */
+CLR_INLINE_HOT
 inline vec3 footprint_sample(tri_v T, footprint_v F, vec3 P, global const real *cam, global const real *lights,
                              int n_lights, real ambient, mask_v *accepted)
 {
@@ -137,7 +139,7 @@ inline vec3 footprint_sample(tri_v T, footprint_v F, vec3 P, global const real *
 
 /* The plane point of pixel offset (ox, oy) in [0, 1]^2, clamped where `clamp`;
  * `hit` is false where its ray misses the plane.  `checked` false: the pixel's
- * rays are known to hit (F.rays_hit), and neither test runs. */
+ * rays are known to hit (pixel_rays_hit), and neither test runs. */
 CLR_INLINE_HOT
 inline vec3 footprint_point(footprint_v F, tri_v T, global const real *cam, real_v px, real_v py,
                             real ox, real oy, mask_v *hit, const bool clamp, const bool checked)
@@ -188,7 +190,12 @@ inline vec3 footprint_average(tri_v T, footprint_v F, global const real *cam, re
      * nor near a grazing plane: where that holds for every covered lane, the
      * sample loop is the copy without apply_clamp and the ray tests (the same
      * values); lanes not covered show the background whatever they compute. */
-    mask_v general = covered && ((F.clamp.k != (real_v)(R(0.0))) || !F.rays_hit);
+#ifdef FOOTPRINT_ELLIPSE
+    mask_v rays_hit = F.centre_ok; /* the ellipse's points are the centre's plane point's neighbours */
+#else
+    mask_v rays_hit = pixel_rays_hit(cam, px, py, T.A, T.Ng);
+#endif
+    mask_v general = covered && ((F.clamp.k != (real_v)(R(0.0))) || !rays_hit);
 #ifdef CLR_GENERAL_LOOP /* tests/test_shading.py: both loops give the same image */
     general = covered;
 #endif
@@ -218,31 +225,34 @@ inline vec3 footprint_average(tri_v T, footprint_v F, global const real *cam, re
 inline vec3 footprint_pilot(tri_v T, footprint_v F, global const real *cam, real_v px, real_v py,
                             global const real *lights, int n_lights, real ambient, real_v *variation)
 {
-    vec3 Pk[4];
+    vec3 Pk[4], ck[4];
     mask_v ok = F.centre_ok && footprint_accepts(T, F.Pc, F.bary.c0);
     for (int k = 0; k < 4; ++k) {
         mask_v hit;
         Pk[k] = footprint_point(F, T, cam, px, py, (real)(k & 1), (real)(k >> 1), &hit, true, true);
-        ok = ok && hit && footprint_accepts(T, Pk[k], bary_eval(F.bary, Pk[k]));
+        ck[k] = bary_eval(F.bary, Pk[k]);
+        ok = ok && hit && footprint_accepts(T, Pk[k], ck[k]);
     }
     *variation = (real_v)(INFINITY);
     if (!ANY(ok))
         return F.Pc; /* unused: every lane is refined */
-    mask_v unused;
-    vec3 Ic = footprint_sample(T, F, F.Pc, cam, lights, n_lights, ambient, &unused);
-    vec3 corners = v3_splat(R(0.0), R(0.0), R(0.0));
+    light_sums centre = light_sums_zero(), corners = light_sums_zero();
+    light_sums_point(&centre, F.Pc, footprint_field(T, F.bary.c0), view_vector(cam, F.Pc), T.m, lights, n_lights,
+                     MASK_TRUE);
     for (int k = 0; k < 4; ++k)
-        corners = v3_add(corners, footprint_sample(T, F, Pk[k], cam, lights, n_lights, ambient, &unused));
-    corners = v3_scale(corners, (real_v)(R(0.25)));
+        light_sums_point(&corners, Pk[k], footprint_field(T, ck[k]), view_vector(cam, Pk[k]), T.m, lights,
+                         n_lights, MASK_TRUE);
+    vec3 Ic = light_colour(centre, T.m, lights, n_lights, ambient);
+    vec3 mean = v3_scale(light_colour(corners, T.m, lights, n_lights, ambient), (real_v)(R(0.25)));
 #ifdef FOOTPRINT_ELLIPSE
     const real w_centre = R(0.5);
 #else
     const real w_centre = R(2.0) / R(3.0);
 #endif
-    vec3 d = v3_sub(corners, Ic);
+    vec3 d = v3_sub(mean, Ic);
     real_v v = fmax(fmax(fabs(d.x), fabs(d.y)), fabs(d.z));
     *variation = SEL((real_v)(INFINITY), v, ok);
-    return v3_madd(v3_scale(Ic, (real_v)(w_centre)), (real_v)(R(1.0) - w_centre), corners);
+    return v3_madd(v3_scale(Ic, (real_v)(w_centre)), (real_v)(R(1.0) - w_centre), mean);
 }
 #else
 /* One sample of the triangle seen through it, the classic modes' normals. */
@@ -397,13 +407,15 @@ inline void mask_lanes(mask_v m, int *out)
 
 /* Adaptive pass 1: the pilot for every pixel of the row segment; pixels whose
  * variation reaches `tol` are appended to refine_list (counters[0] of them, in
- * any order: each pixel's value does not depend on it); counters[1] counts the
- * covered pixels. */
+ * any order: each pixel's value does not depend on it).  covered[item] counts
+ * the work-item's covered pixels (the host sums them: one atomic counter that
+ * every work-item adds to costs the two threads a contended cache line each). */
 __kernel void shade_pilot(global const int *vis, global const real *tris, global const int *tri_mat,
                           global const real *mats, global const real *lights, int n_lights, real ambient,
                           global const real *cam, real tol, real bg_r, real bg_g, real bg_b, real max_aniso,
                           int W, int H, int col_base, int row_base, int H_full,
-                          global real *out, global int *refine_list, volatile global int *counters)
+                          global real *out, global int *refine_list, volatile global int *counters,
+                          global int *covered_count)
 {
     int col0 = get_global_id(0) * VW;
     int row = get_global_id(1);
@@ -414,8 +426,10 @@ __kernel void shade_pilot(global const int *vis, global const real *tris, global
     int_v pix = (int_v)(row * W) + col;
     int_v id = load_row_ints(vis, row * W + col0, W - col0); /* = vis[pix] */
     mask_v covered = TO_MASK_V(id >= (int_v)(0));
+    int item = row * get_global_size(0) + get_global_id(0);
     if (!ANY(covered)) { /* background only */
         store_rgb(out, v3_splat(bg_r, bg_g, bg_b), row, col0, W, H);
+        covered_count[item] = 0;
         return;
     }
     tri_v T = footprint_triangle(tris, tri_mat, mats, id, cam);
@@ -437,7 +451,7 @@ __kernel void shade_pilot(global const int *vis, global const real *tris, global
         n_ref += r[l] != 0;
         n_cov += c[l] != 0;
     }
-    if (n_cov) atomic_add(&counters[1], n_cov);
+    covered_count[item] = n_cov;
     if (n_ref) {
         int at = atomic_add(&counters[0], n_ref);
         for (int l = 0; l < VW && col0 + l < W; ++l)
