@@ -505,6 +505,9 @@ def wavy_plane_scene(size: int = 256) -> Scene:
                  render=RenderSettings(size, size)).with_shading(mode="footprint", samples=16)
 
 
+EFFECTS_SIZE = 1024  # the benchmark's image side
+
+
 def _bench_scenes(paths: list[str]) -> list[tuple[str, Scene]]:
     import glob
 
@@ -575,7 +578,9 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m clrender.effects", description=__doc__.splitlines()[0])
     p.add_argument("--bench", action="store_true", help="specialised vs generic, adaptive vs fixed")
     p.add_argument("scenes", nargs="*", help="scene files (default: datasets/*.toml and datasets/bench/*.toml)")
-    p.add_argument("--size", type=int, default=256)
+    p.add_argument("--size", type=int, default=EFFECTS_SIZE,
+                   help=f"image side (default {EFFECTS_SIZE}: at small sizes a frame's fixed costs hide the "
+                        "shading's)")
     p.add_argument("--repeats", type=int, default=5, help="timed runs per case (the median is reported)")
     p.add_argument("--device", action="append", default=None, help="device index or name (repeatable; "
                    "default: every device)")
@@ -603,15 +608,25 @@ class EffectsSection:
     def configure(self, parser) -> None:
         parser.add_argument("--effects", action="store_true",
                             help="also measure specialised vs generic programs and adaptive vs fixed sampling")
+        parser.add_argument("--effects-size", type=int, default=None, metavar="N",
+                            help=f"with --effects: render N x N (default {EFFECTS_SIZE}, --quick 64): at "
+                                 "small sizes a frame's fixed costs hide the shading's")
 
     def enabled(self, args) -> bool:
         return bool(getattr(args, "effects", False))
 
     def check(self, args) -> None:
-        pass
+        from .errors import OptionError
+
+        n = getattr(args, "effects_size", None)
+        if n is not None and not 1 <= n <= 4096:
+            raise OptionError(f"--effects-size {n}: expected 1 .. 4096")
 
     def steps(self, ctx) -> int:
         return len(ctx.scenes) + 1
+
+    def _size(self, ctx) -> int:
+        return ctx.args.effects_size or (64 if ctx.quick else EFFECTS_SIZE)
 
     def run(self, ctx):
         from .bench import SectionReport, bench_scene
@@ -619,9 +634,10 @@ class EffectsSection:
         records, lines = [], ["## Specialised against generic programs", "",
                               "| scene | mode | generic ms | specialised ms | speedup (device) | speedup (CPU) | max diff |",
                               "|---|---|---:|---:|---:|---:|---:|"]
-        wavy = None
+        wavy, size = None, self._size(ctx)
+        lines[0] += f" ({size}x{size})"
         for bs in ctx.scenes:
-            scene = _bench_mode(bench_scene(bs.scene))
+            scene = _bench_mode(bench_scene(bs.scene).with_size(size, size))
             row = bench_specialisation(ctx.renderer, scene, repeats=ctx.runs)
             g, s = row["generic"], row["specialised"]
             records.append({"scene": bs.name, "method": "specialised/generic", "samples": scene.shading.samples,
@@ -632,12 +648,12 @@ class EffectsSection:
                          f"{s['device_ms']:.2f} | {row['speedup_device']:.2f} | {row['speedup_cpu']:.2f} | "
                          f"{row['max_abs_diff']:.1e} |")
             if "wavy" in bs.name:
-                wavy = bench_scene(bs.scene).with_shading(mode="footprint", samples=16)
+                wavy = bench_scene(bs.scene).with_size(size, size).with_shading(mode="footprint", samples=16)
             ctx.step(bs.name)
-        a = bench_adaptive(ctx.renderer, wavy if wavy is not None else wavy_plane_scene(64 if ctx.quick else 256),
-                           repeats=ctx.runs)
+        a = bench_adaptive(ctx.renderer, wavy if wavy is not None else wavy_plane_scene(size), repeats=ctx.runs)
         ctx.step("adaptive")
-        lines += ["", "## Adaptive against fixed footprint sampling (wavy plane, error against footprint x256)", "",
+        lines += ["", f"## Adaptive against fixed footprint sampling (wavy plane, {size}x{size}, error against "
+                  "footprint x256)", "",
                   "| run | device ms | CPU ms | RMSE | samples/px |", "|---|---:|---:|---:|---:|"]
         for row in a["rows"]:
             what = f"fixed x{row['samples']}" if row["kind"] == "fixed" else \
@@ -649,7 +665,9 @@ class EffectsSection:
                             "mean_samples": row["mean_samples"]})
         ratio = a["ratio_cpu"]
         lines.append("")
-        lines.append(f"At fixed x16's error, the cheapest adaptive run takes {ratio:.2f} of its CPU time."
+        lines.append(f"At fixed x16's error, the cheapest adaptive run takes {ratio:.2f} of its CPU time "
+                     f"({a['ratio_device']:.2f} of its kernel time)."
                      if ratio is not None else "No adaptive run reached fixed x16's error.")
         return SectionReport("effects", "\n".join(lines) + "\n", records=records,
-                             data={"adaptive_ratio_cpu": ratio})
+                             data={"adaptive_ratio_cpu": ratio, "adaptive_ratio_device": a["ratio_device"],
+                                   "size": size})

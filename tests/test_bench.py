@@ -134,3 +134,30 @@ def test_pareto_front_and_time_to_reach():
     assert bench_report.time_to_reach(recs, "m", 0.4) == 1.0
     assert bench_report.time_to_reach(recs, "m", 0.2) == pytest.approx(2.0)  # log-log halfway
     assert bench_report.time_to_reach(recs, "m", 0.01) is None
+
+
+def test_effects_section(tmp_path):
+    """`clrender bench --effects --sections effects`: specialised against generic programs per
+    scene (their images within 1e-6) and adaptive against fixed sampling on the wavy plane,
+    in the report and results.json (tiny sizes; the figures themselves are a benchmark's)."""
+    from clrender.cli import main
+
+    out = tmp_path / "out"
+    rc = main(["bench", "datasets/bench/wavy_plane.toml", "--quick", "--effects", "--sections", "effects",
+               "--effects-size", "48", "--out", str(out), "--cache", str(tmp_path / "refs"), "--no-progress"])
+    assert rc == 0
+    doc = json.loads((out / "results.json").read_text())
+    recs = [r for r in doc["records"] if r["section"] == "effects"]
+    spec = [r for r in recs if r["method"] == "specialised/generic"]
+    assert len(spec) == 1 and spec[0]["max_abs_diff"] <= 1e-6
+    assert spec[0]["speedup_device"] > 0 and math.isfinite(spec[0]["speedup_cpu"])
+    fixed16 = [r for r in recs if r["method"] == "fixed x16"]
+    assert len(fixed16) == 1 and fixed16[0]["mean_samples"] == 16 and fixed16[0]["rmse"] > 0
+    adaptive = [r for r in recs if r["method"].startswith("adaptive")]
+    from clrender.adaptive import PILOT_SAMPLES
+
+    # the pilot's points for every covered pixel, the refined ones' samples on top
+    assert adaptive and all(PILOT_SAMPLES <= r["mean_samples"] <= PILOT_SAMPLES + r["samples"] for r in adaptive)
+    assert doc["sections"]["effects"]["size"] == 48
+    md = (out / "results.md").read_text()
+    assert "## Specialised against generic programs (48x48)" in md and "wavy plane, 48x48" in md
