@@ -205,7 +205,7 @@ inline vec3 footprint_average(tri_v T, footprint_v F, global const real *cam, re
         sums = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, false, false);
     real_v count = sums.count;
     vec3 rgb = v3_scale(light_colour(sums, T.m, lights, n_lights, ambient), R(1.0) / fmax(count, (real_v)(R(1.0))));
-    mask_v none = count == (real_v)(R(0.0));
+    mask_v none = covered && (count == (real_v)(R(0.0))); /* lanes off the mesh show the background */
     if (ANY(none)) { /* no sample accepted: the centre sample's shading */
         mask_v unused;
         vec3 Ic = footprint_sample(T, F, F.Pc, cam, lights, n_lights, ambient, &unused);
