@@ -13,7 +13,10 @@
  *   NORMALS_QUADRATIC, FIELD_{EXTEND,ENLARGED,HYBRID}, EDGES_CLIP,
  *   BARY_{SIDES,KAHAN}, FOOTPRINT_ELLIPSE, SPECULAR_PHONG, PARALLEL,
  *   SPEC_EXPONENT_INT, N_LIGHTS, LIGHT<k>_TYPE, NO_{AMBIENT,DIFFUSE,SPECULAR},
- *   ONE_SIDED (scene specialisation, clrender/effects.py), VW, REAL_DOUBLE
+ *   ONE_SIDED (scene specialisation, clrender/effects.py), VW, REAL_DOUBLE;
+ *   CLR_NO_TRANSPOSE and CLR_GENERAL_LOOP turn the exact shortcuts off (the
+ *   transposed triangle gather, the footprint loop without ray tests and
+ *   clamp) for tests/test_shading.py to compare
  */
 #if defined(MODE_FOOTPRINT) && !defined(FIELD_EXTEND) && !defined(FIELD_ENLARGED) && !defined(FIELD_HYBRID)
 #error "MODE_FOOTPRINT needs one of FIELD_EXTEND, FIELD_ENLARGED, FIELD_HYBRID (clrender/shade.py sets it)"
@@ -87,7 +90,18 @@ inline footprint_v pixel_footprint(tri_v T, global const real *cam, real_v px, r
     real_v tc;
     F.Pc = ray_plane(ray_origin(cam, xc, yc), Dc, T.A, T.Ng, &F.centre_ok, &tc);
     footprint_jacobian(cam, Dc, tc, T.Ng, &F.Jx, &F.Jy);
-    F.clamp = footprint_clamp(F.Jx, F.Jy, max_aniso);
+    /* Most footprints are far from the clamp: s1^2 <= |Jx|^2 + |Jy|^2 and s1 s2 = |Jx x Jy|, so
+     * (|Jx|^2 + |Jy|^2)^2 <= max_aniso^2 |Jx x Jy|^2 proves s1 <= max_aniso s2 (k = 0) without
+     * footprint_clamp's eigenvector; where every lane passes it is skipped. */
+    real_v q = v3_dot(F.Jx, F.Jx) + v3_dot(F.Jy, F.Jy);
+    vec3 n = v3_cross(F.Jx, F.Jy);
+    real_v bound = (real_v)(max_aniso * max_aniso) * v3_dot(n, n);
+    if (ALL((q * q <= bound) && (bound < (real_v)(INFINITY)))) {
+        F.clamp.u1 = F.Jx; /* unused: k = 0 leaves every point as it is */
+        F.clamp.k = (real_v)(R(0.0));
+    } else {
+        F.clamp = footprint_clamp(F.Jx, F.Jy, max_aniso);
+    }
     F.bary = bary_affine_at(F.Pc, T.A, T.B, T.C, T.Ng);
     return F;
 }
