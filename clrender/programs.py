@@ -51,6 +51,11 @@ def kernel_source(name: str) -> str:
 _source_hashes: dict = {}
 
 
+def _stamp(files) -> tuple:
+    """(mtime, size) of each file: what tells an edited source."""
+    return tuple((st.st_mtime_ns, st.st_size) for st in (p.stat() for p in files))
+
+
 def _source_hash(name: str) -> int:
     """A hash of the entry file's text and its headers' text: part of the cache key, so
     editing a header rebuilds.  Re-read only when a file's size or mtime changes (a frame
@@ -59,16 +64,15 @@ def _source_hash(name: str) -> int:
     hit = _source_hashes.get((d, name))
     if hit is not None:
         try:
-            if hit[0] == tuple((p.stat().st_mtime_ns, p.stat().st_size) for p in hit[1]):
+            if hit[0] == _stamp(hit[1]):
                 return hit[2]
         except OSError:  # a file went away: look again
             pass
     if not (d / name).is_file():
         kernel_source(name)  # the one-line BuildError naming the missing file
     files = [d / name] + sorted(d.glob("*.h"))
-    stamp = tuple((p.stat().st_mtime_ns, p.stat().st_size) for p in files)
     text = "\n".join([kernel_source(name)] + [p.read_text() for p in files[1:]])
-    _source_hashes[(d, name)] = (stamp, files, hash(text))
+    _source_hashes[(d, name)] = (_stamp(files), files, hash(text))
     return hash(text)
 
 

@@ -109,26 +109,31 @@ def _cell_array(cells) -> tuple[np.ndarray, np.ndarray]:
             vtk_to_numpy(cells.GetConnectivityArray()).astype(np.int64))
 
 
+def _cell_triangles(offsets: np.ndarray):
+    """Per triangle of cells of n >= 3 points (n - 2 triangles each): its cell's first
+    connectivity index and its number i = 0 .. n-3 within the cell; None if there are none."""
+    n_tri = np.maximum(np.diff(offsets) - 2, 0)
+    if n_tri.sum() == 0:
+        return None
+    start = np.repeat(offsets[:-1], n_tri)
+    return start, np.arange(n_tri.sum()) - np.repeat(np.cumsum(n_tri) - n_tri, n_tri)
+
+
 def _fan(offsets: np.ndarray, conn: np.ndarray) -> np.ndarray:
     """Polygons as triangle fans from their first vertex (vtkOpenGLIndexBufferObject's order)."""
-    sizes = np.diff(offsets)
-    n_tri = np.maximum(sizes - 2, 0)
-    if n_tri.sum() == 0:
+    cells = _cell_triangles(offsets)
+    if cells is None:
         return np.zeros((0, 3), np.int64)
-    start = np.repeat(offsets[:-1], n_tri)
-    # i = 1 .. size-2 inside each polygon
-    i = np.arange(n_tri.sum()) - np.repeat(np.cumsum(n_tri) - n_tri, n_tri) + 1
-    return np.stack([conn[start], conn[start + i], conn[start + i + 1]], axis=1)
+    start, i = cells
+    return np.stack([conn[start], conn[start + i + 1], conn[start + i + 2]], axis=1)
 
 
 def _strips(offsets: np.ndarray, conn: np.ndarray) -> np.ndarray:
     """Triangle strips: triangle i is (s_i, s_{i+1+i%2}, s_{i+1+(i+1)%2}), VTK's winding."""
-    sizes = np.diff(offsets)
-    n_tri = np.maximum(sizes - 2, 0)
-    if n_tri.sum() == 0:
+    cells = _cell_triangles(offsets)
+    if cells is None:
         return np.zeros((0, 3), np.int64)
-    start = np.repeat(offsets[:-1], n_tri)
-    i = np.arange(n_tri.sum()) - np.repeat(np.cumsum(n_tri) - n_tri, n_tri)
+    start, i = cells
     odd = i % 2
     return np.stack([conn[start + i], conn[start + i + 1 + odd], conn[start + i + 2 - odd]], axis=1)
 

@@ -146,6 +146,23 @@ inline aniso_clamp footprint_clamp(vec3 Jx, vec3 Jy, real max_aniso)
     return cl;
 }
 
+/* footprint_clamp for a vector of pixels, most of them far from the clamp:
+ * s1^2 <= |Jx|^2 + |Jy|^2 and s1 s2 = |Jx x Jy|, so (|Jx|^2 + |Jy|^2)^2 <=
+ * max_aniso^2 |Jx x Jy|^2 proves s1 <= max_aniso s2 (k = 0) without the
+ * eigenvector, which is skipped where every lane passes. */
+inline aniso_clamp footprint_clamp_lanes(vec3 Jx, vec3 Jy, real max_aniso)
+{
+    real_v q = v3_dot(Jx, Jx) + v3_dot(Jy, Jy);
+    vec3 n = v3_cross(Jx, Jy);
+    real_v bound = (real_v)(max_aniso * max_aniso) * v3_dot(n, n);
+    if (!ALL((q * q <= bound) && (bound < (real_v)(INFINITY))))
+        return footprint_clamp(Jx, Jy, max_aniso);
+    aniso_clamp cl;
+    cl.u1 = Jx; /* unused: k = 0 leaves every point as it is */
+    cl.k = (real_v)(R(0.0));
+    return cl;
+}
+
 inline vec3 apply_clamp(aniso_clamp cl, vec3 P, vec3 Pc)
 {
     real_v along = v3_dot(v3_sub(P, Pc), cl.u1);

@@ -110,7 +110,7 @@ inline int light_type(int l, global const real *lp)
  *   I = C (Ia ka + sum_l Lc_l (kd df_l + ks sf_l))           (VTK_LIGHTING)
  * (df: the diffuse factor, sf: the specular one, attenuation included), so a
  * footprint's average sums the factors over its samples and applies colours
- * and material once per pixel (light_colour).  Where the light count is fixed
+ * and material once per pixel (light_sums_colour).  Where the light count is fixed
  * at build time (N_LIGHTS) each light keeps its two sums, two scalars a lane;
  * the generic program sums the coloured terms. */
 typedef struct {
@@ -138,7 +138,7 @@ inline light_sums light_sums_zero(void)
     return a;
 }
 
-inline vec3 light_color(global const real *lp) { return v3_splat(lp[4], lp[5], lp[6]); }
+inline vec3 light_rgb(global const real *lp) { return v3_splat(lp[4], lp[5], lp[6]); }
 
 /* Light l's factors added where `take` holds. */
 inline void light_sums_add(light_sums *a, int l, global const real *lp, real_v df, real_v sf, mask_v take)
@@ -149,7 +149,7 @@ inline void light_sums_add(light_sums *a, int l, global const real *lp, real_v d
     a->df[l] += df;
     a->sf[l] += sf;
 #else
-    vec3 Lc = light_color(lp);
+    vec3 Lc = light_rgb(lp);
     a->D = v3_madd(a->D, df, Lc);
     a->S = v3_madd(a->S, sf, Lc);
 #endif
@@ -253,14 +253,15 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
 #endif /* VTK_LIGHTING */
 
 /* The colour of the summed points (eq. (1) summed, see light_sums). */
-inline vec3 light_colour(light_sums a, material_v m, global const real *lights, int n_lights, real ambient)
+inline vec3 light_sums_colour(light_sums a, material_v m, global const real *lights, int n_lights,
+                              real ambient)
 {
 #ifdef CLR_FIXED_LIGHTS
     vec3 D = v3_splat(R(0.0), R(0.0), R(0.0)), S = D;
     CLR_LIGHT_LOOP {
         global const real *lp = lights + l * LIGHT_STRIDE;
         if (!is_light_row(light_type(l, lp))) continue;
-        vec3 Lc = light_color(lp);
+        vec3 Lc = light_rgb(lp);
         D = v3_madd(D, a.df[l], Lc);
         S = v3_madd(S, a.sf[l], Lc);
     }
@@ -288,7 +289,7 @@ inline vec3 shade_point(vec3 P, vec3 N, vec3 V, material_v m, global const real 
 {
     light_sums a = light_sums_zero();
     light_sums_point(&a, P, N, V, m, lights, n_lights, MASK_TRUE);
-    return light_colour(a, m, lights, n_lights, ambient);
+    return light_sums_colour(a, m, lights, n_lights, ambient);
 }
 
 #endif /* CLR_LIGHTING_H */

@@ -90,18 +90,7 @@ inline footprint_v pixel_footprint(tri_v T, global const real *cam, real_v px, r
     real_v tc;
     F.Pc = ray_plane(ray_origin(cam, xc, yc), Dc, T.A, T.Ng, &F.centre_ok, &tc);
     footprint_jacobian(cam, Dc, tc, T.Ng, &F.Jx, &F.Jy);
-    /* Most footprints are far from the clamp: s1^2 <= |Jx|^2 + |Jy|^2 and s1 s2 = |Jx x Jy|, so
-     * (|Jx|^2 + |Jy|^2)^2 <= max_aniso^2 |Jx x Jy|^2 proves s1 <= max_aniso s2 (k = 0) without
-     * footprint_clamp's eigenvector; where every lane passes it is skipped. */
-    real_v q = v3_dot(F.Jx, F.Jx) + v3_dot(F.Jy, F.Jy);
-    vec3 n = v3_cross(F.Jx, F.Jy);
-    real_v bound = (real_v)(max_aniso * max_aniso) * v3_dot(n, n);
-    if (ALL((q * q <= bound) && (bound < (real_v)(INFINITY)))) {
-        F.clamp.u1 = F.Jx; /* unused: k = 0 leaves every point as it is */
-        F.clamp.k = (real_v)(R(0.0));
-    } else {
-        F.clamp = footprint_clamp(F.Jx, F.Jy, max_aniso);
-    }
+    F.clamp = footprint_clamp_lanes(F.Jx, F.Jy, max_aniso);
     F.bary = bary_affine_at(F.Pc, T.A, T.B, T.C, T.Ng);
     return F;
 }
@@ -218,7 +207,8 @@ inline vec3 footprint_average(tri_v T, footprint_v F, global const real *cam, re
     else
         sums = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, false, false);
     real_v count = sums.count;
-    vec3 rgb = v3_scale(light_colour(sums, T.m, lights, n_lights, ambient), R(1.0) / fmax(count, (real_v)(R(1.0))));
+    vec3 rgb = v3_scale(light_sums_colour(sums, T.m, lights, n_lights, ambient),
+                        R(1.0) / fmax(count, (real_v)(R(1.0))));
     mask_v none = covered && (count == (real_v)(R(0.0))); /* lanes off the mesh show the background */
     if (ANY(none)) { /* no sample accepted: the centre sample's shading */
         mask_v unused;
@@ -256,8 +246,8 @@ inline vec3 footprint_pilot(tri_v T, footprint_v F, global const real *cam, real
     for (int k = 0; k < 4; ++k)
         light_sums_point(&corners, Pk[k], footprint_field(T, ck[k]), view_vector(cam, Pk[k]), T.m, lights,
                          n_lights, MASK_TRUE);
-    vec3 Ic = light_colour(centre, T.m, lights, n_lights, ambient);
-    vec3 mean = v3_scale(light_colour(corners, T.m, lights, n_lights, ambient), (real_v)(R(0.25)));
+    vec3 Ic = light_sums_colour(centre, T.m, lights, n_lights, ambient);
+    vec3 mean = v3_scale(light_sums_colour(corners, T.m, lights, n_lights, ambient), (real_v)(R(0.25)));
 #ifdef FOOTPRINT_ELLIPSE
     const real w_centre = R(0.5);
 #else
@@ -304,7 +294,7 @@ inline vec3 toksvig_sample(tri_v T, vec3 P, vec3 D, real_v t, global const real 
 {
     vec3 Jx, Jy;
     footprint_jacobian(cam, D, t, T.Ng, &Jx, &Jy);
-    aniso_clamp clamp = footprint_clamp(Jx, Jy, max_aniso);
+    aniso_clamp clamp = footprint_clamp_lanes(Jx, Jy, max_aniso);
     vec3 Na = v3_splat(R(0.0), R(0.0), R(0.0));
     for (int k = 0; k < 4; ++k) {
         real_v sx = (real_v)((k & 1) ? R(0.5) : R(-0.5)), sy = (real_v)((k & 2) ? R(0.5) : R(-0.5));

@@ -389,6 +389,16 @@ def test_math_kernels_clean(work):
     assert all(result["finite"].values()), result["finite"]
 
 
+def _oclgrind_log(script) -> str:
+    """Oclgrind's report of running ``script`` under every check (PyOpenCL's cache off, so
+    the kernel is built, and so seen, under the tool)."""
+    log = script.with_suffix(".log")
+    env = {**os.environ, "PYOPENCL_NO_CACHE": "1"}
+    subprocess.run([OCLGRIND, *EVERY_CHECK, "--log", str(log), sys.executable, str(script)], capture_output=True,
+                   env=env, timeout=300)
+    return log.read_text()
+
+
 def test_oclgrind_reports_a_planted_out_of_bounds_read(tmp_path):
     """The harness can fail: a kernel reading one element past its buffer is reported."""
     script = tmp_path / "oob.py"
@@ -400,11 +410,7 @@ def test_oclgrind_reports_a_planted_out_of_bounds_read(tmp_path):
         "a = cl.Buffer(ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=np.ones(4, np.float32))\n"
         "o = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, 16)\n"
         "prg.k(q, (4,), None, a, o); q.finish()\n")
-    log = tmp_path / "oob.log"
-    env = {**os.environ, "PYOPENCL_NO_CACHE": "1"}
-    subprocess.run([OCLGRIND, *EVERY_CHECK, "--log", str(log), sys.executable, str(script)], capture_output=True,
-                   env=env, timeout=300)
-    assert "Invalid read" in log.read_text()
+    assert "Invalid read" in _oclgrind_log(script)
 
 
 def test_oclgrind_reports_a_planted_uninitialised_write(tmp_path):
@@ -417,11 +423,7 @@ def test_oclgrind_reports_a_planted_uninitialised_write(tmp_path):
         " { float a[4]; a[0] = 1.0f; o[get_global_id(0)] = a[get_global_id(0)]; }').build()\n"
         "o = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, 16)\n"
         "prg.k(q, (4,), None, o); q.finish()\n")
-    log = tmp_path / "uninit.log"
-    env = {**os.environ, "PYOPENCL_NO_CACHE": "1"}
-    subprocess.run([OCLGRIND, *EVERY_CHECK, "--log", str(log), sys.executable, str(script)], capture_output=True,
-                   env=env, timeout=300)
-    assert "Uninitialized value" in log.read_text()
+    assert "Uninitialized value" in _oclgrind_log(script)
 
 
 if __name__ == "__main__":
