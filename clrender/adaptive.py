@@ -1,13 +1,14 @@
 """Adaptive footprint sampling (host side of kernels/shade.cl's shade_pilot / shade_refine).
 
-Pass 1 (``shade_pilot``) shades every pixel's footprint at its centre and its
-four corners and combines them with the cubature that is exact for quadratic
-shading; where the pilot's variation (|corner mean - centre|, the largest
-channel) reaches the tolerance, or a pilot sample is rejected, the pixel is
-appended to a list on the device.  Pass 2 (``shade_refine``) runs the full
-footprint average of the fixed-count kernel over that list only, its SIMD
-lanes packed with listed pixels, and overwrites them.  With tolerance 0 every
-covered pixel is refined: the image equals fixed sampling exactly.
+Pass 1 (``shade_pilot``) shades every pixel's footprint at 3 points 120 degrees
+apart about its centre, one on the footprint's minor axis, whose mean is exact
+for quadratic shading; where the points' spread (the largest channel) reaches
+the tolerance, or a bound cannot prove that eq. (3) accepts the whole
+footprint, the pixel is appended to a list on the device.  Pass 2
+(``shade_refine``) runs the full footprint average of the fixed-count kernel
+over that list only, its SIMD lanes packed with listed pixels, and overwrites
+them.  With tolerance 0 every covered pixel is refined: the image equals fixed
+sampling exactly.  clrender.reference.footprint_pilot is the float64 pilot.
 """
 from __future__ import annotations
 
@@ -20,7 +21,8 @@ from .errors import OptionError
 from .programs import get_kernel
 from .shade import centred_frame, default_lanes, shading_defines, work_group_shape
 
-PILOT_SAMPLES = 5  # the centre and the 4 corners
+PILOT_SAMPLES = 3  # kernels/shade.cl footprint_pilot_points
+PILOT_RADIUS = math.sqrt(2.0 / 3.0) / 2.0  # in pixels, for the quad footprint
 
 
 def check_adaptive(opts) -> None:
@@ -56,8 +58,9 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
     (rgb, ms, info)
         rgb (h, w, 3) in the precision's dtype; ms the device time of both passes;
         info: mean_samples (per covered pixel, pilot included), refined_fraction,
-        covered_pixels, pilot_ms / refine_ms (kernel events) and pilot_cpu_ms /
-        refine_cpu_ms (this process's CPU time in each pass).
+        covered_pixels, refined_mask ((h, w) bool: the refined pixels), pilot_ms /
+        refine_ms (kernel events) and pilot_cpu_ms / refine_cpu_ms (this
+        process's CPU time in each pass).
     """
     import pyopencl as cl
 
@@ -107,9 +110,15 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
         ms_refine = (ev2.profile.end - ev2.profile.start) * 1e-6
     cpu2 = time.process_time()
     shader._read_output(out, rgb)
+    refined = np.zeros(h * w, bool)
+    if n_refine:
+        listed = np.empty(n_refine, np.int32)
+        cl.enqueue_copy(q, listed, list_buf)
+        refined[listed] = True
     S = int(offsets.shape[0])
     info = {"mean_samples": (PILOT_SAMPLES * covered + S * n_refine) / covered if covered else 0.0,
             "refined_fraction": n_refine / covered if covered else 0.0, "covered_pixels": covered,
+            "refined_mask": refined.reshape(h, w),
             "pilot_ms": ms_pilot, "refine_ms": ms_refine,
             "pilot_cpu_ms": (cpu1 - cpu0) * 1e3, "refine_cpu_ms": (cpu2 - cpu1) * 1e3}
     return rgb, ms_pilot + ms_refine, info

@@ -27,7 +27,7 @@ def add_shading_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--specular", default=None, help="blinn | phong")
     p.add_argument("--precision", default=None, help="float32 | float64")
     p.add_argument("--adaptive", type=float, default=None, metavar="TOL",
-                   help="footprint mode: the full sample count only where the 5-sample pilot's variation "
+                   help="footprint mode: the full sample count only where the 3-point pilot's variation "
                         "reaches TOL (0: everywhere, equal to fixed sampling)")
     p.add_argument("--size", default=None, help="WxH, e.g. 512x512")
 

@@ -56,6 +56,7 @@ __all__ = [
     "view_vectors",
     "sample_offsets",
     "concentric_disk",
+    "footprint_pilot",
     "FlatGeometry",
     "flatten_scene",
     "nearest_hits",
@@ -1047,6 +1048,23 @@ def _barycentrics(kind: str, P, A, B, C):
     raise OptionError(f"barycentric: expected 'signed', 'sides' or 'kahan', got {kind!r}")
 
 
+def _anisotropy_clamp(P, Pc, J, amax):
+    """Points P (K,S,3) of footprints centred at Pc (K,3) with Jacobians J (K,3,2)
+    after the anisotropy clamp: with singular values ``s1 >= s2`` of J and major
+    axis ``u1``, if ``s1 > amax s2`` each point moves to
+    ``P - (1 - amax s2/s1)((P - Pc).u1) u1``."""
+    if amax is None or not np.isfinite(amax) or not len(P):
+        return P
+    U, sv, _ = np.linalg.svd(J)
+    s1, s2 = sv[:, 0], sv[:, 1]
+    u1 = U[:, :, 0]
+    clamp = s1 > amax * s2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        k = np.where(clamp, 1.0 - amax * s2 / np.where(clamp, s1, 1.0), 0.0)
+    along = _dot(P - Pc[:, None, :], u1[:, None, :])
+    return P - (k[:, None] * along)[..., None] * u1[:, None, :]
+
+
 def footprint_samples(scene: Scene, options=None, meshes=None, geometry=None) -> dict:
     """The footprint's sample points of every pixel (steps 3 of "The whole method").
 
@@ -1085,16 +1103,7 @@ def footprint_samples(scene: Scene, options=None, meshes=None, geometry=None) ->
         ok = np.ones(P.shape[:2], dtype=bool)
     else:
         raise OptionError(f"footprint: expected 'quad' or 'ellipse', got {opts.footprint!r}")
-    amax = opts.max_anisotropy
-    if amax is not None and np.isfinite(amax) and fh.size:
-        U, sv, _ = np.linalg.svd(J)
-        s1, s2 = sv[:, 0], sv[:, 1]
-        u1 = U[:, :, 0]
-        clamp = s1 > amax * s2
-        with np.errstate(invalid="ignore", divide="ignore"):
-            k = np.where(clamp, 1.0 - amax * s2 / np.where(clamp, s1, 1.0), 0.0)
-        along = _dot(P - Pc[:, None, :], u1[:, None, :])
-        P = P - (k[:, None] * along)[..., None] * u1[:, None, :]
+    P = _anisotropy_clamp(P, Pc, J, opts.max_anisotropy)
     Pall = np.full((H, W, S, 3), np.nan)
     Pall[hit] = P
     valid = np.zeros((H, W, S), dtype=bool)
@@ -1170,6 +1179,70 @@ def render_footprint(scene: Scene, options=None, meshes=None) -> dict:
     cc = _shade_faces(scene, geo, fh[:, None], Pc[:, None, :], Nc, view_vectors(scene, Pc)[:, None, :], opts)
     rgb = np.where((cnt > 0)[:, None], mean, cc[:, 0])
     return {"rgb": _image(scene, face, rgb), "face": face}
+
+
+def footprint_pilot(scene: Scene, options=None, meshes=None) -> dict:
+    """Adaptive sampling's pilot (clrender/adaptive.py), in float64.
+
+    Per covered pixel, J's major right singular vector ``v`` (offset space,
+    signed so that ``v_y > 0``, or ``v_x > 0`` where ``v_y = 0``) and the minor
+    one ``m = (-v_y, v_x)``; the 3 points at offsets ``rho (cos a m + sin a v)``,
+    ``a = 0, 120, -120`` degrees from the centre (``rho = sqrt(2/3)/2`` pixels
+    for the quad footprint, ``(1/sqrt(pi))/sqrt(2)`` disk units for the
+    ellipse's), each shaded as a footprint sample of the centre's plane (the
+    anisotropy clamp applied); the pilot is their mean.  ``contained``: every
+    corner of the pixel square (of the disk's bounding square) has a valid ray
+    and passes eq. (3), so the whole convex footprint does.
+
+    Returns
+    -------
+    dict
+        ``rgb`` (H,W,3) the pilot (background where no face), ``contained``
+        (H,W) bool, ``face`` (H,W).
+    """
+    opts, geo = _setup(scene, options, meshes)
+    H, W = scene.render.height, scene.render.width
+    face, _, _, oc, dc = _centre_hits(scene, geo, meshes)
+    hit = face >= 0
+    fh = face[hit]
+    A, n = geo.A[fh], geo.Ng[fh]
+    Pc, _ = _plane_points(oc[hit], dc[hit], A, n)
+    xc, yc = _window_coords(scene, [[0.5, 0.5]])
+    xc, yc = xc[hit][:, 0], yc[hit][:, 0]
+    J = footprint_jacobian(scene, fh, geo, xc, yc)
+    _, _, Vt = np.linalg.svd(J)
+    v = Vt[:, 0, :]  # (K, 2): the major axis in offset space
+    down = (v[:, 1] < 0.0) | ((v[:, 1] == 0.0) & (v[:, 0] < 0.0))
+    v = np.where(down[:, None], -v, v)
+    m = np.stack([-v[:, 1], v[:, 0]], axis=1)
+    a = np.radians([0.0, 120.0, -120.0])
+    dirs = np.cos(a)[None, :, None] * m[:, None, :] + np.sin(a)[None, :, None] * v[:, None, :]  # (K, 3, 2)
+    if opts.footprint == "quad":
+        rho, h = np.sqrt(2.0 / 3.0) / 2.0, 0.5
+    elif opts.footprint == "ellipse":
+        rho, h = (1.0 / np.sqrt(np.pi)) / np.sqrt(2.0), 1.0 / np.sqrt(np.pi)
+    else:
+        raise OptionError(f"footprint: expected 'quad' or 'ellipse', got {opts.footprint!r}")
+    corners = np.array([[-h, -h], [h, -h], [-h, h], [h, h]])
+
+    def points(offs):  # offs (K, S, 2) from the centre -> (P, valid) (K, S, 3), (K, S)
+        if opts.footprint == "quad":
+            o, d = window_rays(scene, xc[:, None] + offs[..., 0], yc[:, None] + offs[..., 1])
+            P, ok = _plane_points(o, d, A[:, None], n[:, None])
+        else:
+            P = Pc[:, None, :] + np.einsum("kij,ksj->ksi", J, offs)
+            ok = np.ones(P.shape[:2], dtype=bool)
+        return _anisotropy_clamp(P, Pc, J, opts.max_anisotropy), ok
+
+    s = _facing(geo, fh, view_vectors(scene, Pc))[:, None, :]
+    Pk, okk = points(np.broadcast_to(corners, (fh.size, 4, 2)))
+    _, acc = _footprint_normals(opts, geo, fh, Pk, s)
+    contained = np.zeros((H, W), dtype=bool)
+    contained[hit] = np.all(acc & okk, axis=1)
+    P, _ = points(rho * dirs)
+    N, _ = _footprint_normals(opts, geo, fh, P, s)
+    col = _shade_faces(scene, geo, np.broadcast_to(fh[:, None], (fh.size, 3)), P, N, view_vectors(scene, P), opts)
+    return {"rgb": _image(scene, face, col.mean(axis=1)), "contained": contained, "face": face}
 
 
 _MODES = {

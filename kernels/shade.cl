@@ -218,45 +218,151 @@ inline vec3 footprint_average(tri_v T, footprint_v F, global const real *cam, re
     return rgb;
 }
 
-/* Adaptive sampling's pilot (clrender/adaptive.py): eq. (1) at the footprint's
- * centre and 4 corners, combined by the cubature exact for quadratic shading
- * (over the pixel square the centre weighs 2/3 and each corner 1/12; over the
- * ellipse's disk 1/2 and 1/8).  `variation` = |corner mean - centre| in the
- * largest channel, the curvature term that cubature integrates.  Where eq. (3)
- * rejects a pilot point the footprint leaves the enlarged triangle and the full
- * count must decide which samples count: the variation is infinite there, and
- * the shading is skipped when that holds for every lane. */
-inline vec3 footprint_pilot(tri_v T, footprint_v F, global const real *cam, real_v px, real_v py,
-                            global const real *lights, int n_lights, real ambient, real_v *variation)
+/* Adaptive sampling's pilot (clrender/adaptive.py): eq. (1) at 3 points 120
+ * degrees apart on a circle about the footprint's centre, whose mean is exact
+ * for shading quadratic over the footprint at any rotation of the three (x^2's
+ * mean is h^2/3 over the pixel square of half side h, so the radius is
+ * sqrt(2/3) h; r^2/4 over the ellipse's disk of radius r, so r/sqrt(2)).  One
+ * point lies on the footprint's minor axis: the rule is then mirror-symmetric
+ * about it and exact for every term odd along the major axis, the direction
+ * in which the plane point, and with it the shading, moves fastest.  Whether
+ * eq. (3) accepts the whole footprint is bounded instead of sampled
+ * (pilot_contains_footprint). */
+
+/* The unit major axis of the footprint in pixel offsets: the eigenvector of
+ * J^T J of the larger eigenvalue, signed to point up (y > 0, or x > 0 where
+ * y = 0: the 3 points are not symmetric under a half turn); x where J is
+ * isotropic. */
+inline void footprint_major_axis(footprint_v F, real_v *ux, real_v *uy)
 {
-    vec3 Pk[4], ck[4];
-    mask_v ok = F.centre_ok && footprint_accepts(T, F.Pc, F.bary.c0);
-    for (int k = 0; k < 4; ++k) {
-        mask_v hit;
-        Pk[k] = footprint_point(F, T, cam, px, py, (real)(k & 1), (real)(k >> 1), &hit, true, true);
-        ck[k] = bary_eval(F.bary, Pk[k]);
-        ok = ok && hit && footprint_accepts(T, Pk[k], ck[k]);
-    }
-    *variation = (real_v)(INFINITY);
-    if (!ANY(ok))
-        return F.Pc; /* unused: every lane is refined */
-    light_sums centre = light_sums_zero(), corners = light_sums_zero();
-    light_sums_point(&centre, F.Pc, footprint_field(T, F.bary.c0), view_vector(cam, F.Pc), T.m, lights, n_lights,
-                     MASK_TRUE);
-    for (int k = 0; k < 4; ++k)
-        light_sums_point(&corners, Pk[k], footprint_field(T, ck[k]), view_vector(cam, Pk[k]), T.m, lights,
-                         n_lights, MASK_TRUE);
-    vec3 Ic = light_sums_colour(centre, T.m, lights, n_lights, ambient);
-    vec3 mean = v3_scale(light_sums_colour(corners, T.m, lights, n_lights, ambient), (real_v)(R(0.25)));
+    real_v a = v3_dot(F.Jx, F.Jx), b = v3_dot(F.Jx, F.Jy), c = v3_dot(F.Jy, F.Jy);
+    real_v l1 = R(0.5) * (a + c) + sqrt(R(0.25) * (a - c) * (a - c) + b * b);
+    real_v e1x = b, e1y = l1 - a, e2x = l1 - c, e2y = b;
+    mask_v first = (e1x * e1x + e1y * e1y) >= (e2x * e2x + e2y * e2y);
+    real_v vx = SEL(e2x, e1x, first), vy = SEL(e2y, e1y, first);
+    real_v len2 = vx * vx + vy * vy;
+    mask_v iso = !(len2 > (real_v)(REAL_TINY)); /* also where J is not finite */
+    real_v inv = R(1.0) / sqrt(SEL(len2, (real_v)(R(1.0)), iso));
+    vx = SEL(vx * inv, (real_v)(R(1.0)), iso);
+    vy = SEL(vy * inv, (real_v)(R(0.0)), iso);
+    mask_v down = (vy < (real_v)(R(0.0))) || ((vy == (real_v)(R(0.0))) && (vx < (real_v)(R(0.0))));
+    *ux = SEL(vx, -vx, down);
+    *uy = SEL(vy, -vy, down);
+}
+
+inline vec3 clamp_vector(aniso_clamp cl, vec3 v)
+{
+    return v3_select(v, v3_sub(v, v3_scale(cl.u1, cl.k * v3_dot(v, cl.u1))), cl.k != (real_v)(R(0.0)));
+}
+
+/* The pilot's footprint geometry, no ray per point.  A quad footprint's point
+ * at offset (dx, dy) from the pixel's centre is exactly
+ *   P = Pc + s (dx Jx + dy Jy),  1 / s = w / w_c = 1 + dx ax + dy ay
+ * (w = Ng.D is affine in the offset; ax = ay = 0 in parallel views, where D is
+ * constant, and for the ellipse, whose points are Pc + J disk).  The clamp is
+ * linear in P - Pc, so it clamps J's columns; the signed barycentrics follow as
+ * c = c0 + s (dx cx + dy cy), cx = G.Jx, cy = G.Jy (bary_affine's G). */
+typedef struct { vec3 Jx, Jy, cx, cy; real_v ax, ay; } pilot_frame;
+
+inline pilot_frame pilot_frame_at(footprint_v F, tri_v T, global const real *cam, real_v px, real_v py,
+                                  const bool clamp)
+{
+    pilot_frame f;
+    f.Jx = clamp ? clamp_vector(F.clamp, F.Jx) : F.Jx;
+    f.Jy = clamp ? clamp_vector(F.clamp, F.Jy) : F.Jy;
+    f.cx = v3(v3_dot(F.bary.G1, f.Jx), v3_dot(F.bary.G2, f.Jx), v3_dot(F.bary.G3, f.Jx));
+    f.cy = v3(v3_dot(F.bary.G1, f.Jy), v3_dot(F.bary.G2, f.Jy), v3_dot(F.bary.G3, f.Jy));
 #ifdef FOOTPRINT_ELLIPSE
-    const real w_centre = R(0.5);
+    f.ax = f.ay = (real_v)(R(0.0));
 #else
-    const real w_centre = R(2.0) / R(3.0);
+    real_v wc = v3_dot(T.Ng, ray_direction(cam, px + R(0.5), py + R(0.5)));
+    real_v inv = R(1.0) / SEL(wc, (real_v)(R(1.0)), wc == (real_v)(R(0.0))); /* centre_ok is false there */
+    f.ax = v3_dot(T.Ng, cam_vec(cam, CAM_DX)) * inv;
+    f.ay = v3_dot(T.Ng, cam_vec(cam, CAM_DY)) * inv;
 #endif
-    vec3 d = v3_sub(mean, Ic);
-    real_v v = fmax(fmax(fabs(d.x), fabs(d.y)), fabs(d.z));
-    *variation = SEL((real_v)(INFINITY), v, ok);
-    return v3_madd(v3_scale(Ic, (real_v)(w_centre)), (real_v)(R(1.0) - w_centre), mean);
+    return f;
+}
+
+/* Whether eq. (3) accepts the whole footprint, by a bound instead of tests at
+ * its corners: over offsets within +-h, 1 / s >= 1 - q with q = h (|ax| + |ay|),
+ * and the triangle's signed coordinates are e = e0 + s (dx ex + dy ey) >=
+ * e0 - h s_max (|ex| + |ey|) (the ellipse's disk bounded by its square).  False
+ * also where a ray may miss the plane or meet it nearly along it (1 - q <= 1e-3). */
+inline mask_v pilot_contains_footprint(footprint_v F, pilot_frame f, real h)
+{
+    vec3 e0 = F.bary.c0, ex = f.cx, ey = f.cy;
+#ifndef EDGES_CLIP /* the enlarged triangle's coordinates: eq. (4)'s linear map */
+    e0 = bary_enlarged(e0);
+    ex = bary_enlarged(ex);
+    ey = bary_enlarged(ey);
+#endif
+    real_v low = R(1.0) - h * (fabs(f.ax) + fabs(f.ay));
+    mask_v ok = F.centre_ok && (low > (real_v)(R(1e-3)));
+    real_v reach = h / SEL((real_v)(R(1.0)), low, ok);
+    return ok && (e0.x >= reach * (fabs(ex.x) + fabs(ey.x))) && (e0.y >= reach * (fabs(ex.y) + fabs(ey.y)))
+              && (e0.z >= reach * (fabs(ex.z) + fabs(ey.z)));
+}
+
+/* The footprint point at per-lane offset (dx, dy) from the pixel's centre and
+ * its signed barycentrics (offsets inside a footprint pilot_contains_footprint
+ * accepts; elsewhere finite and unused). */
+CLR_INLINE_HOT
+inline vec3 pilot_point(footprint_v F, pilot_frame f, real_v dx, real_v dy, vec3 *c)
+{
+    real_v w = R(1.0) + dx * f.ax + dy * f.ay;
+    real_v s = R(1.0) / SEL((real_v)(R(1.0)), w, w > (real_v)(R(1e-3)));
+    real_v sx = s * dx, sy = s * dy;
+    *c = v3_madd(v3_madd(F.bary.c0, sx, f.cx), sy, f.cy);
+    return v3_madd(v3_madd(F.Pc, sx, f.Jx), sy, f.Jy);
+}
+
+/* The pilot's colour; `variation` = the spread (largest minus smallest) of its
+ * points' colours in the largest channel, infinite where the footprint may
+ * leave the triangle eq. (3) tests or a ray may miss the plane: there the full
+ * count must decide which samples count. */
+CLR_INLINE_HOT
+inline vec3 footprint_pilot_points(tri_v T, footprint_v F, global const real *cam, real_v px, real_v py,
+                                   global const real *lights, int n_lights, real ambient, real_v *variation,
+                                   const bool clamp)
+{
+#ifdef FOOTPRINT_ELLIPSE
+    const real h = R(0.56418958354775628695), rho = h * R(0.70710678118654752440); /* r = 1/sqrt(pi) */
+#else
+    const real h = R(0.5), rho = h * R(0.81649658092772603273); /* sqrt(2/3) h */
+#endif
+    pilot_frame f = pilot_frame_at(F, T, cam, px, py, clamp);
+    mask_v ok = pilot_contains_footprint(F, f, h);
+    real_v ux, uy;
+    footprint_major_axis(F, &ux, &uy);
+    const real half_sqrt3 = R(0.86602540378443864676);
+    vec3 sum = v3_splat(R(0.0), R(0.0), R(0.0)), lo = sum, hi = sum;
+    for (int k = 0; k < 3; ++k) {
+        /* k = 0 on the minor axis (-uy, ux); k = 1, 2 at 120 degrees either side of it */
+        real a = k == 0 ? R(1.0) : R(-0.5), b = k == 0 ? R(0.0) : (k == 1 ? half_sqrt3 : -half_sqrt3);
+        vec3 c;
+        vec3 P = pilot_point(F, f, rho * (b * ux - a * uy), rho * (a * ux + b * uy), &c);
+        vec3 I = shade_point(P, footprint_field(T, c), view_vector(cam, P), T.m, lights, n_lights, ambient);
+        sum = v3_add(sum, I);
+        lo = k ? v3_min(lo, I) : I;
+        hi = k ? v3_max(hi, I) : I;
+    }
+    vec3 d = v3_sub(hi, lo);
+    *variation = SEL((real_v)(INFINITY), fmax(fmax(d.x, d.y), d.z), ok);
+    return v3_scale(sum, (real_v)(R(1.0) / R(3.0)));
+}
+
+/* The pilot, through the copy without the clamp where no covered lane is clamped. */
+inline vec3 footprint_pilot(tri_v T, footprint_v F, global const real *cam, real_v px, real_v py,
+                            global const real *lights, int n_lights, real ambient, mask_v covered,
+                            real_v *variation)
+{
+    mask_v clamped = covered && (F.clamp.k != (real_v)(R(0.0)));
+#ifdef CLR_GENERAL_LOOP
+    clamped = covered;
+#endif
+    if (ANY(clamped))
+        return footprint_pilot_points(T, F, cam, px, py, lights, n_lights, ambient, variation, true);
+    return footprint_pilot_points(T, F, cam, px, py, lights, n_lights, ambient, variation, false);
 }
 #else
 /* One sample of the triangle seen through it, the classic modes' normals. */
@@ -439,7 +545,7 @@ __kernel void shade_pilot(global const int *vis, global const real *tris, global
     tri_v T = footprint_triangle(tris, tri_mat, mats, id, cam);
     footprint_v F = pixel_footprint(T, cam, px, py, MAX_ANISOTROPY);
     real_v variation;
-    vec3 rgb = footprint_pilot(T, F, cam, px, py, lights, n_lights, ambient, &variation);
+    vec3 rgb = footprint_pilot(T, F, cam, px, py, lights, n_lights, ambient, covered, &variation);
     store_rgb(out, v3_select(v3_splat(bg_r, bg_g, bg_b), rgb, covered), row, col0, W, H);
     mask_v refine = covered && (variation >= (real_v)(tol));
     int r[VW], c[VW], p[VW];

@@ -4,7 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from clrender import meshes
+from clrender import meshes, reference
+from clrender.adaptive import PILOT_RADIUS, PILOT_SAMPLES
 from clrender.errors import OptionError
 from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject
 
@@ -33,7 +34,8 @@ def test_tolerance_zero_equals_fixed_sampling(renderer, footprint):
     assert_finite(adaptive.rgb)
     assert np.array_equal(adaptive.rgb, fixed.rgb)
     assert adaptive.info["refined_fraction"] == 1.0
-    assert adaptive.info["mean_samples"] == 16 + 5  # pilot + the full count everywhere
+    assert adaptive.info["mean_samples"] == 16 + PILOT_SAMPLES  # pilot + the full count everywhere
+    assert adaptive.info["refined_mask"].sum() == adaptive.info["covered_pixels"]
 
 
 def test_tolerance_zero_equals_fixed_float64_and_generic(default_renderer):
@@ -48,15 +50,15 @@ def test_tolerance_zero_equals_fixed_float64_and_generic(default_renderer):
 def test_mean_samples_fall_with_the_tolerance(renderer):
     scene = wavy(40)
     means = []
-    for tol in (0.0, 0.002, 0.02, 0.2, 1e9):
+    for tol in (0.0, 0.02, 0.1, 0.5, 1e9):
         res = renderer.render(scene, mode="footprint", samples=16, adaptive=tol)
         assert_finite(res.rgb)
         means.append(res.info["mean_samples"])
         assert 0.0 <= res.info["refined_fraction"] <= 1.0
         assert res.info["covered_pixels"] > 0.5 * 40 * 40
     assert all(a >= b for a, b in zip(means, means[1:])), means
-    assert means[0] == 21 and means[-1] < means[1] < means[0]
-    assert means[-1] >= 5  # the pilot is always shaded
+    assert means[0] == 16 + PILOT_SAMPLES and means[-1] < means[1] < means[0]
+    assert means[-1] >= PILOT_SAMPLES  # the pilot is always shaded
 
 
 def test_smooth_pixels_keep_the_pilot(renderer):
@@ -68,8 +70,47 @@ def test_smooth_pixels_keep_the_pilot(renderer):
                   render=RenderSettings(32, 32))
     fixed = renderer.render(scene, mode="footprint", samples=16)
     res = renderer.render(scene, mode="footprint", samples=16, adaptive=1e-4)
-    assert res.info["refined_fraction"] == 0.0 and res.info["mean_samples"] == 5
+    assert res.info["refined_fraction"] == 0.0 and res.info["mean_samples"] == PILOT_SAMPLES
     assert np.abs(res.rgb - fixed.rgb).max() <= 1e-6
+
+
+def test_pilot_rule_is_exact_for_quadratics():
+    """Independent of the kernels: 3 points 120 degrees apart at radius PILOT_RADIUS about the
+    centre of the unit pixel square, at any rotation, average every quadratic exactly (the
+    square's mean of x^2 and y^2 is 1/12, of xy 0); and so do 3 points at r/sqrt(2) on the disk
+    of radius r (mean r^2/4).  A cubic odd along the rule's mirror axis is exact too."""
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        c = rng.normal(size=6)  # 1, x, y, x^2, xy, y^2
+        f = lambda x, y: c[0] + c[1] * x + c[2] * y + c[3] * x * x + c[4] * x * y + c[5] * y * y
+        rot = rng.uniform(0, 2 * np.pi)
+        a = rot + np.radians([0.0, 120.0, -120.0])
+        square_mean = c[0] + (c[3] + c[5]) / 12.0
+        assert np.isclose(f(PILOT_RADIUS * np.cos(a), PILOT_RADIUS * np.sin(a)).mean(), square_mean)
+        r = 1.0 / np.sqrt(np.pi)
+        disk_mean = c[0] + (c[3] + c[5]) * r * r / 4.0
+        rho = r / np.sqrt(2.0)
+        assert np.isclose(f(rho * np.cos(a), rho * np.sin(a)).mean(), disk_mean)
+    a = np.radians([0.0, 120.0, -120.0])  # the mirror axis along x: y and y^3 integrate to 0
+    assert np.isclose((np.sin(a) ** 3).sum(), 0.0) and np.isclose((np.cos(a) ** 2 * np.sin(a)).sum(), 0.0)
+
+
+@pytest.mark.parametrize("footprint", ["quad", "ellipse"])
+def test_pilot_matches_the_float64_reference(default_renderer, footprint):
+    """The pixels the pilot keeps hold clrender.reference.footprint_pilot's mean of its 3 points
+    (float64 kernels: 1e-9), and only pixels whose whole footprint eq. (3) accepts, by the
+    reference's exact test at the footprint's corners, are kept; the kernel's bound for that
+    refines at most a tenth more than the exact test would (4% here)."""
+    scene = wavy(40).with_shading(footprint=footprint, precision="float64")
+    res = default_renderer.render(scene, mode="footprint", samples=16, adaptive=1e9)
+    ref = reference.footprint_pilot(scene.with_shading(mode="footprint"))
+    assert_finite(res.rgb)
+    covered = ref["face"] >= 0
+    kept = covered & ~res.info["refined_mask"]
+    assert not np.any(kept & ~ref["contained"])
+    assert kept.sum() >= 0.9 * ref["contained"].sum() > 0.25 * covered.sum()
+    err = np.abs(res.rgb_native.astype(float) - ref["rgb"])[kept]
+    assert err.max() <= 1e-9, err.max()
 
 
 def test_error_close_to_fixed_16(default_renderer):
@@ -79,7 +120,7 @@ def test_error_close_to_fixed_16(default_renderer):
     scene = wavy(64)
     ref = default_renderer.render(scene, mode="footprint", samples=256).rgb
     err = lambda **kw: rmse(default_renderer.render(scene, mode="footprint", **kw).rgb, ref)
-    adaptive = default_renderer.render(scene, mode="footprint", samples=16, adaptive=0.02)
+    adaptive = default_renderer.render(scene, mode="footprint", samples=16, adaptive=0.05)
     e_fixed, e_one = err(samples=16), err(samples=1)
     e_adaptive, e_pilot_only = rmse(adaptive.rgb, ref), err(samples=16, adaptive=1e9)
     assert e_fixed < 0.5 * e_one  # a scene where the footprint's samples matter
