@@ -456,7 +456,7 @@ def rmse(a: np.ndarray, b: np.ndarray) -> float:
 
 def bench_adaptive(renderer, scene, samples: int = 16, reference_samples: int = 256, repeats: int = 5,
                    fixed_counts=(1, 4, 9, 16, 25), refine_counts=(9, 16, 25),
-                   tolerances=(0.001, 0.004, 0.016, 1e9)) -> dict:
+                   tolerances=(0.004, 0.016, 0.064, 0.25, 1e9)) -> dict:
     """Fixed footprint sampling against adaptive at the error of fixed ``samples``.
 
     The error is the RMSE against footprint sampling with ``reference_samples``

@@ -197,3 +197,15 @@ def test_4096_image_flat_one_sample(default_renderer):
         assert tile.tobytes() == res.rgb[row0:row0 + 16, col0:col0 + 24].tobytes(), (col0, row0)
     again = default_renderer.render(scene, mode="flat").rgb
     assert res.rgb.tobytes() == again.tobytes()
+
+
+@pytest.mark.parametrize("name", [c.name for c in G.CASES if c.devices == "all"])
+def test_hard_case_adaptive_pilot_stays_finite(renderer, name):
+    """The adaptive pilot (its footprint bound and its points without rays) on every hard case:
+    no NaN or Inf in either precision, and repeatable."""
+    scene = scene_of(name)
+    over = {"mode": "footprint", "samples": 4, "adaptive": 0.05}
+    first = render_checked(renderer, scene, over, f"{name} adaptive float32")
+    assert first.rgb.tobytes() == renderer.render(scene, **over).rgb.tobytes()
+    if "float64" in G.case(name).precisions:
+        assert_finite(renderer.render(scene, precision="float64", **over).rgb_native, f"{name} adaptive float64")
