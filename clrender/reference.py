@@ -1065,6 +1065,20 @@ def _anisotropy_clamp(P, Pc, J, amax):
     return P - (k[:, None] * along)[..., None] * u1[:, None, :]
 
 
+def _footprint_centres(scene: Scene, geo: FlatGeometry, meshes):
+    """Every pixel's footprint centre: face (H,W), hit (H,W), and for the K covered
+    pixels their faces fh, the planes' A and Ng, the centre plane points Pc,
+    the centres' window coordinates xc, yc (K,) and the Jacobians J (K,3,2)."""
+    face, _, _, oc, dc = _centre_hits(scene, geo, meshes)
+    hit = face >= 0
+    fh = face[hit]
+    A, n = geo.A[fh], geo.Ng[fh]
+    Pc, _ = _plane_points(oc[hit], dc[hit], A, n)
+    xc, yc = _window_coords(scene, [[0.5, 0.5]])
+    xc, yc = xc[hit][:, 0], yc[hit][:, 0]
+    return face, hit, fh, A, n, Pc, xc, yc, footprint_jacobian(scene, fh, geo, xc, yc)
+
+
 def footprint_samples(scene: Scene, options=None, meshes=None, geometry=None) -> dict:
     """The footprint's sample points of every pixel (steps 3 of "The whole method").
 
@@ -1087,13 +1101,7 @@ def footprint_samples(scene: Scene, options=None, meshes=None, geometry=None) ->
     H, W = scene.render.height, scene.render.width
     offsets = sample_offsets(opts.pattern, opts.samples)
     S = offsets.shape[0]
-    face, _, _, oc, dc = _centre_hits(scene, geo, meshes)
-    hit = face >= 0
-    fh = face[hit]
-    A, n = geo.A[fh], geo.Ng[fh]
-    Pc, _ = _plane_points(oc[hit], dc[hit], A, n)
-    xc, yc = _window_coords(scene, [[0.5, 0.5]])
-    J = footprint_jacobian(scene, fh, geo, xc[hit][:, 0], yc[hit][:, 0])
+    face, hit, fh, A, n, Pc, _, _, J = _footprint_centres(scene, geo, meshes)
     if opts.footprint == "quad":
         o, d = sample_rays(scene, offsets)
         P, ok = _plane_points(o[hit], d[hit], A[:, None], n[:, None])
@@ -1202,14 +1210,7 @@ def footprint_pilot(scene: Scene, options=None, meshes=None) -> dict:
     """
     opts, geo = _setup(scene, options, meshes)
     H, W = scene.render.height, scene.render.width
-    face, _, _, oc, dc = _centre_hits(scene, geo, meshes)
-    hit = face >= 0
-    fh = face[hit]
-    A, n = geo.A[fh], geo.Ng[fh]
-    Pc, _ = _plane_points(oc[hit], dc[hit], A, n)
-    xc, yc = _window_coords(scene, [[0.5, 0.5]])
-    xc, yc = xc[hit][:, 0], yc[hit][:, 0]
-    J = footprint_jacobian(scene, fh, geo, xc, yc)
+    face, hit, fh, A, n, Pc, xc, yc, J = _footprint_centres(scene, geo, meshes)
     _, _, Vt = np.linalg.svd(J)
     v = Vt[:, 0, :]  # (K, 2): the major axis in offset space
     down = (v[:, 1] < 0.0) | ((v[:, 1] == 0.0) & (v[:, 0] < 0.0))
