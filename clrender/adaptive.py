@@ -22,7 +22,6 @@ from .programs import get_kernel
 from .shade import centred_frame, default_lanes, shading_defines, work_group_shape
 
 PILOT_SAMPLES = 3  # kernels/shade.cl footprint_pilot_points
-PILOT_RADIUS = math.sqrt(2.0 / 3.0) / 2.0  # in pixels, for the quad footprint
 
 
 def check_adaptive(opts) -> None:

@@ -57,6 +57,7 @@ __all__ = [
     "sample_offsets",
     "concentric_disk",
     "footprint_pilot",
+    "PILOT_RADII",
     "FlatGeometry",
     "flatten_scene",
     "nearest_hits",
@@ -1189,6 +1190,11 @@ def render_footprint(scene: Scene, options=None, meshes=None) -> dict:
     return {"rgb": _image(scene, face, rgb), "face": face}
 
 
+# The pilot's circle: where x^2's mean over the footprint (1/12 over the unit
+# pixel square, r^2/4 over the disk of radius r = 1/sqrt(pi)) is rho^2/2.
+PILOT_RADII = {"quad": np.sqrt(2.0 / 3.0) / 2.0, "ellipse": (1.0 / np.sqrt(np.pi)) / np.sqrt(2.0)}
+
+
 def footprint_pilot(scene: Scene, options=None, meshes=None) -> dict:
     """Adaptive sampling's pilot (clrender/adaptive.py), in float64.
 
@@ -1218,12 +1224,9 @@ def footprint_pilot(scene: Scene, options=None, meshes=None) -> dict:
     m = np.stack([-v[:, 1], v[:, 0]], axis=1)
     a = np.radians([0.0, 120.0, -120.0])
     dirs = np.cos(a)[None, :, None] * m[:, None, :] + np.sin(a)[None, :, None] * v[:, None, :]  # (K, 3, 2)
-    if opts.footprint == "quad":
-        rho, h = np.sqrt(2.0 / 3.0) / 2.0, 0.5
-    elif opts.footprint == "ellipse":
-        rho, h = (1.0 / np.sqrt(np.pi)) / np.sqrt(2.0), 1.0 / np.sqrt(np.pi)
-    else:
+    if opts.footprint not in PILOT_RADII:
         raise OptionError(f"footprint: expected 'quad' or 'ellipse', got {opts.footprint!r}")
+    rho, h = PILOT_RADII[opts.footprint], (0.5 if opts.footprint == "quad" else 1.0 / np.sqrt(np.pi))
     corners = np.array([[-h, -h], [h, -h], [-h, h], [h, h]])
 
     def points(offs):  # offs (K, S, 2) from the centre -> (P, valid) (K, S, 3), (K, S)

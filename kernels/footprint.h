@@ -112,27 +112,42 @@ inline void footprint_jacobian(global const real *cam, vec3 D, real_v t, vec3 Ng
 /* Anisotropy clamp: where the footprint's major axis exceeds max_aniso times
  * its minor axis, shrink it along the major axis u1 by the factor k:
  *   P' = P - k ((P - Pc).u1) u1,  k = 1 - max_aniso s2 / s1. */
-typedef struct { vec3 u1; real_v k; } aniso_clamp;
-
-inline aniso_clamp footprint_clamp(vec3 Jx, vec3 Jy, real max_aniso)
+/* J's columns in units of the longer: the eigenvector below is a product of
+ * four J components and overflowed float32 at scale 1e6 (hard case
+ * scale_large: |major|^2 = 1.6e39, u1 = 0, clamp lost); directions and the
+ * ratio s2/s1 do not change. */
+inline void footprint_unit_columns(vec3 *Jx, vec3 *Jy)
 {
-    /* In units of the longer axis (u1 and s2/s1 do not change): the eigenvector
-     * below is a product of four J components and overflowed float32 at scale
-     * 1e6 (hard case scale_large: |major|^2 = 1.6e39, u1 = 0, clamp lost). */
-    real_v unit = fmax(fmax(v3_len(Jx), v3_len(Jy)), (real_v)(REAL_TINY));
-    Jx = v3_scale(Jx, R(1.0) / unit);
-    Jy = v3_scale(Jy, R(1.0) / unit);
+    real_v unit = fmax(fmax(v3_len(*Jx), v3_len(*Jy)), (real_v)(REAL_TINY));
+    *Jx = v3_scale(*Jx, R(1.0) / unit);
+    *Jy = v3_scale(*Jy, R(1.0) / unit);
+}
+
+/* The footprint's major axis in pixel offsets: (vx, vy), not normalised, the
+ * eigenvector of J^T J of the larger eigenvalue l1 (returned), from whichever
+ * row is better conditioned; (1, 0) where J is isotropic. */
+inline real_v footprint_major_offsets(vec3 Jx, vec3 Jy, real_v *vx, real_v *vy)
+{
     real_v a = v3_dot(Jx, Jx), b = v3_dot(Jx, Jy), c = v3_dot(Jy, Jy);
     real_v half_tr = R(0.5) * (a + c);
     real_v disc = sqrt(fmax(R(0.25) * (a - c) * (a - c) + b * b, (real_v)(R(0.0))));
     real_v l1 = half_tr + disc;
-    /* eigenvector of the larger eigenvalue, from whichever row is better conditioned */
     real_v e1x = b, e1y = l1 - a, e2x = l1 - c, e2y = b;
     mask_v first = (e1x * e1x + e1y * e1y) >= (e2x * e2x + e2y * e2y);
-    real_v vx = SEL(e2x, e1x, first), vy = SEL(e2y, e1y, first);
-    mask_v iso = (vx * vx + vy * vy) <= (real_v)(REAL_TINY);
-    vx = SEL(vx, (real_v)(R(1.0)), iso);
-    vy = SEL(vy, (real_v)(R(0.0)), iso);
+    real_v x = SEL(e2x, e1x, first), y = SEL(e2y, e1y, first);
+    mask_v iso = (x * x + y * y) <= (real_v)(REAL_TINY);
+    *vx = SEL(x, (real_v)(R(1.0)), iso);
+    *vy = SEL(y, (real_v)(R(0.0)), iso);
+    return l1;
+}
+
+typedef struct { vec3 u1; real_v k; } aniso_clamp;
+
+inline aniso_clamp footprint_clamp(vec3 Jx, vec3 Jy, real max_aniso)
+{
+    footprint_unit_columns(&Jx, &Jy);
+    real_v vx, vy;
+    real_v l1 = footprint_major_offsets(Jx, Jy, &vx, &vy);
     vec3 major = v3_add(v3_scale(Jx, vx), v3_scale(Jy, vy));
     aniso_clamp cl;
     cl.u1 = v3_normalize_or(major, v3_normalize(Jx));
@@ -167,6 +182,13 @@ inline vec3 apply_clamp(aniso_clamp cl, vec3 P, vec3 Pc)
 {
     real_v along = v3_dot(v3_sub(P, Pc), cl.u1);
     return v3_sub(P, v3_scale(cl.u1, cl.k * along));
+}
+
+/* The clamp of a difference vector (a column of J: the clamp is linear in
+ * P - Pc), left as it is in lanes the clamp does not touch. */
+inline vec3 clamp_vector(aniso_clamp cl, vec3 v)
+{
+    return v3_select(v, v3_sub(v, v3_scale(cl.u1, cl.k * v3_dot(v, cl.u1))), cl.k != (real_v)(R(0.0)));
 }
 
 /* Shirley-Chiu concentric map of the unit square onto the disk of one pixel's

@@ -229,30 +229,21 @@ inline vec3 footprint_average(tri_v T, footprint_v F, global const real *cam, re
  * eq. (3) accepts the whole footprint is bounded instead of sampled
  * (pilot_contains_footprint). */
 
-/* The unit major axis of the footprint in pixel offsets: the eigenvector of
- * J^T J of the larger eigenvalue, signed to point up (y > 0, or x > 0 where
- * y = 0: the 3 points are not symmetric under a half turn); x where J is
- * isotropic. */
+/* The unit major axis of the footprint in pixel offsets (footprint_major_offsets),
+ * signed to point up (y > 0, or x > 0 where y = 0): the 3 points are not
+ * symmetric under a half turn. */
 inline void footprint_major_axis(footprint_v F, real_v *ux, real_v *uy)
 {
-    real_v a = v3_dot(F.Jx, F.Jx), b = v3_dot(F.Jx, F.Jy), c = v3_dot(F.Jy, F.Jy);
-    real_v l1 = R(0.5) * (a + c) + sqrt(R(0.25) * (a - c) * (a - c) + b * b);
-    real_v e1x = b, e1y = l1 - a, e2x = l1 - c, e2y = b;
-    mask_v first = (e1x * e1x + e1y * e1y) >= (e2x * e2x + e2y * e2y);
-    real_v vx = SEL(e2x, e1x, first), vy = SEL(e2y, e1y, first);
-    real_v len2 = vx * vx + vy * vy;
-    mask_v iso = !(len2 > (real_v)(REAL_TINY)); /* also where J is not finite */
-    real_v inv = R(1.0) / sqrt(SEL(len2, (real_v)(R(1.0)), iso));
-    vx = SEL(vx * inv, (real_v)(R(1.0)), iso);
-    vy = SEL(vy * inv, (real_v)(R(0.0)), iso);
+    vec3 Jx = F.Jx, Jy = F.Jy;
+    footprint_unit_columns(&Jx, &Jy);
+    real_v vx, vy;
+    footprint_major_offsets(Jx, Jy, &vx, &vy);
+    real_v inv = R(1.0) / sqrt(fmax(vx * vx + vy * vy, (real_v)(REAL_TINY)));
+    vx *= inv;
+    vy *= inv;
     mask_v down = (vy < (real_v)(R(0.0))) || ((vy == (real_v)(R(0.0))) && (vx < (real_v)(R(0.0))));
     *ux = SEL(vx, -vx, down);
     *uy = SEL(vy, -vy, down);
-}
-
-inline vec3 clamp_vector(aniso_clamp cl, vec3 v)
-{
-    return v3_select(v, v3_sub(v, v3_scale(cl.u1, cl.k * v3_dot(v, cl.u1))), cl.k != (real_v)(R(0.0)));
 }
 
 /* The pilot's footprint geometry, no ray per point.  A quad footprint's point

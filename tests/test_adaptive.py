@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from clrender import meshes, reference
-from clrender.adaptive import PILOT_RADIUS, PILOT_SAMPLES
+from clrender.adaptive import PILOT_SAMPLES
 from clrender.errors import OptionError
 from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject
 
@@ -75,10 +75,11 @@ def test_smooth_pixels_keep_the_pilot(renderer):
 
 
 def test_pilot_rule_is_exact_for_quadratics():
-    """Independent of the kernels: 3 points 120 degrees apart at radius PILOT_RADIUS about the
-    centre of the unit pixel square, at any rotation, average every quadratic exactly (the
-    square's mean of x^2 and y^2 is 1/12, of xy 0); and so do 3 points at r/sqrt(2) on the disk
-    of radius r (mean r^2/4).  A cubic odd along the rule's mirror axis is exact too."""
+    """Independent of the kernels: 3 points 120 degrees apart at the reference pilot's radius
+    (which the kernels match, test_pilot_matches_the_float64_reference) about the centre of the
+    unit pixel square, at any rotation, average every quadratic exactly (the square's mean of
+    x^2 and y^2 is 1/12, of xy 0); and so do 3 points at its ellipse radius on the disk of radius
+    r = 1/sqrt(pi) (mean r^2/4).  A cubic odd along the rule's mirror axis is exact too."""
     rng = np.random.default_rng(7)
     for _ in range(20):
         c = rng.normal(size=6)  # 1, x, y, x^2, xy, y^2
@@ -86,10 +87,11 @@ def test_pilot_rule_is_exact_for_quadratics():
         rot = rng.uniform(0, 2 * np.pi)
         a = rot + np.radians([0.0, 120.0, -120.0])
         square_mean = c[0] + (c[3] + c[5]) / 12.0
-        assert np.isclose(f(PILOT_RADIUS * np.cos(a), PILOT_RADIUS * np.sin(a)).mean(), square_mean)
+        rq = reference.PILOT_RADII["quad"]
+        assert np.isclose(f(rq * np.cos(a), rq * np.sin(a)).mean(), square_mean)
         r = 1.0 / np.sqrt(np.pi)
         disk_mean = c[0] + (c[3] + c[5]) * r * r / 4.0
-        rho = r / np.sqrt(2.0)
+        rho = reference.PILOT_RADII["ellipse"]
         assert np.isclose(f(rho * np.cos(a), rho * np.sin(a)).mean(), disk_mean)
     a = np.radians([0.0, 120.0, -120.0])  # the mirror axis along x: y and y^3 integrate to 0
     assert np.isclose((np.sin(a) ** 3).sum(), 0.0) and np.isclose((np.cos(a) ** 2 * np.sin(a)).sum(), 0.0)
