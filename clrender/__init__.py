@@ -8,11 +8,16 @@ classic flat, Gouraud, Phong and quadratic modes and a supersampled reference.
 >>> scene = clrender.Scene.from_file("datasets/sphere.toml")
 >>> result = clrender.render(scene, mode="footprint", samples=16)
 """
-from .errors import ClrenderError
-from .mesh import Mesh
-from .render import RenderResult, Renderer, render
-from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, ShadingOptions
+__version__ = "0.1.0"  # the one home of the version: pyproject.toml reads it
+
+from clrender.errors import ClrenderError
+from clrender.mesh import Mesh
+from clrender.render import RenderResult, Renderer, render
+from clrender.options import ShadingOptions
+from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject
+# The scene readers and writers register Scene.from_file, from_plotter and to_plotter.
+from clrender import scenefile as _scenefile  # noqa: F401
+from clrender.plotter import convert as _convert  # noqa: F401
 
 __all__ = ["Camera", "ClrenderError", "Light", "Material", "Mesh", "RenderResult", "RenderSettings",
            "Renderer", "Scene", "SceneObject", "ShadingOptions", "render"]
-__version__ = "0.1.0"

@@ -17,9 +17,11 @@ import time
 
 import numpy as np
 
-from .errors import OptionError
-from .programs import get_kernel
-from .shade import centred_frame, default_lanes, shading_defines, work_group_shape
+from clrender.errors import OptionError
+from clrender.programs import get_kernel
+from clrender.devices import default_lanes, work_group_shape
+from clrender.options import check_region
+from clrender.shade import centred_frame, shading_defines
 
 PILOT_SAMPLES = 3  # kernels/shade.cl footprint_pilot_points
 
@@ -63,9 +65,8 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
     """
     import pyopencl as cl
 
-    from .raster import _region
 
-    col0, row0, w, h, H_full = _region(region, W, H)
+    col0, row0, w, h, H_full = check_region(region, W, H)
     rt = np.float64 if opts.precision == "float64" else np.float32
     lanes = lanes or default_lanes(shader.device, opts.precision)
     defines = shading_defines(opts, raycam.parallel, lanes)

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import SceneError
-from .scene import Camera, Scene
+from clrender.errors import SceneError
+from clrender.scene import Camera, Scene
 
 
 @dataclass

@@ -28,9 +28,9 @@ import tomllib
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from .errors import SceneError
-from .scene import Camera
-from .scenefile import _camera, _check_view, _integer, _read_text, _show, _Where
+from clrender.errors import SceneError
+from clrender.scene import Camera
+from clrender.scenefile import _camera, _check_view, _integer, _read_text, _show, _Where
 
 MAX_FRAMES = 100_000
 _TOP_KEYS = ("scene", "frames", "key")

@@ -13,7 +13,7 @@ import re
 from dataclasses import dataclass
 from functools import lru_cache
 
-from .errors import DeviceError
+from clrender.errors import DeviceError
 
 NO_DEVICE_HINT = ("no OpenCL device found: `pip install pocl-binary-distribution` "
                   "(or `apt install pocl-opencl-icd`) gives a CPU device")
@@ -81,15 +81,39 @@ def list_devices() -> list[DeviceInfo]:
     return [_info(i, p, d) for i, (p, d) in enumerate(_all_devices())]
 
 
-def _pocl_version(info: DeviceInfo) -> tuple:
-    m = re.search(r"PoCL (\d+)\.(\d+)", info.platform_version + " " + info.driver_version)
+def pocl_version(info: DeviceInfo) -> str | None:
+    """'3.1+debian' from a PoCL device's platform or driver version (None for other platforms)."""
+    m = re.search(r"PoCL (\S+)", f"{info.platform_version} {info.driver_version}")
+    return m.group(1) if m else None
+
+
+def pocl_and_llvm(info: DeviceInfo) -> str:
+    """'PoCL 3.1+debian (LLVM 15.0.6)' for a report's device line (the platform version elsewhere)."""
+    version = pocl_version(info)
+    llvm = re.search(r"LLVM [\d.]+", info.platform_version)
+    if version is None:
+        return info.platform_version
+    return f"PoCL {version}" + (f" ({llvm.group(0)})" if llvm else "")
+
+
+def pocl_release(info: DeviceInfo) -> tuple:
+    """(major, minor) of a PoCL device, (0, 0) for other platforms: for ranking devices."""
+    m = re.match(r"(\d+)\.(\d+)", pocl_version(info) or "")
     return (int(m.group(1)), int(m.group(2))) if m else (0, 0)
+
+
+def device_record(info: DeviceInfo) -> dict:
+    """What a benchmark records of the device it measured."""
+    return {"label": info.label, "name": info.name, "platform": info.platform,
+            "platform_version": info.platform_version, "driver_version": info.driver_version,
+            "pocl": pocl_version(info), "type": info.type, "compute_units": info.compute_units,
+            "fp64": info.fp64}
 
 
 def _rank(info: DeviceInfo) -> tuple:
     """Larger is better: GPUs first, then the newest PoCL, then compute units."""
     return (info.type == "GPU", "pthread" in info.name.lower() or info.type == "CPU",
-            _pocl_version(info), info.compute_units, -info.index)
+            pocl_release(info), info.compute_units, -info.index)
 
 
 def default_device_index() -> int:
@@ -149,3 +173,30 @@ def format_device_table(infos: list[DeviceInfo], default: int) -> str:
     lines.append("* = default (a GPU if present, else the newest PoCL CPU device); "
                  "select with --device N|NAME or CLRENDER_DEVICE")
     return "\n".join(lines)
+
+
+# LLVM CPU names (PoCL's "HSTR: ...-<cpu>" target) that have 512-bit vectors
+_AVX512_TARGETS = ("avx512", "cascadelake", "cooperlake", "cannonlake", "icelake", "tigerlake", "rocketlake",
+                   "sapphirerapids", "graniterapids", "emeraldrapids", "znver4", "znver5", "knl", "knm")
+
+
+def default_lanes(device, precision: str) -> int:
+    """SIMD lanes per work-item: one 512-bit (AVX-512 targets) or 256-bit vector of pixels on CPUs,
+    one pixel per work-item elsewhere.  The wheel's PoCL 3.0 targets znver3 (AVX2) on this
+    machine: 512-bit lanes there take minutes to compile, can crash LLVM, and a program loaded
+    back from PoCL's cache then has no kernels (clCreateKernel: INVALID_KERNEL_NAME)."""
+    import pyopencl as cl
+
+    if device.type & cl.device_type.CPU:
+        target = (device.name + " " + device.version).lower()
+        bits = 512 if any(cpu in target for cpu in _AVX512_TARGETS) else 256
+        return bits // (64 if precision == "float64" else 32)
+    return 1
+
+
+def work_group_shape(device) -> tuple:
+    """An explicit local size: left to itself PoCL picks work-groups of thousands of
+    work-items whose private lane structs overflow a worker thread's stack."""
+    import pyopencl as cl
+
+    return (8, 1) if device.type & cl.device_type.CPU else (64, 1)

@@ -41,7 +41,13 @@ from typing import Any, Callable, Iterable, Iterator, Optional
 
 import numpy as np
 
-from .errors import ClrenderError, DeviceError, OptionError
+from clrender.errors import ClrenderError, DeviceError, OptionError
+from clrender import __version__
+from clrender.render import get_renderer
+from clrender.output import write_image
+from clrender.cli.args import load_scene_with_overrides, parse_size, shading_overrides, add_device_arguments, add_shading_arguments
+from clrender.options import ShadingOptions, check_options, check_size
+from clrender.camerapath import load_camera_path
 
 DEFAULT_TILE = 256
 RETRIES = 2
@@ -162,8 +168,6 @@ def cluster_from_args(args):
 
 def _worker_info(device) -> dict:
     """Run on each worker before any task: its clrender version and OpenCL device, or why it has none."""
-    from . import __version__
-    from .render import get_renderer
 
     try:
         return {"clrender": __version__, "device": get_renderer(device).device_label}
@@ -408,8 +412,6 @@ class Manifest:
     """
 
     def __init__(self, path: Path, resume: bool, command: str = "render-many"):
-        from . import __version__
-
         self.path, self.items = Path(path), {}
         self.header = {"command": command, "clrender": __version__}
         self._saved_at, self._dirty = 0.0, False
@@ -504,7 +506,6 @@ def render_part(scene, camera, region, device) -> dict:
         ``rgb`` (h, w, 3) float32, ``region``, ``mode``, ``samples``, ``device``,
         ``worker`` (host:pid) and ``total_ms``.
     """
-    from .render import get_renderer
 
     if camera is not None:
         scene = replace(scene, camera=camera)
@@ -629,7 +630,6 @@ def _plan(jobs, manifest, summary, tile, resume, device, task):
 
 def _place(image: _Image, result: dict, outdir: Path, manifest: Manifest, summary: dict) -> bool:
     """Take one task's result; write the image once complete. True when the image is done with."""
-    from .output import write_image
 
     if "error" in result:
         _failed(image.job, result, manifest, summary)
@@ -656,23 +656,18 @@ def _failed(job: Job, record: dict, manifest: Manifest, summary: dict) -> None:
 
 def _load(path, args):
     """A scene file with the command's --size and shading flags applied, as `clrender render` loads it."""
-    from .cli_render import load_scene_with_overrides
 
     return load_scene_with_overrides(argparse.Namespace(**{**vars(args), "scene": str(path)}))
 
 
 def _check_flags(args) -> None:
     """Flags wrong for every scene are the command's one error, not a failed image per scene."""
-    from .cli_render import parse_size, shading_overrides
-    from .render import _check_size
-    from .scene import ShadingOptions
-    from .shade import check_options
 
     # a base that takes any sample count, so only what the flags themselves say is checked
     check_options(ShadingOptions(mode="supersample", pattern="r2").with_(**shading_overrides(args)))
     size = parse_size(getattr(args, "size", None))
     if size:
-        _check_size(*size)
+        check_size(*size)
 
 
 def _check_names(paths, fmt: str) -> None:
@@ -690,7 +685,7 @@ def scene_jobs(paths, args, fmt: str = "png") -> list[Job]:
     """One job per scene file, named after it (``sphere.toml`` -> ``sphere.png``).
 
     A scene that fails to load becomes a job carrying its error (it fails alone).
-    ``args`` holds the shading flags of :func:`clrender.cli_render.add_shading_arguments`.
+    ``args`` holds the shading flags of :func:`clrender.cli.args.add_shading_arguments`.
     """
     _check_names(paths, fmt)
     jobs = []
@@ -711,7 +706,6 @@ def camera_path_jobs(path, args, fmt: str = "png") -> list[Job]:
     Its scene is loaded once and shared by every frame; a bad path or scene is
     an error of the whole command (raised).
     """
-    from .camerapath import load_camera_path
 
     cp = load_camera_path(path)
     scene = _load(cp.scene, args)
@@ -733,8 +727,6 @@ def _output_folder(text: str) -> Path:
 
 
 def configure_render_many(p: argparse.ArgumentParser) -> None:
-    from .cli_render import add_device_arguments, add_shading_arguments
-
     p.add_argument("scenes", nargs="*", metavar="SCENE", help="scene files (.toml)")
     p.add_argument("--camera-path", default=None, metavar="FILE",
                    help="a camera path (.toml or .json): one scene, a frame per camera")

@@ -31,8 +31,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import SceneError
-from .scene import Light, Scene
+from clrender.errors import SceneError
+from clrender.scene import Light, Scene
 
 LIGHT_STRIDE = 12
 LIGHT_DIRECTIONAL = 0

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .devices import cl_device, context_and_queue
-from .errors import DeviceError
-from .programs import get_kernel
+from clrender.devices import cl_device, context_and_queue
+from clrender.errors import DeviceError
+from clrender.programs import get_kernel
 
 PRECISIONS = ("float32", "float64")
 

@@ -44,8 +44,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import SceneError
-from .mesh import Mesh
+from clrender.errors import SceneError
+from clrender.mesh import Mesh
 
 MAX_SEGMENTS = 16384  # one row of a sphere this fine is already 2^15 triangles
 MAX_RESOLUTION = 4096

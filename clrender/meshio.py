@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import MeshError
-from .mesh import Mesh
+from clrender.errors import MeshError
+from clrender.mesh import Mesh
 
 FORMATS = {".obj": "obj", ".ply": "ply", ".stl": "stl", ".off": "off",
            ".gltf": "gltf", ".glb": "glb"}

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import OptionError
+from clrender.errors import OptionError
 
 SUFFIXES = (".png", ".npy")
 

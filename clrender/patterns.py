@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from .errors import OptionError
+from clrender.errors import OptionError
 
 PLASTIC = 1.32471795724474602596  # R2 sequence's generalised golden ratio
 

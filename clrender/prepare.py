@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .scene import Scene
+from clrender.scene import Scene
+from clrender.subdivide import extrapolate_normals, subdivide_for_enlarged
 
 TRI_STRIDE = 40
 MAT_STRIDE = 8
@@ -21,14 +22,6 @@ MAT_STRIDE = 8
 def enlarge_triangles(A, B, C):
     """Eq. (4): every side extended to twice its length going round A->B->C."""
     return 2.0 * A - C, 2.0 * B - A, 2.0 * C - B
-
-
-def extrapolate_normals(NA, NB, NC):
-    """Eq. (5), reflection form: N_B' = 2(N_A.N_B) N_B - N_A (and cyclically)."""
-    def reflect(n_from, n_about):
-        return 2.0 * np.sum(n_from * n_about, axis=-1, keepdims=True) * n_about - n_from
-
-    return reflect(NC, NA), reflect(NA, NB), reflect(NB, NC)
 
 
 def face_normals(A, B, C):
@@ -115,8 +108,6 @@ def prepare_scene(scene: Scene, options) -> PreparedMesh:
     vertices, faces, normals, tri_mat = flatten_scene(scene)
     info = {"triangles_in": int(faces.shape[0])}
     if needs_subdivision(options):
-        from .subdivide import subdivide_for_enlarged
-
         vertices, faces, normals, tri_mat, sub_info = subdivide_for_enlarged(
             vertices, faces, normals, tri_mat, options.subdivide_angle, options.subdivide_depth)
         info.update(sub_info)

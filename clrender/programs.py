@@ -13,32 +13,26 @@ import os
 import threading
 import time
 from importlib import resources
+from functools import lru_cache
 from pathlib import Path
 
-from .errors import BuildError
+from clrender.errors import BuildError
 
 _lock = threading.Lock()
 _cache: dict = {}
 build_count = 0  # how many real builds happened (tests check camera moves never rebuild)
 
 
-_kernel_dir = None
-
-
+@lru_cache(maxsize=None)
 def kernel_dir() -> Path:
-    """Folder holding the installed *.cl / *.h sources.
-
-    Where a source tree shadows the install (``python -m clrender.cli`` run in the
-    repository root puts the root first on sys.path) ``clrender.kernels`` is not
-    importable: the repository's kernels/ folder next to the package is the same thing.
-    """
-    global _kernel_dir
-    if _kernel_dir is None:  # asked for by every kernel of every frame: found once
-        try:
-            _kernel_dir = Path(str(resources.files("clrender.kernels")))
-        except ModuleNotFoundError:
-            _kernel_dir = Path(__file__).resolve().parent.parent / "kernels"
-    return _kernel_dir
+    """Folder of the installed *.cl / *.h sources: the package clrender.kernels (kernels/ in the
+    source tree), found the way pyopencl finds pyopencl/cl/*.h, from the installed package.  The
+    same for an editable install, a wheel and CI."""
+    try:
+        return Path(str(resources.files("clrender.kernels")))
+    except ModuleNotFoundError:  # a source tree on sys.path ahead of the install, or no install
+        raise BuildError("the package clrender.kernels is not importable: install clrender "
+                         "(pip install -e . in a checkout) and run it from outside the source tree") from None
 
 
 def kernel_source(name: str) -> str:

@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .programs import get_kernel
+from clrender.devices import default_lanes
+from clrender.options import check_region
+from clrender.programs import get_kernel
 
 TILE = 16
 MAX_SAMPLES_PER_PASS = 16
@@ -46,16 +48,6 @@ def _ints(*values) -> list:
     return [np.int32(v) for v in values]
 
 
-def _region(region, W, H):
-    """(col0, row0, w, h, H_full) of a region of a W x H image, checked."""
-    if region is None:
-        return 0, 0, W, H, H
-    col0, row0, w, h = (int(v) for v in region)
-    if col0 < 0 or row0 < 0 or w < 1 or h < 1 or col0 + w > W or row0 + h > H:
-        raise ValueError(f"region {region} is not inside the {W}x{H} image")
-    return col0, row0, w, h, H
-
-
 def is_cpu(device) -> bool:
     import pyopencl as cl
 
@@ -65,8 +57,6 @@ def is_cpu(device) -> bool:
 def raster_lanes(device) -> int:
     """Pixels per SIMD step of the CPU tile kernel: the shading kernel's float32 lanes
     (16 on AVX-512, 8 on AVX2; kernels/raster.cl needs TILE to be a multiple)."""
-    from .shade import default_lanes
-
     return max(1, min(TILE, default_lanes(device, "float32"))) if is_cpu(device) else 1
 
 
@@ -269,7 +259,7 @@ class Rasterizer:
         """
         import pyopencl as cl
 
-        col0, row0, W, H, H_full = _region(region, W, H)
+        col0, row0, W, H, H_full = check_region(region, W, H)
         wx0, wy0 = col0, H_full - row0 - H  # the region's lower-left corner in window coordinates
         self._upload_geometry(prepared)
         n_tx, n_ty = -(-W // TILE), -(-H // TILE)

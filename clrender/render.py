@@ -11,18 +11,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .camera import ray_camera
-from .devices import cl_device, context_and_queue, list_devices, select_device_index
-from .errors import OptionError, SceneError
-from .lights import pack_lights
-from .patterns import sample_offsets
-from .prepare import pack_materials, prepare_scene, needs_subdivision
-from .raster import Rasterizer
-from .scene import Scene, ShadingOptions
-from .shade import Shader, check_options, effective_samples, lighting_defines
-from .adaptive import check_adaptive, shade_adaptive
-
-MAX_PIXELS = 64 * 1024 * 1024          # refuse larger images before allocating
+from clrender.camera import ray_camera
+from clrender.devices import cl_device, context_and_queue, list_devices, select_device_index
+from clrender.errors import SceneError
+from clrender.lights import pack_lights
+from clrender.patterns import sample_offsets
+from clrender.prepare import pack_materials, prepare_scene, needs_subdivision
+from clrender.raster import Rasterizer
+from clrender.adaptive import check_adaptive, shade_adaptive
+from clrender.effects import derive_effects
+from clrender.options import CLASSIC_MODES, ShadingOptions, check_options, check_size, effective_samples
+from clrender.output import png_bytes, write_image
+from clrender.scene import Scene
+from clrender.shade import Shader, lighting_defines
 PREPARED_CACHE_SIZE = 8               # prepared meshes kept per renderer
 MAX_VIS_ENTRIES = 64 * 1024 * 1024     # supersample visibility is done in sample chunks below this
 
@@ -41,13 +42,9 @@ class RenderResult:
     rgb_native: np.ndarray | None = None  # float64 when rendered in float64
 
     def save(self, path) -> None:
-        from .output import write_image
-
         write_image(path, self.rgb)
 
     def _repr_png_(self) -> bytes:
-        from .output import png_bytes
-
         return png_bytes(self.rgb)
 
     def timing_line(self) -> str:
@@ -56,13 +53,6 @@ class RenderResult:
         return (f"{self.mode} x{self.samples} on {self.device}: prepare {t['prepare_ms']:.1f} ms, "
                 f"raster {t['raster_ms'] + t['raster_setup_ms']:.1f} ms, shade {t['shade_ms']:.1f} ms "
                 f"({msps:.1f} Msamples/s), total {t['total_ms']:.1f} ms")
-
-
-def _check_size(W: int, H: int) -> None:
-    if not (isinstance(W, (int, np.integer)) and isinstance(H, (int, np.integer))) or W < 1 or H < 1:
-        raise OptionError(f"--size {W}x{H}: width and height must be positive integers")
-    if W * H > MAX_PIXELS:
-        raise OptionError(f"--size {W}x{H}: {W * H} pixels exceeds the limit of {MAX_PIXELS} (64 Mpx)")
 
 
 # Largest shaded value and coordinate each precision takes (below float32's 3.4e38: a pixel
@@ -142,76 +132,117 @@ class Renderer:
         shading program for the scene's effect set (clrender/effects.py); False runs the generic
         program (every path present, light types and materials from buffers), for comparison.
         """
-        if not scene.objects:
-            raise SceneError("the scene has no objects")
-        opts = scene.shading.with_(mode=mode, samples=samples, **options)
-        if opts.mode in ("phong", "quadratic", "flat", "gouraud") and samples is None:
-            opts = opts.with_(samples=1)
-        check_options(opts)
-        check_adaptive(opts)
+        opts = frame_options(scene, mode, samples, options)
         W, H = scene.render.width, scene.render.height
-        _check_size(W, H)
-        rw, rh = (W, H) if region is None else (int(region[2]), int(region[3]))
         t0 = time.perf_counter()
         prepared = self.prepare(scene, opts)
         check_value_range(scene, opts.precision, prepared.center, prepared.bounds)
         t_prep = time.perf_counter()
-        raycam = ray_camera(scene, W, H, prepared.bounds)
-        lights = pack_lights(scene, raycam.f)
-        materials = pack_materials(scene)
-        extra_defines = {**lighting_defines(scene), **(extra_defines or {})}
-        from .effects import derive_effects  # here, so `python -m clrender.effects` runs it once
+        frame = self._frame(scene, opts, prepared, W, H, extra_defines, specialize)
+        timings = {"raster_setup_ms": 0.0, "raster_ms": 0.0, "shade_ms": 0.0, "shade_cpu_ms": 0.0}
+        acc, adaptive_info = None, {}
+        for vis_off, shade_off in frame.chunks:
+            vis_buf = self._raster(prepared, frame.raycam, W, H, vis_off, region, timings)
+            img, adaptive_info = self._shade(vis_buf, prepared, scene, frame, shade_off, opts, W, H,
+                                             lanes, region, timings)
+            acc = accumulate(acc, img, shade_off.shape[0] / frame.S, len(frame.chunks))
+        timings["prepare_ms"] = (t_prep - t0) * 1e3
+        timings["total_ms"] = (time.perf_counter() - t0) * 1e3
+        rw, rh = (W, H) if region is None else (int(region[2]), int(region[3]))
+        timings["msamples_per_s"] = rw * rh * frame.S / max(timings["shade_ms"], 1e-9) / 1e3
+        check_finite(acc, opts.mode)
+        info = {**prepared.info, "specialized": bool(specialize), "effects": frame.effects.summary(),
+                "mean_samples": float(frame.offsets.shape[0]), **adaptive_info}
+        return RenderResult(np.ascontiguousarray(acc, np.float32), timings, opts.mode, frame.S,
+                            self.device_label, opts, info, rgb_native=acc if acc.dtype == np.float64 else None)
 
+    def _frame(self, scene, opts, prepared, W, H, extra_defines, specialize) -> "_Frame":
+        """Everything a frame's passes share: camera, lights, materials, build options, samples."""
+        raycam = ray_camera(scene, W, H, prepared.bounds)
         effects = derive_effects(scene, opts)
+        defines = {**lighting_defines(scene), **(extra_defines or {})}
         if specialize:  # only the scene's code paths; values stay in buffers, so camera moves reuse it
-            extra_defines = {**effects.defines, **extra_defines}
+            defines = {**effects.defines, **defines}
         S = effective_samples(opts)
         offsets = sample_offsets(opts.pattern, S)
-        centre = np.array([[0.5, 0.5]], np.float32)
         if specialize and opts.mode == "footprint" and not effects.footprint:
-            offsets = centre  # unlit (ambient-only) shading is the same over the footprint
-        adaptive_info = {}
+            offsets = PIXEL_CENTRE  # unlit (ambient-only) shading is the same over the footprint
+        return _Frame(raycam, pack_lights(scene, raycam.f), pack_materials(scene), effects, defines, S, offsets,
+                      visibility_chunks(opts.mode, offsets, S, W, H))
+
+    def _raster(self, prepared, raycam, W, H, vis_off, region, timings):
+        """The visibility pass for one chunk of samples."""
+        vis_buf, _, rt = self.rasterizer.visibility(prepared, raycam, W, H, vis_off, region=region)
+        timings["raster_setup_ms"] += rt["raster_setup_ms"]
+        timings["raster_ms"] += rt["raster_ms"]
+        return vis_buf
+
+    def _shade(self, vis_buf, prepared, scene, frame, shade_off, opts, W, H, lanes, region, timings):
+        """The shading pass for one chunk of samples (adaptive where asked: clrender/adaptive.py)."""
+        cpu0 = time.process_time()
+        args = (vis_buf, prepared, frame.materials, frame.lights, scene.ambient, frame.raycam, shade_off,
+                scene.render.background, opts, W, H)
+        info = {}
+        if opts.adaptive is not None and shade_off.shape[0] > 1:
+            img, ms, info = shade_adaptive(self.shader, *args, lanes=lanes, extra_defines=frame.defines,
+                                           region=region)
+        else:
+            img, ms = self.shader.shade(*args, lanes=lanes, extra_defines=frame.defines, region=region)
+        timings["shade_ms"] += ms
         # shade_cpu_ms: this process's CPU time (every PoCL thread) during shading: on a CPU
         # device it is the work done, whatever load other processes put on the machine
-        timings = {"raster_setup_ms": 0.0, "raster_ms": 0.0, "shade_ms": 0.0, "shade_cpu_ms": 0.0}
-        if opts.mode == "footprint" or S == 1:
-            vis_offsets = centre if opts.mode == "footprint" else offsets
-            chunks = [(vis_offsets, offsets)]
-        else:  # per-sample visibility, in chunks that bound the visibility buffer
-            per = max(1, min(S, MAX_VIS_ENTRIES // (W * H)))  # by the whole image: tiles chunk alike
-            chunks = [(offsets[i:i + per], offsets[i:i + per]) for i in range(0, S, per)]
-        acc = None
-        for vis_off, shade_off in chunks:
-            vis_buf, _, rt = self.rasterizer.visibility(prepared, raycam, W, H, vis_off, region=region)
-            timings["raster_setup_ms"] += rt["raster_setup_ms"]
-            timings["raster_ms"] += rt["raster_ms"]
-            cpu0 = time.process_time()
-            shade_args = (vis_buf, prepared, materials, lights, scene.ambient, raycam, shade_off,
-                          scene.render.background, opts, W, H)
-            if opts.adaptive is not None and shade_off.shape[0] > 1:  # clrender/adaptive.py
-                img, ms, adaptive_info = shade_adaptive(self.shader, *shade_args, lanes=lanes,
-                                                        extra_defines=extra_defines, region=region)
-            else:
-                img, ms = self.shader.shade(*shade_args, lanes=lanes, extra_defines=extra_defines, region=region)
-            timings["shade_ms"] += ms
-            timings["shade_cpu_ms"] += (time.process_time() - cpu0) * 1e3
-            if len(chunks) == 1:  # the image itself: no scaled copy
-                acc = img
-            else:
-                weight = shade_off.shape[0] / S
-                acc = img * weight if acc is None else acc + img * weight
-        t_end = time.perf_counter()
-        timings["prepare_ms"] = (t_prep - t0) * 1e3
-        timings["total_ms"] = (t_end - t0) * 1e3
-        timings["msamples_per_s"] = rw * rh * S / max(timings["shade_ms"], 1e-9) / 1e3
-        rgb = np.ascontiguousarray(acc, np.float32)
-        if not np.all(np.isfinite(acc)):
-            bad = int(np.count_nonzero(~np.isfinite(acc)))
-            raise RuntimeError(f"internal error: the {opts.mode} kernel produced {bad} non-finite values")
-        info = {**prepared.info, "specialized": bool(specialize), "effects": effects.summary(),
-                "mean_samples": float(offsets.shape[0]), **adaptive_info}
-        return RenderResult(rgb, timings, opts.mode, S, self.device_label, opts, info,
-                            rgb_native=acc if acc.dtype == np.float64 else None)
+        timings["shade_cpu_ms"] += (time.process_time() - cpu0) * 1e3
+        return img, info
+
+
+@dataclass
+class _Frame:
+    raycam: object
+    lights: np.ndarray
+    materials: np.ndarray
+    effects: object
+    defines: dict
+    S: int
+    offsets: np.ndarray
+    chunks: list
+
+
+PIXEL_CENTRE = np.array([[0.5, 0.5]], np.float32)
+
+
+def frame_options(scene: Scene, mode, samples, options: dict) -> ShadingOptions:
+    """The frame's options: the scene's, overridden by the call's, checked."""
+    if not scene.objects:
+        raise SceneError("the scene has no objects")
+    opts = scene.shading.with_(mode=mode, samples=samples, **options)
+    if opts.mode in CLASSIC_MODES and samples is None:
+        opts = opts.with_(samples=1)
+    check_options(opts)
+    check_adaptive(opts)
+    check_size(scene.render.width, scene.render.height)
+    return opts
+
+
+def visibility_chunks(mode: str, offsets: np.ndarray, S: int, W: int, H: int) -> list:
+    """(visibility offsets, shading offsets) per pass.  Footprint mode sees the pixel centre only;
+    supersample's per-sample visibility is split into chunks that bound the visibility buffer."""
+    if mode == "footprint" or S == 1:
+        return [(PIXEL_CENTRE if mode == "footprint" else offsets, offsets)]
+    per = max(1, min(S, MAX_VIS_ENTRIES // (W * H)))  # by the whole image: tiles chunk alike
+    return [(offsets[i:i + per], offsets[i:i + per]) for i in range(0, S, per)]
+
+
+def accumulate(acc, img, weight: float, n_chunks: int):
+    """The chunks' images weighted by their share of the samples (one chunk: the image itself)."""
+    if n_chunks == 1:
+        return img
+    return img * weight if acc is None else acc + img * weight
+
+
+def check_finite(acc: np.ndarray, mode: str) -> None:
+    if not np.all(np.isfinite(acc)):
+        bad = int(np.count_nonzero(~np.isfinite(acc)))
+        raise RuntimeError(f"internal error: the {mode} kernel produced {bad} non-finite values")
 
 
 _renderers: dict = {}

@@ -12,12 +12,27 @@ from typing import Optional
 
 import numpy as np
 
-from .mesh import Mesh
+from clrender.mesh import Mesh
+from clrender.options import ShadingOptions
 
 Vec3 = tuple[float, float, float]
 
-MODES = ("flat", "gouraud", "phong", "quadratic", "footprint", "supersample", "toksvig")
-LIGHT_TYPES = ("directional", "point", "headlight")
+# Readers and writers of scenes live above the model (clrender.scenefile, clrender.plotter.convert)
+# and register themselves here, so that Scene.from_file and Scene.from_plotter exist without the
+# model importing its own consumers.
+_SCENE_IO: dict = {}
+
+
+def register_scene_io(name: str, function) -> None:
+    """Make ``function`` the implementation of Scene's ``name`` method (from_file, from_plotter,
+    to_plotter)."""
+    _SCENE_IO[name] = function
+
+
+def _scene_io(name: str, module: str):
+    if name not in _SCENE_IO:
+        raise ImportError(f"Scene.{name} needs {module}, which could not be imported")
+    return _SCENE_IO[name]
 
 
 @dataclass
@@ -75,45 +90,6 @@ class RenderSettings:
 
 
 @dataclass
-class ShadingOptions:
-    """Every open choice of METHOD.md as an option (defaults chosen by measurement, see README).
-
-    mode : one of MODES
-    samples : samples per pixel (footprint, supersample), 1..256
-    pattern : "stratified" (k x k, samples must be a square) or "r2" (low discrepancy)
-    footprint : "quad" (rays through the pixel square) or "ellipse" (the paper's, Jacobian at the centre)
-    normals : "linear" or "quadratic" (eq. (2))
-    field : "enlarged" | "hybrid" | "extend" (which normal field the footprint samples)
-    edges : "enlarged" (reject by eq. (3) against the enlarged triangle) | "clip" (original triangle)
-    barycentric : "signed" | "sides" (paper's side-length form, naive Heron) | "kahan"
-    max_anisotropy : clamp of the footprint's elongation at grazing angles
-    specular : "blinn" (N.H, eq. (1)) or "phong" (R.V, VTK's)
-    precision : "float32" or "float64"
-    subdivide_angle : the 90-degree rule's threshold, degrees
-    subdivide_depth : how many rounds of edge subdivision at most
-    """
-
-    mode: str = "phong"
-    samples: int = 1
-    pattern: str = "stratified"
-    footprint: str = "quad"
-    normals: str = "quadratic"
-    field: str = "extend"
-    edges: str = "enlarged"
-    barycentric: str = "signed"
-    max_anisotropy: float = 16.0
-    specular: str = "blinn"
-    precision: str = "float32"
-    subdivide_angle: float = 90.0
-    subdivide_depth: int = 4
-    adaptive: Optional[float] = None
-
-    def with_(self, **changes) -> "ShadingOptions":
-        """A copy with ``changes`` applied (None values are ignored)."""
-        return replace(self, **{k: v for k, v in changes.items() if v is not None})
-
-
-@dataclass
 class SceneObject:
     mesh: Mesh
     material: Material = field(default_factory=Material)
@@ -137,30 +113,24 @@ class Scene:
     render: RenderSettings = field(default_factory=RenderSettings)
     shading: ShadingOptions = field(default_factory=ShadingOptions)
     source: Optional[Path] = None
-    # "clrender": eq. (1) as DESIGN.md states it; "vtk": VTK's own lighting
+    # "clrender": eq. (1) as docs/method.md states it; "vtk": VTK's own lighting
     # (R.V specular, specular and ambient tinted by the colour, its single-
     # headlight case and spot cones), set by from_plotter so renders match VTK's.
     lighting_model: str = "clrender"
 
     @classmethod
     def from_file(cls, path) -> "Scene":
-        """Read and validate a TOML scene file (see DESIGN.md's schema)."""
-        from .scenefile import load_scene
-
-        return load_scene(path)
+        """Read and validate a TOML scene file (see the README's schema)."""
+        return _scene_io("from_file", "clrender.scenefile")(path)
 
     @classmethod
     def from_plotter(cls, plotter, renderer=None) -> "Scene":
-        """The scene a PyVista plotter shows (see :func:`clrender.pyvista_scene.from_plotter`)."""
-        from .pyvista_scene import from_plotter
-
-        return from_plotter(plotter, renderer)
+        """The scene a PyVista plotter shows (see :func:`clrender.plotter.convert.from_plotter`)."""
+        return _scene_io("from_plotter", "clrender.plotter.convert (PyVista)")(plotter, renderer)
 
     def to_plotter(self, plotter=None, **kwargs):
-        """A PyVista plotter showing this scene (see :func:`clrender.pyvista_scene.to_plotter`)."""
-        from .pyvista_scene import to_plotter
-
-        return to_plotter(self, plotter, **kwargs)
+        """A PyVista plotter showing this scene (see :func:`clrender.plotter.convert.to_plotter`)."""
+        return _scene_io("to_plotter", "clrender.plotter.convert (PyVista)")(self, plotter, **kwargs)
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         lo = np.min([o.mesh.vertices.min(axis=0) for o in self.objects], axis=0)

@@ -29,11 +29,19 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any, Callable, Optional
 
-from .errors import MeshError, SceneError
-from .mesh import Mesh
-from .scene import (
+from clrender.errors import MeshError, SceneError
+from clrender.mesh import Mesh
+from clrender.options import (
+    CHOICES,
     LIGHT_TYPES,
-    MODES,
+    LIGHTING_MODELS,
+    MAX_PIXELS,
+    MAX_SAMPLES,
+    MAX_SIDE,
+    MAX_SUBDIVIDE_DEPTH,
+    PROJECTIONS,
+)
+from clrender.scene import (
     Camera,
     Light,
     Material,
@@ -41,39 +49,13 @@ from .scene import (
     Scene,
     SceneObject,
     ShadingOptions,
+    register_scene_io,
 )
-
-MAX_SIDE = 16384
-"""Largest image width or height, pixels."""
-
-MAX_PIXELS = 64 * 1024 * 1024
-"""Largest image, width*height pixels (64 megapixels: 8192 x 8192)."""
-
-MAX_SAMPLES = 256
-"""Most samples per pixel."""
-
-MAX_SUBDIVIDE_DEPTH = 16
-"""Most rounds of edge subdivision (each may quadruple the triangles)."""
-
-PROJECTIONS = ("perspective", "parallel")
-
-SHADING_CHOICES: dict[str, tuple[str, ...]] = {
-    "mode": MODES,
-    "pattern": ("stratified", "r2"),
-    "footprint": ("quad", "ellipse"),
-    "normals": ("linear", "quadratic"),
-    "field": ("enlarged", "hybrid", "extend"),
-    "edges": ("enlarged", "clip"),
-    "barycentric": ("signed", "sides", "kahan"),
-    "specular": ("blinn", "phong"),
-    "precision": ("float32", "float64"),
-}
-"""The allowed values of each string field of ShadingOptions."""
+from clrender import meshes, meshio
 
 _TOP = ("render", "camera", "ambient", "light", "object", "shading")
 _ARRAYS = ("light", "object")  # written [[light]], [[object]]
 _RENDER_KEYS = ("width", "height", "background", "lighting_model")
-LIGHTING_MODELS = ("clrender", "vtk")
 _CAMERA_KEYS = ("position", "focal_point", "view_up", "view_angle", "projection",
                 "parallel_scale", "clipping_range")
 _AMBIENT_KEYS = ("intensity",)
@@ -345,7 +327,7 @@ def _shading(table: dict, where: _Where) -> ShadingOptions:
     """[shading]: every ShadingOptions field, checked against its allowed values."""
     _table(table, where, _SHADING_KEYS)
     readers: dict[str, Callable[[Any, _Where], Any]] = {
-        key: (lambda v, w, c=choices: _choice(v, w, c)) for key, choices in SHADING_CHOICES.items()
+        key: (lambda v, w, c=choices: _choice(v, w, c)) for key, choices in CHOICES.items()
     }
     readers.update({
         "samples": lambda v, w: _integer(v, w, 1, MAX_SAMPLES),
@@ -384,7 +366,6 @@ def _as_scene_error(call: Callable[[], Mesh], where: _Where) -> Mesh:
 
 def _build_mesh(spec: str, params: dict, where: _Where, folder: Path) -> Mesh:
     """Generate or load an object's mesh, clean it, and remember its spec for dump_scene."""
-    from . import meshes, meshio  # lazy: mesh code pulls in trimesh
 
     label, mesh_label = str(where), str(where.key("mesh"))  # meshio appends the file path
     record: dict[str, Any] = {"mesh": spec, "params": copy.deepcopy(params)}
@@ -727,3 +708,6 @@ def dump_scene(scene: Scene, path) -> None:
     path = Path(path)
     text = scene_toml(scene_to_dict(scene, base=path.parent.resolve()))
     path.write_text(text, encoding="utf-8")
+
+
+register_scene_io("from_file", load_scene)

@@ -6,38 +6,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import DeviceError, OptionError
-from .programs import get_kernel
-from .scene import MODES, ShadingOptions
-
-CHOICES = {
-    "mode": MODES,
-    "pattern": ("stratified", "r2"),
-    "footprint": ("quad", "ellipse"),
-    "normals": ("linear", "quadratic"),
-    "field": ("enlarged", "hybrid", "extend"),
-    "edges": ("enlarged", "clip"),
-    "barycentric": ("signed", "sides", "kahan"),
-    "specular": ("blinn", "phong"),
-    "precision": ("float32", "float64"),
-}
-CLASSIC_MODES = ("flat", "gouraud", "phong", "quadratic")
-
-
-def check_options(opts: ShadingOptions) -> None:
-    """Reject invalid options with one line naming the option."""
-    for name, allowed in CHOICES.items():
-        value = getattr(opts, name)
-        if value not in allowed:
-            raise OptionError(f"--{name.replace('_', '-')} {value!r}: expected one of {', '.join(allowed)}")
-    if not isinstance(opts.samples, (int, np.integer)) or not 1 <= opts.samples <= 256:
-        raise OptionError(f"--samples {opts.samples!r}: must be an integer between 1 and 256")
-    if opts.mode in CLASSIC_MODES and opts.samples != 1:
-        raise OptionError(f"--samples {opts.samples}: mode {opts.mode} shades one sample per pixel "
-                          "(use --mode supersample or footprint)")
-    if not opts.max_anisotropy >= 1.0:
-        raise OptionError(f"--max-anisotropy {opts.max_anisotropy}: must be >= 1")
-
+from clrender.errors import DeviceError
+from clrender.devices import default_lanes, work_group_shape
+from clrender.programs import get_kernel
+from clrender.options import ShadingOptions, check_region
 
 # Positions are shaded relative to the prepared mesh's centre (the raster pass's
 # origin too): float32 keeps about 7 digits of a coordinate, so a mesh 1e6 units
@@ -64,37 +36,6 @@ def centred_frame(center, lights, raycam):
     cam = np.array(raycam.packed(), np.float64)
     cam[CAM_POSITION_COLUMNS] -= np.tile(center, 2)
     return lights, cam
-
-
-def effective_samples(opts: ShadingOptions) -> int:
-    return 1 if opts.mode in CLASSIC_MODES else int(opts.samples)
-
-
-# LLVM CPU names (PoCL's "HSTR: ...-<cpu>" target) that have 512-bit vectors
-_AVX512_TARGETS = ("avx512", "cascadelake", "cooperlake", "cannonlake", "icelake", "tigerlake", "rocketlake",
-                   "sapphirerapids", "graniterapids", "emeraldrapids", "znver4", "znver5", "knl", "knm")
-
-
-def default_lanes(device, precision: str) -> int:
-    """SIMD lanes per work-item: one 512-bit (AVX-512 targets) or 256-bit vector of pixels on CPUs,
-    one pixel per work-item elsewhere.  The wheel's PoCL 3.0 targets znver3 (AVX2) on this
-    machine: 512-bit lanes there take minutes to compile, can crash LLVM, and a program loaded
-    back from PoCL's cache then has no kernels (clCreateKernel: INVALID_KERNEL_NAME)."""
-    import pyopencl as cl
-
-    if device.type & cl.device_type.CPU:
-        target = (device.name + " " + device.version).lower()
-        bits = 512 if any(cpu in target for cpu in _AVX512_TARGETS) else 256
-        return bits // (64 if precision == "float64" else 32)
-    return 1
-
-
-def work_group_shape(device) -> tuple:
-    """An explicit local size: left to itself PoCL picks work-groups of thousands of
-    work-items whose private lane structs overflow a worker thread's stack."""
-    import pyopencl as cl
-
-    return (8, 1) if device.type & cl.device_type.CPU else (64, 1)
 
 
 def lighting_defines(scene) -> dict:
@@ -218,9 +159,8 @@ class Shader:
         """
         import pyopencl as cl
 
-        from .raster import _region
 
-        col0, row0, W, H, H_full = _region(region, W, H)
+        col0, row0, W, H, H_full = check_region(region, W, H)
         precision = opts.precision
         if precision == "float64" and "cl_khr_fp64" not in self.device.extensions:
             raise DeviceError(f"--precision float64: device {self.device.name.strip()} has no fp64 support")

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import OptionError
+from clrender.errors import OptionError
 
 MAX_SUBDIVIDED_TRIANGLES = 1 << 22
 """The subdivision's triangle budget (4.2 M): a tiny subdivide_angle at depth 16 would
@@ -36,6 +36,14 @@ then exhausted the memory)."""
 ANTIPODAL_EPS = 1e-9
 
 
+def extrapolate_normals(NA, NB, NC):
+    """Eq. (5), reflection form: N_B' = 2(N_A.N_B) N_B - N_A (and cyclically)."""
+    def reflect(n_from, n_about):
+        return 2.0 * np.sum(n_from * n_about, axis=-1, keepdims=True) * n_about - n_from
+
+    return reflect(NC, NA), reflect(NA, NB), reflect(NB, NC)
+
+
 def _unit_rows(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     length = np.linalg.norm(x, axis=-1)
     return x / np.where(length > 0.0, length, 1.0)[:, None], length
@@ -45,9 +53,8 @@ def enlarged_normals(faces, normals):
     """Eq. (5), reflection form, per face: (N_A', N_B', N_C') each (m, 3).
 
     N_B' = 2(N_A.N_B) N_B - N_A, N_C' = 2(N_B.N_C) N_C - N_B, N_A' = 2(N_C.N_A) N_A - N_C
-    (the same formula as :func:`clrender.prepare.extrapolate_normals`).
+    (:func:`extrapolate_normals`).
     """
-    from .prepare import extrapolate_normals
 
     NA, NB, NC = (normals[faces[:, k]] for k in range(3))
     return extrapolate_normals(NA, NB, NC)

@@ -13,6 +13,8 @@ import os
 import sys
 
 from clrender.errors import ClrenderError, OptionError
+from clrender.cli.args import add_device_arguments, add_shading_arguments, load_scene_with_overrides, parse_size
+from clrender.output import check_output_path
 
 
 class GuiError(ClrenderError):
@@ -20,8 +22,6 @@ class GuiError(ClrenderError):
 
 
 def configure(p) -> None:
-    from clrender.cli_render import add_device_arguments, add_shading_arguments
-
     p.add_argument("scene", help="scene file (.toml)")
     p.add_argument("--screenshot", default=None, metavar="PNG",
                    help="render once, save a screenshot of the window to PNG and exit")
@@ -56,7 +56,7 @@ def open_window(scene, device=None, panel_size=None):
 
     pv.OFF_SCREEN = False
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
-    from .window import ComparisonWindow
+    from clrender.gui.window import ComparisonWindow  # here: the window module imports Qt
 
     window = ComparisonWindow(scene, device=device, panel_size=panel_size)
     window.show()
@@ -66,9 +66,6 @@ def open_window(scene, device=None, panel_size=None):
 
 
 def run(args) -> int:
-    from clrender.cli_render import load_scene_with_overrides, parse_size
-    from clrender.output import check_output_path
-
     for path in (args.screenshot, args.export):
         if path is not None and not str(path).lower().endswith(".png"):
             raise OptionError(f"{path}: the screenshot must be a .png")

@@ -25,13 +25,13 @@ from dataclasses import replace
 import numpy as np
 from qtpy import QtCore, QtWidgets
 
-from clrender.compare import Panel, compose, heatmap
+from clrender.plotter.compare import Panel, compose, heatmap
 from clrender.errors import ClrenderError
-from clrender.output import to_uint8
-from clrender.pyvista_scene import (add_scene_lights, add_scene_objects, camera_from_vtk, camera_state,
+from clrender.output import to_uint8, write_image
+from clrender.plotter.convert import (add_scene_lights, add_scene_objects, camera_from_vtk, camera_state,
                                     set_vtk_camera)
 from clrender.render import get_renderer
-from clrender.vtk_gouraud import add_gouraud_actors
+from clrender.plotter.gouraud import add_gouraud_actors
 
 DRAG_FACTOR = 3
 MODES = ("footprint", "supersample", "toksvig", "quadratic", "phong", "gouraud", "flat")
@@ -316,7 +316,6 @@ class ComparisonWindow(QtWidgets.QMainWindow):
 
     def export_png(self, path) -> None:
         """Write the current panels as one labelled PNG (the grid of ``clrender compare``)."""
-        from clrender.output import write_image
 
         write_image(path, compose(self.panels()).astype(np.float32) / 255.0)
 

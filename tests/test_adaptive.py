@@ -4,7 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from clrender import meshes, reference
+from clrender import meshes
+from clrender import oracle as reference
 from clrender.adaptive import PILOT_SAMPLES
 from clrender.errors import OptionError
 from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject
@@ -150,7 +151,7 @@ def test_adaptive_needs_footprint_mode(default_renderer):
 
 
 def test_cli_flag(tmp_path):
-    from clrender.cli import main
+    from clrender.cli.main import main
 
     path = tmp_path / "w.toml"
     path.write_text('[render]\nwidth = 24\nheight = 16\n[camera]\nposition = [0.0, -4.0, 2.0]\n'

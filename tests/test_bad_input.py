@@ -17,7 +17,7 @@ import pytest
 import trimesh
 
 from clrender import meshes
-from clrender.cli import main
+from clrender.cli.main import main
 from clrender.errors import BuildError, DeviceError
 from conftest import DEVICES
 
@@ -169,7 +169,7 @@ def _no_device_work(monkeypatch):
 
 @pytest.mark.parametrize("size", ["100000x100000", "8193x8193", "16384x4097", "1000000000x1"])
 def test_sizes_beyond_the_limit_are_refused_before_allocating(tmp_path, out_dir, capsys, monkeypatch, size):
-    from clrender.render import MAX_PIXELS
+    from clrender.options import MAX_PIXELS
 
     _no_device_work(monkeypatch)
     line = assert_clean_failure(capsys, ["render", write_scene(tmp_path), "--size", size, "-o", out_dir / "o.png"],
@@ -178,7 +178,7 @@ def test_sizes_beyond_the_limit_are_refused_before_allocating(tmp_path, out_dir,
 
 
 def test_scene_file_size_beyond_the_limit_names_the_limit(tmp_path, out_dir, capsys, monkeypatch):
-    from clrender.scenefile import MAX_PIXELS
+    from clrender.options import MAX_PIXELS
 
     _no_device_work(monkeypatch)
     text = SCENE.format(mesh="icosphere").replace("width = 20\nheight = 16", "width = 16384\nheight = 16384")
@@ -233,7 +233,8 @@ def test_the_largest_allowed_image_fits_every_device(device_index):
     """Every buffer the size limit allows fits the device's largest allocation: the float64
     output image, the footprint's visibility buffer and a supersample chunk."""
     from clrender.devices import cl_device
-    from clrender.render import MAX_PIXELS, MAX_VIS_ENTRIES
+    from clrender.options import MAX_PIXELS
+    from clrender.render import MAX_VIS_ENTRIES
 
     dev = cl_device(device_index)
     largest = max(3 * MAX_PIXELS * 8, MAX_PIXELS * 4, MAX_VIS_ENTRIES * 4)

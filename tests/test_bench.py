@@ -8,7 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from clrender import bench, bench_report, metrics
+from clrender.bench import accuracy, context, metrics
+from clrender.bench import report as bench_report
 from conftest import DEVICES
 
 pytestmark = pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
@@ -19,7 +20,7 @@ NONE_ALLOWED = {"field", "edges", "surface_flip", "surface_flip_silhouette"}
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
-    from clrender.cli import main
+    from clrender.cli.main import main
 
     root = tmp_path_factory.mktemp("bench")
     out = root / "out"
@@ -32,15 +33,15 @@ def quick(tmp_path_factory):
 
 def test_every_method_on_every_scene(quick):
     out, doc = quick
-    scenes = {p.stem for p in bench.default_scene_dir().glob("*.toml")}
+    scenes = {p.stem for p in context.default_scene_dir().glob("*.toml")}
     assert len(scenes) >= 4
     assert doc["sections"]["accuracy"]["skipped"] == []
     seen = {(r["scene"], r["method"], r["samples"]) for r in doc["records"]}
     for scene in scenes:
-        for m in bench.methods():
-            for S in (bench.QUICK_COUNTS if m.multi else (1,)):
+        for m in accuracy.methods():
+            for S in (context.QUICK_COUNTS if m.multi else (1,)):
                 assert (scene, m.label, S) in seen, (scene, m.label, S)
-        assert (scene, bench.REFERENCE_LABEL, 256) in seen
+        assert (scene, accuracy.REFERENCE_LABEL, 256) in seen
     assert len(doc["records"]) == len(seen)
 
 
@@ -57,13 +58,13 @@ def test_every_figure_is_finite(quick):
             elif isinstance(value, float):
                 assert math.isfinite(value), (r["scene"], r["method"], key)
         assert r["time_ms"] > 0 and r["wall_ms"] >= r["time_ms"] * 0.5
-        assert r["runs"] >= 5 or r["method"] == bench.REFERENCE_LABEL
+        assert r["runs"] >= 5 or r["method"] == accuracy.REFERENCE_LABEL
         assert r["pixels_interior"] > 100
 
 
 def test_the_reference_against_itself_is_zero(quick):
     _, doc = quick
-    refs = [r for r in doc["records"] if r["method"] == bench.REFERENCE_LABEL]
+    refs = [r for r in doc["records"] if r["method"] == accuracy.REFERENCE_LABEL]
     assert len(refs) >= 4
     for r in refs:
         assert r["rmse"] == 0.0 and r["max_abs"] == 0.0 and r["rmse_silhouette"] == 0.0
@@ -79,7 +80,7 @@ def test_supersample_error_falls_with_samples(quick):
             curve = sorted((r["samples"], r["rmse"]) for r in doc["records"]
                            if r["scene"] == scene and r["method"] == label)
             errors = [e for _, e in curve]
-            assert len(errors) == len(bench.QUICK_COUNTS)
+            assert len(errors) == len(context.QUICK_COUNTS)
             assert all(a > b for a, b in zip(errors, errors[1:])), (scene, label, curve)
 
 
@@ -95,7 +96,7 @@ def test_device_versions_and_files(quick):
     out, doc = quick
     assert doc["device"]["label"] and doc["device"]["pocl"]
     assert doc["versions"]["numpy"] and doc["command"].startswith("clrender bench")
-    assert doc["settings"]["runs"] >= 5 and doc["settings"]["counts"] == list(bench.QUICK_COUNTS)
+    assert doc["settings"]["runs"] >= 5 and doc["settings"]["counts"] == list(context.QUICK_COUNTS)
     with open(out / "results.csv") as fh:
         rows = list(csv.DictReader(fh))
     rows = [row for row in rows if row["section"] == "accuracy"]
@@ -113,7 +114,7 @@ def test_device_versions_and_files(quick):
 
 
 def test_user_errors_write_nothing(tmp_path, capsys):
-    from clrender.cli import main
+    from clrender.cli.main import main
 
     out = tmp_path / "o"
     assert main(["bench", str(tmp_path / "missing.toml"), "--out", str(out)]) == 2
@@ -140,7 +141,7 @@ def test_effects_section(tmp_path):
     """`clrender bench --effects --sections effects`: specialised against generic programs per
     scene (their images within 1e-6) and adaptive against fixed sampling on the wavy plane,
     in the report and results.json (tiny sizes; the figures themselves are a benchmark's)."""
-    from clrender.cli import main
+    from clrender.cli.main import main
 
     out = tmp_path / "out"
     rc = main(["bench", "datasets/bench/wavy_plane.toml", "--quick", "--effects", "--sections", "effects",

@@ -11,7 +11,7 @@ from conftest import DEVICES, assert_finite
 
 pv = pytest.importorskip("pyvista")
 
-from clrender.cli import main  # noqa: E402
+from clrender.cli.main import main  # noqa: E402
 
 DATASETS = Path(__file__).resolve().parent.parent / "datasets"
 SIZE = (48, 40)
@@ -87,7 +87,7 @@ def test_compare_writes_the_grid(scene_path, own_scene, tmp_path, capsys):
 def test_panels_agree_with_direct_renders(own_scene, default_renderer):
     """The clrender panel is the direct render; VTK's camera (to_plotter) sees what clrender sees."""
     from clrender import Scene
-    from clrender.compare import compare_panels, compose
+    from clrender.plotter.compare import compare_panels, compose
     from clrender.output import to_uint8
 
     scene = Scene.from_file(own_scene).with_size(*SIZE)

@@ -24,8 +24,8 @@ pytest.importorskip("dask.distributed")
 from conftest import DEVICES, assert_finite  # noqa: E402
 
 from clrender import distributed as dist  # noqa: E402
-from clrender.cli import build_parser, main  # noqa: E402
-from clrender.cli_render import load_scene_with_overrides  # noqa: E402
+from clrender.cli.main import build_parser, main  # noqa: E402
+from clrender.cli.args import load_scene_with_overrides  # noqa: E402
 from clrender.errors import OptionError  # noqa: E402
 from clrender.render import get_renderer  # noqa: E402
 

@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 from clrender import meshes, programs
-from clrender.effects import (back_face_analysis, closed_outward, derive_effects, explain_text,
-                              winding_number)
+from clrender.cli.explain import back_face_analysis, explain_text
+from clrender.effects import derive_effects
+from clrender.mesh import closed_outward, winding_number
 from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject
 
 from conftest import assert_finite
@@ -294,7 +295,7 @@ material = { color = [1.0, 0.6, 0.2], ka = 0.2, kd = 0.7, ks = 0.5, n = 64 }
 
 
 def test_explain_cli(tmp_path, capsys):
-    from clrender.cli import main
+    from clrender.cli.main import main
 
     path = tmp_path / "s.toml"
     path.write_text(SCENE_TOML)
@@ -306,7 +307,7 @@ def test_explain_cli(tmp_path, capsys):
 
 
 def test_explain_cli_missing_scene_is_one_line(tmp_path, capsys):
-    from clrender.cli import main
+    from clrender.cli.main import main
 
     assert main(["explain", str(tmp_path / "nope.toml")]) == 2
     err = capsys.readouterr().err.strip().splitlines()

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from clrender import meshes
-from clrender import reference as ref
+from clrender import oracle as ref
 from clrender.camera import ray_camera
 from clrender.mesh import Mesh
 from clrender.patterns import sample_offsets

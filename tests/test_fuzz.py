@@ -22,7 +22,7 @@ import pytest
 import trimesh
 
 from clrender import meshes
-from clrender.cli import main
+from clrender.cli.main import main
 from conftest import DEVICES
 
 pytestmark = pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
@@ -255,7 +255,7 @@ def test_mutant_as_a_process(tmp_path, case, target, op, seed):
     out_dir = tmp_path / "out"
     out_dir.mkdir()
     env = {k: v for k, v in os.environ.items() if k != "CLRENDER_DEVICE"}
-    proc = subprocess.run([sys.executable, "-m", "clrender.cli", "render", str(scene), "--size", SIZE,
+    proc = subprocess.run([sys.executable, "-m", "clrender.cli.main", "render", str(scene), "--size", SIZE,
                            "-o", str(out_dir / "o.npy")], capture_output=True, text=True, env=env,
                           timeout=300)
     assert "Traceback" not in proc.stderr, proc.stderr

@@ -18,7 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from clrender import reference as ref
+from clrender import oracle as ref
 from clrender.camera import ray_camera
 from clrender.lights import pack_lights
 from clrender.mathtest import MathKernels

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from clrender import metrics
+from clrender.bench import metrics
 
 
 def _masks(H=16, W=16):

@@ -72,7 +72,7 @@ def test_the_counters_see_new_sizes_and_meshes(device_index):
 
 def test_the_perf_report_runs_and_is_complete(default_renderer):
     """`python -m clrender.perf --report` at toy sizes (no VTK): every section, positive figures."""
-    from clrender import perf
+    from clrender.bench import perf
 
     doc = perf.collect([default_renderer.device_index], 48, perf.MIN_RUNS, vis_triangles=(500, 2000),
                        vis_sizes=(32, 48), frame_triangles=2000, vtk=False)

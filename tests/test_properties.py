@@ -29,7 +29,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from clrender import reference as ref
+from clrender import oracle as ref
 from clrender.camera import ray_camera
 from clrender.mathtest import MathKernels
 from clrender.mesh import Mesh

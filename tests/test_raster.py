@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from clrender import meshes
-from clrender import reference as ref
+from clrender import oracle as ref
 from clrender.camera import ray_camera
 from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, ShadingOptions
 

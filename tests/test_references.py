@@ -25,7 +25,7 @@ def _scene(mesh, n=60.0, size=(W, H), position=(0.3, -0.4, 3.2), lights=None):
 
 @pytest.fixture
 def no_cache():
-    from clrender.references import ReferenceCache
+    from clrender.bench.ground_truth import ReferenceCache
 
     return ReferenceCache(None)
 
@@ -33,7 +33,7 @@ def no_cache():
 def test_numpy_pass_reproduces_the_kernels_model_reference(default_renderer, no_cache):
     """The host shading of the sample pass with mesh normals equals the kernel's float64 supersample:
     the surface reference's visibility, plane hits, barycentrics and shading are those of the kernels."""
-    from clrender.references import model_reference, reference_precision, sample_pass
+    from clrender.bench.ground_truth import model_reference, reference_precision, sample_pass
 
     if reference_precision(default_renderer) != "float64":
         pytest.skip("the device has no float64")
@@ -51,8 +51,8 @@ def test_numpy_pass_reproduces_the_kernels_model_reference(default_renderer, no_
 def test_model_reference_matches_the_numpy_oracle(default_renderer, no_cache):
     """Against clrender/reference.py's own ray casting (float64, Moller-Trumbore): the raster pass
     may give a sample on a shared edge to the other triangle, so compare away from silhouettes."""
-    from clrender import reference as oracle
-    from clrender.references import REFERENCE_SAMPLES, compute_references
+    from clrender import oracle as oracle
+    from clrender.bench.ground_truth import REFERENCE_SAMPLES, compute_references
     from clrender.scene import ShadingOptions
 
     scene = _scene(meshes.uv_sphere(segments=8, rings=4), size=(16, 16))
@@ -69,7 +69,7 @@ def test_model_reference_matches_the_numpy_oracle(default_renderer, no_cache):
 def test_icosphere_surface_reference_is_the_linear_model(default_renderer, no_cache):
     """An icosphere's parameters are its vertex directions: interpolated and normalised they are
     exactly Phong's linear normal, so the surface reference must equal the linear model there."""
-    from clrender.references import compute_references
+    from clrender.bench.ground_truth import compute_references
 
     scene = _scene(meshes.icosphere(subdivisions=1))
     refs = compute_references(default_renderer, scene, normals=("linear", "quadratic"), cache=no_cache)
@@ -81,8 +81,8 @@ def test_icosphere_surface_reference_is_the_linear_model(default_renderer, no_ca
 
 def test_surface_reference_converges_with_tessellation(default_renderer, no_cache):
     """The mesh's normal model approaches the true sphere as the tessellation refines."""
-    from clrender.metrics import error_stats
-    from clrender.references import compute_references
+    from clrender.bench.metrics import error_stats
+    from clrender.bench.ground_truth import compute_references
 
     errors = []
     for segments in (8, 16, 48):
@@ -95,7 +95,7 @@ def test_surface_reference_converges_with_tessellation(default_renderer, no_cach
 
 
 def test_silhouettes_partial_coverage_and_occlusion(default_renderer, no_cache):
-    from clrender.references import sample_pass
+    from clrender.bench.ground_truth import sample_pass
 
     sphere = sample_pass(default_renderer, _scene(meshes.uv_sphere(segments=12, rings=6), size=(32, 32)),
                          (), no_cache)
@@ -123,7 +123,7 @@ def test_silhouettes_partial_coverage_and_occlusion(default_renderer, no_cache):
 
 
 def test_cache_keys_and_hits(default_renderer, tmp_path):
-    from clrender.references import ReferenceCache, compute_references, reference_key
+    from clrender.bench.ground_truth import ReferenceCache, compute_references, reference_key
 
     scene = _scene(meshes.uv_sphere(segments=8, rings=4), size=(16, 16))
     settings = {"kind": "model", "normals": "linear"}
@@ -156,7 +156,7 @@ def test_cache_keys_and_hits(default_renderer, tmp_path):
 
 def test_scene_file_keys_ignore_the_shading_table(default_renderer, tmp_path):
     """Two scene files that differ only in [shading] share their references (the method is keyed apart)."""
-    from clrender.references import reference_key
+    from clrender.bench.ground_truth import reference_key
 
     text = ('[render]\nwidth = 16\nheight = 16\n[[object]]\nmesh = "uv_sphere"\n'
             'params = { segments = 8, rings = 4 }\n')
@@ -167,7 +167,7 @@ def test_scene_file_keys_ignore_the_shading_table(default_renderer, tmp_path):
 
 
 def test_normal_model_of_each_mode():
-    from clrender.references import normal_model
+    from clrender.options import normal_model
     from clrender.scene import ShadingOptions
 
     assert normal_model(ShadingOptions(mode="phong")) == "linear"

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from clrender import meshes
-from clrender import reference as ref
+from clrender import oracle as ref
 from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, ShadingOptions
-from clrender.shade import default_lanes
+from clrender.devices import default_lanes
 
 from conftest import assert_finite
 

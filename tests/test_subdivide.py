@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from clrender import meshes
-from clrender import reference as ref
+from clrender import oracle as ref
 from clrender.errors import OptionError
 from clrender.mesh import Mesh
 from clrender.subdivide import enlarged_spread, position_ids, subdivide_for_enlarged

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from clrender import meshes
-from clrender import reference as oracle
+from clrender import oracle as oracle
 from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject
 from conftest import assert_finite
 

@@ -23,7 +23,7 @@ pv = pytest.importorskip("pyvista")
 
 from clrender import Material, SceneObject  # noqa: E402
 from clrender.output import to_uint8  # noqa: E402
-from clrender.pyvista_scene import from_plotter, to_plotter  # noqa: E402
+from clrender.plotter.convert import from_plotter, to_plotter  # noqa: E402
 
 SIZE = 96
 MARGIN = 2  # px kept away from silhouettes
@@ -245,8 +245,8 @@ def test_round_trip_scene_plotter_scene(vtk_renders):
 
 def test_genuine_vtk_gouraud_matches_clrender_gouraud(default_renderer, vtk_renders):
     """VTK interpolating host-lit uint8 vertex colours = clrender's gouraud mode within 1/255."""
-    from clrender.pyvista_scene import set_vtk_camera
-    from clrender.vtk_gouraud import add_gouraud_actors
+    from clrender.plotter.convert import set_vtk_camera
+    from clrender.plotter.gouraud import add_gouraud_actors
 
     for case in ("sphere-lightkit-perspective", "spot-ground-parallel"):
         scene, _ = vtk_renders[case]

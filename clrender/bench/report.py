@@ -19,6 +19,9 @@ from pathlib import Path
 from typing import Optional
 
 import numpy as np
+from clrender.bench.metrics import error_image, heatmap, FLIP_NOTE, region_masks
+from clrender.bench.context import SectionReport
+from clrender.devices import pocl_version
 
 STYLE = {  # label -> (colour, marker, line style)
     "flat": ("#7f7f7f", "o", "-"),
@@ -186,7 +189,6 @@ def plot_grid(path: Path, name: str, entries: list, vmax: float) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .metrics import error_image, heatmap
 
     cols = min(7, len(entries))
     rows = -(-len(entries) // cols)
@@ -224,7 +226,6 @@ def grid_entries(records, shown: dict, refs) -> list:
 
 def heat_scale(entries: list, interior: np.ndarray) -> float:
     """Phong's 99th-percentile interior error: the baseline every heatmap is drawn against."""
-    from .metrics import error_image
 
     for title, rgb, reference in entries:
         if title == "phong" and interior.any():
@@ -308,8 +309,6 @@ def scene_table(name: str, records) -> str:
 
 def accuracy_report(ctx, records, skipped, scenes: dict):
     """The SectionReport of the accuracy sweep: markdown, records and the figure writers."""
-    from .bench import SectionReport, pocl_version
-    from .metrics import FLIP_NOTE, region_masks
 
     subtitle = f"{ctx.device.name}, PoCL {pocl_version(ctx.device) or '?'}"
     sizes = {s.name: f"{s.scene.render.width}x{s.scene.render.height}" for s in ctx.scenes}

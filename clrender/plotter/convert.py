@@ -41,9 +41,12 @@ from typing import Optional
 
 import numpy as np
 
-from .errors import SceneError
-from .mesh import Mesh
-from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, ShadingOptions
+from clrender.camera import clipping_range
+from clrender.errors import SceneError
+from clrender.mesh import Mesh
+from clrender.meshio import angle_weighted_normals
+from clrender.options import ShadingOptions
+from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, register_scene_io
 
 VTK_FLAT = 0
 VTK_SURFACE = 2
@@ -200,7 +203,6 @@ def actor_mesh(actor, label: str) -> Mesh:
         remap = np.full(points.shape[0], -1, np.int64)
         remap[used] = np.arange(used.size)
         v, f = points[used], remap[faces]
-        from .meshio import angle_weighted_normals
 
         n = _unit_normals(normals[used], angle_weighted_normals(v, f))
         info = {"normals": "point normals"}
@@ -407,8 +409,6 @@ def set_vtk_camera(ren, camera: Camera, scene: Optional[Scene] = None) -> None:
     if camera.clipping_range is not None:
         cam.SetClippingRange(*camera.clipping_range)
     elif scene is not None:
-        from .camera import clipping_range
-
         cam.SetClippingRange(*clipping_range(scene))
     else:
         ren.ResetCameraClippingRange()
@@ -491,3 +491,7 @@ def camera_state(ren) -> tuple:
     cam = ren.GetActiveCamera()
     return (tuple(cam.GetPosition()), tuple(cam.GetFocalPoint()), tuple(cam.GetViewUp()),
             float(cam.GetViewAngle()), bool(cam.GetParallelProjection()), float(cam.GetParallelScale()))
+
+
+register_scene_io("from_plotter", from_plotter)
+register_scene_io("to_plotter", to_plotter)

@@ -41,7 +41,14 @@ from typing import Optional
 
 import numpy as np
 
-from .scene import Scene, ShadingOptions
+from clrender.options import ShadingOptions, normal_model
+from clrender.scene import Scene
+from clrender.errors import SceneError
+from clrender.scenefile import scene_to_dict
+from clrender.programs import kernel_dir
+from clrender.camera import camera_frame, ray_camera
+from clrender.patterns import sample_offsets
+from clrender import oracle as ref
 
 REFERENCE_SAMPLES = 256
 """Samples per pixel of every reference: a 16 x 16 stratified grid."""
@@ -83,8 +90,6 @@ def _plain(value):
 
 def _scene_document(scene: Scene) -> dict:
     """What the image depends on, as plain data: the scene file's document where there is one."""
-    from .errors import SceneError
-    from .scenefile import scene_to_dict
 
     try:
         doc = scene_to_dict(scene)
@@ -110,7 +115,6 @@ def _mesh_digest(h, mesh) -> None:
 
 def _kernel_digest() -> str:
     """The kernel sources: a change to them (a fix) must not reuse an old reference."""
-    from .programs import kernel_dir
 
     h = hashlib.sha256()
     folder = Path(kernel_dir())
@@ -212,15 +216,6 @@ class References:
     def for_options(self, opts: ShadingOptions) -> np.ndarray:
         """The model reference of a method's normal model (see :func:`normal_model`)."""
         return self.model[normal_model(opts)]
-
-
-def normal_model(opts: ShadingOptions) -> str:
-    """The normal interpolation a mode uses: flat and Gouraud are compared with linear (Phong's)."""
-    if opts.mode == "quadratic":
-        return "quadratic"
-    if opts.mode in ("footprint", "supersample", "toksvig"):
-        return opts.normals
-    return "linear"
 
 
 def reference_precision(renderer) -> str:
@@ -370,9 +365,6 @@ class _SamplePass:
     """Visibility chunk by chunk (rows of the 16 x 16 grid), shaded and classified on the host."""
 
     def __init__(self, renderer, scene: Scene, kinds):
-        from .camera import camera_frame, ray_camera
-        from .patterns import sample_offsets
-
         self.renderer, self.scene, self.kinds = renderer, scene, kinds
         self.opts = _base_options(scene, "linear", "float64")
         self.prepared = renderer.prepare(scene, self.opts)
@@ -440,7 +432,6 @@ class _SamplePass:
 
     def _shade(self, kind: str, ids: np.ndarray, offs: np.ndarray) -> np.ndarray:
         """(H, W, s, 3) float64 colours of the samples (background where nothing is hit)."""
-        from . import reference as ref
 
         H, W, s = ids.shape
         out = np.empty((H, W, s, 3))
@@ -473,8 +464,6 @@ class _SamplePass:
         return out
 
     def _normals(self, kind: str, tri: np.ndarray, c: np.ndarray) -> np.ndarray:
-        from . import reference as ref
-
         if kind == "linear":
             return ref.linear_normal(c, self.NA[tri], self.NB[tri], self.NC[tri])
         if kind == "quadratic":

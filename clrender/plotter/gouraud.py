@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .camera import camera_frame
-from .lights import is_spot, vtk_single_headlight
-from .scene import Scene
+from clrender.camera import camera_frame
+from clrender.lights import is_spot, vtk_single_headlight
+from clrender.scene import Scene
 
 RGB_NAME = "gouraud_rgb"
 

@@ -1,128 +1,41 @@
-"""Raster and shading benchmark: ``python -m clrender.perf`` (a benchmark, not a test).
+"""The performance section of `clrender bench --perf` (a benchmark, not a test).
 
-A 100,000-triangle sphere at 512x512 and 1024x1024, ``phong`` (one sample per
-pixel) and ``footprint`` x16, on every OpenCL device side by side.  Each figure
-is the median of ``--repeat`` frames after one warm-up frame (the warm-up builds
-the programs and uploads the mesh; the measured frames only move nothing and
-re-render, as an interactive view does).  Stage times are the OpenCL profiling
-events' device times:
+Every figure is one warm-up, then the median and the minimum of ``--runs`` >= 5 runs;
+configurations compared with each other run in interleaved rounds, so load from elsewhere on
+this shared machine falls on all of them alike:
 
-* raster setup: vertex transform, triangle setup and the tile binning
-  kernels (count, prefix sum, scatter: all on the device);
-* raster: the per-tile visibility kernel;
-* shade: the shading kernel; Msamples/s = pixels x samples / shade time.
+* shading pass: footprint, 16 samples, quadratic normals, enlarged edges, one directional light
+  and ambient, an integer exponent (n = 32, built in as repeated squaring), SIZE x SIZE, on every
+  device given (default: the first two, Debian's PoCL and the wheel's): M samples/s from the
+  kernel's profiling events;
+* visibility pass (clrender/raster.py): device ms (all raster kernels) for 10k, 100k and 1M
+  triangles at SIZE, and 256 .. 2048 px square at 100k;
+* a whole frame, footprint x16, SIZE x SIZE, 100k triangles: the wall time of ``Renderer.render``
+  (prepare lookup, both passes, transfers, the image in host memory) against VTK's own 1-sample
+  Phong render of the same PyVista scene (off screen, ``plotter.screenshot`` included), same run;
+* memory: device bytes held after a frame (clrender keeps and only grows its buffers: a camera
+  move allocates and uploads nothing, tests/test_perf_invariants.py) and the peak of host
+  allocations during one frame (tracemalloc, which sees numpy's buffers).
 
-``--report`` prints issue 7's figures side by side in one run instead (also
-``clrender bench --perf --out DIR``, :class:`PerfSection`; every figure one
-warm-up, then the median and the minimum of ``--repeat`` >= 5 runs;
-configurations compared with each other run in interleaved rounds, so load
-from elsewhere on this shared machine falls on all of them alike):
-
-* shading pass: footprint, 16 samples, quadratic normals, enlarged edges, one
-  directional light and ambient, an integer exponent (n = 32, built in as
-  repeated squaring), SIZE x SIZE, on every device given (default: Debian's
-  PoCL and the wheel's): M samples/s from the kernel's profiling events;
-* visibility pass (clrender/raster.py): device ms (all raster kernels) for
-  10k, 100k and 1M triangles at SIZE, and 256 .. 2048 px square at 100k;
-* a whole frame, footprint x16, SIZE x SIZE, 100k triangles: the wall time of
-  ``Renderer.render`` (prepare lookup, both passes, transfers, the image in
-  host memory) against VTK's own 1-sample Phong render of the same PyVista
-  scene (off screen, ``plotter.screenshot`` included), same run;
-* memory: device bytes held after a frame (clrender keeps and only grows its
-  buffers: a camera move allocates and uploads nothing,
-  tests/test_perf_invariants.py) and the peak of host allocations during one
-  frame (tracemalloc, which sees numpy's buffers).
-
-Examples
---------
-    python -m clrender.perf
-    python -m clrender.perf --sizes 256 --repeat 3 --device 0
-    python -m clrender.perf --report --json perf.json
+    clrender bench --perf --out DIR [--runs 9] [--perf-devices 0,1] [--size WxH]
 """
 from __future__ import annotations
 
-import argparse
-import json
 import os
-import re
 import statistics
-import sys
 import time
 from dataclasses import replace
 
 import numpy as np
 
-from .devices import list_devices, select_device_index
-from .errors import ClrenderError
-from .meshes import uv_sphere
-from .scene import Camera, Light, Material, RenderSettings, Scene, SceneObject
-
-CASES = (("phong", 1), ("footprint", 16))
-STAGES = ("raster_setup_ms", "raster_ms", "shade_ms", "msamples_per_s")
-
-
-def benchmark_scene(segments: int = 250, rings: int = 201) -> Scene:
-    """A sphere of 2 * segments * (rings - 1) triangles (100,000 by default) filling most of the view."""
-    mesh = uv_sphere(1.0, segments, rings)
-    cam = Camera(position=(0.0, -3.2, 1.2), focal_point=(0.0, 0.0, 0.0), view_up=(0.0, 0.0, 1.0), view_angle=40.0)
-    lights = [Light("directional", direction=(-0.5, 0.8, -0.6)), Light("headlight", intensity=0.3)]
-    return Scene(objects=[SceneObject(mesh, Material((0.9, 0.55, 0.25), 0.2, 0.7, 0.5, 40.0))],
-                 lights=lights, camera=cam)
-
-
-def pocl_version(info) -> str:
-    """'PoCL 3.1+debian (LLVM 15.0.6)' from the platform version string."""
-    m = re.search(r"PoCL (\S+)", info.platform_version)
-    llvm = re.search(r"LLVM [\d.]+", info.platform_version)
-    if not m:
-        return info.platform_version
-    return f"PoCL {m.group(1)}" + (f" ({llvm.group(0)})" if llvm else "")
-
-
-def measure(renderer, scene: Scene, mode: str, samples: int, repeat: int) -> dict:
-    """Median stage times of ``repeat`` frames after one warm-up frame."""
-    kw = {"samples": samples} if mode not in ("phong", "gouraud", "flat", "quadratic") else {}
-    renderer.render(scene, mode=mode, **kw)
-    runs = [renderer.render(scene, mode=mode, **kw).timings for _ in range(repeat)]
-    return {k: statistics.median(r[k] for r in runs) for k in STAGES + ("total_ms",)}
-
-
-def run_benchmark(device_indices, sizes, repeat: int, scene: Scene, out=sys.stdout) -> dict:
-    """Measure every (size, case) on every device; print the table; return {(dev, W, mode): medians}."""
-    from .render import Renderer
-
-    infos = list_devices()
-    n_tri = scene.objects[0].mesh.n_faces
-    print(f"clrender raster/shading benchmark: uv_sphere, {n_tri} triangles, "
-          f"median of {repeat} frames after 1 warm-up (device times from OpenCL events)", file=out)
-    for i in device_indices:
-        d = infos[i]
-        print(f"  dev{i}: {d.name} | {pocl_version(d)} | {d.compute_units} compute units", file=out)
-    results: dict = {}
-    for i in device_indices:
-        renderer = Renderer(i)
-        for W in sizes:
-            sc = scene.with_size(W, W)
-            for mode, samples in CASES:
-                t0 = time.perf_counter()
-                results[(i, W, mode)] = measure(renderer, sc, mode, samples, repeat)
-                print(f"  ... dev{i} {W}x{W} {mode} x{samples}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
-    head = f"{'size':>9}  {'mode':<13}" + "".join(
-        f" | dev{i}: {'setup':>6} {'raster':>7} {'shade':>7} {'Msamples/s':>10} {'total':>7}" for i in device_indices)
-    print(head, file=out)
-    print("-" * len(head), file=out)
-    for W in sizes:
-        for mode, samples in CASES:
-            row = f"{f'{W}x{W}':>9}  {f'{mode} x{samples}':<13}"
-            for i in device_indices:
-                r = results[(i, W, mode)]
-                row += (f" |       {r['raster_setup_ms']:6.1f} {r['raster_ms']:7.1f} {r['shade_ms']:7.1f}"
-                        f" {r['msamples_per_s']:10.1f} {r['total_ms']:7.1f}")
-            print(row, file=out)
-    print("(ms per frame; setup = transform + triangle setup + tile binning, device time; "
-          "total = the host's wall time for the frame, readback included)", file=out)
-    return results
-
+from clrender.devices import list_devices, pocl_and_llvm, select_device_index
+from clrender.errors import OptionError
+from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, ShadingOptions
+from clrender.render import Renderer, get_renderer
+from clrender import meshes
+from clrender.plotter.convert import mesh_polydata, from_plotter
+from clrender.camera import ray_camera
+from clrender.bench.context import SectionReport, bench_command
 
 MIN_RUNS = 5
 FRAME_TRIANGLES = 100_000
@@ -136,7 +49,6 @@ EXPONENT = 32.0
 # ---------------------------------------------------------------------- scenes
 def sphere_mesh(n_triangles: int):
     """A UV sphere with about ``n_triangles`` triangles (2 segments (rings - 1))."""
-    from . import meshes
 
     segments = max(3, int(round((n_triangles / 2) ** 0.5 * 1.1)))
     rings = max(3, int(round(n_triangles / (2 * segments))) + 1)
@@ -160,7 +72,6 @@ def vtk_plotter(mesh, size: int):
     """The same sphere in PyVista (off screen, no MSAA): one light, Phong, the same material."""
     import pyvista as pv
 
-    from .pyvista_scene import mesh_polydata
 
     m = Material(n=EXPONENT)
     pl = pv.Plotter(off_screen=True, window_size=(size, size), lighting="none")
@@ -208,14 +119,13 @@ def interleaved(jobs: dict, runs: int, step=None) -> dict:
 
 def _device_label(index: int) -> dict:
     d = list_devices()[index]
-    return {"index": index, "name": d.name, "pocl": pocl_version(d), "platform_version": d.platform_version,
+    return {"index": index, "name": d.name, "pocl": pocl_and_llvm(d), "platform_version": d.platform_version,
             "driver": d.driver_version, "compute_units": d.compute_units}
 
 
 # ---------------------------------------------------------------------- the figures
 def shading_figures(devices, size: int, n_tri: int, runs: int, step=None) -> dict:
     """Footprint x16 shading pass, M samples/s per device (interleaved rounds)."""
-    from .render import get_renderer
 
     scene = sphere_scene(sphere_mesh(n_tri), size)
 
@@ -233,9 +143,6 @@ def shading_figures(devices, size: int, n_tri: int, runs: int, step=None) -> dic
 
 
 def _visibility_job(renderer, scene):
-    from .camera import ray_camera
-    from .scene import ShadingOptions
-
     W, H = scene.render.width, scene.render.height
     prepared = renderer.prepare(scene, ShadingOptions(mode="phong"))
     raycam = ray_camera(scene, W, H)
@@ -252,7 +159,6 @@ def _visibility_job(renderer, scene):
 
 def visibility_figures(device: int, size: int, tri_counts, sizes, runs: int, step=None) -> dict:
     """Visibility pass ms over triangle counts (at ``size``) and image sizes (at 100k or the middle count)."""
-    from .render import get_renderer
 
     renderer = get_renderer(device)
     base = FRAME_TRIANGLES if FRAME_TRIANGLES in tri_counts else tri_counts[len(tri_counts) // 2]
@@ -268,7 +174,6 @@ def visibility_figures(device: int, size: int, tri_counts, sizes, runs: int, ste
 
 def frame_figures(devices, size: int, n_tri: int, runs: int, vtk: bool = True, step=None) -> dict:
     """Whole frames, footprint x16, per device, against VTK's 1-sample Phong (interleaved rounds)."""
-    from .render import get_renderer
 
     mesh = sphere_mesh(n_tri)
     jobs, out = {}, {"size": size, "options": FRAME_OPTIONS}
@@ -281,8 +186,6 @@ def frame_figures(devices, size: int, n_tri: int, runs: int, vtk: bool = True, s
             out["vtk_error"] = f"{type(err).__name__}: {err}"
             plotter = None
     if plotter is not None:
-        from .pyvista_scene import from_plotter
-
         scene = from_plotter(plotter)  # exactly the plotter's view, in VTK's lighting model
         out["vtk_renderer"] = gl_renderer()
 
@@ -322,7 +225,6 @@ def memory_figures(device: int, size: int, n_tri: int) -> dict:
     on a renderer of its own (the shared ones hold buffers grown by the other figures)."""
     import tracemalloc
 
-    from .render import Renderer
 
     renderer = Renderer(device)
     scene = sphere_scene(sphere_mesh(n_tri), size)
@@ -408,8 +310,6 @@ def collect(devices, size, runs, vis_triangles=VIS_TRIANGLES, vis_sizes=VIS_SIZE
             vtk=True, command="python -m clrender.perf", step=None) -> dict:
     """Every figure of the report, as a JSON-able dict."""
     if runs < MIN_RUNS:
-        from .errors import OptionError
-
         raise OptionError(f"--runs {runs}: at least {MIN_RUNS} timed runs (the median of 5 or more)")
     doc = {"command": command, "runs": runs, "load_before": [round(v, 2) for v in os.getloadavg()],
            "devices": [_device_label(d) for d in devices]}
@@ -459,72 +359,9 @@ class PerfSection:
         return (ctx.runs + 1) * (n_dev + configs + n_dev + 1)
 
     def run(self, ctx):
-        from .bench import SectionReport, _command
-
         size, tris, sizes, frame_tris = self._sizes(ctx)
         doc = collect(parse_devices(ctx.args.perf_devices), size, ctx.runs, tris, sizes, frame_tris,
-                      command=_command(ctx.args), step=ctx.step)
+                      command=bench_command(ctx.args), step=ctx.step)
         text = report_markdown(doc)
         print(text)
         return SectionReport(self.name, markdown=text + "\n", data=doc)
-
-
-def run_report(args) -> int:
-    """``--report``: issue 7's figures (:func:`collect`), printed as Markdown, optionally saved as JSON."""
-    kw = {}
-    size = args.sizes_list[-1] if args.sizes != "512,1024" else 1024
-    if args.quick:
-        kw = {"vis_triangles": QUICK["vis_triangles"], "vis_sizes": QUICK["vis_sizes"],
-              "frame_triangles": QUICK["frame_triangles"]}
-        size = QUICK["size"] if args.sizes == "512,1024" else size
-    devices = ([select_device_index(d) for d in args.device] if args.device else _default_devices())
-    doc = collect(devices, size, args.repeat, vtk=not args.no_vtk, command=args.command, **kw)
-    print(report_markdown(doc))
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(doc, fh, indent=1)
-    return 0
-
-
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m clrender.perf", description=__doc__.splitlines()[0])
-    p.add_argument("--sizes", default="512,1024", help="image sides, comma separated (default 512,1024)")
-    p.add_argument("--repeat", type=int, default=5, help="measured frames per case (default 5)")
-    p.add_argument("--device", action="append", default=None,
-                   help="device index or name substring (repeatable; default: every device)")
-    p.add_argument("--segments", type=int, default=250, help="sphere segments (triangles = 2 s (r - 1))")
-    p.add_argument("--rings", type=int, default=201)
-    p.add_argument("--report", action="store_true",
-                   help="issue 7's figures side by side instead (the last of --sizes, default 1024; --repeat >= 5)")
-    p.add_argument("--json", default=None, help="with --report: also write every figure to this JSON file")
-    p.add_argument("--no-vtk", action="store_true", help="with --report: skip VTK's frame")
-    p.add_argument("--quick", action="store_true", help="with --report: tiny sizes (a smoke test)")
-    args = p.parse_args(argv)
-    args.command = "python -m clrender.perf " + " ".join(sys.argv[1:] if argv is None else argv)
-    try:
-        from .devices import select_device_index
-
-        sizes = [int(s) for s in args.sizes.split(",") if s.strip()]
-        if not sizes or min(sizes) < 1 or args.repeat < 1:
-            raise ClrenderError("--sizes and --repeat must be positive")
-        args.sizes_list = sizes
-        if args.report:
-            return run_report(args)
-        devices = ([select_device_index(d) for d in args.device] if args.device
-                   else [d.index for d in list_devices()])
-        if not devices:
-            from .devices import NO_DEVICE_HINT
-
-            raise ClrenderError(NO_DEVICE_HINT)
-        run_benchmark(devices, sizes, args.repeat, benchmark_scene(args.segments, args.rings))
-    except ValueError:
-        print(f"clrender.perf: error: --sizes {args.sizes!r}: expected integers like 512,1024", file=sys.stderr)
-        return 2
-    except ClrenderError as err:
-        print(f"clrender.perf: error: {err}", file=sys.stderr)
-        return err.exit_code
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

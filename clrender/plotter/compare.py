@@ -25,7 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ClrenderError, OptionError
+from clrender.errors import ClrenderError, OptionError
+from clrender.plotter.convert import add_scene_lights, add_scene_objects, set_vtk_camera
+from clrender.plotter.gouraud import add_gouraud_actors
+from clrender.output import to_uint8, check_output_path, write_image
+from clrender.render import get_renderer
+from clrender.cli.args import add_device_arguments, add_shading_arguments, load_scene_with_overrides
 
 
 class VTKError(ClrenderError):
@@ -104,8 +109,6 @@ def vtk_panels(scene) -> tuple[Panel, Panel, np.ndarray]:
     try:
         import pyvista as pv
 
-        from .pyvista_scene import add_scene_lights, add_scene_objects, set_vtk_camera
-        from .vtk_gouraud import add_gouraud_actors
 
         W, H = scene.render.width, scene.render.height
         pl = pv.Plotter(off_screen=True, window_size=(W, H), lighting="none")
@@ -151,8 +154,6 @@ def _warm(renderer, scene, **opts):
 
 
 def clrender_panel(renderer, scene, title: str, **opts) -> tuple[Panel, object]:
-    from .output import to_uint8
-
     _warm(renderer, scene, **opts)
     result = renderer.render(scene, **opts)
     t = result.timings
@@ -171,7 +172,6 @@ def settings_mode(shading) -> dict:
 
 def compare_panels(scene, device=None, diff: str = "reference", reference_samples: int = 64) -> list[Panel]:
     """Render the five panels of ``scene`` (see the module docstring)."""
-    from .render import get_renderer
 
     if diff not in ("reference", "vtk"):
         raise OptionError(f"--diff {diff!r}: expected reference or vtk")
@@ -197,8 +197,6 @@ def compare_panels(scene, device=None, diff: str = "reference", reference_sample
 # ---------------------------------------------------------------- CLI
 
 def configure(p) -> None:
-    from .cli_render import add_device_arguments, add_shading_arguments
-
     p.add_argument("scene", help="scene file (.toml)")
     p.add_argument("-o", "--output", default=None, help="output .png (default: SCENE-compare.png here)")
     p.add_argument("--diff", default="reference", help="heatmap against: reference (supersampled) | vtk")
@@ -209,9 +207,6 @@ def configure(p) -> None:
 
 
 def run(args) -> int:
-    from .cli_render import load_scene_with_overrides
-    from .output import check_output_path, write_image
-
     out = check_output_path(args.output or f"{Path(args.scene).stem}-compare.png")
     if args.diff not in ("reference", "vtk"):
         raise OptionError(f"--diff {args.diff!r}: expected reference or vtk")

@@ -36,8 +36,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from .errors import OptionError
-from .scene import Camera, Light, Scene, ShadingOptions
+from clrender.errors import OptionError
+from clrender.scene import Camera, Light, Scene, ShadingOptions
 
 __all__ = [
     "PLASTIC",
