@@ -138,10 +138,9 @@ def check_size(W, H) -> None:
     """An image size within MAX_SIDE per side and MAX_PIXELS in all (one limit for every source)."""
     if not (isinstance(W, (int, np.integer)) and isinstance(H, (int, np.integer))) or W < 1 or H < 1:
         raise OptionError(f"--size {W}x{H}: width and height must be positive integers")
-    if W > MAX_SIDE or H > MAX_SIDE:
-        raise OptionError(f"--size {W}x{H}: each side must be at most {MAX_SIDE} pixels")
-    if W * H > MAX_PIXELS:
-        raise OptionError(f"--size {W}x{H}: {W * H} pixels exceeds the limit of {MAX_PIXELS} (64 Mpx)")
+    if W > MAX_SIDE or H > MAX_SIDE or W * H > MAX_PIXELS:
+        raise OptionError(f"--size {W}x{H}: beyond the limit of {MAX_SIDE} pixels a side and {MAX_PIXELS} "
+                          "pixels in all (64 Mpx)")
 
 
 def check_region(region, W: int, H: int) -> tuple[int, int, int, int, int]:

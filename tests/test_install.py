@@ -72,7 +72,7 @@ def test_wheel_ships_every_kernel_source(tmp_path):
     # build from a clean copy: setuptools' build/ folder would keep files deleted since
     src = tmp_path / "src"
     shutil.copytree(SOURCE_TREE, src, ignore=shutil.ignore_patterns(
-        ".git", "build", "dist", "*.egg-info", "__pycache__", ".*cache", ".hypothesis", ".ci-venv", "datasets"))
+        ".git", "build", "dist", "*.egg-info", "__pycache__", ".*cache", ".hypothesis", ".ci-venv"))
     # offline and fast with this environment's setuptools + wheel (pyproject's build-system);
     # without the wheel package pip fetches the build backend into an isolated environment
     flags = ["--no-build-isolation"] if importlib.util.find_spec("wheel") else []
@@ -88,6 +88,9 @@ def test_wheel_ships_every_kernel_source(tmp_path):
     for name in REQUIRED:
         assert f"clrender/kernels/{name}" in names
     assert shipped == source_kernels(), "the wheel's kernels differ from kernels/ (package-data?)"
-    assert "clrender/programs.py" in names and "clrender/cli.py" in names
+    assert "clrender/programs.py" in names and "clrender/cli/main.py" in names
+    bench = sorted(p.name for p in (SOURCE_TREE / "datasets" / "bench").glob("*.toml"))
+    assert bench and all(f"clrender/datasets/bench/{b}" in names for b in bench), "the bench scenes are not shipped"
+    assert "clrender/datasets/meshes/teapot.obj" in names, "the bench scenes' meshes are not shipped"
     entry = [n for n in names if n.endswith("entry_points.txt")]
-    assert entry and "clrender = clrender.cli:main" in zipfile.ZipFile(wheels[0]).read(entry[0]).decode()
+    assert entry and "clrender = clrender.cli.main:main" in zipfile.ZipFile(wheels[0]).read(entry[0]).decode()

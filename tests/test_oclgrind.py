@@ -203,7 +203,8 @@ def _job_shade_only(out_dir: Path) -> dict:
     from clrender.patterns import sample_offsets
     from clrender.prepare import pack_materials
     from clrender.render import get_renderer
-    from clrender.shade import check_options, effective_samples, lighting_defines
+    from clrender.options import check_options, effective_samples
+    from clrender.shade import lighting_defines
 
     ran: set = set()
     _trace_kernels(ran)

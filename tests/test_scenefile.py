@@ -10,8 +10,8 @@ import pytest
 
 from clrender.errors import SceneError
 from clrender.scene import Camera, Light, Material, RenderSettings, Scene, ShadingOptions
+from clrender.options import CHOICES as SHADING_CHOICES
 from clrender.scenefile import (
-    SHADING_CHOICES,
     dump_scene,
     load_scene,
     scene_from_dict,

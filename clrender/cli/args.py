@@ -45,10 +45,11 @@ def parse_size(text: str | None):
     """(W, H) from "WxH", checked against the size limits (None when not given)."""
     if text is None:
         return None
-    m = re.fullmatch(r"\s*(\d{1,9})\s*[xX]\s*(\d{1,9})\s*", text)
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
     if not m:
-        raise OptionError(f"--size {text[:40]!r}: expected WxH with sides of at most {MAX_SIDE}, e.g. 512x512")
-    size = int(m.group(1)), int(m.group(2))
+        raise OptionError(f"--size {text[:40]!r}: expected WxH, e.g. 512x512")
+    # thousands of digits: int() would refuse them with a traceback, and any such side is too large
+    size = tuple(int(g) if len(g) <= 9 else 10 ** 9 for g in m.groups())
     check_size(*size)
     return size
 
