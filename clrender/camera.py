@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from clrender.errors import SceneError
+from clrender.layout import CAMERA
 from clrender.scene import Camera, Scene
 
 
@@ -72,7 +73,12 @@ class RayCamera:
 
     def packed(self) -> np.ndarray:
         """The CAM_* layout of kernels/footprint.h (24 reals)."""
-        return np.concatenate([self.O0, self.Ox, self.Oy, self.D0, self.Dx, self.Dy, self.eye, self.f])
+        out = np.zeros(CAMERA.stride)
+        fields = {"O0": self.O0, "OX": self.Ox, "OY": self.Oy, "D0": self.D0, "DX": self.Dx, "DY": self.Dy,
+                  "EYE": self.eye, "F": self.f}
+        for name, value in fields.items():
+            out[CAMERA.span(name)] = value
+        return out
 
     def rays(self, x, y):
         """Origins and directions for window coordinates x, y (broadcast)."""

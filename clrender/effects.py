@@ -26,15 +26,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from clrender.layout import LIGHT, MAX_TYPED_LIGHTS
 from clrender.lights import pack_lights
 from clrender.options import NORMALS_OPTION_MODES, ShadingOptions
 from clrender.prepare import pack_materials
 from clrender.scene import Scene
 from clrender.shade import lighting_defines, shading_defines
 
-MAX_TYPED_LIGHTS = 8     # kernels/lighting.h has LIGHT0_TYPE .. LIGHT7_TYPE
 MAX_INT_EXPONENT = 256   # repeated squaring: at most 8 squarings + 8 products
-KERNEL_LIGHT_TYPE = {"directional": 0, "headlight": 0, "point": 1}  # clrender/lights.py's packing
 
 
 @dataclass(frozen=True)
@@ -120,7 +119,7 @@ def _light_effect(scene: Scene, lit: bool) -> Effect:
     rows = pack_lights(scene, np.array([0.0, 0.0, -1.0]))
     if not scene.lights and not _vtk(scene):
         rows = rows[:0]
-    row_types = [int(t) for t in rows[:, 0]]
+    row_types = [int(t) for t in rows[:, LIGHT.TYPE]]
     defs = [("N_LIGHTS", len(row_types))]
     defs += [(f"LIGHT{k}_TYPE", t) for k, t in enumerate(row_types[:MAX_TYPED_LIGHTS])]
     why = (f"the scene has {text}: the count and each light's type are fixed at build time, so the "

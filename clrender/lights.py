@@ -1,6 +1,6 @@
 """Light packing: scene lights into the LIGHT_STRIDE layout of kernels/lighting.h.
 
-One row of LIGHT_STRIDE = 12 reals per light:
+One row of LIGHT_STRIDE = 12 reals per light (clrender/layout.py LIGHT):
 
 ====== =====================================================================
 index  meaning
@@ -32,15 +32,12 @@ from __future__ import annotations
 import numpy as np
 
 from clrender.errors import SceneError
+from clrender.layout import LIGHT, LIGHT_KINDS
+from clrender.options import LIGHTING_MODELS
 from clrender.scene import Light, Scene
 
-LIGHT_STRIDE = 12
-LIGHT_DIRECTIONAL = 0
-LIGHT_POINT = 1
-LIGHT_VTK_HEADLIGHT = 2
-LIGHT_SPOT_AXIS = 3
-LIGHT_VTK_EYE = 4
-LIGHTING_MODELS = ("clrender", "vtk")
+LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_VTK_HEADLIGHT, LIGHT_SPOT_AXIS, LIGHT_VTK_EYE = (
+    LIGHT_KINDS[k] for k in ("DIRECTIONAL", "POINT", "VTK_HEADLIGHT", "SPOT_AXIS", "VTK_EYE"))
 
 
 def is_spot(light: Light) -> bool:
@@ -75,31 +72,31 @@ def pack_lights(scene: Scene, view_direction: np.ndarray) -> np.ndarray:
     vtk = model == "vtk"
     rows = []
     for k, light in enumerate(scene.lights, 1):
-        row = np.zeros(LIGHT_STRIDE)
-        row[4:7] = np.asarray(light.color, float) * float(light.intensity)
-        row[7:10] = light.attenuation
+        row = np.zeros(LIGHT.stride)
+        row[LIGHT.span("COLOR")] = np.asarray(light.color, float) * float(light.intensity)
+        row[LIGHT.span("ATTEN")] = light.attenuation
         if light.type == "point":
-            row[0] = LIGHT_POINT
-            row[1:4] = light.position
+            row[LIGHT.TYPE] = LIGHT_POINT
+            row[LIGHT.span("VEC")] = light.position
         else:
             travel = view_direction if light.type == "headlight" else light.direction
-            row[0] = LIGHT_DIRECTIONAL
-            row[1:4] = _unit(travel, f"#{k}")
+            row[LIGHT.TYPE] = LIGHT_DIRECTIONAL
+            row[LIGHT.span("VEC")] = _unit(travel, f"#{k}")
         if vtk and light.type == "headlight" and vtk_single_headlight(scene.lights):
-            row[0] = LIGHT_VTK_HEADLIGHT
+            row[LIGHT.TYPE] = LIGHT_VTK_HEADLIGHT
         rows.append(row)
         if vtk and is_spot(light):
-            row[10] = np.cos(np.radians(float(light.cone_angle)))
-            row[11] = float(light.spot_exponent)
-            axis = np.zeros(LIGHT_STRIDE)
-            axis[0] = LIGHT_SPOT_AXIS
-            axis[1:4] = _unit(light.direction, f"#{k}")
+            row[LIGHT.COS_CONE] = np.cos(np.radians(float(light.cone_angle)))
+            row[LIGHT.SPOT_EXP] = float(light.spot_exponent)
+            axis = np.zeros(LIGHT.stride)
+            axis[LIGHT.TYPE] = LIGHT_SPOT_AXIS
+            axis[LIGHT.span("VEC")] = _unit(light.direction, f"#{k}")
             rows.append(axis)
     if vtk:
-        eye = np.zeros(LIGHT_STRIDE)
-        eye[0] = LIGHT_VTK_EYE
-        eye[1:4] = scene.camera.position
+        eye = np.zeros(LIGHT.stride)
+        eye[LIGHT.TYPE] = LIGHT_VTK_EYE
+        eye[LIGHT.span("VEC")] = scene.camera.position
         rows.append(eye)
     if not rows:
-        rows.append(np.zeros(LIGHT_STRIDE))  # no lights: one black light keeps the buffer non-empty
+        rows.append(np.zeros(LIGHT.stride))  # no lights: one black light keeps the buffer non-empty
     return np.array(rows)

@@ -19,6 +19,7 @@ import numpy as np
 
 from clrender.devices import cl_device, context_and_queue
 from clrender.errors import DeviceError
+from clrender.layout import LIGHT, MATERIAL
 from clrender.programs import get_kernel
 
 PRECISIONS = ("float32", "float64")
@@ -149,10 +150,10 @@ class MathKernels:
         """Eq. (1).  ``materials`` (k, 8) rows of (colour, ka, kd, ks, n, 0) per point;
         ``lights`` the (L, 12) rows of clrender.lights.pack_lights."""
         P, N, V = np.broadcast_arrays(*(np.asarray(x, float).reshape(-1, 3) for x in (P, N, V)))
-        mats = np.broadcast_to(np.asarray(materials, float).reshape(-1, 8), (P.shape[0], 8))
-        bufs = [self._in(a, w) for a, w in ((P, 3), (N, 3), (V, 3), (mats, 8))]
-        lights = np.asarray(lights, float).reshape(-1, 12)
-        lbuf, nl = self._in(lights, 12)
+        mats = np.broadcast_to(np.asarray(materials, float).reshape(-1, MATERIAL.stride), (P.shape[0], MATERIAL.stride))
+        bufs = [self._in(a, w) for a, w in ((P, 3), (N, 3), (V, 3), (mats, MATERIAL.stride))]
+        lights = np.asarray(lights, float).reshape(-1, LIGHT.stride)
+        lbuf, nl = self._in(lights, LIGHT.stride)
         n = P.shape[0]
         out = self._out(n, 3)
         args = [b for b, _ in bufs] + [lbuf, np.int32(nl), self.dtype(ambient), np.int32(n), out[0]]

@@ -12,11 +12,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from clrender.layout import MATERIAL, TRIANGLE
 from clrender.scene import Scene
 from clrender.subdivide import extrapolate_normals, subdivide_for_enlarged
 
-TRI_STRIDE = 40
-MAT_STRIDE = 8
 
 
 def enlarge_triangles(A, B, C):
@@ -38,7 +37,7 @@ class PreparedMesh:
     faces: np.ndarray             # (m, 3) int32
     normals: np.ndarray           # (n, 3) float64 unit
     tri_material: np.ndarray      # (m,) int32
-    tri_data: np.ndarray          # (m, TRI_STRIDE) float64
+    tri_data: np.ndarray          # (m, TRIANGLE.stride) float64, clrender/layout.py
     center: np.ndarray            # vertices are uploaded relative to this (float32 precision)
     info: dict = field(default_factory=dict)
     bounds: tuple | None = None   # (lo, hi) of the vertices: the scene's bounding box, computed once
@@ -82,19 +81,21 @@ def pack_triangles(vertices, faces, normals) -> np.ndarray:
     NA, NB, NC = (normals[faces[:, i]] for i in range(3))
     EA, EB, EC = enlarge_triangles(A, B, C)
     ENA, ENB, ENC = extrapolate_normals(NA, NB, NC)
-    data = np.zeros((faces.shape[0], TRI_STRIDE))
-    # what every mode reads, as one span (0..20), then the enlarged triangle (21..38)
-    data[:, :21] = np.concatenate([A, B, C, NA, NB, NC, face_normals(A, B, C)], axis=1)
-    data[:, 21:39] = np.concatenate([EA, EB, EC, ENA, ENB, ENC], axis=1)
+    data = np.zeros((faces.shape[0], TRIANGLE.stride))
+    fields = {"A": A, "B": B, "C": C, "NA": NA, "NB": NB, "NC": NC, "NG": face_normals(A, B, C),
+              "EA": EA, "EB": EB, "EC": EC, "ENA": ENA, "ENB": ENB, "ENC": ENC}
+    for name, value in fields.items():
+        data[:, TRIANGLE.span(name)] = value
     return data
 
 
 def pack_materials(scene: Scene) -> np.ndarray:
-    out = np.zeros((len(scene.objects), MAT_STRIDE))
+    out = np.zeros((len(scene.objects), MATERIAL.stride))
     for k, obj in enumerate(scene.objects):
         m = obj.material
         # x^n for n >= 1e30 is 0 or 1 in any precision; n = 1e39 is inf in float32, and inf * log2(1) NaN
-        out[k, :7] = [*m.color, m.ka, m.kd, m.ks, min(m.n, 1e30)]
+        out[k, MATERIAL.span("COLOR")] = m.color
+        out[k, [MATERIAL.KA, MATERIAL.KD, MATERIAL.KS, MATERIAL.N]] = m.ka, m.kd, m.ks, min(m.n, 1e30)
     return out
 
 

@@ -8,6 +8,7 @@ import numpy as np
 
 from clrender.errors import DeviceError
 from clrender.devices import default_lanes, work_group_shape
+from clrender.layout import CAMERA, LIGHT, LIGHT_KINDS, TRIANGLE
 from clrender.programs import get_kernel
 from clrender.options import ShadingOptions, check_region
 
@@ -15,9 +16,9 @@ from clrender.options import ShadingOptions, check_region
 # origin too): float32 keeps about 7 digits of a coordinate, so a mesh 1e6 units
 # from the origin was shaded on a 0.06-unit grid (hard case far_origin: errors of
 # 0.5 in float32).  Shading is translation invariant, so float64 is unchanged.
-TRI_POSITION_COLUMNS = np.r_[0:9, 21:30]  # A B C and the enlarged A' B' C' (kernels/triangles.h)
-CAM_POSITION_COLUMNS = np.r_[0:3, 18:21]  # O0 and the eye (kernels/footprint.h CAM_O0, CAM_EYE)
-LIGHT_POSITION_TYPES = (1, 4)             # LIGHT_POINT and LIGHT_VTK_EYE rows hold a position at 1..3
+TRI_POSITION_COLUMNS = TRIANGLE.columns("A", "B", "C", "EA", "EB", "EC")  # the vertices, original and enlarged
+CAM_POSITION_COLUMNS = CAMERA.columns("O0", "EYE")                       # the ray origin and the eye
+LIGHT_POSITION_TYPES = (LIGHT_KINDS["POINT"], LIGHT_KINDS["VTK_EYE"])    # rows whose VEC is a position
 
 
 def centred_triangles(prepared) -> np.ndarray:
@@ -31,8 +32,8 @@ def centred_frame(center, lights, raycam):
     """(lights, packed camera) float64 with their positions relative to ``center``."""
     center = np.asarray(center, np.float64)
     lights = np.array(lights, np.float64)
-    moved = np.isin(lights[:, 0], LIGHT_POSITION_TYPES)
-    lights[moved, 1:4] -= center
+    moved = np.isin(lights[:, LIGHT.TYPE], LIGHT_POSITION_TYPES)
+    lights[moved, LIGHT.span("VEC")] -= center
     cam = np.array(raycam.packed(), np.float64)
     cam[CAM_POSITION_COLUMNS] -= np.tile(center, 2)
     return lights, cam

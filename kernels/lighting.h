@@ -11,7 +11,20 @@
 #define CLR_LIGHTING_H
 #include "common.h"
 
-#define LIGHT_STRIDE 12
+/* A material record (clrender/layout.py MATERIAL): colour, ka, kd, ks, n. */
+#define MAT_STRIDE 8
+#define MAT_COLOR 0
+#define MAT_KA 3
+#define MAT_KD 4
+#define MAT_KS 5
+#define MAT_N 6
+#define LIGHT_STRIDE 12 /* the row layout: clrender/layout.py LIGHT */
+#define LIGHT_TYPE 0
+#define LIGHT_VEC 1
+#define LIGHT_COLOR 4
+#define LIGHT_ATTEN 7
+#define LIGHT_COS_CONE 10
+#define LIGHT_SPOT_EXP 11
 #define LIGHT_DIRECTIONAL 0
 #define LIGHT_POINT 1
 
@@ -102,7 +115,7 @@ inline int light_type(int l, global const real *lp)
 #ifdef LIGHT7_TYPE
     if (l == 7) return LIGHT7_TYPE;
 #endif
-    return (int)lp[0];
+    return (int)lp[LIGHT_TYPE];
 }
 
 /* Eq. (1) is linear in each light's two factors at a point,
@@ -138,7 +151,7 @@ inline light_sums light_sums_zero(void)
     return a;
 }
 
-inline vec3 light_rgb(global const real *lp) { return v3_splat(lp[4], lp[5], lp[6]); }
+inline vec3 light_rgb(global const real *lp) { return v3_splat(lp[LIGHT_COLOR], lp[LIGHT_COLOR + 1], lp[LIGHT_COLOR + 2]); }
 
 /* Light l's factors added where `take` holds. */
 inline void light_sums_add(light_sums *a, int l, global const real *lp, real_v df, real_v sf, mask_v take)
@@ -182,13 +195,13 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
     const real_v zero = (real_v)(R(0.0));
 #ifdef PARALLEL
     global const real *eye = lights + (N_LIGHTS - 1) * LIGHT_STRIDE;
-    V = v3_normalize_or(v3_sub(v3_splat(eye[1], eye[2], eye[3]), P), V);
+    V = v3_normalize_or(v3_sub(v3_splat(eye[LIGHT_VEC], eye[LIGHT_VEC + 1], eye[LIGHT_VEC + 2]), P), V);
 #endif
     CLR_LIGHT_LOOP {
         global const real *lp = lights + l * LIGHT_STRIDE;
         int type = light_type(l, lp);
         if (!is_light_row(type)) continue; /* not lights */
-        vec3 L = v3_splat(-lp[1], -lp[2], -lp[3]); /* towards the light */
+        vec3 L = v3_splat(-lp[LIGHT_VEC], -lp[LIGHT_VEC + 1], -lp[LIGHT_VEC + 2]); /* towards the light */
         real_v df, sf;
         if (type == LIGHT_VTK_HEADLIGHT) {
             df = fmax(v3_dot(N, L), (real_v)(R(1e-6)));
@@ -196,15 +209,15 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
         } else {
             real_v att = (real_v)(R(1.0));
             if (type == LIGHT_POINT) {
-                vec3 d = v3_sub(P, v3_splat(lp[1], lp[2], lp[3])); /* light -> point, VTK's sense */
+                vec3 d = v3_sub(P, v3_splat(lp[LIGHT_VEC], lp[LIGHT_VEC + 1], lp[LIGHT_VEC + 2])); /* light -> point, VTK's sense */
                 real_v dist = v3_len(d);
                 vec3 Ld = v3_normalize_or(d, v3_neg(N));
-                att = R(1.0) / fmax(lp[7] + dist * (lp[8] + dist * lp[9]), (real_v)(REAL_TINY));
+                att = R(1.0) / fmax(lp[LIGHT_ATTEN] + dist * (lp[LIGHT_ATTEN + 1] + dist * lp[LIGHT_ATTEN + 2]), (real_v)(REAL_TINY));
                 if (l + 1 < N_LIGHTS && light_type(l + 1, lp + LIGHT_STRIDE) == LIGHT_SPOT_AXIS) {
                     global const real *ax = lp + LIGHT_STRIDE;
-                    real_v cone_dot = v3_dot(Ld, v3_splat(ax[1], ax[2], ax[3]));
-                    real_v falloff = exp2(lp[11] * log2(fmax(cone_dot, (real_v)(REAL_TINY))));
-                    att = SEL(zero, att * falloff, cone_dot >= (real_v)(lp[10]));
+                    real_v cone_dot = v3_dot(Ld, v3_splat(ax[LIGHT_VEC], ax[LIGHT_VEC + 1], ax[LIGHT_VEC + 2]));
+                    real_v falloff = exp2(lp[LIGHT_SPOT_EXP] * log2(fmax(cone_dot, (real_v)(REAL_TINY))));
+                    att = SEL(zero, att * falloff, cone_dot >= (real_v)(lp[LIGHT_COS_CONE]));
                 }
                 L = v3_neg(Ld);
             }
@@ -231,12 +244,12 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
         vec3 L;
         real_v att = (real_v)(R(1.0));
         if (light_type(l, lp) == LIGHT_POINT) {
-            vec3 d = v3_sub(v3_splat(lp[1], lp[2], lp[3]), P);
+            vec3 d = v3_sub(v3_splat(lp[LIGHT_VEC], lp[LIGHT_VEC + 1], lp[LIGHT_VEC + 2]), P);
             real_v dist = v3_len(d);
             L = v3_normalize_or(d, N);
-            att = R(1.0) / fmax(lp[7] + dist * (lp[8] + dist * lp[9]), (real_v)(REAL_TINY));
+            att = R(1.0) / fmax(lp[LIGHT_ATTEN] + dist * (lp[LIGHT_ATTEN + 1] + dist * lp[LIGHT_ATTEN + 2]), (real_v)(REAL_TINY));
         } else {
-            L = v3_splat(-lp[1], -lp[2], -lp[3]); /* towards the light */
+            L = v3_splat(-lp[LIGHT_VEC], -lp[LIGHT_VEC + 1], -lp[LIGHT_VEC + 2]); /* towards the light */
         }
         real_v ndl = v3_dot(N, L);
         real_v df = zero, sf = zero;

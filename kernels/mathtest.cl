@@ -113,11 +113,12 @@ __kernel void t_shade_point(global const real *P, global const real *N, global c
     int i = get_global_id(0);
     if (i >= n) return;
     material_v m;
-    m.color = v3(mat[8 * i], mat[8 * i + 1], mat[8 * i + 2]);
-    m.ka = mat[8 * i + 3];
-    m.kd = mat[8 * i + 4];
-    m.ks = mat[8 * i + 5];
-    m.n = mat[8 * i + 6];
+    global const real *mi = mat + MAT_STRIDE * i;
+    m.color = v3(mi[MAT_COLOR], mi[MAT_COLOR + 1], mi[MAT_COLOR + 2]);
+    m.ka = mi[MAT_KA];
+    m.kd = mi[MAT_KD];
+    m.ks = mi[MAT_KS];
+    m.n = mi[MAT_N];
     st3(out, i, shade_point(ld3(P, i), ld3(N, i), ld3(V, i), m, lights, n_lights, ambient));
 }
 

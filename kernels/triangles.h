@@ -21,7 +21,6 @@
 #define TRI_ENA 30
 #define TRI_ENB 33
 #define TRI_ENC 36 /* 39 unused */
-#define MAT_STRIDE 8
 
 /* The enlarged triangle's signed barycentrics come from the original's
  * (bary_enlarged, eq. (4)); only the paper's side-length test reads its vertices. */
@@ -167,11 +166,11 @@ inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
     T.m.n = (real_v)(mats[6]);
 #else
     int_v mid = gather_int(tri_mat, id, 1, 0);
-    T.m.color = gather_vec3(mats, mid, MAT_STRIDE, 0);
-    T.m.ka = gather_real(mats, mid, MAT_STRIDE, 3);
-    T.m.kd = gather_real(mats, mid, MAT_STRIDE, 4);
-    T.m.ks = gather_real(mats, mid, MAT_STRIDE, 5);
-    T.m.n = gather_real(mats, mid, MAT_STRIDE, 6);
+    T.m.color = gather_vec3(mats, mid, MAT_STRIDE, MAT_COLOR);
+    T.m.ka = gather_real(mats, mid, MAT_STRIDE, MAT_KA);
+    T.m.kd = gather_real(mats, mid, MAT_STRIDE, MAT_KD);
+    T.m.ks = gather_real(mats, mid, MAT_STRIDE, MAT_KS);
+    T.m.n = gather_real(mats, mid, MAT_STRIDE, MAT_N);
 #endif
     return T;
 }
