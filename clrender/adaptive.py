@@ -8,7 +8,7 @@ footprint, the pixel is appended to a list on the device.  Pass 2
 (``shade_refine``) runs the full footprint average of the fixed-count kernel
 over that list only, its SIMD lanes packed with listed pixels, and overwrites
 them.  With tolerance 0 every covered pixel is refined: the image equals fixed
-sampling exactly.  clrender.reference.footprint_pilot is the float64 pilot.
+sampling exactly.  clrender.oracle.footprint_pilot is the float64 pilot.
 """
 from __future__ import annotations
 

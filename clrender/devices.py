@@ -1,7 +1,7 @@
 """OpenCL devices: listing, the default choice, selection by index or name.
 
 Default: a GPU if present, else the fastest PoCL CPU device: Debian's PoCL
-3.1+ inlines OpenCL builtins where the pip wheel's 3.0 does not (DESIGN.md),
+3.1+ inlines OpenCL builtins where the pip wheel's 3.0 does not (docs/design.md),
 so a newer PoCL ranks first.  ``--device`` / ``CLRENDER_DEVICE`` select by
 index (as ``clrender devices`` lists them) or by a substring of the platform
 or device name.

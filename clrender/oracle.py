@@ -1,7 +1,7 @@
 """Independent float64 numpy reference of every formula and every render mode.
 
 This module is the oracle the OpenCL kernels are tested against.  It is written
-from the specification (``METHOD.md`` for the formulas, ``DESIGN.md`` for the
+from the specification (``docs/method.md`` for the formulas, ``docs/design.md`` for the
 shading function, the camera and the numerics), not from the kernels, and it
 favours clarity over speed while staying vectorised: a 64 x 64 image of a
 ~500-triangle mesh at 16 samples per pixel renders in a few seconds.
@@ -12,7 +12,7 @@ Conventions
   broadcasts over the leading axes.
 * Barycentric coordinates ``c = (c1, c2, c3)`` are the weights of the
   triangle's vertices ``(A, B, C)`` = ``(P1, P2, P3)`` in that order.
-* Equation numbers ``(1)``..``(5)`` refer to ``METHOD.md``.
+* Equation numbers ``(1)``..``(5)`` refer to ``docs/method.md``.
 * Window coordinates: ``x`` to the right, ``y`` *upward*; image row 0 is the
   top row, so pixel ``(col i, row j)`` spans ``x in [i, i+1)`` and
   ``y in [H-1-j, H-j)``.
@@ -191,7 +191,7 @@ def side_length_barycentrics(P, A, B, C, kahan: bool = False) -> np.ndarray:
     (``c2 = Area(P, C, A)/.., c3 = Area(P, A, B)/..``), each area from side
     lengths only (see ``_area_from_sides``).  For a sub-triangle ``(P, Pj, Pk)``
     the naive form takes ``a = |P - Pj|``, ``b = |P - Pk|`` (the sides at the
-    point, "index 0 = the point" in METHOD.md) and ``c = |Pj - Pk|``; for the
+    point, "index 0 = the point" in docs/method.md) and ``c = |Pj - Pk|``; for the
     whole triangle ``a = |A - B|``, ``b = |A - C|``, ``c = |B - C|``.
 
     The coordinates are unsigned, so inside the triangle they sum to 1 and
@@ -226,7 +226,7 @@ def spherical_midpoint(Ni, Nj) -> np.ndarray:
     """Spherical midpoint ``M_ij = (Ni + Nj) / |Ni + Nj|`` of two unit normals (eq. (2)).
 
     ``|Ni + Nj|`` is computed directly (not as ``sqrt(2(1 + Ni.Nj))``, which
-    loses precision near the pole, DESIGN.md "Numerics").
+    loses precision near the pole, docs/design.md "Numerics").
 
     Parameters
     ----------
@@ -351,7 +351,7 @@ def shade(
     specular: str = "blinn",
     view_dir=None,
 ) -> np.ndarray:
-    """The shading function, equation (1) with colours (DESIGN.md "Scene file").
+    """The shading function, equation (1) with colours (docs/design.md "Scene file").
 
     ``I = Ia ka C + sum_l Il Lc (kd C max(0, N.L) + [N.L > 0] ks max(0, N.H)^n)``,
     ``H = normalize(L + V)``; with ``specular="phong"`` the specular factor is
@@ -1156,7 +1156,7 @@ def _footprint_normals(opts, geo: FlatGeometry, fh, P, s):
 
 
 def render_footprint(scene: Scene, options=None, meshes=None) -> dict:
-    """The paper's footprint-averaged shading (METHOD.md "The whole method").
+    """The paper's footprint-averaged shading (docs/method.md "The whole method").
 
     Sample points from :func:`footprint_samples`; original barycentrics ``c``
     and enlarged ``c'`` (eq. (4)) by ``options.barycentric``; acceptance by
@@ -1269,7 +1269,7 @@ def render_reference(scene: Scene, options: Optional[ShadingOptions] = None, mes
         ``mode`` selects the render mode; ``precision``, ``subdivide_*`` and
         ``adaptive`` are ignored (the reference renders the meshes as given:
         pass ``meshes`` to render a subdivided mesh).  Only
-        ``scene.lighting_model == "clrender"`` (eq. (1) as DESIGN.md states it)
+        ``scene.lighting_model == "clrender"`` (eq. (1) as docs/design.md states it)
         and lights without spot cones are supported; others raise OptionError.
     meshes : list of Mesh, optional
         Replaces each object's mesh (aligned with ``scene.objects``).

@@ -6,6 +6,7 @@ import math
 import numpy as np
 
 from clrender.errors import OptionError
+from clrender.options import check_samples
 
 PLASTIC = 1.32471795724474602596  # R2 sequence's generalised golden ratio
 
@@ -27,8 +28,7 @@ def r2(samples: int) -> np.ndarray:
 
 def sample_offsets(pattern: str, samples: int) -> np.ndarray:
     """(S, 2) float32 offsets; raster and shading both use these exact values."""
-    if not 1 <= int(samples) <= 256:
-        raise OptionError(f"--samples {samples}: must be between 1 and 256")
+    check_samples(samples)
     if pattern == "stratified":
         pts = stratified(int(samples))
     elif pattern == "r2":

@@ -3,7 +3,7 @@
 Concatenates the scene's objects into one triangle list with a material index
 per triangle, applies the 90-degree rule's conforming edge subdivision where
 the chosen normal field needs it (clrender/subdivide.py), builds the enlarged
-triangles (METHOD.md eq. (4)) and their extrapolated vertex normals (eq. (5)),
+triangles (docs/method.md eq. (4)) and their extrapolated vertex normals (eq. (5)),
 and packs everything in the TRI_STRIDE layout of kernels/triangles.h.
 """
 from __future__ import annotations

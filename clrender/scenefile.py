@@ -1,4 +1,4 @@
-"""Scene files: read, validate and write the TOML schema of DESIGN.md.
+"""Scene files: read, validate and write the TOML schema of docs/design.md.
 
 A scene file is the contract between the CLI, the GUI and scripts, so every
 mistake in one is a :class:`~clrender.errors.SceneError` of one line that
@@ -52,6 +52,9 @@ from clrender.scene import (
     register_scene_io,
 )
 from clrender import meshes, meshio
+
+MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf", ".vtk", ".vtp", ".vtu", ".vtm")
+"""Mesh files: given where a scene file belongs, they get a hint instead of a TOML syntax error."""
 
 _TOP = ("render", "camera", "ambient", "light", "object", "shading")
 _ARRAYS = ("light", "object")  # written [[light]], [[object]]
@@ -538,6 +541,9 @@ def load_scene(path) -> Scene:
     512
     """
     path = Path(path)
+    if path.suffix.lower() in MESH_SUFFIXES:
+        raise SceneError(f"{path}: a mesh file, where a scene file (.toml) is expected; write a scene "
+                         f"whose [[object]] has mesh = \"{path.name}\" (the README's \"Scene files\")")
     text = _read_text(path)
     try:
         data = tomllib.loads(text)
@@ -671,7 +677,7 @@ def _toml_table(header: str, table: dict) -> list[str]:
 
 def scene_toml(data: dict) -> str:
     """The TOML text of a scene document (as :func:`scene_to_dict` returns)."""
-    lines = ["# clrender scene file (see DESIGN.md, 'Scene file')"]
+    lines = ["# clrender scene file (see docs/design.md, 'Scene file')"]
     if not data.get("light", True):
         lines.append("light = []")  # no lights at all, which absence would not say
     for key, value in data.items():

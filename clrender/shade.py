@@ -46,7 +46,7 @@ def lighting_defines(scene) -> dict:
 
 
 def shading_defines(opts: ShadingOptions, parallel: bool, lanes: int) -> dict:
-    """-D switches for kernels/shade.cl: the mode and METHOD.md's open choices."""
+    """-D switches for kernels/shade.cl: the mode and docs/method.md's open choices."""
     d: dict = {"VW": lanes}
     if opts.precision == "float64":
         d["REAL_DOUBLE"] = True

@@ -1,11 +1,11 @@
-"""The 90-degree rule's conforming edge subdivision (METHOD.md, "the enlarged triangle").
+"""The 90-degree rule's conforming edge subdivision (docs/method.md, "the enlarged triangle").
 
 Equation (2) evaluated on the enlarged triangle A'B'C' (eq. (4)) with its
 extrapolated normals (eq. (5)) reaches the pole of the spherical midpoints
 when those normals are too far apart, so the paper subdivides a triangle
 whose enlarged vertex normals are more than 90 degrees apart first.
 
-The subdivision splits *edges*, never single triangles (DESIGN.md,
+The subdivision splits *edges*, never single triangles (docs/design.md,
 Numerics): every edge of an offending triangle is marked, each marked edge is
 split once at its midpoint, and every triangle touching a split edge -- the
 offender and its neighbours alike -- is re-triangulated from its 1, 2 or 3

@@ -27,6 +27,7 @@ from qtpy import QtCore, QtWidgets
 
 from clrender.plotter.compare import Panel, compose, heatmap
 from clrender.errors import ClrenderError
+from clrender.options import CHOICES, MODES as OPTION_MODES, SAMPLED_MODES
 from clrender.output import to_uint8, write_image
 from clrender.plotter.convert import (add_scene_lights, add_scene_objects, camera_from_vtk, camera_state,
                                     set_vtk_camera)
@@ -34,8 +35,8 @@ from clrender.render import get_renderer
 from clrender.plotter.gouraud import add_gouraud_actors
 
 DRAG_FACTOR = 3
-MODES = ("footprint", "supersample", "toksvig", "quadratic", "phong", "gouraud", "flat")
-SINGLE_SAMPLE = ("phong", "gouraud", "flat", "quadratic", "toksvig")
+MODES = SAMPLED_MODES + tuple(m for m in OPTION_MODES if m not in SAMPLED_MODES)  # footprint first
+SINGLE_SAMPLE = tuple(m for m in OPTION_MODES if m not in SAMPLED_MODES)
 TITLES = ("VTK Gouraud (genuine)", "VTK Phong (= VTK 'gouraud')", "clrender phong", "clrender", "difference")
 VTK_GOURAUD, VTK_PHONG, CLR_PHONG, CLR_MODE, DIFF = range(5)
 
@@ -132,10 +133,10 @@ class ComparisonWindow(QtWidgets.QMainWindow):
         self.samples_box.setRange(1, 256)
         self.samples_box.setValue(sh.samples if sh.samples > 1 else 16)
         self.normals_box = QtWidgets.QComboBox()
-        self.normals_box.addItems(("quadratic", "linear"))
+        self.normals_box.addItems(CHOICES["normals"])
         self.normals_box.setCurrentText(sh.normals)
         self.edges_box = QtWidgets.QComboBox()
-        self.edges_box.addItems(("enlarged", "clip"))
+        self.edges_box.addItems(CHOICES["edges"])
         self.edges_box.setCurrentText(sh.edges)
         self.exponent_box = QtWidgets.QDoubleSpinBox()
         self.exponent_box.setRange(0.0, 10000.0)

@@ -3,7 +3,7 @@
  * Signed areas with FMA differences of products are the default: robust for
  * needles and slivers, and outside the triangle some coordinate is negative.
  * The paper's side-length ("accelerated") form and its Kahan-stabilised
- * variant are kept for comparison (METHOD.md, eq. (3)); they are unsigned, so
+ * variant are kept for comparison (docs/method.md, eq. (3)); they are unsigned, so
  * they decide the rejection test only and the normal field always uses the
  * signed coordinates.
  */

@@ -3,7 +3,7 @@
  * The shading kernels are written once over "lanes": real_v is a scalar when
  * VW == 1 (GPUs, one pixel per work-item) and an OpenCL vector of VW lanes on
  * CPUs (several pixels per work-item, explicit SIMD, because PoCL's loop
- * vectoriser gives up on float3, dot() and inner loops; DESIGN.md).  Masks are
+ * vectoriser gives up on float3, dot() and inner loops; docs/design.md).  Masks are
  * the results of comparisons, combined with && || ! and consumed by select(),
  * which behave alike for scalars and vectors.
  */
@@ -100,7 +100,7 @@ inline vec3 v3_select(vec3 a, vec3 b, mask_v m)
     return v3(SEL(a.x, b.x, m), SEL(a.y, b.y, m), SEL(a.z, b.z, m));
 }
 /* Normalise, returning `fallback` where the length is (near) zero: the blends of
- * eq. (2) can cancel (DESIGN.md, Numerics), and a NaN must never reach the output. */
+ * eq. (2) can cancel (docs/design.md, Numerics), and a NaN must never reach the output. */
 inline vec3 v3_normalize_or(vec3 a, vec3 fallback)
 {
     real_v len = v3_len(a);

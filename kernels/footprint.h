@@ -1,5 +1,5 @@
 /* footprint.h: camera rays and the pixel footprint on a triangle's plane
- * (METHOD.md, "The whole method", step 3).
+ * (docs/method.md, "The whole method", step 3).
  *
  * The camera is affine in window coordinates (x, y): a ray is
  *   O(x, y) = O0 + x Ox + y Oy,   D(x, y) = D0 + x Dx + y Dy

@@ -1,4 +1,4 @@
-/* lighting.h: the shading function, METHOD.md eq. (1) with colours (DESIGN.md):
+/* lighting.h: the shading function, docs/method.md eq. (1) with colours (docs/design.md):
  *
  *   I = Ia ka C + sum_l Il Lc ( kd C max(0, N.L) + [N.L > 0] ks max(0, N.H)^n )
  *
@@ -34,7 +34,7 @@ typedef struct {
 } material_v;
 
 /* x^n for x >= 0.  With the exponent fixed at build time (SPEC_EXPONENT_INT)
- * it is repeated squaring, which DESIGN.md measured 4x faster than pow(); else
+ * it is repeated squaring, which docs/design.md measured 4x faster than pow(); else
  * exp2(n log2 x), which also avoids PoCL's wrong pow() on double vectors with
  * zero lanes.
  * The squaring runs on the distances from one (y = 1 - b, z = 1 - r):
@@ -170,7 +170,7 @@ inline void light_sums_add(light_sums *a, int l, global const real *lp, real_v d
 
 #ifdef VTK_LIGHTING
 /* VTK_LIGHTING: VTK's own lighting, for scenes taken from a PyVista plotter
- * (clrender/pyvista_scene.py; DESIGN.md "Matching VTK"), as the fragment
+ * (clrender/plotter/convert.py; docs/design.md "Matching VTK"), as the fragment
  * shader of vtkOpenGLPolyDataMapper computes it:
  *   I = Ia ka C + C (kd sum_l df_l Lc_l + ks sum_l sf_l Lc_l)
  * (vtkProperty::SetColor gives ambient, diffuse and specular the one colour C),

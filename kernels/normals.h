@@ -1,4 +1,4 @@
-/* normals.h: the normal field across a triangle (METHOD.md eq. (2), (5)). */
+/* normals.h: the normal field across a triangle (docs/method.md eq. (2), (5)). */
 #ifndef CLR_NORMALS_H
 #define CLR_NORMALS_H
 #include "common.h"

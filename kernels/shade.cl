@@ -1,6 +1,6 @@
 /* shade.cl: the shading pass.  One work-item shades VW consecutive pixels of a
  * row (lanes), looping over the pixel's samples.  Build-time switches select
- * the mode and METHOD.md's open choices (clrender/shade.py sets them):
+ * the mode and docs/method.md's open choices (clrender/shade.py sets them):
  *
  *   MODE_FOOTPRINT   the paper's method: samples of the pixel's footprint on
  *                    the plane of the triangle seen at its centre, rejected by
@@ -76,7 +76,7 @@ inline tri_v footprint_triangle(global const real *tris, global const int *tri_m
     return facing_observer(gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0))), cam);
 }
 
-/* The pixel's footprint on the plane of T (METHOD.md, the whole method, step 3):
+/* The pixel's footprint on the plane of T (docs/method.md, the whole method, step 3):
  * the centre point, the Jacobian of the plane point under the pixel, the
  * anisotropy clamp, and the signed barycentrics as affine functions of the
  * plane point, which every sample of the footprint shares. */

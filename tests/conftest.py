@@ -4,11 +4,43 @@ PoCL as separate platforms; POCL_DEVICES can add more)."""
 from __future__ import annotations
 
 import os
+import re
 
 import numpy as np
 import pytest
 
 os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
+
+# .ci/run installs every part the suite can use (Debian's PoCL beside the wheel's, Oclgrind, Xvfb,
+# VTK's EGL, the extras) and sets CLRENDER_REQUIRE_ALL=1: there a test skipped for a missing part
+# fails instead, so CI proves it ran them all.  Elsewhere (pip alone) they skip with their reason.
+REQUIRE_ALL = os.environ.get("CLRENDER_REQUIRE_ALL") == "1"
+MISSING_PART = re.compile(r"no OpenCL device|no device|needs two devices|only PoCL|oclgrind is not installed|"
+                          r"xvfb-run is not installed|no X display|VTK cannot render|flip_evaluator not installed|"
+                          r"could not import|No module named|no PoCL 'basic' device")
+
+
+def _skip_reason(report) -> str:
+    return str(report.longrepr[2]) if isinstance(report.longrepr, tuple) else str(report.longrepr)
+
+
+def _require(report) -> None:
+    if REQUIRE_ALL and report.skipped and MISSING_PART.search(_skip_reason(report)):
+        reason = _skip_reason(report)
+        report.outcome = "failed"
+        report.longrepr = f"CLRENDER_REQUIRE_ALL=1: CI must run this, but a part is missing: {reason}"
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    _require(outcome.get_result())
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_make_collect_report(collector):
+    outcome = yield
+    _require(outcome.get_result())
 
 
 def _device_ids():

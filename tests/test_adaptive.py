@@ -100,7 +100,7 @@ def test_pilot_rule_is_exact_for_quadratics():
 
 @pytest.mark.parametrize("footprint", ["quad", "ellipse"])
 def test_pilot_matches_the_float64_reference(default_renderer, footprint):
-    """The pixels the pilot keeps hold clrender.reference.footprint_pilot's mean of its 3 points
+    """The pixels the pilot keeps hold clrender.oracle.footprint_pilot's mean of its 3 points
     (float64 kernels: 1e-9), and only pixels whose whole footprint eq. (3) accepts, by the
     reference's exact test at the footprint's corners, are kept; the kernel's bound for that
     refines at most a tenth more than the exact test would (4% here)."""

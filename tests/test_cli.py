@@ -59,7 +59,9 @@ def test_devices_lists_every_device_and_marks_the_default():
     infos = list_devices()
     lines = proc.stdout.splitlines()
     rows = [ln for ln in lines if ln[:1] in "* " and ln[1:2].isdigit()]
-    assert len(rows) == len(infos) >= 2
+    assert len(rows) == len(infos) >= 1
+    if len(infos) < 2:  # pip alone brings one PoCL; CI adds Debian's, and then the table must list both
+        pytest.skip("needs two devices (Debian's pocl-opencl-icd beside the wheel's PoCL) to check the marking")
     for d, row in zip(infos, rows):
         assert str(d.index) in row.split()[0] and d.name in row and d.driver_version in row
         assert ("yes" if d.fp64 else "no") in row.split()

@@ -25,7 +25,7 @@ def test_list_devices_describes_each_device():
 
 
 def test_both_pocl_builds_are_seen_here():
-    """This machine has Debian's pocl-opencl-icd and the pip wheel's PoCL (DESIGN.md)."""
+    """This machine has Debian's pocl-opencl-icd and the pip wheel's PoCL (docs/design.md)."""
     versions = {re.search(r"PoCL (\S+)", d.platform_version).group(1) for d in list_devices()
                 if "PoCL" in d.platform_version}
     if len(versions) < 2:

@@ -5,7 +5,7 @@
 * parallel projection onto a plane facing the camera: the footprint is the pixel square
   (checked against the shading function averaged over the square's points, computed here);
 * every --field x --edges x --normals combination, the ellipse and the r2 pattern against
-  clrender.reference.render_reference on a coarse sphere, on the same (subdivided) mesh;
+  clrender.oracle.render_reference on a coarse sphere, on the same (subdivided) mesh;
 * convergence against a 256-sample supersample (figures printed with pytest -s);
 * a mesh whose vertex normals are 100 degrees apart: subdivided, watertight, finite.
 """

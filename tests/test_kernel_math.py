@@ -1,4 +1,4 @@
-"""The shared device-math headers (kernels/*.h) against clrender/reference.py.
+"""The shared device-math headers (kernels/*.h) against clrender/oracle.py.
 
 Every function the shading kernel uses is run through kernels/mathtest.cl
 (clrender/mathtest.py) on fixed hard cases and on random triangles, normals,
@@ -191,7 +191,7 @@ def test_bary_sides_random(mk, tris, w, kahan):
 
 
 def test_needle_triangle_sides_lose_precision(mk32):
-    """DESIGN.md, Numerics: a float32 needle (base 1, height 1e-4) keeps its signed barycentrics
+    """docs/design.md, Numerics: a float32 needle (base 1, height 1e-4) keeps its signed barycentrics
     to 1e-5 while both side-length forms lose the area entirely (rounded side lengths)."""
     A, B, C = np.array([[0.0, 0, 0]]), np.array([[1.0, 0, 0]]), np.array([[0.5, 1e-4, 0]])
     c_true = np.array([[0.2, 0.3, 0.5], [0.6, 0.1, 0.3], [0.1, 0.1, 0.8]])

@@ -1,4 +1,4 @@
-"""Error metrics (clrender/metrics.py) on images whose errors are known by construction."""
+"""Error metrics (clrender/bench/metrics.py) on images whose errors are known by construction."""
 from __future__ import annotations
 
 import numpy as np

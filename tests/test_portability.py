@@ -7,7 +7,7 @@ with the default device within 1e-5 relative; then the same in a process
 started with POCL_DEVICES=basic (PoCL's single-threaded device, of every
 PoCL platform present), compared with this process's default device.
 
-DESIGN.md measured the spreads: float32 within about 1e-5 relative across
+docs/design.md measured the spreads: float32 within about 1e-5 relative across
 devices and flags (Oclgrind vs PoCL 1.2e-7, fast-relaxed-math 5e-6).
 """
 from __future__ import annotations

@@ -6,7 +6,7 @@ reference at unit scale; this file uses the same harness
 (clrender.mathtest.MathKernels, kernels/mathtest.cl) for what it does not
 cover:
 
-* footprint back-projection (METHOD.md step 3), checked without the
+* footprint back-projection (docs/method.md step 3), checked without the
   reference's formulas: the centre point lies on the plane and projects back
   to its window point through the raster pass's homogeneous matrix, the
   Jacobian matches central differences of float64 ray/plane intersections,
@@ -222,7 +222,7 @@ def test_enlarged_triangle_accepts_every_point_of_the_original(mk, seed, kind):
     P = rounded(mk, w[:, :1] * A + w[:, 1:2] * B + w[:, 2:3] * C)
     EA, EB, EC = enlarge_triangles(A, B, C)
     assert mk.inside_triangle(P, EA, EB, EC, kind).all()
-    # and 7 times the area (METHOD.md): the enlarged triangle is not just "big"
+    # and 7 times the area (docs/method.md): the enlarged triangle is not just "big"
     area = lambda a, b, c: np.linalg.norm(np.cross(b - a, c - a), axis=1)  # noqa: E731
     np.testing.assert_allclose(area(EA, EB, EC), 7 * area(A, B, C), rtol=1e-12)
 

@@ -1,7 +1,7 @@
-"""Property tests of the float64 reference (clrender.reference) on its own.
+"""Property tests of the float64 reference (clrender.oracle) on its own.
 
 The reference is the oracle of the OpenCL kernels, so it is checked here
-against the mathematics of METHOD.md (equations (1)-(5)), hand-computed values
+against the mathematics of docs/method.md (equations (1)-(5)), hand-computed values
 and its own internal consistency, never against the kernels.  Test meshes are
 built by hand so this file depends only on clrender.mesh / clrender.scene.
 """
@@ -615,7 +615,7 @@ def test_gouraud_interpolates_vertex_colours():
 
 
 def test_footprint_converges_towards_supersampling_in_the_interior():
-    # METHOD.md's measurement in miniature: extend field, enlarged edges beat 1-sample Phong
+    # docs/method.md's measurement in miniature: extend field, enlarged edges beat 1-sample Phong
     sc = sphere_scene(w=32, h=32, segments=12, rings=6, n=200.0)
     gt = R.render_reference(sc, ShadingOptions(mode="supersample", samples=144, normals="linear"))
     inner = gt["face"] >= 0

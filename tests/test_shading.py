@@ -1,9 +1,9 @@
 """The shading pass (clrender/shade.py, kernels/shade.cl) on every device.
 
 (a) a quad facing a parallel camera, compared pixel by pixel with the
-shading function of DESIGN.md written out below in float64 (no clrender
+shading function of docs/design.md written out below in float64 (no clrender
 code involved), in every mode; (b) a sphere against the independent numpy
-reference (clrender/reference.py) away from triangle edges; (c) float32 vs
+reference (clrender/oracle.py) away from triangle edges; (c) float32 vs
 float64; (d) one pixel per work-item vs SIMD lanes; (e) every output finite.
 """
 from __future__ import annotations
@@ -38,7 +38,7 @@ def quad_scene(lights, specular="blinn"):
 
 
 def hand_shading(P, lights, specular, mat=MATERIAL, ambient=0.25):
-    """DESIGN.md's shading function for the quad: N = +z, V = +z (parallel view along -z).
+    """docs/design.md's shading function for the quad: N = +z, V = +z (parallel view along -z).
 
     I = Ia ka C + sum_l Il Lc (kd C max(0, N.L) + [N.L > 0] ks max(0, s)^n),
     s = N.H with H = normalize(L + V) (blinn) or R.V with R = 2 (N.L) N - L (phong)."""

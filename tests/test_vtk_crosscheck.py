@@ -7,7 +7,7 @@ boundaries): mean |difference| below 0.5/255 and at least 99.9% of them within
 1/255, for perspective and parallel cameras, the light kit, a positional spot
 light, VTK's lone-headlight shader, back faces, quads, strips, an actor
 transform and flat interpolation.  Also: the genuine VTK Gouraud
-(clrender/vtk_gouraud.py) against clrender's gouraud mode, and the round trip
+(clrender/plotter/gouraud.py) against clrender's gouraud mode, and the round trip
 scene -> plotter -> scene.
 """
 from __future__ import annotations

@@ -136,8 +136,7 @@ class AccuracySection:
         rgb = res.rgb if rgb is None else rgb
         model = normal_model(res.options)
         rec = {"scene": bs.name, "method": label, "mode": res.mode, "samples": S,
-               "normals": res.options.normals if res.mode in ("footprint", "supersample", "toksvig") else
-               ("quadratic" if res.mode == "quadratic" else "linear"),
+               "normals": normal_model(res.options),
                "field": res.options.field if res.mode == "footprint" else None,
                "edges": res.options.edges if res.mode == "footprint" else None,
                "precision": res.options.precision, "reference_normals": model,

@@ -88,7 +88,7 @@ class BenchContext:
     renderer: Any
     device: Any                 # clrender.devices.DeviceInfo
     scenes: list
-    cache: Any                  # clrender.references.ReferenceCache
+    cache: Any                  # clrender.bench.ground_truth.ReferenceCache
     runs: int
     counts: tuple
     quick: bool

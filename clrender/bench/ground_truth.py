@@ -15,7 +15,7 @@ samples (every sample its own visibility against the whole mesh):
   float64 numpy evaluation on top of the raster pass's per-sample
   visibility: the visibility is the same as the model reference's (one
   rasterizer, no second geometry code), and the shading is an independent
-  float64 implementation (``clrender.reference.shade``) that needs no new
+  float64 implementation (``clrender.oracle.shade``) that needs no new
   kernel path, keeps the analytic surfaces in Python where they are defined,
   and doubles as a cross-check of the kernels (the same pass with mesh
   normals must reproduce the model reference; tests/test_references.py).
@@ -263,7 +263,7 @@ def model_reference(renderer, scene: Scene, normals: str = "quadratic", cache: O
 
 def has_surface(scene: Scene) -> bool:
     """Every object's mesh keeps its analytic surface and parameters, and the scene uses eq. (1) as
-    DESIGN.md states it (the host shading of :func:`clrender.reference.shade`; VTK's lighting model
+    docs/design.md states it (the host shading of :func:`clrender.oracle.shade`; VTK's lighting model
     is the kernels' alone)."""
     return (getattr(scene, "lighting_model", "clrender") == "clrender"
             and all(getattr(o.mesh, "surface", None) is not None and getattr(o.mesh, "uv", None) is not None

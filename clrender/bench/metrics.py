@@ -1,7 +1,7 @@
 """Error metrics of a rendered image against a reference, per class of pixels.
 
 Pixels are classed by the reference's sample pass
-(:mod:`clrender.references`): **interior** (fully covered, no silhouette in
+(:mod:`clrender.bench.ground_truth`): **interior** (fully covered, no silhouette in
 the 3 x 3 neighbourhood) and **silhouette** (partially covered, an occluding
 edge inside, or next to such a pixel).  Silhouettes are reported apart: there
 a one-sample method's error is dominated by the edge's aliasing, which no

@@ -338,7 +338,7 @@ class PerfSection:
 
     def configure(self, parser) -> None:
         parser.add_argument("--perf", action="store_true",
-                            help="only the performance report of issue 7 (clrender/perf.py): shading and "
+                            help="only the performance report of issue 7 (clrender/bench/perf.py): shading and "
                                  "visibility passes on both PoCL builds, a whole frame against VTK, memory")
         parser.add_argument("--perf-devices", default=None,
                             help="devices for --perf, comma-separated (default: the first two)")

@@ -3,7 +3,7 @@
 One image of labelled panels, each with its render time:
 
 1. VTK Gouraud (genuine): vertices lit on the host with VTK's model, colours
-   interpolated by VTK (clrender/vtk_gouraud.py);
+   interpolated by VTK (clrender/plotter/gouraud.py);
 2. VTK Phong: VTK's own per-fragment lighting (its 'gouraud' is the same);
 3. clrender phong;
 4. clrender with the scene's settings (footprint unless the scene or --mode
@@ -12,7 +12,7 @@ One image of labelled panels, each with its render time:
    supersampled render (--diff reference, default) or VTK Phong (--diff vtk).
 
 VTK renders through PyVista offscreen with MSAA off, from
-:func:`clrender.pyvista_scene.to_plotter`'s scene; VTK lights with its own
+:func:`clrender.plotter.convert.to_plotter`'s scene; VTK lights with its own
 model, so for a scene in clrender's model (Blinn, eq. (1)) panels 2 and 3
 differ by exactly that.  Times are warm: every program is built and every VTK
 shader compiled by an untimed render first.
@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from clrender.errors import ClrenderError, OptionError
+from clrender.options import CLASSIC_MODES, NORMALS_OPTION_MODES, check_samples
 from clrender.plotter.convert import add_scene_lights, add_scene_objects, set_vtk_camera
 from clrender.plotter.gouraud import add_gouraud_actors
 from clrender.output import to_uint8, check_output_path, write_image
@@ -163,9 +164,9 @@ def clrender_panel(renderer, scene, title: str, **opts) -> tuple[Panel, object]:
 
 def settings_mode(shading) -> dict:
     """The fourth panel's options: the scene's, with footprint for a classic mode."""
-    if shading.mode in ("footprint", "supersample", "toksvig"):
+    if shading.mode in NORMALS_OPTION_MODES:
         return {"mode": shading.mode, "samples": shading.samples}
-    if shading.mode in ("flat", "gouraud", "quadratic"):
+    if shading.mode in CLASSIC_MODES and shading.mode != "phong":
         return {"mode": shading.mode, "samples": 1}
     return {"mode": "footprint", "samples": shading.samples if shading.samples > 1 else 16}
 
@@ -210,8 +211,7 @@ def run(args) -> int:
     out = check_output_path(args.output or f"{Path(args.scene).stem}-compare.png")
     if args.diff not in ("reference", "vtk"):
         raise OptionError(f"--diff {args.diff!r}: expected reference or vtk")
-    if not 1 <= args.reference_samples <= 256:
-        raise OptionError(f"--reference-samples {args.reference_samples}: must be between 1 and 256")
+    check_samples(args.reference_samples, "--reference-samples")
     scene = load_scene_with_overrides(args)
     panels = compare_panels(scene, args.device, args.diff, args.reference_samples)
     write_image(out, compose(panels).astype(np.float32) / 255.0)

@@ -7,7 +7,7 @@ for scene files.  Scenes from a plotter use VTK's lighting model
 (``scene.lighting_model = "vtk"``, kernels/lighting.h ``VTK_LIGHTING``), which
 is what lets clrender's ``phong`` render equal VTK's (tests/test_vtk_crosscheck.py).
 
-What is read, and how it maps (DESIGN.md, "Matching VTK"):
+What is read, and how it maps (docs/design.md, "Matching VTK"):
 
 * Every visible vtkActor with a surface representation: its dataset's polygons
   (fan-triangulated from the first vertex, as VTK's OpenGL mapper draws them)
@@ -62,7 +62,7 @@ def _warn(message: str) -> None:
 
 # ---------------------------------------------------------------- renderers, actors
 
-def get_renderer(plotter, renderer=None):
+def vtk_renderer(plotter, renderer=None):
     """The vtkRenderer to read: ``renderer`` (an index into ``plotter.renderers`` or a
     vtkRenderer), else the plotter's active renderer; a bare vtkRenderer passes through."""
     import vtk
@@ -340,7 +340,7 @@ def from_plotter(plotter, renderer=None, shading: Optional[ShadingOptions] = Non
     >>> scene = clrender.Scene.from_plotter(pl)
     >>> result = clrender.render(scene, mode="phong")
     """
-    ren = get_renderer(plotter, renderer)
+    ren = vtk_renderer(plotter, renderer)
     names = _actor_names(ren)
     objects = []
     for k, actor in enumerate(mesh_actors(ren)):

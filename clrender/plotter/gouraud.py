@@ -1,7 +1,7 @@
 """Genuine Gouraud shading in VTK.
 
 VTK's 'gouraud' interpolation is not Gouraud: its OpenGL2 shaders light every
-fragment with the interpolated normal, byte-identical to 'phong' (DESIGN.md,
+fragment with the interpolated normal, byte-identical to 'phong' (docs/design.md,
 "Matching VTK").  A genuine Gouraud render lights each *vertex* on the host,
 with VTK's own lighting model (:func:`vtk_lighting`), stores the colours as
 uint8 RGB point scalars and lets VTK interpolate them across each triangle
