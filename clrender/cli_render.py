@@ -21,7 +21,7 @@ def add_shading_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--footprint", default=None, help="quad | ellipse")
     p.add_argument("--normals", default=None, help="linear | quadratic")
     p.add_argument("--field", default=None, help="extend | hybrid | enlarged")
-    p.add_argument("--edges", default=None, help="enlarged | clip")
+    p.add_argument("--edges", default=None, help="enlarged | clip | neighbours")
     p.add_argument("--barycentric", default=None, help="signed | sides | kahan")
     p.add_argument("--max-anisotropy", type=float, default=None, dest="max_anisotropy")
     p.add_argument("--specular", default=None, help="blinn | phong")
@@ -29,11 +29,14 @@ def add_shading_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--adaptive", type=float, default=None, metavar="TOL",
                    help="footprint mode: the full sample count only where the 3-point pilot's variation "
                         "reaches TOL (0: everywhere, equal to fixed sampling)")
+    p.add_argument("--max-walk", type=int, default=None, dest="max_walk",
+                   help="--edges neighbours: most edge crossings of a sample's walk across the mesh")
     p.add_argument("--size", default=None, help="WxH, e.g. 512x512")
 
 
 SHADING_FIELDS = ("mode", "samples", "pattern", "footprint", "normals", "field", "edges", "barycentric",
-                  "max_anisotropy", "specular", "precision", "adaptive")
+                  "max_anisotropy", "specular", "precision", "adaptive",
+                  "max_walk")
 
 
 def shading_overrides(args) -> dict:

@@ -21,6 +21,7 @@ from .raster import Rasterizer
 from .scene import Scene, ShadingOptions
 from .shade import Shader, check_options, effective_samples, lighting_defines
 from .adaptive import check_adaptive, shade_adaptive
+from .neighbours import check_neighbours, halo_region, shade_neighbours
 
 MAX_PIXELS = 64 * 1024 * 1024          # refuse larger images before allocating
 PREPARED_CACHE_SIZE = 8               # prepared meshes kept per renderer
@@ -149,6 +150,7 @@ class Renderer:
             opts = opts.with_(samples=1)
         check_options(opts)
         check_adaptive(opts)
+        check_neighbours(opts)
         W, H = scene.render.width, scene.render.height
         _check_size(W, H)
         rw, rh = (W, H) if region is None else (int(region[2]), int(region[3]))
@@ -168,7 +170,8 @@ class Renderer:
         S = effective_samples(opts)
         offsets = sample_offsets(opts.pattern, S)
         centre = np.array([[0.5, 0.5]], np.float32)
-        if specialize and opts.mode == "footprint" and not effects.footprint:
+        neighbours = opts.mode == "footprint" and opts.edges == "neighbours"
+        if specialize and opts.mode == "footprint" and not effects.footprint and not neighbours:
             offsets = centre  # unlit (ambient-only) shading is the same over the footprint
         adaptive_info = {}
         # shade_cpu_ms: this process's CPU time (every PoCL thread) during shading: on a CPU
@@ -182,13 +185,18 @@ class Renderer:
             chunks = [(offsets[i:i + per], offsets[i:i + per]) for i in range(0, S, per)]
         acc = None
         for vis_off, shade_off in chunks:
-            vis_buf, _, rt = self.rasterizer.visibility(prepared, raycam, W, H, vis_off, region=region)
+            halo = halo_region(region, W, H) if neighbours else None  # the 3 x 3 neighbourhood's halo
+            vis_buf, _, rt = self.rasterizer.visibility(prepared, raycam, W, H, vis_off,
+                                                        region=halo[0] if neighbours else region)
             timings["raster_setup_ms"] += rt["raster_setup_ms"]
             timings["raster_ms"] += rt["raster_ms"]
             cpu0 = time.process_time()
             shade_args = (vis_buf, prepared, materials, lights, scene.ambient, raycam, shade_off,
                           scene.render.background, opts, W, H)
-            if opts.adaptive is not None and shade_off.shape[0] > 1:  # clrender/adaptive.py
+            if neighbours:  # clrender/neighbours.py
+                img, ms, adaptive_info = shade_neighbours(self.shader, vis_buf, halo, *shade_args[1:], lanes=lanes,
+                                                          extra_defines=extra_defines, region=region)
+            elif opts.adaptive is not None and shade_off.shape[0] > 1:  # clrender/adaptive.py
                 img, ms, adaptive_info = shade_adaptive(self.shader, *shade_args, lanes=lanes,
                                                         extra_defines=extra_defines, region=region)
             else:

@@ -85,6 +85,8 @@ class ShadingOptions:
     normals : "linear" or "quadratic" (eq. (2))
     field : "enlarged" | "hybrid" | "extend" (which normal field the footprint samples)
     edges : "enlarged" (reject by eq. (3) against the enlarged triangle) | "clip" (original triangle)
+        | "neighbours" (samples off the pixel's triangle shaded on the triangle they land on,
+        clrender/neighbours.py)
     barycentric : "signed" | "sides" (paper's side-length form, naive Heron) | "kahan"
     max_anisotropy : clamp of the footprint's elongation at grazing angles
     specular : "blinn" (N.H, eq. (1)) or "phong" (R.V, VTK's)
@@ -107,6 +109,7 @@ class ShadingOptions:
     subdivide_angle: float = 90.0
     subdivide_depth: int = 4
     adaptive: Optional[float] = None
+    max_walk: int = 16  # edges "neighbours": most edge crossings of a sample's walk
 
     def with_(self, **changes) -> "ShadingOptions":
         """A copy with ``changes`` applied (None values are ignored)."""

@@ -63,7 +63,7 @@ SHADING_CHOICES: dict[str, tuple[str, ...]] = {
     "footprint": ("quad", "ellipse"),
     "normals": ("linear", "quadratic"),
     "field": ("enlarged", "hybrid", "extend"),
-    "edges": ("enlarged", "clip"),
+    "edges": ("enlarged", "clip", "neighbours"),
     "barycentric": ("signed", "sides", "kahan"),
     "specular": ("blinn", "phong"),
     "precision": ("float32", "float64"),
@@ -353,6 +353,7 @@ def _shading(table: dict, where: _Where) -> ShadingOptions:
         "subdivide_angle": lambda v, w: _number(v, w, 0.0, 180.0, lo_open=True),
         "subdivide_depth": lambda v, w: _integer(v, w, 0, MAX_SUBDIVIDE_DEPTH),
         "adaptive": lambda v, w: _number(v, w, 0.0),
+        "max_walk": lambda v, w: _integer(v, w, 0, 1024),
     })
     options = ShadingOptions(**_read(table, where, readers))
     root = math.isqrt(options.samples)

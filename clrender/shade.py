@@ -16,7 +16,7 @@ CHOICES = {
     "footprint": ("quad", "ellipse"),
     "normals": ("linear", "quadratic"),
     "field": ("enlarged", "hybrid", "extend"),
-    "edges": ("enlarged", "clip"),
+    "edges": ("enlarged", "clip", "neighbours"),
     "barycentric": ("signed", "sides", "kahan"),
     "specular": ("blinn", "phong"),
     "precision": ("float32", "float64"),
@@ -126,7 +126,9 @@ def shading_defines(opts: ShadingOptions, parallel: bool, lanes: int) -> dict:
         d["FIELD_" + opts.field.upper()] = True
         if opts.edges == "clip":
             d["EDGES_CLIP"] = True
-        if opts.edges == "enlarged" or opts.field != "extend":
+        if opts.edges == "neighbours":  # clrender/neighbours.py; its fallback tests the enlarged triangle
+            d["EDGES_NEIGHBOURS"] = True
+        if opts.edges in ("enlarged", "neighbours") or opts.field != "extend":
             d["NEED_ENLARGED"] = True
         if opts.barycentric == "sides":
             d["BARY_SIDES"] = True

@@ -30,6 +30,9 @@
 #include "lighting.h"
 #include "footprint.h"
 #include "triangles.h"
+#ifdef EDGES_NEIGHBOURS
+#include "neighbours.h"
+#endif
 
 #ifndef MAX_ANISOTROPY
 #define MAX_ANISOTROPY max_aniso
@@ -279,19 +282,28 @@ inline pilot_frame pilot_frame_at(footprint_v F, tri_v T, global const real *cam
  * and the triangle's signed coordinates are e = e0 + s (dx ex + dy ey) >=
  * e0 - h s_max (|ex| + |ey|) (the ellipse's disk bounded by its square).  False
  * also where a ray may miss the plane or meet it nearly along it (1 - q <= 1e-3). */
-inline mask_v pilot_contains_footprint(footprint_v F, pilot_frame f, real h)
+inline mask_v footprint_within(footprint_v F, pilot_frame f, real h, const bool enlarged)
 {
     vec3 e0 = F.bary.c0, ex = f.cx, ey = f.cy;
-#ifndef EDGES_CLIP /* the enlarged triangle's coordinates: eq. (4)'s linear map */
-    e0 = bary_enlarged(e0);
-    ex = bary_enlarged(ex);
-    ey = bary_enlarged(ey);
-#endif
+    if (enlarged) { /* the enlarged triangle's coordinates: eq. (4)'s linear map */
+        e0 = bary_enlarged(e0);
+        ex = bary_enlarged(ex);
+        ey = bary_enlarged(ey);
+    }
     real_v low = R(1.0) - h * (fabs(f.ax) + fabs(f.ay));
     mask_v ok = F.centre_ok && (low > (real_v)(R(1e-3)));
     real_v reach = h / SEL((real_v)(R(1.0)), low, ok);
     return ok && (e0.x >= reach * (fabs(ex.x) + fabs(ey.x))) && (e0.y >= reach * (fabs(ex.y) + fabs(ey.y)))
               && (e0.z >= reach * (fabs(ex.z) + fabs(ey.z)));
+}
+
+inline mask_v pilot_contains_footprint(footprint_v F, pilot_frame f, real h)
+{
+#ifdef EDGES_CLIP
+    return footprint_within(F, f, h, false);
+#else
+    return footprint_within(F, f, h, true);
+#endif
 }
 
 /* The footprint point at per-lane offset (dx, dy) from the pixel's centre and
@@ -442,12 +454,62 @@ inline void store_rgb(global real *out, vec3 rgb, int row, int col0, int W, int 
 #endif
 }
 
+#ifdef EDGES_NEIGHBOURS
+/* The pilot's half extent of the footprint: the pixel square's, or the disk's radius. */
+#ifdef FOOTPRINT_ELLIPSE
+#define FOOTPRINT_HALF R(0.56418958354775628695)
+#else
+#define FOOTPRINT_HALF R(0.5)
+#endif
+
+/* Whether every in-image pixel of the 3 x 3 neighbourhood of halo pixels (vrow, vcol)
+ * sees triangle id (background counts as another id). */
+inline mask_v neighbourhood_uniform(global const int *vis, int_v id, int vrow, int_v vcol, int hW, int hH)
+{
+    int_v differ = (int_v)(0);
+    for (int dr = -1; dr <= 1; ++dr) {
+        int r = vrow + dr;
+        if (r < 0 || r >= hH) continue;
+        for (int dc = -1; dc <= 1; ++dc) {
+            int_v c = vcol + (int_v)(dc);
+            int_v nid = gather_int(vis, (int_v)(r * hW) + clamp(c, (int_v)(0), (int_v)(hW - 1)), 1, 0);
+            differ = differ | ((c >= (int_v)(0)) & (c < (int_v)(hW)) & (nid != id));
+        }
+    }
+    return TO_MASK_V(differ == (int_v)(0));
+}
+
+/* Append the pixels of the lanes in `m` (columns before W) to list (count[0] of them). */
+inline void list_lanes(mask_v m, int_v pix, int col0, int W, global int *list, volatile global int *count)
+{
+    int r[VW], p[VW];
+#if VW == 1
+    r[0] = m != 0;
+    p[0] = pix;
+#else
+    CLR_CAT(vstore, VW)(CLR_CAT(convert_int, VW)(m), 0, r);
+    CLR_CAT(vstore, VW)(pix, 0, p);
+#endif
+    int n = 0;
+    for (int l = 0; l < VW && col0 + l < W; ++l) n += r[l] != 0;
+    if (n) {
+        int at = atomic_add(&count[0], n);
+        for (int l = 0; l < VW && col0 + l < W; ++l)
+            if (r[l]) list[at++] = p[l];
+    }
+}
+#endif
+
 __kernel void shade(global const int *vis,          /* triangle id per pixel (footprint) or per sample */
                     global const real *tris, global const int *tri_mat, global const real *mats,
                     global const real *lights, int n_lights, real ambient,
                     global const real *cam, global const float *offsets, int n_samples,
                     real bg_r, real bg_g, real bg_b, real max_aniso,
-                    int W, int H, int col_base, int row_base, int H_full, global real *out)
+                    int W, int H, int col_base, int row_base, int H_full, global real *out
+#ifdef EDGES_NEIGHBOURS /* vis has a one-pixel halo (clrender/neighbours.py); the list of pixels for shade_neighbours */
+                    , int hW, int hH, int h_col, int h_row, global int *nb_list, volatile global int *nb_count
+#endif
+                    )
 {
     /* the region W x H starts at image column col_base, row row_base of an image
      * H_full rows high: a tile computes exactly what the whole image would */
@@ -462,15 +524,29 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
     vec3 sum = v3_splat(R(0.0), R(0.0), R(0.0));
 
 #ifdef MODE_FOOTPRINT
+#ifdef EDGES_NEIGHBOURS
+    int_v id = load_row_ints(vis, (row + h_row) * hW + col0 + h_col, W - col0); /* = vis[pix] */
+    mask_v uniform = neighbourhood_uniform(vis, id, row + h_row, col + (int_v)(h_col), hW, hH);
+#else
     int_v id = load_row_ints(vis, row * W + col0, W - col0); /* = vis[pix] */
+#endif
     mask_v covered = TO_MASK_V(id >= (int_v)(0));
     if (!ANY(covered)) { /* background only: no footprint to shade */
+#ifdef EDGES_NEIGHBOURS
+        list_lanes(!uniform, pix, col0, W, nb_list, nb_count); /* background beside a triangle */
+#endif
         store_rgb(out, background, row, col0, W, H);
         return;
     }
     tri_v T = footprint_triangle(tris, tri_mat, mats, id, cam);
     real_v pyv = (real_v)(py);
     footprint_v F = pixel_footprint(T, cam, px, pyv, MAX_ANISOTROPY);
+#ifdef EDGES_NEIGHBOURS
+    /* the fast path: one id around the pixel and the footprint provably inside its
+     * triangle, where the rule shades every sample as today's loop does */
+    mask_v inside = footprint_within(F, pilot_frame_at(F, T, cam, px, pyv, true), FOOTPRINT_HALF, false);
+    list_lanes(!(uniform && (inside || !covered)), pix, col0, W, nb_list, nb_count);
+#endif
     vec3 rgb = footprint_average(T, F, cam, px, pyv, offsets, n_samples, lights, n_lights, ambient, covered);
     rgb = v3_select(background, rgb, covered);
 #else
@@ -596,5 +672,116 @@ __kernel void shade_refine(global const int *vis, global const real *tris, globa
         out[3 * p[l] + 2] = bb[l];
     }
 #endif
+}
+#endif
+
+#if defined(EDGES_NEIGHBOURS) && VW == 1
+/* The window position of pattern offset (ox, oy) of pixel (px, py): the pixel square's
+ * point, or the disk's (the ellipse's offsets before J). */
+inline void sample_window(real px, real py, real ox, real oy, real *x, real *y)
+{
+#ifdef FOOTPRINT_ELLIPSE
+    real dx, dy;
+    concentric_disk(ox, oy, &dx, &dy);
+    *x = px + R(0.5) + dx;
+    *y = py + R(0.5) + dy;
+#else
+    *x = px + ox;
+    *y = py + oy;
+#endif
+}
+
+/* One sample shaded on triangle `id` at point P of it: its own normal field, facing
+ * and view vector (eq. (1) with the field footprint_field samples). */
+inline vec3 shade_on(global const real *tris, global const int *tri_mat, global const real *mats, int id, vec3 P,
+                     global const real *cam, global const real *lights, int n_lights, real ambient)
+{
+    tri_v T = footprint_triangle(tris, tri_mat, mats, id, cam);
+    vec3 c = bary_signed(P, T.A, T.B, T.C, T.Ng);
+    return shade_point(P, footprint_field(T, c), view_vector(cam, P), T.m, lights, n_lights, ambient);
+}
+
+/* The listed pixels (shade's nb_list) under the neighbours rule, one per work-item;
+ * stats[NB_STATS * k + j] counts pixel k's samples (neighbours.h NB_STAT_*). */
+__kernel void shade_neighbours(global const int *vis, global const real *tris, global const int *tri_mat,
+                               global const real *mats, global const int *adj, global const real *lights,
+                               int n_lights, real ambient, global const real *cam, global const float *offsets,
+                               int n_samples, real bg_r, real bg_g, real bg_b, real max_aniso, int max_walk,
+                               int W, int H, int col_base, int row_base, int H_full,
+                               int hW, int hH, int h_col, int h_row,
+                               global const int *nb_list, int n_list, global real *out, global int *stats)
+{
+    int k = get_global_id(0);
+    if (k >= n_list) return;
+    int pix = nb_list[k];
+    int row = pix / W, col = pix - (pix / W) * W;
+    real px = (real)(col + col_base), py = (real)(H_full - 1 - (row + row_base));
+    int vrow = row + h_row, vcol = col + h_col;
+    int cand[NB_MAX_CANDIDATES], bg_near;
+    int n_cand = neighbourhood_candidates(vis, adj, vrow, vcol, hW, hH, cand, &bg_near);
+    int id0 = vis[vrow * hW + vcol];
+    vec3 background = v3_splat(bg_r, bg_g, bg_b);
+    tri_v T = footprint_triangle(tris, tri_mat, mats, max(id0, 0), cam);
+    footprint_v F = pixel_footprint(T, cam, px, py, MAX_ANISOTROPY);
+    vec3 sum = v3_splat(R(0.0), R(0.0), R(0.0));
+    int count = 0, st[NB_STATS] = {0, 0, 0, 0, 0};
+    for (int s = 0; s < n_samples; ++s) {
+        real ox = offsets[2 * s], oy = offsets[2 * s + 1];
+        mask_v hit = 0;
+        vec3 P = v3_splat(R(0.0), R(0.0), R(0.0));
+        vec3 c = v3_splat(R(-1.0), R(0.0), R(0.0));
+        if (id0 >= 0) { /* today's sample point on the centre triangle's plane */
+            P = footprint_point(F, T, cam, px, py, ox, oy, &hit, true, true);
+            c = bary_eval(F.bary, P);
+            if (hit && inside_signed(c)) {
+                sum = v3_add(sum, shade_point(P, footprint_field(T, c), view_vector(cam, P), T.m, lights, n_lights,
+                                              ambient));
+                ++count;
+                continue;
+            }
+        }
+        ++st[NB_STAT_TESTED];
+        vec3 O, D;
+        if (hit) {
+            ray_through(cam, P, &O, &D);
+        } else { /* no plane point: the window ray at the sample's offset */
+            real x, y;
+            sample_window(px, py, ox, oy, &x, &y);
+            O = ray_origin(cam, x, y);
+            D = ray_direction(cam, x, y);
+        }
+        int hit_id, walked;
+        vec3 Ph;
+        int r = resolve_sample(tris, adj, cand, n_cand, O, D, max_walk, &hit_id, &Ph, &walked);
+        if (r == NB_HIT) {
+            sum = v3_add(sum, shade_on(tris, tri_mat, mats, hit_id, Ph, cam, lights, n_lights, ambient));
+            ++count;
+            st[NB_STAT_OFF_CENTRE] += hit_id != id0;
+            st[NB_STAT_WALKED] += walked;
+        } else if (r == NB_BACKGROUND || bg_near) { /* a silhouette: the sample sees the background */
+            sum = v3_add(sum, background);
+            ++count;
+            ++st[NB_STAT_BACKGROUND];
+        } else { /* today's rule: the centre triangle's field, eq. (3) against the enlarged triangle */
+            ++st[NB_STAT_FALLBACK];
+            if (hit && footprint_accepts(T, P, c)) {
+                sum = v3_add(sum, shade_point(P, footprint_field(T, c), view_vector(cam, P), T.m, lights, n_lights,
+                                              ambient));
+                ++count;
+            }
+        }
+    }
+    vec3 rgb;
+    if (count > 0) {
+        rgb = v3_scale(sum, R(1.0) / (real)count);
+    } else { /* no sample counted: the centre sample's shading, as today */
+        mask_v unused;
+        rgb = footprint_sample(T, F, F.Pc, cam, lights, n_lights, ambient, &unused);
+    }
+    out[3 * pix] = rgb.x;
+    out[3 * pix + 1] = rgb.y;
+    out[3 * pix + 2] = rgb.z;
+    for (int j = 0; j < NB_STATS; ++j)
+        stats[NB_STATS * k + j] = st[j];
 }
 #endif

@@ -1,0 +1,133 @@
+"""The ``edges = "neighbours"`` policy: footprint samples shaded on the triangle they land on
+(host side of kernels/shade.cl's shade with EDGES_NEIGHBOURS and shade_neighbours).
+
+Pass 1 (``shade``, the SIMD kernel) shades every pixel as today's footprint loop does and lists
+the pixels that need the rule: those whose 3 x 3 neighbourhood in the one-sample visibility
+buffer holds more than one id (background counts as one), or whose footprint a bound cannot
+keep inside the original triangle.  Pass 2 (``shade_neighbours``, one pixel per work-item,
+built with VW = 1) shades the listed pixels by the rule of kernels/neighbours.h and overwrites
+them.  The visibility buffer has a one-pixel halo around the region, computed as in the whole
+image, so region= tiles are bit-identical to the whole.  clrender.reference.render_neighbours
+is the float64 reference.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .adjacency import edge_adjacency
+from .errors import OptionError
+from .programs import get_kernel
+from .shade import centred_frame, default_lanes, shading_defines, work_group_shape
+
+STAT_NAMES = ("tested", "off_centre", "walked", "background", "fallback")  # kernels/neighbours.h NB_STAT_*
+MAX_WALK_LIMIT = 1024
+
+
+def check_neighbours(opts) -> None:
+    """Reject what the policy cannot run, one line naming the option."""
+    if opts.edges != "neighbours":
+        return
+    if opts.mode != "footprint":
+        raise OptionError(f"--edges neighbours applies to --mode footprint, not {opts.mode}")
+    if opts.adaptive is not None:
+        raise OptionError(f"--edges neighbours with --adaptive {opts.adaptive:g}: not supported yet "
+                          "(the pilot does not list the neighbours rule's pixels); drop one of them")
+    steps = opts.max_walk
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 0 <= steps <= MAX_WALK_LIMIT:
+        raise OptionError(f"--max-walk {steps!r}: must be an integer between 0 and {MAX_WALK_LIMIT}")
+
+
+def prepared_adjacency(prepared) -> np.ndarray:
+    """The edge adjacency of the prepared (subdivided) mesh, built once and kept on it."""
+    adj = getattr(prepared, "adjacency", None)
+    if adj is None:
+        adj = prepared.adjacency = edge_adjacency(prepared.vertices, prepared.faces)
+    return adj
+
+
+def halo_region(region, W: int, H: int) -> tuple:
+    """(halo region (col0, row0, w, h), h_col, h_row): ``region`` (None: the image) grown by one
+    pixel on every side inside the image, and where the region starts in it."""
+    c0, r0, w, h = (0, 0, W, H) if region is None else (int(v) for v in region)
+    hc0, hr0 = max(c0 - 1, 0), max(r0 - 1, 0)
+    hc1, hr1 = min(c0 + w + 1, W), min(r0 + h + 1, H)
+    return (hc0, hr0, hc1 - hc0, hr1 - hr0), c0 - hc0, r0 - hr0
+
+
+class _AdjacencyBuffer:
+    """The adjacency's device buffer, kept per shader and prepared mesh."""
+
+    @staticmethod
+    def get(shader, prepared):
+        import pyopencl as cl
+
+        key = id(prepared)
+        kept = getattr(shader, "_nb_adjacency", None)
+        if kept is None or kept[0] != key:
+            adj = np.ascontiguousarray(prepared_adjacency(prepared), np.int32)
+            buf = cl.Buffer(shader.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=adj)
+            kept = shader._nb_adjacency = (key, buf, prepared)
+        return kept[1]
+
+
+def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient, raycam, offsets, background,
+                     opts, W, H, lanes=None, extra_defines=None, region=None):
+    """Footprint shading under the neighbours rule.  ``vis_buf``: the one-sample visibility of
+    ``halo`` (halo_region's triple); the other arguments as :meth:`clrender.shade.Shader.shade`.
+
+    Returns (rgb (h, w, 3) in the precision's dtype, device ms of both passes, info): info holds
+    ``neighbour_pixels`` (listed pixels) and ``neighbour_samples`` (STAT_NAMES -> samples).
+    """
+    import pyopencl as cl
+
+    from .raster import _region
+
+    (hc0, hr0, hW, hH), h_col, h_row = halo
+    col0, row0, w, h, H_full = _region(region, W, H)
+    rt = np.float64 if opts.precision == "float64" else np.float32
+    lanes = lanes or default_lanes(shader.device, opts.precision)
+    defines = shading_defines(opts, raycam.parallel, lanes)
+    defines.update(extra_defines or {})
+    scalar = {**defines, "VW": 1}
+    pass1 = get_kernel(shader.ctx, shader.device, "shade.cl", "shade", defines)
+    pass2 = get_kernel(shader.ctx, shader.device, "shade.cl", "shade_neighbours", scalar)
+    shader._upload(prepared, materials, opts.precision)
+    adj_buf = _AdjacencyBuffer.get(shader, prepared)
+    q = shader.queue
+    lights, cam = centred_frame(prepared.center, lights, raycam)
+    lights_buf = shader._frame_buffer("lights", lights.astype(rt))
+    cam_buf = shader._frame_buffer("camera", cam.astype(rt))
+    off_buf = shader._frame_buffer("offsets", np.ascontiguousarray(offsets, np.float32))
+    rgb = np.empty((h, w, 3), rt)
+    out = shader._output_buffer(rgb)
+    list_buf = shader._frame_buffer("nb_list", nbytes=4 * w * h)
+    counter = np.zeros(1, np.int32)
+    count_buf = shader._frame_buffer("nb_count", counter)
+    bg = [rt(v) for v in background]
+    local = work_group_shape(shader.device)
+    groups_x = -(-(-(-w // lanes)) // local[0])
+    frame = (np.int32(w), np.int32(h), np.int32(col0), np.int32(row0), np.int32(H_full))
+    halo_args = (np.int32(hW), np.int32(hH), np.int32(h_col), np.int32(h_row))
+    S = int(offsets.shape[0])
+    ev1 = pass1(q, (groups_x * local[0], h), local, vis_buf, shader.tris_buf, shader.mat_buf, shader.mats_buf,
+                lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf, np.int32(S), *bg,
+                rt(opts.max_anisotropy), *frame, out.buf, *halo_args, list_buf, count_buf)
+    cl.enqueue_copy(q, counter, count_buf, wait_for=[ev1])
+    n_list = int(counter[0])
+    ms = (ev1.profile.end - ev1.profile.start) * 1e-6
+    stats = np.zeros((max(n_list, 1), len(STAT_NAMES)), np.int32)
+    if n_list:
+        stats_buf = shader._frame_buffer("nb_stats", nbytes=stats.nbytes)
+        lx = 64 if not (shader.device.type & cl.device_type.CPU) else 8
+        ev2 = pass2(q, (-(-n_list // lx) * lx,), (lx,), vis_buf, shader.tris_buf, shader.mat_buf, shader.mats_buf,
+                    adj_buf, lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf, np.int32(S),
+                    *bg, rt(opts.max_anisotropy), np.int32(opts.max_walk), *frame, *halo_args, list_buf,
+                    np.int32(n_list), out.buf, stats_buf)
+        ev2.wait()
+        ms += (ev2.profile.end - ev2.profile.start) * 1e-6
+        cl.enqueue_copy(q, stats, stats_buf)
+    shader._read_output(out, rgb)
+    totals = stats[:n_list].sum(axis=0, dtype=np.int64)
+    info = {"neighbour_pixels": n_list,
+            "neighbour_samples": {name: int(v) for name, v in zip(STAT_NAMES, totals)}}
+    return rgb, ms, info

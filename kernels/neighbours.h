@@ -1,0 +1,204 @@
+/* neighbours.h: the `edges = "neighbours"` policy (clrender/neighbours.py).  A footprint
+ * sample the pixel's triangle does not contain is shaded on the triangle its ray lands on:
+ * the nearest watertight hit among the candidates (the distinct ids of the pixel's 3 x 3
+ * neighbourhood in the one-sample visibility buffer and their edge neighbours), else the
+ * triangle a walk across the edge adjacency reaches, else background where the
+ * neighbourhood holds background, else today's rule (the centre triangle's field, eq. (3)
+ * against the enlarged triangle).  Scalar code (VW == 1): the listed pixels' candidate
+ * sets differ pixel by pixel.  clrender/reference.py's render_neighbours is its float64
+ * twin. */
+#ifndef CLR_NEIGHBOURS_H
+#define CLR_NEIGHBOURS_H
+#include "common.h"
+#include "footprint.h"
+
+#define NB_MAX_CANDIDATES 36 /* 9 ids and 3 edge neighbours each */
+#define NB_BOUNDARY (-1)     /* clrender/adjacency.py: an edge of one triangle */
+
+/* What resolving one sample found. */
+#define NB_NOTHING 0
+#define NB_HIT 1
+#define NB_BACKGROUND 2
+
+/* counters per listed pixel (clrender/neighbours.py STAT_NAMES) */
+#define NB_STAT_TESTED 0    /* samples the centre triangle does not contain */
+#define NB_STAT_OFF_CENTRE 1 /* of those, shaded on another triangle */
+#define NB_STAT_WALKED 2    /* resolved by the walk */
+#define NB_STAT_BACKGROUND 3 /* background samples */
+#define NB_STAT_FALLBACK 4  /* today's rule */
+#define NB_STATS 5
+
+#if VW == 1
+inline real v3_comp(vec3 v, int k) { return k == 0 ? v.x : (k == 1 ? v.y : v.z); }
+
+/* The camera ray through plane point P: from the eye (perspective), or along the
+ * view direction from the eye's plane (parallel; D0 is perpendicular to Ox, Oy). */
+inline void ray_through(global const real *cam, vec3 P, vec3 *O, vec3 *D)
+{
+#ifdef PARALLEL
+    vec3 D0 = cam_vec(cam, CAM_D0);
+    real s = v3_dot(v3_sub(P, cam_vec(cam, CAM_O0)), D0) / v3_dot(D0, D0);
+    *O = v3_sub(P, v3_scale(D0, s));
+    *D = D0;
+#else
+    *O = cam_vec(cam, CAM_EYE);
+    *D = v3_sub(P, *O);
+#endif
+}
+
+/* Watertight ray/triangle intersection (Woop, Benthin and Wald 2013): edge functions
+ * in a frame sheared so the ray is the z axis, so a ray through a shared edge or
+ * vertex meets at least one of the triangles there (no gap for samples to leak
+ * through); two-sided; t > 0 along D. */
+inline int ray_hits_triangle(vec3 O, vec3 D, vec3 A, vec3 B, vec3 C, real *t_out)
+{
+    real ax = fabs(D.x), ay = fabs(D.y), az = fabs(D.z);
+    int kz = (ax > ay) ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
+    int kx = kz == 2 ? 0 : kz + 1, ky = kx == 2 ? 0 : kx + 1;
+    real dz = v3_comp(D, kz);
+    if (dz < R(0.0)) { int s = kx; kx = ky; ky = s; }
+    real Sx = v3_comp(D, kx) / dz, Sy = v3_comp(D, ky) / dz, Sz = R(1.0) / dz;
+    vec3 a = v3_sub(A, O), b = v3_sub(B, O), c = v3_sub(C, O);
+    real Az = v3_comp(a, kz), Bz = v3_comp(b, kz), Cz = v3_comp(c, kz);
+    real Ax = v3_comp(a, kx) - Sx * Az, Ay = v3_comp(a, ky) - Sy * Az;
+    real Bx = v3_comp(b, kx) - Sx * Bz, By = v3_comp(b, ky) - Sy * Bz;
+    real Cx = v3_comp(c, kx) - Sx * Cz, Cy = v3_comp(c, ky) - Sy * Cz;
+    real U = Cx * By - Cy * Bx, V = Ax * Cy - Ay * Cx, W = Bx * Ay - By * Ax;
+    if ((U < R(0.0) || V < R(0.0) || W < R(0.0)) && (U > R(0.0) || V > R(0.0) || W > R(0.0)))
+        return 0;
+    real det = U + V + W;
+    if (det == R(0.0))
+        return 0;
+    real T = Sz * (U * Az + V * Bz + W * Cz);
+    real t = T / det;
+    *t_out = t;
+    return t > R(0.0) && isfinite(t);
+}
+
+/* The plane data of triangle `id`: corners and unit normal. */
+inline void triangle_plane(global const real *tris, int id, vec3 *A, vec3 *B, vec3 *C, vec3 *Ng)
+{
+    *A = gather_vec3(tris, id, TRI_STRIDE, TRI_A);
+    *B = gather_vec3(tris, id, TRI_STRIDE, TRI_B);
+    *C = gather_vec3(tris, id, TRI_STRIDE, TRI_C);
+    *Ng = gather_vec3(tris, id, TRI_STRIDE, TRI_NG);
+}
+
+inline int add_candidate(int *cand, int n, int id)
+{
+    for (int i = 0; i < n; ++i)
+        if (cand[i] == id) return n;
+    cand[n] = id;
+    return n + 1;
+}
+
+/* The candidate set of halo pixel (vrow, vcol): the distinct ids of its 3 x 3
+ * neighbourhood inside the image (in row-major order), then their edge neighbours
+ * (in the same order, edges 0 1 2); *bg_near where the neighbourhood holds background. */
+inline int neighbourhood_candidates(global const int *vis, global const int *adj, int vrow, int vcol,
+                                    int hW, int hH, int *cand, int *bg_near)
+{
+    int n = 0;
+    *bg_near = 0;
+    for (int dr = -1; dr <= 1; ++dr)
+        for (int dc = -1; dc <= 1; ++dc) {
+            int r = vrow + dr, c = vcol + dc;
+            if (r < 0 || r >= hH || c < 0 || c >= hW) continue; /* outside the image */
+            int id = vis[r * hW + c];
+            if (id < 0) *bg_near = 1;
+            else n = add_candidate(cand, n, id);
+        }
+    int n9 = n;
+    for (int i = 0; i < n9; ++i)
+        for (int e = 0; e < 3; ++e) {
+            int nb = adj[3 * cand[i] + e];
+            if (nb >= 0) n = add_candidate(cand, n, nb);
+        }
+    return n;
+}
+
+/* The nearest watertight hit of ray (O, D) among the candidates: its id (-1 none),
+ * t; exact ties go to the lower id. */
+inline int nearest_candidate(global const real *tris, const int *cand, int n, vec3 O, vec3 D, real *t_best)
+{
+    int best = -1;
+    real tb = INFINITY;
+    for (int i = 0; i < n; ++i) {
+        vec3 A, B, C, Ng;
+        triangle_plane(tris, cand[i], &A, &B, &C, &Ng);
+        real t;
+        if (ray_hits_triangle(O, D, A, B, C, &t) && (t < tb || (t == tb && cand[i] < best))) {
+            tb = t;
+            best = cand[i];
+        }
+    }
+    *t_best = tb;
+    return best;
+}
+
+/* The candidate whose plane the ray meets nearest in front (-1 none): the walk's start. */
+inline int nearest_plane(global const real *tris, const int *cand, int n, vec3 O, vec3 D)
+{
+    int best = -1;
+    real tb = INFINITY;
+    for (int i = 0; i < n; ++i) {
+        vec3 A, B, C, Ng;
+        triangle_plane(tris, cand[i], &A, &B, &C, &Ng);
+        mask_v ok;
+        real t;
+        ray_plane(O, D, A, Ng, &ok, &t);
+        if (ok && (t < tb || (t == tb && cand[i] < best))) {
+            tb = t;
+            best = cand[i];
+        }
+    }
+    return best;
+}
+
+/* The walk: from triangle `id`, while the ray's point on its plane is outside it,
+ * cross the edge of the most negative signed barycentric (the lowest index of equal
+ * ones), at most max_walk times.  NB_HIT with *hit_id and *P where a triangle holds
+ * the point, NB_BACKGROUND at a boundary edge, NB_NOTHING otherwise. */
+inline int walk_adjacency(global const real *tris, global const int *adj, int id, vec3 O, vec3 D, int max_walk,
+                          int *hit_id, vec3 *P)
+{
+    for (int step = 0; id >= 0; ++step) {
+        vec3 A, B, C, Ng;
+        triangle_plane(tris, id, &A, &B, &C, &Ng);
+        mask_v ok;
+        real t;
+        *P = ray_plane(O, D, A, Ng, &ok, &t);
+        if (!ok) return NB_NOTHING;
+        vec3 c = bary_signed(*P, A, B, C, Ng);
+        if (inside_signed(c)) { *hit_id = id; return NB_HIT; }
+        if (step == max_walk) return NB_NOTHING;
+        int k = (c.y < c.x) ? ((c.z < c.y) ? 2 : 1) : ((c.z < c.x) ? 2 : 0);
+        int nb = adj[3 * id + k];
+        if (nb == NB_BOUNDARY) return NB_BACKGROUND;
+        id = nb;
+    }
+    return NB_NOTHING; /* a non-manifold edge */
+}
+
+/* One sample's ray resolved: NB_HIT (*hit_id, the point *P on it), NB_BACKGROUND or
+ * NB_NOTHING; *walked where the walk found it. */
+inline int resolve_sample(global const real *tris, global const int *adj, const int *cand, int n, vec3 O, vec3 D,
+                          int max_walk, int *hit_id, vec3 *P, int *walked)
+{
+    real t;
+    *walked = 0;
+    int best = nearest_candidate(tris, cand, n, O, D, &t);
+    if (best >= 0) {
+        *hit_id = best;
+        *P = v3_madd(O, t, D);
+        return NB_HIT;
+    }
+    int start = nearest_plane(tris, cand, n, O, D);
+    if (start < 0) return NB_NOTHING;
+    int r = walk_adjacency(tris, adj, start, O, D, max_walk, hit_id, P);
+    *walked = r == NB_HIT;
+    return r;
+}
+#endif /* VW == 1 */
+
+#endif /* CLR_NEIGHBOURS_H */
