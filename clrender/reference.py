@@ -1066,11 +1066,12 @@ def _anisotropy_clamp(P, Pc, J, amax):
     return P - (k[:, None] * along)[..., None] * u1[:, None, :]
 
 
-def _footprint_centres(scene: Scene, geo: FlatGeometry, meshes):
+def _footprint_centres(scene: Scene, geo: FlatGeometry, meshes, face=None):
     """Every pixel's footprint centre: face (H,W), hit (H,W), and for the K covered
     pixels their faces fh, the planes' A and Ng, the centre plane points Pc,
     the centres' window coordinates xc, yc (K,) and the Jacobians J (K,3,2)."""
-    face, _, _, oc, dc = _centre_hits(scene, geo, meshes)
+    hits, _, _, oc, dc = _centre_hits(scene, geo, meshes)
+    face = hits if face is None else np.asarray(face, dtype=np.int64)  # a given visibility buffer
     hit = face >= 0
     fh = face[hit]
     A, n = geo.A[fh], geo.Ng[fh]
@@ -1080,7 +1081,7 @@ def _footprint_centres(scene: Scene, geo: FlatGeometry, meshes):
     return face, hit, fh, A, n, Pc, xc, yc, footprint_jacobian(scene, fh, geo, xc, yc)
 
 
-def footprint_samples(scene: Scene, options=None, meshes=None, geometry=None) -> dict:
+def footprint_samples(scene: Scene, options=None, meshes=None, geometry=None, face=None) -> dict:
     """The footprint's sample points of every pixel (steps 3 of "The whole method").
 
     The face F hit by the centre ray; for each pattern offset either the sample
@@ -1102,7 +1103,7 @@ def footprint_samples(scene: Scene, options=None, meshes=None, geometry=None) ->
     H, W = scene.render.height, scene.render.width
     offsets = sample_offsets(opts.pattern, opts.samples)
     S = offsets.shape[0]
-    face, hit, fh, A, n, Pc, _, _, J = _footprint_centres(scene, geo, meshes)
+    face, hit, fh, A, n, Pc, _, _, J = _footprint_centres(scene, geo, meshes, face)
     if opts.footprint == "quad":
         o, d = sample_rays(scene, offsets)
         P, ok = _plane_points(o[hit], d[hit], A[:, None], n[:, None])
@@ -1289,3 +1290,262 @@ def render_reference(scene: Scene, options: Optional[ShadingOptions] = None, mes
     if fn is None:
         raise OptionError(f"mode: the reference has no {opts.mode!r} mode (has {', '.join(_MODES)})")
     return fn(scene, opts, meshes)
+
+
+# --------------------------------------------------------------------------
+# edges = "neighbours": samples shaded on the triangle they land on
+# --------------------------------------------------------------------------
+def edge_neighbours(geo: FlatGeometry) -> np.ndarray:
+    """(F, 3): the face across the edge opposite corner k (k = 0: BC, 1: CA, 2: AB) of each
+    face, matching edges by their corners' exact positions; -1 where the edge has one face,
+    -2 where it has more than two."""
+    corners = np.stack([geo.A, geo.B, geo.C], axis=1)
+    edges: dict = {}
+    for f in range(geo.n_faces):
+        for k in range(3):
+            p, q = tuple(corners[f, (k + 1) % 3]), tuple(corners[f, (k + 2) % 3])
+            if p != q:
+                edges.setdefault(frozenset((p, q)), []).append((f, k))
+    adj = np.full((geo.n_faces, 3), -1, dtype=np.int64)
+    for owners in edges.values():
+        for f, k in owners:
+            if len(owners) == 2:
+                adj[f, k] = owners[0][0] if owners[1][0] == f else owners[1][0]
+            elif len(owners) > 2:
+                adj[f, k] = -2
+    return adj
+
+
+def watertight_hits(o, d, A, B, C):
+    """Woop, Benthin and Wald's watertight ray/triangle test, two-sided (float64).
+
+    Rays (N, 3) against triangles (N, M, 3): (hit (N, M) bool, t (N, M)), ``t > 0`` along d."""
+    kz = np.argmax(np.abs(d), axis=-1)
+    kx, ky = (kz + 1) % 3, (kz + 2) % 3
+    flip = np.take_along_axis(d, kz[:, None], -1)[:, 0] < 0.0
+    kx, ky = np.where(flip, ky, kx), np.where(flip, kx, ky)
+
+    def comp(v, k):
+        return np.take_along_axis(v, np.broadcast_to(k.reshape((-1,) + (1,) * (v.ndim - 1)), v.shape[:-1] + (1,)),
+                                  -1)[..., 0]
+
+    dz = comp(d, kz)
+    Sx, Sy, Sz = comp(d, kx) / dz, comp(d, ky) / dz, 1.0 / dz
+    rel = [X - o[:, None, :] for X in (A, B, C)]
+    z = [comp(v, kz) for v in rel]
+    xy = [(comp(v, kx) - Sx[:, None] * zz, comp(v, ky) - Sy[:, None] * zz) for v, zz in zip(rel, z)]
+    (ax, ay), (bx, by), (cx, cy) = xy
+    U, V, W = cx * by - cy * bx, ax * cy - ay * cx, bx * ay - by * ax
+    mixed = ((U < 0) | (V < 0) | (W < 0)) & ((U > 0) | (V > 0) | (W > 0))
+    det = U + V + W
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = Sz[:, None] * (U * z[0] + V * z[1] + W * z[2]) / det
+    hit = ~mixed & (det != 0.0) & np.isfinite(t) & (t > 0.0)
+    return hit, np.where(hit, t, np.inf)
+
+
+def _through_points(scene: Scene, P):
+    """Camera rays (origin, direction) through points P (N, 3): from the eye in perspective,
+    along the view direction from the eye's plane when parallel."""
+    pos, f, _, _ = camera_frame(scene.camera)
+    if scene.camera.projection == "parallel":
+        return P - _dot(P - pos, f)[:, None] * f, np.broadcast_to(f, P.shape).copy()
+    return np.broadcast_to(pos, P.shape).copy(), P - pos
+
+
+def _candidates(face, adj):
+    """Per pixel (H, W, 36): the distinct ids of its 3 x 3 neighbourhood inside the image, then
+    their edge neighbours (-1 pads); whether the neighbourhood holds background or leaves the
+    image (bg); whether all of it inside the image sees one face (uniform)."""
+    H, W = face.shape
+    cand = np.full((H, W, 36), -1, dtype=np.int64)
+    bg = np.zeros((H, W), dtype=bool)
+    uniform = np.zeros((H, W), dtype=bool)
+    for j in range(H):
+        for i in range(W):
+            ids = []
+            for dj in (-1, 0, 1):
+                for di in (-1, 0, 1):
+                    jj, ii = j + dj, i + di
+                    if not (0 <= jj < H and 0 <= ii < W):
+                        bg[j, i] = True
+                    elif face[jj, ii] < 0:
+                        bg[j, i] = True
+                    elif face[jj, ii] not in ids:
+                        ids.append(int(face[jj, ii]))
+            uniform[j, i] = len(ids) == 1 and not any(face[max(j - 1, 0):j + 2, max(i - 1, 0):i + 2].ravel() < 0)
+            for f in list(ids):
+                ids += [int(n) for n in adj[f] if n >= 0 and n not in ids]
+            cand[j, i, :len(ids)] = ids
+    return cand, bg, uniform
+
+
+def _walk(geo: FlatGeometry, adj, start, o, d, max_walk):
+    """The walk across edges from faces ``start`` (N,) for rays (N, 3): (status (N,) 1 hit, 2
+    background (a boundary edge), 0 nothing; face; point)."""
+    n = start.shape[0]
+    status = np.zeros(n, dtype=np.int64)
+    cur = start.copy()
+    P = np.zeros((n, 3))
+    live = cur >= 0
+    for step in range(max_walk + 1):
+        idx = np.nonzero(live)[0]
+        if idx.size == 0:
+            break
+        f = cur[idx]
+        Pp, ok = _plane_points(o[idx], d[idx], geo.A[f], geo.Ng[f])
+        ok &= _dot(d[idx], geo.Ng[f]) != 0.0
+        c = signed_barycentrics(Pp, geo.A[f], geo.B[f], geo.C[f])
+        inside = ok & np.all(c >= 0.0, axis=-1)
+        status[idx[inside]] = 1
+        P[idx[inside]] = Pp[inside]
+        live[idx[~ok | inside]] = False
+        go = ok & ~inside
+        if step == max_walk:
+            live[idx[go]] = False
+            break
+        k = np.argmin(c, axis=-1)  # the first of equal minima, as the kernel
+        nb = adj[f, k]
+        boundary = go & (nb == -1)
+        status[idx[boundary]] = 2
+        live[idx[boundary | (go & (nb < -1))]] = False
+        cur[idx[go & (nb >= 0)]] = nb[go & (nb >= 0)]
+    return status, cur, P
+
+
+def render_neighbours(scene: Scene, options=None, meshes=None, face=None) -> dict:
+    """Footprint shading under ``edges = "neighbours"`` (clrender/neighbours.py), in float64.
+
+    Every footprint sample (:func:`footprint_samples`) that the pixel's face contains (signed
+    barycentrics, the ray meeting its plane) is shaded as in :func:`render_footprint`.  Any other
+    sample's camera ray (through its plane point, or through its window position where it has
+    none) is tested (:func:`watertight_hits`) against the candidates: the distinct faces of the
+    pixel's 3 x 3 neighbourhood in ``face`` (the one-sample visibility, default the centre rays'
+    nearest faces) and their edge neighbours (:func:`edge_neighbours`).  The nearest hit (ties:
+    the lower id) is shaded with its own face's field, facing and view vector.  Else a walk
+    from the candidate whose plane the ray meets nearest crosses, at most ``max_walk`` times, the
+    edge of the most negative barycentric until a face holds the ray's plane point; a boundary
+    edge makes the sample background.  Else the sample is background where the neighbourhood
+    holds background, else today's rule (the centre face's field, eq. (3) against the enlarged
+    triangle).  Background samples count in the mean.  Background pixels beside a face resolve
+    their samples (window rays) the same way.
+
+    Returns
+    -------
+    dict
+        ``rgb`` (H, W, 3); ``face``; ``stats``: tested / off_centre / walked / background /
+        fallback sample counts.
+    """
+    opts = (scene.shading if options is None else options).with_(edges="enlarged")  # the fallback's test
+    max_walk = int((scene.shading if options is None else options).max_walk)
+    geo = flatten_scene(scene, meshes)
+    fp = footprint_samples(scene, opts, meshes, geometry=geo, face=face)
+    face = fp["face"]
+    H, W = face.shape
+    S = fp["offsets"].shape[0]
+    bgc = _f64(scene.render.background)
+    adj = edge_neighbours(geo)
+    cand, bg_near, uniform = _candidates(face, adj)
+    P, valid = fp["P"], fp["valid"]
+    hit = face >= 0
+    col = np.zeros((H, W, S, 3))
+    counted = np.zeros((H, W, S), dtype=bool)
+    stats = dict.fromkeys(("tested", "off_centre", "walked", "background", "fallback"), 0)
+    # contained samples: today's shading on the centre face
+    fh = np.where(hit, face, 0)
+    c_all = signed_barycentrics(np.where(valid[..., None], P, 0.0), geo.A[fh][:, :, None], geo.B[fh][:, :, None],
+                                geo.C[fh][:, :, None])
+    contained = (hit & uniform)[..., None] & valid & np.all(c_all >= 0.0, axis=-1)
+    s_face = _facing(geo, fh, view_vectors(scene, geo.A[fh]))  # (H, W, 1)
+
+    def today(mask):
+        """Today's rule at the samples ``mask`` (H, W, S): (colour, accepted)."""
+        j, i, s = np.nonzero(mask)
+        f = face[j, i]
+        N, acc = _footprint_normals(opts, geo, f, P[j, i, s][:, None, :], s_face[j, i][:, None, :])
+        Pp = P[j, i, s][:, None, :]
+        colr = _shade_faces(scene, geo, f[:, None], Pp, N, view_vectors(scene, Pp), opts)[:, 0]
+        return (j, i, s), colr, acc[:, 0] & valid[j, i, s]
+
+    where, colr, _ = today(contained)
+    col[where], counted[where] = colr, True
+    # the rest: rays resolved against the candidates
+    todo = (hit[..., None] & ~contained) | ((~hit & (cand[..., 0] >= 0))[..., None] & np.ones(S, bool))
+    j, i, s = np.nonzero(todo)
+    stats["tested"] = int(j.size)
+    if j.size:
+        Ps = P[j, i, s]
+        through = valid[j, i, s]
+        o, d = np.zeros((j.size, 3)), np.zeros((j.size, 3))
+        if np.any(through):
+            o[through], d[through] = _through_points(scene, Ps[through])
+        if np.any(~through):
+            off = fp["offsets"][s[~through]]
+            if opts.footprint == "ellipse":
+                off = 0.5 + concentric_disk(off) / np.sqrt(np.pi)
+            x = i[~through] + off[:, 0]
+            y = (H - 1 - j[~through]) + off[:, 1]
+            ow, dw = _raw_rays(scene, x, y)
+            o[~through], d[~through] = ow, dw
+        cf = cand[j, i]  # (N, 36)
+        cs = np.where(cf >= 0, cf, 0)
+        hitm, t = watertight_hits(o, d, geo.A[cs], geo.B[cs], geo.C[cs])
+        hitm &= cf >= 0
+        t = np.where(hitm, t, np.inf)
+        tmin = t.min(axis=1)
+        best = np.where(hitm & (t == tmin[:, None]), cf, np.iinfo(np.int64).max).min(axis=1)
+        found = np.isfinite(tmin)
+        res_face = np.where(found, best, -1)
+        res_P = o + np.where(found, tmin, 0.0)[:, None] * d
+        # the walk from the candidate whose plane the ray meets nearest
+        rest = np.nonzero(~found)[0]
+        status = np.where(found, 1, 0)
+        walked = np.zeros(j.size, bool)
+        if rest.size:
+            cr = cs[rest]
+            Pl, okp = _plane_points(o[rest][:, None, :], d[rest][:, None, :], geo.A[cr], geo.Ng[cr])
+            okp &= (cf[rest] >= 0) & (_dot(d[rest][:, None, :], geo.Ng[cr]) != 0.0)
+            tp = np.where(okp, _dot(geo.A[cr] - o[rest][:, None, :], geo.Ng[cr]) /
+                          np.where(okp, _dot(d[rest][:, None, :], geo.Ng[cr]), 1.0), np.inf)
+            tpm = tp.min(axis=1)
+            start = np.where(np.isfinite(tpm), np.where(okp & (tp == tpm[:, None]), cf[rest],
+                                                        np.iinfo(np.int64).max).min(axis=1), -1)
+            st, wf, wP = _walk(geo, adj, start, o[rest], d[rest], max_walk)
+            status[rest] = st
+            res_face[rest] = np.where(st == 1, wf, -1)
+            res_P[rest] = wP
+            walked[rest] = st == 1
+        # shading of the resolved samples
+        got = status == 1
+        if np.any(got):
+            f = res_face[got]
+            Pp = res_P[got][:, None, :]
+            sf = _facing(geo, f, view_vectors(scene, geo.A[f]))[:, None, :]
+            N, _ = _footprint_normals(opts, geo, f, Pp, sf)
+            col[j[got], i[got], s[got]] = _shade_faces(scene, geo, f[:, None], Pp, N, view_vectors(scene, Pp),
+                                                        opts)[:, 0]
+            counted[j[got], i[got], s[got]] = True
+        background = ~got & ((status == 2) | bg_near[j, i])
+        col[j[background], i[background], s[background]] = bgc
+        counted[j[background], i[background], s[background]] = True
+        fall = ~got & ~background
+        if np.any(fall):
+            mask = np.zeros((H, W, S), bool)
+            mask[j[fall], i[fall], s[fall]] = True
+            where, colr, acc = today(mask)
+            col[where] = colr
+            counted[where] = acc
+        stats.update(off_centre=int(np.count_nonzero(got & (res_face != face[j, i]))),
+                     walked=int(np.count_nonzero(walked)), background=int(np.count_nonzero(background)),
+                     fallback=int(np.count_nonzero(fall)))
+    cnt = counted.sum(axis=2)
+    with np.errstate(invalid="ignore"):
+        mean = np.where(counted[..., None], col, 0.0).sum(axis=2) / np.maximum(cnt, 1)[..., None]
+    rgb = np.empty((H, W, 3))
+    rgb[...] = bgc
+    rgb[hit | (cnt > 0)] = mean[hit | (cnt > 0)]
+    none = hit & (cnt == 0)
+    if np.any(none):  # no sample counted: the centre sample's shading, as render_footprint
+        centre = render_footprint(scene, opts.with_(samples=1), meshes)["rgb"]
+        rgb[none] = centre[none]
+    return {"rgb": rgb, "face": face, "stats": stats}

@@ -21,7 +21,7 @@
 #define NB_BACKGROUND 2
 
 /* counters per listed pixel (clrender/neighbours.py STAT_NAMES) */
-#define NB_STAT_TESTED 0    /* samples the centre triangle does not contain */
+#define NB_STAT_TESTED 0    /* samples resolved by rays: not contained, or another id around */
 #define NB_STAT_OFF_CENTRE 1 /* of those, shaded on another triangle */
 #define NB_STAT_WALKED 2    /* resolved by the walk */
 #define NB_STAT_BACKGROUND 3 /* background samples */
@@ -94,20 +94,24 @@ inline int add_candidate(int *cand, int n, int id)
 
 /* The candidate set of halo pixel (vrow, vcol): the distinct ids of its 3 x 3
  * neighbourhood inside the image (in row-major order), then their edge neighbours
- * (in the same order, edges 0 1 2); *bg_near where the neighbourhood holds background. */
+ * (in the same order, edges 0 1 2).  *bg_near where the neighbourhood holds background
+ * or leaves the image (unknown there: a silhouette may lie beyond the image's edge);
+ * *uniform where every pixel of it inside the image sees one triangle. */
 inline int neighbourhood_candidates(global const int *vis, global const int *adj, int vrow, int vcol,
-                                    int hW, int hH, int *cand, int *bg_near)
+                                    int hW, int hH, int *cand, int *bg_near, int *uniform)
 {
-    int n = 0;
+    int n = 0, bg = 0;
     *bg_near = 0;
     for (int dr = -1; dr <= 1; ++dr)
         for (int dc = -1; dc <= 1; ++dc) {
             int r = vrow + dr, c = vcol + dc;
-            if (r < 0 || r >= hH || c < 0 || c >= hW) continue; /* outside the image */
+            if (r < 0 || r >= hH || c < 0 || c >= hW) { *bg_near = 1; continue; } /* outside the image */
             int id = vis[r * hW + c];
-            if (id < 0) *bg_near = 1;
+            if (id < 0) bg = 1;
             else n = add_candidate(cand, n, id);
         }
+    *bg_near |= bg;
+    *uniform = n == 1 && !bg;
     int n9 = n;
     for (int i = 0; i < n9; ++i)
         for (int e = 0; e < 3; ++e) {

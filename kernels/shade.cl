@@ -717,8 +717,8 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
     int row = pix / W, col = pix - (pix / W) * W;
     real px = (real)(col + col_base), py = (real)(H_full - 1 - (row + row_base));
     int vrow = row + h_row, vcol = col + h_col;
-    int cand[NB_MAX_CANDIDATES], bg_near;
-    int n_cand = neighbourhood_candidates(vis, adj, vrow, vcol, hW, hH, cand, &bg_near);
+    int cand[NB_MAX_CANDIDATES], bg_near, uniform;
+    int n_cand = neighbourhood_candidates(vis, adj, vrow, vcol, hW, hH, cand, &bg_near, &uniform);
     int id0 = vis[vrow * hW + vcol];
     vec3 background = v3_splat(bg_r, bg_g, bg_b);
     tri_v T = footprint_triangle(tris, tri_mat, mats, max(id0, 0), cam);
@@ -733,7 +733,8 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
         if (id0 >= 0) { /* today's sample point on the centre triangle's plane */
             P = footprint_point(F, T, cam, px, py, ox, oy, &hit, true, true);
             c = bary_eval(F.bary, P);
-            if (hit && inside_signed(c)) {
+            /* contained, and no other triangle around to occlude it: today's sample */
+            if (uniform && hit && inside_signed(c)) {
                 sum = v3_add(sum, shade_point(P, footprint_field(T, c), view_vector(cam, P), T.m, lights, n_lights,
                                               ambient));
                 ++count;
