@@ -85,11 +85,12 @@ SHADE_RUNS = [
     ("supersample-lanes16", {"mode": "supersample", "samples": SAMPLES, "lanes": 16}),
     ("gouraud-lanes16", {"mode": "gouraud", "lanes": 16}),
     ("footprint-float64-lanes8", {"mode": "footprint", "samples": SAMPLES, "precision": "float64", "lanes": 8}),
+    ("footprint-neighbours", {"mode": "footprint", "samples": SAMPLES, "edges": "neighbours"}),
 ]
 PROJECTIONS = ("perspective", "parallel")
 # parallel views change only the rays and the view vector: a few runs cover them
 PARALLEL_RUNS = ("phong", "gouraud", "supersample", "toksvig", "footprint-extend", "footprint-ellipse",
-                 "footprint-lanes1", "footprint-float64")
+                 "footprint-lanes1", "footprint-float64", "footprint-neighbours")
 
 
 # one pixel per work-item is 8x the work-items to simulate: the slow uninitialised-value run
@@ -134,7 +135,7 @@ def _trace_kernels(ran: set):
         return real(ctx, device, name, kernel, defines)
 
     for module in ("clrender.programs", "clrender.raster", "clrender.shade", "clrender.adaptive",
-                   "clrender.mathtest"):
+                   "clrender.neighbours", "clrender.mathtest"):
         mod = sys.modules.get(module) or __import__(module, fromlist=["x"])
         if getattr(mod, "get_kernel", None) is real:
             mod.get_kernel = traced
@@ -228,7 +229,12 @@ def _job_shade_only(out_dir: Path) -> dict:
             args = (vis_buf, renderer.prepare(scene, shading), pack_materials(scene),
                     pack_lights(scene, raycam.f), scene.ambient, raycam, offsets, scene.render.background,
                     shading, W, H)
-            if shading.adaptive is not None:
+            if shading.edges == "neighbours":  # the whole image is its own halo
+                from clrender.neighbours import halo_region, shade_neighbours
+
+                img = shade_neighbours(renderer.shader, vis_buf, halo_region(None, W, H), *args[1:], lanes=lanes,
+                                       extra_defines=defines)[0]
+            elif shading.adaptive is not None:
                 from clrender.adaptive import shade_adaptive
 
                 img = shade_adaptive(renderer.shader, *args, lanes=lanes, extra_defines=defines)[0]
@@ -276,7 +282,29 @@ def _job_math(out_dir: Path) -> dict:
     return {"ran": sorted(ran), "finite": finite}
 
 
-JOBS = {"raster": _job_raster, "shade": _job_shade, "shade_only": _job_shade_only, "math": _job_math}
+def _job_neighbours(out_dir: Path) -> dict:
+    """The neighbours policy (clrender/neighbours.py) alone: both projections, both footprints,
+    both precisions and a region tile (its halo inside the image)."""
+    import numpy as np
+
+    from clrender.render import get_renderer
+
+    ran: set = set()
+    _trace_kernels(ran)
+    renderer = get_renderer(0)
+    finite = {}
+    runs = [("quad", {}), ("ellipse", {"footprint": "ellipse"}), ("float64", {"precision": "float64"}),
+            ("tile", {"region": (3, 5, 8, 6)})]
+    for projection in PROJECTIONS:
+        scene = _scene(projection)
+        for name, opts in runs:
+            res = renderer.render(scene, mode="footprint", samples=SAMPLES, edges="neighbours", **opts)
+            finite[f"{projection}-{name}"] = bool(np.isfinite(res.rgb).all()) and res.info["neighbour_pixels"] > 0
+    return {"ran": sorted(ran), "finite": finite}
+
+
+JOBS = {"raster": _job_raster, "shade": _job_shade, "shade_only": _job_shade_only, "math": _job_math,
+        "neighbours": _job_neighbours}
 
 
 def _keep_buffers_alive() -> None:
