@@ -47,10 +47,12 @@ def launch_shape(device, gx: int, gy: int | None = None):
 
 
 def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam, offsets, background, opts,
-                   W, H, lanes=None, extra_defines=None, region=None):
+                   W, H, lanes=None, extra_defines=None, region=None, halo=None):
     """Adaptive footprint shading with tolerance ``opts.adaptive``.
 
-    Same arguments as :meth:`clrender.shade.Shader.shade`.
+    Same arguments as :meth:`clrender.shade.Shader.shade`; ``halo`` (edges "neighbours",
+    clrender/neighbours.py): vis_buf has that one-pixel halo, and the pixels the pilot lists for
+    the neighbours rule are shaded by it instead of the refine pass.
 
     Returns
     -------
@@ -92,9 +94,17 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
               rt(ambient), cam_buf)
     frame = (rt(opts.max_anisotropy), np.int32(w), np.int32(h), np.int32(col0), np.int32(row0),
              np.int32(H_full))
+    pilot_extra, nb_info = (), {}
+    if halo is not None:
+        from .neighbours import adaptive_extras
+
+        pilot_extra, refine_vis, finish = adaptive_extras(shader, vis_buf, halo, prepared, opts, defines, w, h)
+        common_refine = (refine_vis,) + common[1:]
+    else:
+        common_refine = common
     cpu0 = time.process_time()
     ev1 = pilot(q, gsize, lsize, *common, rt(opts.adaptive), *(rt(v) for v in background),
-                *frame, out_buf, list_buf, count_buf, covered_buf)
+                *frame, out_buf, list_buf, count_buf, covered_buf, *pilot_extra)
     cl.enqueue_copy(q, counters, count_buf, wait_for=[ev1])
     cl.enqueue_copy(q, covered_counts, covered_buf, wait_for=[ev1])
     n_refine, covered = int(counters[0]), int(covered_counts.sum(dtype=np.int64))
@@ -103,10 +113,14 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
     ms_refine = 0.0
     if n_refine:
         gsize, lsize = launch_shape(shader.device, -(-n_refine // lanes))
-        ev2 = refine(q, gsize, lsize, *common, off_buf, np.int32(offsets.shape[0]), *frame,
+        ev2 = refine(q, gsize, lsize, *common_refine, off_buf, np.int32(offsets.shape[0]), *frame,
                      list_buf, np.int32(n_refine), out_buf)
         ev2.wait()
         ms_refine = (ev2.profile.end - ev2.profile.start) * 1e-6
+    if halo is not None:  # the neighbours rule's pixels, after the refine pass
+        ms_nb, nb_info = finish(lights_buf, lights.shape[0], ambient, cam_buf, off_buf, int(offsets.shape[0]),
+                                background, frame[1:], out_buf)
+        ms_refine += ms_nb
     cpu2 = time.process_time()
     shader._read_output(out, rgb)
     refined = np.zeros(h * w, bool)
@@ -119,5 +133,5 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
             "refined_fraction": n_refine / covered if covered else 0.0, "covered_pixels": covered,
             "refined_mask": refined.reshape(h, w),
             "pilot_ms": ms_pilot, "refine_ms": ms_refine,
-            "pilot_cpu_ms": (cpu1 - cpu0) * 1e3, "refine_cpu_ms": (cpu2 - cpu1) * 1e3}
+            "pilot_cpu_ms": (cpu1 - cpu0) * 1e3, "refine_cpu_ms": (cpu2 - cpu1) * 1e3, **nb_info}
     return rgb, ms_pilot + ms_refine, info

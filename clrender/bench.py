@@ -251,6 +251,7 @@ def methods() -> list[Method]:
         Method("footprint field=enlarged", "footprint", (("field", "enlarged"),), True),
         Method("footprint field=hybrid", "footprint", (("field", "hybrid"),), True),
         Method("footprint edges=clip", "footprint", (("edges", "clip"),), True),
+        Method("footprint edges=neighbours", "footprint", (("edges", "neighbours"),), True),
         Method("footprint normals=linear", "footprint", (("normals", "linear"),), True),
         Method("supersample", "supersample", (("normals", "quadratic"),), True),
         Method("supersample normals=linear", "supersample", (("normals", "linear"),), True),

@@ -29,9 +29,6 @@ def check_neighbours(opts) -> None:
         return
     if opts.mode != "footprint":
         raise OptionError(f"--edges neighbours applies to --mode footprint, not {opts.mode}")
-    if opts.adaptive is not None:
-        raise OptionError(f"--edges neighbours with --adaptive {opts.adaptive:g}: not supported yet "
-                          "(the pilot does not list the neighbours rule's pixels); drop one of them")
     steps = opts.max_walk
     if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 0 <= steps <= MAX_WALK_LIMIT:
         raise OptionError(f"--max-walk {steps!r}: must be an integer between 0 and {MAX_WALK_LIMIT}")
@@ -113,21 +110,56 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
                 lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf, np.int32(S), *bg,
                 rt(opts.max_anisotropy), *frame, out.buf, *halo_args, list_buf, count_buf)
     cl.enqueue_copy(q, counter, count_buf, wait_for=[ev1])
-    n_list = int(counter[0])
     ms = (ev1.profile.end - ev1.profile.start) * 1e-6
+    ms2, info = run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, lights.shape[0], ambient, cam_buf, off_buf,
+                           S, background, opts, frame, halo_args, list_buf, int(counter[0]), out.buf)
+    shader._read_output(out, rgb)
+    return rgb, ms + ms2, info
+
+
+def run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, n_lights, ambient, cam_buf, off_buf, S, background,
+               opts, frame, halo_args, list_buf, n_list, out_buf):
+    """shade_neighbours over the n_list pixels of list_buf: (device ms, info)."""
+    import pyopencl as cl
+
+    rt = np.float64 if opts.precision == "float64" else np.float32
     stats = np.zeros((max(n_list, 1), len(STAT_NAMES)), np.int32)
+    ms = 0.0
     if n_list:
         stats_buf = shader._frame_buffer("nb_stats", nbytes=stats.nbytes)
         lx = 64 if not (shader.device.type & cl.device_type.CPU) else 8
-        ev2 = pass2(q, (-(-n_list // lx) * lx,), (lx,), vis_buf, shader.tris_buf, shader.mat_buf, shader.mats_buf,
-                    adj_buf, lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf, np.int32(S),
-                    *bg, rt(opts.max_anisotropy), np.int32(opts.max_walk), *frame, *halo_args, list_buf,
-                    np.int32(n_list), out.buf, stats_buf)
+        ev2 = pass2(shader.queue, (-(-n_list // lx) * lx,), (lx,), vis_buf, shader.tris_buf, shader.mat_buf,
+                    shader.mats_buf, adj_buf, lights_buf, np.int32(n_lights), rt(ambient), cam_buf, off_buf,
+                    np.int32(S), *(rt(v) for v in background), rt(opts.max_anisotropy), np.int32(opts.max_walk),
+                    *frame, *halo_args, list_buf, np.int32(n_list), out_buf, stats_buf)
         ev2.wait()
-        ms += (ev2.profile.end - ev2.profile.start) * 1e-6
-        cl.enqueue_copy(q, stats, stats_buf)
-    shader._read_output(out, rgb)
+        ms = (ev2.profile.end - ev2.profile.start) * 1e-6
+        cl.enqueue_copy(shader.queue, stats, stats_buf)
     totals = stats[:n_list].sum(axis=0, dtype=np.int64)
-    info = {"neighbour_pixels": n_list,
-            "neighbour_samples": {name: int(v) for name, v in zip(STAT_NAMES, totals)}}
-    return rgb, ms, info
+    return ms, {"neighbour_pixels": n_list,
+                "neighbour_samples": {name: int(v) for name, v in zip(STAT_NAMES, totals)}}
+
+
+def adaptive_extras(shader, vis_buf, halo, prepared, opts, defines, w, h):
+    """For clrender/adaptive.py: (the pilot's extra arguments, the refine pass's visibility
+    without the halo, a function running the rule over the pilot's list)."""
+    import pyopencl as cl
+
+    (_, _, hW, hH), h_col, h_row = halo
+    halo_args = (np.int32(hW), np.int32(hH), np.int32(h_col), np.int32(h_row))
+    list_buf = shader._frame_buffer("nb_list", nbytes=4 * w * h)
+    counter = np.zeros(1, np.int32)
+    count_buf = shader._frame_buffer("nb_count", counter)
+    full = np.empty(hW * hH, np.int32)
+    cl.enqueue_copy(shader.queue, full, vis_buf)
+    inner = np.ascontiguousarray(full.reshape(hH, hW)[h_row:h_row + h, h_col:h_col + w])
+    inner_buf = shader._frame_buffer("nb_inner_vis", inner)
+    pass2 = get_kernel(shader.ctx, shader.device, "shade.cl", "shade_neighbours", {**defines, "VW": 1})
+
+    def finish(lights_buf, n_lights, ambient, cam_buf, off_buf, S, background, frame, out_buf):
+        cl.enqueue_copy(shader.queue, counter, count_buf)
+        return run_listed(shader, pass2, vis_buf, _AdjacencyBuffer.get(shader, prepared), lights_buf, n_lights,
+                          ambient, cam_buf, off_buf, S, background, opts, frame, halo_args, list_buf,
+                          int(counter[0]), out_buf)
+
+    return (*halo_args, list_buf, count_buf), inner_buf, finish

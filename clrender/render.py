@@ -193,7 +193,10 @@ class Renderer:
             cpu0 = time.process_time()
             shade_args = (vis_buf, prepared, materials, lights, scene.ambient, raycam, shade_off,
                           scene.render.background, opts, W, H)
-            if neighbours:  # clrender/neighbours.py
+            if neighbours and opts.adaptive is not None and shade_off.shape[0] > 1:
+                img, ms, adaptive_info = shade_adaptive(self.shader, *shade_args, lanes=lanes, halo=halo,
+                                                        extra_defines=extra_defines, region=region)
+            elif neighbours:  # clrender/neighbours.py
                 img, ms, adaptive_info = shade_neighbours(self.shader, vis_buf, halo, *shade_args[1:], lanes=lanes,
                                                           extra_defines=extra_defines, region=region)
             elif opts.adaptive is not None and shade_off.shape[0] > 1:  # clrender/adaptive.py

@@ -592,7 +592,11 @@ __kernel void shade_pilot(global const int *vis, global const real *tris, global
                           global const real *cam, real tol, real bg_r, real bg_g, real bg_b, real max_aniso,
                           int W, int H, int col_base, int row_base, int H_full,
                           global real *out, global int *refine_list, volatile global int *counters,
-                          global int *covered_count)
+                          global int *covered_count
+#ifdef EDGES_NEIGHBOURS /* as shade's: the halo, and the list of the rule's pixels */
+                          , int hW, int hH, int h_col, int h_row, global int *nb_list, volatile global int *nb_count
+#endif
+                          )
 {
     int col0 = get_global_id(0) * VW;
     int row = get_global_id(1);
@@ -601,10 +605,18 @@ __kernel void shade_pilot(global const int *vis, global const real *tris, global
     real_v px = TO_REAL_V(col + (int_v)(col_base));
     real_v py = (real_v)((real)(H_full - 1 - (row + row_base)));
     int_v pix = (int_v)(row * W) + col;
+#ifdef EDGES_NEIGHBOURS
+    int_v id = load_row_ints(vis, (row + h_row) * hW + col0 + h_col, W - col0); /* = vis[pix] */
+    mask_v uniform = neighbourhood_uniform(vis, id, row + h_row, col + (int_v)(h_col), hW, hH);
+#else
     int_v id = load_row_ints(vis, row * W + col0, W - col0); /* = vis[pix] */
+#endif
     mask_v covered = TO_MASK_V(id >= (int_v)(0));
     int item = row * get_global_size(0) + get_global_id(0);
     if (!ANY(covered)) { /* background only */
+#ifdef EDGES_NEIGHBOURS
+        list_lanes(!uniform, pix, col0, W, nb_list, nb_count);
+#endif
         store_rgb(out, v3_splat(bg_r, bg_g, bg_b), row, col0, W, H);
         covered_count[item] = 0;
         return;
@@ -615,6 +627,12 @@ __kernel void shade_pilot(global const int *vis, global const real *tris, global
     vec3 rgb = footprint_pilot(T, F, cam, px, py, lights, n_lights, ambient, covered, &variation);
     store_rgb(out, v3_select(v3_splat(bg_r, bg_g, bg_b), rgb, covered), row, col0, W, H);
     mask_v refine = covered && (variation >= (real_v)(tol));
+#ifdef EDGES_NEIGHBOURS /* a pixel with more than one id around (or leaving its triangle) takes the rule */
+    mask_v inside = footprint_within(F, pilot_frame_at(F, T, cam, px, py, true), FOOTPRINT_HALF, false);
+    mask_v listed = !(uniform && (inside || !covered));
+    list_lanes(listed, pix, col0, W, nb_list, nb_count);
+    refine = refine && !listed;
+#endif
     int r[VW], c[VW], p[VW];
     mask_lanes(refine, r);
     mask_lanes(covered, c);

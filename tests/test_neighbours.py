@@ -184,13 +184,27 @@ def test_hard_cases_finite_and_repeatable(renderer, name):
         assert a.info["neighbour_samples"] == b.info["neighbour_samples"]
 
 
+def test_adaptive(renderer):
+    """--adaptive: the pilot hands the pixels with more than one id around to the rule; at
+    tolerance 0 every other covered pixel is refined, and the image equals fixed sampling."""
+    scene = sphere_scene(size=32)
+    fixed = renderer.render(scene, **NB)
+    zero = renderer.render(scene, adaptive=0.0, **NB)
+    assert zero.rgb.tobytes() == fixed.rgb.tobytes()
+    assert zero.info["neighbour_samples"] == fixed.info["neighbour_samples"]
+    loose = renderer.render(scene, adaptive=0.05, **NB)
+    assert_finite(loose.rgb)
+    assert loose.info["neighbour_pixels"] == fixed.info["neighbour_pixels"]
+    assert loose.info["refined_fraction"] < zero.info["refined_fraction"]
+    inner = interior(centre_faces(renderer, scene, scene.shading.with_(mode="footprint")))
+    assert np.abs(loose.rgb - fixed.rgb).max(axis=2)[~inner].max() < 0.05  # the edges keep the rule
+
+
 # ---------------------------------------------------------------- options
 def test_bad_options_are_one_line_errors(default_renderer):
     scene = sphere_scene(size=8)
     with pytest.raises(OptionError, match="max-walk"):
         default_renderer.render(scene, max_walk=-1, **NB)
-    with pytest.raises(OptionError, match="adaptive"):
-        default_renderer.render(scene, adaptive=0.01, **NB)
     with pytest.raises(OptionError, match="footprint"):
         default_renderer.render(scene, mode="supersample", samples=4, edges="neighbours")
 
@@ -209,12 +223,14 @@ def test_scene_file_and_cli(tmp_path):
 
 
 def test_oclgrind_clean(tmp_path):
-    """The two passes (SIMD lanes and one pixel per work-item) under Oclgrind's checks."""
-    from test_oclgrind import EVERY_CHECK, OCLGRIND, assert_no_reports, run_under_oclgrind
+    """The two passes (SIMD lanes and one pixel per work-item) behind the real raster pass, under
+    Oclgrind's access and race checks (its uninitialised-value plugin crashes on raster.cl, so
+    that check runs in tests/test_oclgrind.py's shade-only job, which includes this policy)."""
+    from test_oclgrind import OCLGRIND, RACES, assert_no_reports, run_under_oclgrind
 
     if OCLGRIND is None:
         pytest.skip("oclgrind is not installed")
-    result, report = run_under_oclgrind("neighbours", tmp_path, EVERY_CHECK)
-    assert_no_reports(report, "edges neighbours under --data-races --uninitialized")
+    result, report = run_under_oclgrind("neighbours", tmp_path, RACES)
+    assert_no_reports(report, "edges neighbours under --data-races")
     assert {"shade", "shade_neighbours"} <= set(result["ran"]), result["ran"]
     assert len(result["finite"]) == 8 and all(result["finite"].values()), result["finite"]
