@@ -32,7 +32,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "footprint": ("quad", "ellipse"),
     "normals": ("linear", "quadratic"),
     "field": ("enlarged", "hybrid", "extend"),
-    "edges": ("enlarged", "clip"),
+    "edges": ("enlarged", "clip", "neighbours"),
     "barycentric": ("signed", "sides", "kahan"),
     "specular": ("blinn", "phong"),
     "precision": ("float32", "float64"),
@@ -54,6 +54,8 @@ MAX_PIXELS = 64 * 1024 * 1024
 """Largest image, width*height pixels (64 megapixels: 8192 x 8192)."""
 MAX_SUBDIVIDE_DEPTH = 16
 """Most rounds of edge subdivision (each may quadruple the triangles)."""
+MAX_WALK = 1024
+"""Most edge crossings of an edges="neighbours" sample's walk across the mesh."""
 
 
 @dataclass
@@ -67,6 +69,8 @@ class ShadingOptions:
     normals : "linear" or "quadratic" (eq. (2))
     field : "enlarged" | "hybrid" | "extend" (which normal field the footprint samples)
     edges : "enlarged" (reject by eq. (3) against the enlarged triangle) | "clip" (original triangle)
+        | "neighbours" (samples off the pixel's triangle shaded on the triangle they land on,
+        clrender/neighbours.py)
     barycentric : "signed" | "sides" (paper's side-length form, naive Heron) | "kahan"
     max_anisotropy : clamp of the footprint's elongation at grazing angles
     specular : "blinn" (N.H, eq. (1)) or "phong" (R.V, VTK's)
@@ -74,6 +78,7 @@ class ShadingOptions:
     subdivide_angle : the 90-degree rule's threshold, degrees
     subdivide_depth : how many rounds of edge subdivision at most
     adaptive : footprint mode: the variation tolerance of the 3-point pilot (None: off)
+    max_walk : edges "neighbours": most edge crossings of a sample's walk across the mesh
     """
 
     mode: str = "phong"
@@ -90,6 +95,7 @@ class ShadingOptions:
     subdivide_angle: float = 90.0
     subdivide_depth: int = 4
     adaptive: Optional[float] = None
+    max_walk: int = 16  # edges "neighbours": most edge crossings of a sample's walk (MAX_WALK at most)
 
     def with_(self, **changes) -> "ShadingOptions":
         """A copy with ``changes`` applied (None values are ignored)."""

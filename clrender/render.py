@@ -20,6 +20,7 @@ from clrender.prepare import pack_materials, prepare_scene, needs_subdivision
 from clrender.raster import Rasterizer
 from clrender.adaptive import check_adaptive, shade_adaptive
 from clrender.effects import derive_effects
+from clrender.neighbours import check_neighbours, halo_region, shade_neighbours
 from clrender.options import CLASSIC_MODES, ShadingOptions, check_options, check_size, effective_samples
 from clrender.output import png_bytes, write_image
 from clrender.scene import Scene
@@ -141,10 +142,12 @@ class Renderer:
         frame = self._frame(scene, opts, prepared, W, H, extra_defines, specialize)
         timings = {"raster_setup_ms": 0.0, "raster_ms": 0.0, "shade_ms": 0.0, "shade_cpu_ms": 0.0}
         acc, adaptive_info = None, {}
+        # edges "neighbours" (clrender/neighbours.py) reads the 3 x 3 neighbourhood: a one-pixel halo
+        halo = halo_region(region, W, H) if frame.neighbours else None
         for vis_off, shade_off in frame.chunks:
-            vis_buf = self._raster(prepared, frame.raycam, W, H, vis_off, region, timings)
+            vis_buf = self._raster(prepared, frame.raycam, W, H, vis_off, halo[0] if halo else region, timings)
             img, adaptive_info = self._shade(vis_buf, prepared, scene, frame, shade_off, opts, W, H,
-                                             lanes, region, timings)
+                                             lanes, region, halo, timings)
             acc = accumulate(acc, img, shade_off.shape[0] / frame.S, len(frame.chunks))
         timings["prepare_ms"] = (t_prep - t0) * 1e3
         timings["total_ms"] = (time.perf_counter() - t0) * 1e3
@@ -165,10 +168,11 @@ class Renderer:
             defines = {**effects.defines, **defines}
         S = effective_samples(opts)
         offsets = sample_offsets(opts.pattern, S)
-        if specialize and opts.mode == "footprint" and not effects.footprint:
+        neighbours = opts.mode == "footprint" and opts.edges == "neighbours"
+        if specialize and opts.mode == "footprint" and not effects.footprint and not neighbours:
             offsets = PIXEL_CENTRE  # unlit (ambient-only) shading is the same over the footprint
         return _Frame(raycam, pack_lights(scene, raycam.f), pack_materials(scene), effects, defines, S, offsets,
-                      visibility_chunks(opts.mode, offsets, S, W, H))
+                      visibility_chunks(opts.mode, offsets, S, W, H), neighbours)
 
     def _raster(self, prepared, raycam, W, H, vis_off, region, timings):
         """The visibility pass for one chunk of samples."""
@@ -177,15 +181,18 @@ class Renderer:
         timings["raster_ms"] += rt["raster_ms"]
         return vis_buf
 
-    def _shade(self, vis_buf, prepared, scene, frame, shade_off, opts, W, H, lanes, region, timings):
-        """The shading pass for one chunk of samples (adaptive where asked: clrender/adaptive.py)."""
+    def _shade(self, vis_buf, prepared, scene, frame, shade_off, opts, W, H, lanes, region, halo, timings):
+        """The shading pass for one chunk of samples: adaptive where asked (clrender/adaptive.py),
+        the neighbours rule for edges "neighbours" (clrender/neighbours.py)."""
         cpu0 = time.process_time()
         args = (vis_buf, prepared, frame.materials, frame.lights, scene.ambient, frame.raycam, shade_off,
                 scene.render.background, opts, W, H)
         info = {}
+        kw = {"lanes": lanes, "extra_defines": frame.defines, "region": region}
         if opts.adaptive is not None and shade_off.shape[0] > 1:
-            img, ms, info = shade_adaptive(self.shader, *args, lanes=lanes, extra_defines=frame.defines,
-                                           region=region)
+            img, ms, info = shade_adaptive(self.shader, *args, halo=halo, **kw)
+        elif halo is not None:
+            img, ms, info = shade_neighbours(self.shader, vis_buf, halo, *args[1:], **kw)
         else:
             img, ms = self.shader.shade(*args, lanes=lanes, extra_defines=frame.defines, region=region)
         timings["shade_ms"] += ms
@@ -205,6 +212,7 @@ class _Frame:
     S: int
     offsets: np.ndarray
     chunks: list
+    neighbours: bool
 
 
 PIXEL_CENTRE = np.array([[0.5, 0.5]], np.float32)
@@ -219,6 +227,7 @@ def frame_options(scene: Scene, mode, samples, options: dict) -> ShadingOptions:
         opts = opts.with_(samples=1)
     check_options(opts)
     check_adaptive(opts)
+    check_neighbours(opts)
     check_size(scene.render.width, scene.render.height)
     return opts
 

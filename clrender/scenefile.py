@@ -39,6 +39,7 @@ from clrender.options import (
     MAX_SAMPLES,
     MAX_SIDE,
     MAX_SUBDIVIDE_DEPTH,
+    MAX_WALK,
     PROJECTIONS,
 )
 from clrender.scene import (
@@ -338,6 +339,7 @@ def _shading(table: dict, where: _Where) -> ShadingOptions:
         "subdivide_angle": lambda v, w: _number(v, w, 0.0, 180.0, lo_open=True),
         "subdivide_depth": lambda v, w: _integer(v, w, 0, MAX_SUBDIVIDE_DEPTH),
         "adaptive": lambda v, w: _number(v, w, 0.0),
+        "max_walk": lambda v, w: _integer(v, w, 0, MAX_WALK),
     })
     options = ShadingOptions(**_read(table, where, readers))
     root = math.isqrt(options.samples)

@@ -19,7 +19,7 @@ def add_device_arguments(p: argparse.ArgumentParser) -> None:
 
 
 SHADING_FIELDS = ("mode", "samples", "pattern", "footprint", "normals", "field", "edges", "barycentric",
-                  "max_anisotropy", "specular", "precision", "adaptive")
+                  "max_anisotropy", "specular", "precision", "adaptive", "max_walk")
 """The ShadingOptions fields the command line sets."""
 
 
@@ -34,6 +34,8 @@ def add_shading_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--adaptive", type=float, default=None, metavar="TOL",
                    help="footprint mode: the full sample count only where the 3-point pilot's variation "
                         "reaches TOL (0: everywhere, equal to fixed sampling)")
+    p.add_argument("--max-walk", type=int, default=None, dest="max_walk",
+                   help="--edges neighbours: most edge crossings of a sample's walk across the mesh")
     p.add_argument("--size", default=None, help=f"WxH, e.g. 512x512 (each side at most {MAX_SIDE})")
 
 
