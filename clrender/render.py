@@ -6,6 +6,8 @@ the one-call API.
 """
 from __future__ import annotations
 
+import hashlib
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -100,8 +102,34 @@ def check_value_range(scene: Scene, precision: str, center, bounds=None) -> None
                              f"shading resolves ({coord_limit:g}){hint}")
 
 
+def mesh_fingerprint(mesh) -> bytes:
+    """A digest of what a prepared mesh is made of: vertices, faces and normals (bytes, dtype,
+    shape).  The cache keys by it, so a mesh changed in place (``vertices *= 0.5``), given new
+    arrays or fewer faces is prepared again; SHA-1 hashes about 1.7 GB/s here."""
+    h = hashlib.sha1()
+    for a in (mesh.vertices, mesh.faces, mesh.normals):
+        a = np.ascontiguousarray(a)
+        h.update(f"{a.dtype.str}{a.shape}".encode())
+        h.update(memoryview(a).cast("B") if a.size else b"")
+    return h.digest()
+
+
+_locks_lock = threading.Lock()
+_device_locks: dict = {}
+
+
+def device_lock(index: int) -> threading.RLock:
+    """One lock per device: every Renderer of a device shares its context, queue and cl.Kernel
+    objects (clrender/programs.py caches them per device), so frames on it run one at a time."""
+    with _locks_lock:
+        return _device_locks.setdefault(index, threading.RLock())
+
+
 class Renderer:
     """Renders scenes on one OpenCL device.
+
+    Safe to share between threads: each frame (upload, enqueue, readback) holds the device's
+    lock, so threads take turns and every image is the one a serial render gives.
 
     Examples
     --------
@@ -118,20 +146,22 @@ class Renderer:
         self.rasterizer = Rasterizer(self.ctx, self.queue, self.device)
         self.shader = Shader(self.ctx, self.queue, self.device)
         self._prepared: dict = {}
+        self.prepare_count = 0  # real preparations (tests: an unchanged mesh adds none)
+        self._lock = device_lock(self.device_index)
 
     def prepare(self, scene: Scene, opts: ShadingOptions):
-        """The prepared mesh, cached per scene geometry and subdivision settings."""
+        """The prepared mesh, cached per mesh content (:func:`mesh_fingerprint`) and subdivision settings."""
         sub = (opts.subdivide_angle, opts.subdivide_depth) if needs_subdivision(opts) else None
-        key = (tuple(id(o.mesh) for o in scene.objects), sub)
-        hit = self._prepared.get(key)
-        meshes = [o.mesh for o in scene.objects]
-        if hit is None or not all(a is b for a, b in zip(hit[0], meshes)):
-            prepared = prepare_scene(scene, opts)
-            # keep the meshes alive so their ids stay unique while cached
-            while len(self._prepared) >= PREPARED_CACHE_SIZE:  # long-lived workers see many scenes
-                self._prepared.pop(next(iter(self._prepared)))
-            self._prepared[key] = hit = (meshes, prepared)
-        return hit[1]
+        key = (tuple(mesh_fingerprint(o.mesh) for o in scene.objects), sub)
+        with self._lock:
+            hit = self._prepared.get(key)
+            if hit is None:
+                hit = prepare_scene(scene, opts)
+                self.prepare_count += 1
+                while len(self._prepared) >= PREPARED_CACHE_SIZE:  # long-lived workers see many scenes
+                    self._prepared.pop(next(iter(self._prepared)))
+                self._prepared[key] = hit
+            return hit
 
     def render(self, scene: Scene, mode=None, samples=None, lanes=None, extra_defines=None, region=None,
                specialize: bool = True, **options) -> RenderResult:
@@ -142,6 +172,10 @@ class Renderer:
         shading program for the scene's effect set (clrender/effects.py); False runs the generic
         program (every path present, light types and materials from buffers), for comparison.
         """
+        with self._lock:  # the device's context, queue and kernels serve one frame at a time
+            return self._render(scene, mode, samples, lanes, extra_defines, region, specialize, **options)
+
+    def _render(self, scene, mode, samples, lanes, extra_defines, region, specialize, **options):
         if not scene.objects:
             raise SceneError("the scene has no objects")
         opts = scene.shading.with_(mode=mode, samples=samples, **options)
@@ -215,14 +249,16 @@ class Renderer:
 
 
 _renderers: dict = {}
+_renderers_lock = threading.Lock()
 
 
 def get_renderer(device=None) -> Renderer:
     """A shared Renderer per device (keeps compiled programs and buffers)."""
     index = select_device_index(device)
-    if index not in _renderers:
-        _renderers[index] = Renderer(index)
-    return _renderers[index]
+    with _renderers_lock:  # two threads asking at once get the same one
+        if index not in _renderers:
+            _renderers[index] = Renderer(index)
+        return _renderers[index]
 
 
 def render(scene: Scene, mode=None, samples=None, device=None, **options) -> RenderResult:

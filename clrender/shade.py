@@ -208,6 +208,7 @@ class Shader:
                                  hostbuf=np.ascontiguousarray(prepared.tri_material, np.int32))
         self.mats_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=materials.astype(rt))
         self._key = key
+        self._prepared = prepared  # keeps id(prepared) unique while it is the key
         self.uploads += 1
 
     def shade(self, vis_buf, prepared, materials, lights, ambient, raycam, offsets, background, opts,
