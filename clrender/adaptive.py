@@ -19,7 +19,7 @@ import numpy as np
 
 from .errors import OptionError
 from .programs import get_kernel
-from .shade import centred_frame, default_lanes, shading_defines, work_group_shape
+from .shade import centred_frame, default_lanes, in_range, shading_defines, work_group_shape
 
 PILOT_SAMPLES = 3  # kernels/shade.cl footprint_pilot_points
 
@@ -75,8 +75,8 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
     shader._upload(prepared, materials, opts.precision)
     q = shader.queue
     # the shader's kept buffers (grown, never reallocated for a camera move), as Shader.shade
-    lights, cam = centred_frame(prepared.center, lights, raycam)
-    lights_buf = shader._frame_buffer("lights", lights.astype(rt))
+    lights, cam = centred_frame(prepared, lights, raycam)
+    lights_buf = shader._frame_buffer("lights", in_range(lights, rt))
     cam_buf = shader._frame_buffer("camera", cam.astype(rt))
     off_buf = shader._frame_buffer("offsets", np.ascontiguousarray(offsets, np.float32))
     rgb = np.empty((h, w, 3), rt)

@@ -49,7 +49,9 @@ def clipping_range(scene: Scene, bounds=None) -> tuple[float, float]:
     lo, hi = scene.bounds() if bounds is None else bounds
     corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
     depth = (corners - frame.eye) @ frame.f
-    far = 1.01 * float(depth.max()) + 1e-9
+    # a margin relative to the scene (a fixed 1e-9 swallowed a scene of size 1e-13)
+    extent = max(float(np.max(np.abs(corners - frame.eye))), float(np.max(hi - lo)))
+    far = 1.01 * float(depth.max()) + 1e-9 * extent
     near = max(0.99 * float(depth.min()), 1e-3 * far)
     return near, far
 

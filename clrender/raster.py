@@ -70,6 +70,44 @@ def raster_lanes(device) -> int:
     return max(1, min(TILE, default_lanes(device, "float32"))) if is_cpu(device) else 1
 
 
+# |h| past which a triangle's edge functions (products of two h components) leave float32
+MAX_WINDOW_COORDINATE = 1e18
+
+
+def window_matrix(raycam, center, bounds=None) -> tuple:
+    """The raster's 4x4 matrix and near depth as float32, divided by the power of two nearest the
+    far depth first: h = (x w, y w, w) and the depth may be scaled by any positive factor (x = xw / w,
+    depth order kept), and a power of two scales every product exactly, so a scene gives the same
+    ids at any uniform scale, where unscaled edge functions (|h|^2) and depths over/underflow float32
+    beyond about 1e12 and below 1e-12 (issue 18).  A parallel view's w is 1 already: its depth only."""
+    M = raycam.homogeneous_matrix(center)
+    far = abs(float(raycam.far))
+    k = np.frexp(far)[1] if np.isfinite(far) and far > 0 else 0
+    rows = slice(3, 4) if raycam.parallel else slice(0, 4)
+    M[rows] = np.ldexp(M[rows], -k)
+    if bounds is not None:
+        check_window_extent(M, center, bounds)
+    return (np.ascontiguousarray(M, np.float32),
+            np.float32(np.ldexp(float(raycam.near), -k)))
+
+
+def check_window_extent(M, center, bounds) -> None:
+    """Refuse a view so narrow that the scene spans more than MAX_WINDOW_COORDINATE pixels
+    (view_angle or parallel_scale 1e-20): its float32 edge functions overflow, and the image would
+    be background only.  h is affine in v, so the bounding box's corners bound it."""
+    from .errors import SceneError
+
+    lo, hi = (np.asarray(b, np.float64) for b in bounds)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    with np.errstate(over="ignore", invalid="ignore"):
+        h = (corners - np.asarray(center, np.float64)) @ M[:3, :3].T + M[:3, 3]
+        reach = float(np.max(np.abs(h)))
+    if not reach <= MAX_WINDOW_COORDINATE:
+        raise SceneError(f"[camera] view_angle / parallel_scale: the view is so narrow that the scene spans "
+                         f"{reach:.3g} pixels, beyond what the float32 visibility pass resolves "
+                         f"({MAX_WINDOW_COORDINATE:g}); widen the view or move the camera")
+
+
 def front_orientation(prepared, raycam, M, n_probe: int = 256) -> float:
     """The window orientation (+1 / -1, the sign setup_triangles orients edges by) of most
     of a few evenly spaced triangles whose vertex normals face the eye, in float64.  Only
@@ -273,8 +311,7 @@ class Rasterizer:
         wx0, wy0 = col0, H_full - row0 - H  # the region's lower-left corner in window coordinates
         self._upload_geometry(prepared)
         n_tx, n_ty = -(-W // TILE), -(-H // TILE)
-        M = np.ascontiguousarray(raycam.homogeneous_matrix(prepared.center), np.float32)
-        near = np.float32(raycam.near)
+        M, near = window_matrix(raycam, prepared.center, prepared.bounds)
         setup_events = self._setup(M, near, wx0, wy0, W, H)
         tile_first, tile_tris, n_pairs, bin_events = self._bin(n_tx, n_tx * n_ty, wx0, wy0)
         S = int(offsets.shape[0])

@@ -112,6 +112,12 @@ def _norm(a: np.ndarray) -> np.ndarray:
     return np.sqrt(_dot(a, a))
 
 
+def _scaled(a: np.ndarray) -> np.ndarray:
+    """a / max|a_i| (a itself where 0): the direction, whatever the length's magnitude."""
+    m = float(np.max(np.abs(a)))
+    return a / m if m > 0 and np.isfinite(m) else a
+
+
 def _normalize(a: np.ndarray, fallback: Optional[np.ndarray] = None) -> np.ndarray:
     """a/|a|; where |a| < _TINY the (broadcast) ``fallback`` or 0."""
     n = _norm(a)
@@ -441,8 +447,8 @@ def camera_frame(camera: Camera):
     (position, f, r, u) : tuple of ndarray (3,)
     """
     pos = _f64(camera.position)
-    f = _normalize(_f64(camera.focal_point) - pos)
-    r = _normalize(_cross(f, _f64(camera.view_up)))
+    f = _normalize(_scaled(_f64(camera.focal_point) - pos))  # scaled first: any scene size
+    r = _normalize(_scaled(_cross(f, _scaled(_f64(camera.view_up)))))
     u = _cross(r, f)
     return pos, f, r, u
 
@@ -462,7 +468,9 @@ def clipping_range(scene: Scene, meshes=None) -> tuple[float, float]:
     ``camera.clipping_range`` when given; otherwise from the depths
     ``(P - position).f`` of the 8 corners of the bounding box of the geometry
     being rendered (``meshes`` when given, else the scene's meshes):
-    ``far = 1.01 dmax + 1e-9``, ``near = max(0.99 dmin, 1e-3 far)``.
+    ``far = 1.01 dmax + 1e-9 L``, ``near = max(0.99 dmin, 1e-3 far)``, L the larger of the
+    corners' farthest coordinate from the eye and the box's largest side (a margin relative to
+    the scene, so that any uniform scale of it is clipped alike).
     Only ``near`` is used: a hit counts when its depth exceeds it.
     """
     cam = scene.camera
@@ -475,7 +483,8 @@ def clipping_range(scene: Scene, meshes=None) -> tuple[float, float]:
     corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
     pos, f, _, _ = camera_frame(cam)
     depth = (corners - pos) @ f
-    far = 1.01 * float(depth.max()) + 1e-9
+    extent = max(float(np.max(np.abs(corners - pos))), float(np.max(hi - lo)))
+    far = 1.01 * float(depth.max()) + 1e-9 * extent
     near = max(0.99 * float(depth.min()), 1e-3 * far)
     return near, far
 

@@ -45,25 +45,53 @@ def check_options(opts: ShadingOptions) -> None:
 # 0.5 in float32).  Shading is translation invariant, so float64 is unchanged.
 TRI_POSITION_COLUMNS = np.r_[0:9, 21:30]  # A B C and the enlarged A' B' C' (kernels/triangles.h)
 CAM_POSITION_COLUMNS = np.r_[0:3, 18:21]  # O0 and the eye (kernels/footprint.h CAM_O0, CAM_EYE)
+CAM_LENGTH_COLUMNS = np.r_[3:9]           # Ox, Oy: a parallel view's origin step per pixel (CAM_OX, CAM_OY)
 LIGHT_POSITION_TYPES = (1, 4)             # LIGHT_POINT and LIGHT_VTK_EYE rows hold a position at 1..3
 
 
+def length_exponent(prepared) -> int:
+    """k with the scene's extent about 2^k: the shading pass sees lengths divided by 2^k.
+
+    The kernels' guards are absolute (a view vector shorter than 1e-20 is "zero", REAL_TINY),
+    so a scene of size 1e-22 in float64 or 1e-15 in float32 lost its shading (issue 18).  A
+    power of two scales every product exactly: a scene of size about 1 shades bit for bit as
+    before, and any uniform scale of it alike.  From the mesh only, so camera moves upload nothing."""
+    lo, hi = prepared.bounds if prepared.bounds is not None else (prepared.vertices.min(0), prepared.vertices.max(0))
+    extent = float(np.max(np.asarray(hi, np.float64) - np.asarray(lo, np.float64)))
+    return int(np.frexp(extent)[1]) - 1 if np.isfinite(extent) and extent > 0 else 0
+
+
 def centred_triangles(prepared) -> np.ndarray:
-    """prepared.tri_data with the vertex positions relative to prepared.center."""
+    """prepared.tri_data with the vertex positions relative to prepared.center, in units of 2^k."""
     data = np.array(prepared.tri_data, np.float64)
     data[:, TRI_POSITION_COLUMNS] -= np.tile(np.asarray(prepared.center, np.float64), 6)
+    data[:, TRI_POSITION_COLUMNS] = np.ldexp(data[:, TRI_POSITION_COLUMNS], -length_exponent(prepared))
     return data
 
 
-def centred_frame(center, lights, raycam):
-    """(lights, packed camera) float64 with their positions relative to ``center``."""
-    center = np.asarray(center, np.float64)
+def centred_frame(prepared, lights, raycam):
+    """(lights, packed camera) float64 with their positions relative to ``prepared.center``, in the
+    units of :func:`centred_triangles` (2^k): positions, a parallel view's Ox, Oy, and a point light's
+    attenuation a1, a2 (so a0 + a1 d + a2 d^2 keeps its value)."""
+    center = np.asarray(prepared.center, np.float64)
+    k = length_exponent(prepared)
     lights = np.array(lights, np.float64)
     moved = np.isin(lights[:, 0], LIGHT_POSITION_TYPES)
-    lights[moved, 1:4] -= center
+    lights[moved, 1:4] = np.ldexp(lights[moved, 1:4] - center, -k)
+    point = lights[:, 0] == LIGHT_POSITION_TYPES[0]
+    lights[point, 8] = np.ldexp(lights[point, 8], k)
+    lights[point, 9] = np.ldexp(lights[point, 9], 2 * k)
     cam = np.array(raycam.packed(), np.float64)
     cam[CAM_POSITION_COLUMNS] -= np.tile(center, 2)
+    cam[CAM_POSITION_COLUMNS] = np.ldexp(cam[CAM_POSITION_COLUMNS], -k)
+    cam[CAM_LENGTH_COLUMNS] = np.ldexp(cam[CAM_LENGTH_COLUMNS], -k)
     return lights, cam
+
+
+def in_range(values, rt) -> np.ndarray:
+    """values cast to rt, clipped to its finite range (an attenuation 2^2k times a2 may pass it)."""
+    big = np.finfo(rt).max
+    return np.clip(np.asarray(values, np.float64), -big, big).astype(rt)
 
 
 def effective_samples(opts: ShadingOptions) -> int:
@@ -231,8 +259,8 @@ class Shader:
         defines.update(extra_defines or {})
         kernel = get_kernel(self.ctx, self.device, "shade.cl", "shade", defines)
         self._upload(prepared, materials, precision)
-        lights, cam = centred_frame(prepared.center, lights, raycam)
-        lights_buf = self._frame_buffer("lights", lights.astype(rt))
+        lights, cam = centred_frame(prepared, lights, raycam)
+        lights_buf = self._frame_buffer("lights", in_range(lights, rt))
         cam_buf = self._frame_buffer("camera", cam.astype(rt))
         off_buf = self._frame_buffer("offsets", np.asarray(offsets, np.float32))
         rgb = np.empty((H, W, 3), rt)  # the kernel writes it interleaved

@@ -64,7 +64,10 @@ def test_the_counters_see_new_sizes_and_meshes(device_index):
     alloc, uploads = renderer.rasterizer.allocations, renderer.rasterizer.uploads
     renderer.render(scene.with_size(96, 80), mode="phong")
     assert renderer.rasterizer.allocations > alloc
-    other = orbit_scene(10.0)  # a new mesh object
+    other = orbit_scene(10.0)  # a new mesh object with the same content: the cache keys by content
+    renderer.render(other, mode="phong")
+    assert renderer.rasterizer.uploads == uploads
+    other.objects[0].mesh.vertices = other.objects[0].mesh.vertices * 0.9  # new content
     renderer.render(other, mode="phong")
     assert renderer.rasterizer.uploads == uploads + 1
     assert renderer.rasterizer.device_bytes() > 0 and renderer.shader.device_bytes() > 0

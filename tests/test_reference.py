@@ -369,16 +369,19 @@ def test_camera_frame_and_rays():
     np.testing.assert_allclose(d[-1, -1, 0], f, atol=1e-15)
 
 
-def test_clipping_range_from_bounds_and_explicit():
-    sc = sphere_scene()
-    pos, f, _, _ = R.camera_frame(sc.camera)
-    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
-    dep = (corners - pos) @ f
-    far = 1.01 * dep.max() + 1e-9
-    near = max(0.99 * dep.min(), 1e-3 * far)
-    np.testing.assert_allclose(R.clipping_range(sc), (near, far), rtol=1e-14)
+@pytest.mark.parametrize("scale", [1.0, 1e-13, 1e13])
+def test_clipping_range_from_bounds_and_explicit(scale):
+    """Hand-computed: the eye on the z axis 4 from the unit sphere sees depths 3..5, so
+    near = 0.99 * 3 and far = 1.01 * 5 + 1e-9 * 5 (the margin relative to the scene), at any scale."""
+    from clrender.camera import clipping_range as host_clipping_range
+
+    sc = Scene(objects=[SceneObject(uv_sphere(scale, 16, 8))],
+               camera=Camera(position=(0.0, 0.0, 4.0 * scale), focal_point=(0.0, 0.0, 0.0)))
+    for got in (R.clipping_range(sc), host_clipping_range(sc)):
+        np.testing.assert_allclose(got, (2.97 * scale, 5.050000005 * scale), rtol=1e-12)
     sc2 = replace(sc, camera=replace(sc.camera, clipping_range=(0.5, 9.0)))
     assert R.clipping_range(sc2) == (0.5, 9.0)
+    assert host_clipping_range(sc2) == (0.5, 9.0)
 
 
 # --------------------------------------------------------------------------

@@ -110,3 +110,73 @@ def test_an_equal_copy_is_not_prepared_again(default_renderer):
     default_renderer.render(Scene(objects=[SceneObject(copy, scene.objects[0].material)], lights=scene.lights,
                                   camera=scene.camera, render=scene.render), mode="phong")
     assert default_renderer.prepare_count == count
+
+
+# -- scale invariance ---------------------------------------------------------------------------
+def _scaled_scene(e: int, projection: str) -> Scene:
+    s = 10.0 ** e
+    sc = small_scene(s, (24, 24))
+    sc.camera.projection = projection
+    sc.camera.parallel_scale = 1.5 * s
+    # a point light whose attenuation scales with the scene (a2 d^2 the same at every scale)
+    sc.lights = [Light(direction=(-1.0, -0.5, -1.0), intensity=0.5),
+                 Light(type="point", position=(3 * s, 2 * s, 4 * s), attenuation=(0.5, 0.1 / s, 0.05 / s**2))]
+    return sc
+
+
+SWEEP = {"float64": range(-30, 31, 6), "float32": range(-15, 16, 3)}
+
+
+@pytest.mark.parametrize("projection", ["perspective", "parallel"])
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+@pytest.mark.parametrize("mode", ["phong", "footprint"])
+def test_a_scene_renders_alike_at_any_uniform_scale(default_renderer, precision, projection, mode):
+    """1e-30..1e30 in float64, 1e-15..1e15 in float32: the image of the scale-1 scene, to rounding
+    (the scales are powers of ten: not exact in binary, so not bit for bit).  Before issue 18 the
+    object was lost below 1e-12 and above 1e11."""
+    samples = 4 if mode == "footprint" else None
+    base = default_renderer.render(_scaled_scene(0, projection), mode=mode, samples=samples, precision=precision).rgb
+    assert (base.sum(-1) > 0).mean() > 0.25
+    tol = 1e-5 if precision == "float32" else 1e-9
+    for e in SWEEP[precision]:
+        img = default_renderer.render(_scaled_scene(e, projection), mode=mode, samples=samples,
+                                      precision=precision).rgb
+        assert_finite(img, f"scale 1e{e}")
+        diff = float(np.abs(img - base).max())
+        assert diff < tol, f"scale 1e{e}: differs from scale 1 by {diff:.3g}"
+
+
+def test_a_power_of_two_scale_is_bit_identical(default_renderer):
+    """The host normalises lengths by powers of two: a scene scaled by 2^40 gives the same bits."""
+    for prec in ("float32", "float64"):
+        a = default_renderer.render(_scaled_scene(0, "perspective"), mode="footprint", samples=4, precision=prec)
+        sc = _scaled_scene(0, "perspective")
+        k = 2.0 ** 40
+        sc.objects[0].mesh.vertices = sc.objects[0].mesh.vertices * k
+        sc.camera.position = tuple(np.asarray(sc.camera.position) * k)
+        sc.lights[1].position = tuple(np.asarray(sc.lights[1].position) * k)
+        sc.lights[1].attenuation = (0.5, 0.1 / k, 0.05 / k**2)
+        b = default_renderer.render(sc, mode="footprint", samples=4, precision=prec)
+        assert np.array_equal(a.rgb, b.rgb), prec
+
+
+@pytest.mark.parametrize("angle", [1e-3, 1e-10, 1e-15, 1e-20])
+def test_a_tiny_view_angle_renders_or_is_refused(default_renderer, angle):
+    """view_angle (or parallel_scale) down to 1e-15 looking at a patch of a plane: the raster
+    matrix is normalised before its float32 cast, so the plane fills the image; at 1e-20 the plane
+    spans 1e22 pixels, past float32's edge functions, and the render is refused in one line
+    (before issue 18 it was background only)."""
+    from clrender.errors import SceneError
+
+    plane = meshes.plane(size=2.0)
+    for cam in (Camera(position=(0.0, 0.0, 3.0), view_angle=angle),
+                Camera(position=(0.0, 0.0, 3.0), projection="parallel", parallel_scale=angle)):
+        sc = Scene(objects=[SceneObject(plane)], lights=[Light(direction=(0.0, 0.0, -1.0))], camera=cam,
+                   render=RenderSettings(8, 8))
+        if angle < 1e-18:
+            with pytest.raises(SceneError, match="view_angle / parallel_scale"):
+                default_renderer.render(sc, mode="phong", precision="float64")
+            continue
+        img = default_renderer.render(sc, mode="phong", precision="float64").rgb
+        assert_finite(img)
+        assert (img.sum(-1) > 0).all(), f"{cam.projection}: background pixels in a view filled by the plane"
