@@ -53,12 +53,17 @@ def vtk_single_headlight(lights) -> bool:
     return len(lights) == 1 and lights[0].type == "headlight"
 
 
-def _unit(v, what: str) -> np.ndarray:
+def _unit(v, what: str, source=None) -> np.ndarray:
+    """v / |v|, scaled by its largest component first: |v| of 1e200 overflows and 1e-320 underflows."""
+    where = f"{source}: " if source is not None else ""
     d = np.asarray(v, float)
-    norm = np.linalg.norm(d)
-    if not norm > 0:
-        raise SceneError(f"[[light]] {what}: direction must not be zero")
-    return d / norm
+    if d.shape != (3,) or not np.all(np.isfinite(d)):
+        raise SceneError(f"{where}[[light]] {what}: direction must be three finite numbers, not {v!r}")
+    big = float(np.max(np.abs(d)))
+    if not big > 0:
+        raise SceneError(f"{where}[[light]] {what}: direction must not be zero")
+    d = d / big
+    return d / np.linalg.norm(d)
 
 
 def pack_lights(scene: Scene, view_direction: np.ndarray) -> np.ndarray:
@@ -84,7 +89,7 @@ def pack_lights(scene: Scene, view_direction: np.ndarray) -> np.ndarray:
         else:
             travel = view_direction if light.type == "headlight" else light.direction
             row[0] = LIGHT_DIRECTIONAL
-            row[1:4] = _unit(travel, f"#{k}")
+            row[1:4] = _unit(travel, f"#{k}", scene.source)
         if vtk and light.type == "headlight" and vtk_single_headlight(scene.lights):
             row[0] = LIGHT_VTK_HEADLIGHT
         rows.append(row)
@@ -93,7 +98,7 @@ def pack_lights(scene: Scene, view_direction: np.ndarray) -> np.ndarray:
             row[11] = float(light.spot_exponent)
             axis = np.zeros(LIGHT_STRIDE)
             axis[0] = LIGHT_SPOT_AXIS
-            axis[1:4] = _unit(light.direction, f"#{k}")
+            axis[1:4] = _unit(light.direction, f"#{k}", scene.source)
             rows.append(axis)
     if vtk:
         eye = np.zeros(LIGHT_STRIDE)

@@ -265,14 +265,51 @@ def _transformed(vertices, faces, normals, matrix):
     return vertices, faces, normals
 
 
-def _read_parts(path: Path, fmt: str) -> list:
+_OBJ_NEGATIVE = re.compile(rb"^f[ \t][^\n]*-\d", re.M)
+
+
+def obj_absolute_indices(data: bytes, label: str) -> bytes:
+    """OBJ face lines with negative (relative) indices made absolute, as the OBJ rules say:
+    -1 is the last vertex (texture coordinate, normal) read *so far*.  trimesh counts them from
+    the end of the file, which differs where more ``v`` lines follow (issue 18)."""
+    counts = {"v": 0, "vt": 0, "vn": 0}
+    out = []
+    for number, line in enumerate(data.split(b"\n"), 1):
+        tokens = line.split()
+        head = tokens[0].decode(errors="replace") if tokens else ""
+        if head in counts:
+            counts[head] += 1
+        elif head == "f" and b"-" in line:
+            fixed = [b"f"]
+            for token in tokens[1:]:
+                parts = token.split(b"/")
+                for j, (kind, part) in enumerate(zip(("v", "vt", "vn"), parts)):
+                    if part.startswith(b"-"):
+                        k = counts[kind] + 1 + int(part)
+                        if k < 1:
+                            raise MeshError(f"{label}: line {number}: relative index {part.decode()} reaches "
+                                            f"before the first {kind} ({counts[kind]} read so far)")
+                        parts[j] = str(k).encode()
+                fixed.append(b"/".join(parts))
+            line = b" ".join(fixed)
+        out.append(line)
+    return b"\n".join(out)
+
+
+def _read_parts(path: Path, fmt: str, label: str = "") -> list:
     """(vertices, faces, normals or None) of every triangle mesh instance in the file."""
+    import io
+
     import trimesh
 
     options = {"process": False}
+    source = str(path)
     if fmt == "obj":
         options["skip_materials"] = True  # a missing .mtl must not stop the geometry
-    scene = trimesh.load_scene(str(path), file_type=fmt, **options)
+        data = path.read_bytes()
+        if _OBJ_NEGATIVE.search(data):
+            source = io.BytesIO(obj_absolute_indices(data, label or str(path)))
+    scene = trimesh.load_scene(source, file_type=fmt, **options)
     parts = []
     for node in scene.graph.nodes_geometry:
         matrix, name = scene.graph[node]
@@ -388,6 +425,30 @@ def _read_error(path: Path, fmt: str, label: str, err: Exception) -> MeshError:
                      f"or not {fmt.upper()}; {detail})")
 
 
+def path_problem(path) -> str | None:
+    """Why ``path`` cannot be read as a file, in words (None: it can be opened).  Every OS error
+    (a symlink loop, a name too long, a NUL byte) and a folder, FIFO or device become one reason."""
+    import os
+    import stat
+
+    text = str(path)
+    if "\0" in text:
+        return "the path contains a NUL byte"
+    try:
+        st = os.stat(text)
+    except FileNotFoundError:
+        return "mesh file not found"
+    except OSError as err:
+        return f"cannot read: {err.strerror or err}"
+    if stat.S_ISDIR(st.st_mode):
+        return "is a folder, not a mesh file"
+    if not stat.S_ISREG(st.st_mode):
+        return "is not a regular file (a FIFO, socket or device)"
+    if not os.access(text, os.R_OK):
+        return "cannot read: permission denied"
+    return None
+
+
 def load_mesh(path, where: str = "") -> Mesh:
     """Read a triangle mesh file (OBJ, PLY, STL, OFF, glTF, GLB) as it is.
 
@@ -432,8 +493,9 @@ def load_mesh(path, where: str = "") -> Mesh:
     if fmt is None:
         raise MeshError(f"{label}: unsupported mesh format {path.suffix!r} "
                         f"(supported: {', '.join(FORMATS)})")
-    if not path.is_file():
-        raise MeshError(f"{label}: mesh file not found")
+    problem = path_problem(path)
+    if problem:
+        raise MeshError(f"{label}: {problem}")
     if fmt == "obj" and _OBJ_ZERO_INDEX.search(path.read_bytes()):
         # OBJ counts from 1; trimesh reads a 0 as -1, the last vertex, without a word
         try:
@@ -442,7 +504,9 @@ def load_mesh(path, where: str = "") -> Mesh:
             found = None
         raise MeshError(f"{label}: {found or 'a face uses vertex 0'} (OBJ vertex indices start at 1)")
     try:
-        parts = _read_parts(path, fmt)
+        parts = _read_parts(path, fmt, label)
+    except MeshError:
+        raise
     except Exception as err:  # trimesh raises anything from ValueError to struct.error
         raise _read_error(path, fmt, label, err) from None
     _check_complete(path, fmt, label, sum(len(v) for v, _, _ in parts),

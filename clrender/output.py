@@ -36,13 +36,18 @@ def check_output_path(path) -> Path:
     """Validate before rendering: known suffix, existing folder, and that we can write there
     (probed by creating and removing the temporary file: permission bits alone do not tell,
     e.g. for root or a read-only file system)."""
+    if "\0" in str(path):
+        raise OptionError(f"-o {path!r}: the path contains a NUL byte")
     p = Path(path)
     if p.suffix.lower() not in SUFFIXES:
         raise OptionError(f"-o {path}: output must end in .png or .npy")
-    if not p.parent.exists() and str(p.parent) not in ("", "."):
-        raise OptionError(f"-o {path}: folder {p.parent} does not exist")
-    if p.is_dir():
-        raise OptionError(f"-o {path}: is a folder, not a file name")
+    try:
+        if not p.parent.exists() and str(p.parent) not in ("", "."):
+            raise OptionError(f"-o {path}: folder {p.parent} does not exist")
+        if p.is_dir():
+            raise OptionError(f"-o {path}: is a folder, not a file name")
+    except OSError as err:  # a symlink loop, a name too long
+        raise OptionError(f"-o {path}: {err.strerror or err}") from None
     tmp = _part_path(p)
     try:
         with open(tmp, "wb"):
@@ -54,12 +59,17 @@ def check_output_path(path) -> Path:
 
 
 def write_image(path, rgb: np.ndarray) -> Path:
+    from .render import check_finite_image
+
     p = check_output_path(path)
+    with np.errstate(over="ignore"):
+        stored = np.ascontiguousarray(rgb, np.float32)
+    check_finite_image(stored, f"-o {path}")  # checked last, after the cast, for every format
     tmp = _part_path(p)
     try:
         if p.suffix.lower() == ".npy":
             with open(tmp, "wb") as fh:
-                np.save(fh, np.ascontiguousarray(rgb, np.float32))
+                np.save(fh, stored)
         else:
             tmp.write_bytes(png_bytes(rgb))
         os.replace(tmp, p)

@@ -60,9 +60,26 @@ class RenderResult:
                 f"({msps:.1f} Msamples/s), total {t['total_ms']:.1f} ms")
 
 
+MAX_SIDE = 16384                       # per side, as the scene file's [render] (clrender/scenefile.py)
+
+
+def check_finite_image(rgb, what: str) -> None:
+    """Refuse an image with Inf or NaN, checked on the array as it will be stored (float32)."""
+    finite = np.isfinite(rgb)
+    if not finite.all():
+        big = float(np.max(np.abs(np.asarray(rgb, np.float64)[finite]), initial=0.0))
+        raise OptionError(f"{what}: {int(np.count_nonzero(~finite))} values are not finite in float32 "
+                          f"(the largest finite one {big:.3g}); lower the light, material or background "
+                          f"values, nothing was written")
+
+
 def _check_size(W: int, H: int) -> None:
-    if not (isinstance(W, (int, np.integer)) and isinstance(H, (int, np.integer))) or W < 1 or H < 1:
+    if isinstance(W, bool) or isinstance(H, bool) or not (isinstance(W, (int, np.integer))
+                                                          and isinstance(H, (int, np.integer))) or W < 1 or H < 1:
         raise OptionError(f"--size {W}x{H}: width and height must be positive integers")
+    if W > MAX_SIDE or H > MAX_SIDE:
+        raise OptionError(f"--size {W}x{H}: each side must be at most {MAX_SIDE} pixels, "
+                          f"and the image within the limit of {MAX_PIXELS} (64 Mpx)")
     if W * H > MAX_PIXELS:
         raise OptionError(f"--size {W}x{H}: {W * H} pixels exceeds the limit of {MAX_PIXELS} (64 Mpx)")
 
@@ -238,10 +255,12 @@ class Renderer:
         timings["prepare_ms"] = (t_prep - t0) * 1e3
         timings["total_ms"] = (t_end - t0) * 1e3
         timings["msamples_per_s"] = rw * rh * S / max(timings["shade_ms"], 1e-9) / 1e3
-        rgb = np.ascontiguousarray(acc, np.float32)
         if not np.all(np.isfinite(acc)):
             bad = int(np.count_nonzero(~np.isfinite(acc)))
             raise RuntimeError(f"internal error: the {opts.mode} kernel produced {bad} non-finite values")
+        with np.errstate(over="ignore"):
+            rgb = np.ascontiguousarray(acc, np.float32)
+        check_finite_image(rgb, f"the {opts.precision} image")  # after the cast: 1e39 is inf in float32
         info = {**prepared.info, "specialized": bool(specialize), "effects": effects.summary(),
                 "mean_samples": float(offsets.shape[0]), **adaptive_info}
         return RenderResult(rgb, timings, opts.mode, S, self.device_label, opts, info,
