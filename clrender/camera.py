@@ -26,13 +26,20 @@ class CameraFrame:
     u: np.ndarray
 
 
+def _scaled(v: np.ndarray) -> np.ndarray:
+    """v / max|v_i|: a direction whose length neither overflows (1e308) nor underflows."""
+    m = float(np.max(np.abs(v)))
+    return v / m if m > 0 and np.isfinite(m) else v
+
+
 def camera_frame(camera: Camera) -> CameraFrame:
     eye = np.asarray(camera.position, float)
-    f = np.asarray(camera.focal_point, float) - eye
-    if np.linalg.norm(f) == 0:
+    with np.errstate(over="ignore", invalid="ignore"):
+        f = _scaled(np.asarray(camera.focal_point, float) - eye)
+    if not np.linalg.norm(f) > 0:
         raise SceneError("[camera] position equals focal_point")
     f /= np.linalg.norm(f)
-    r = np.cross(f, np.asarray(camera.view_up, float))
+    r = np.cross(f, _scaled(np.asarray(camera.view_up, float)))
     if np.linalg.norm(r) < 1e-12:
         raise SceneError("[camera] view_up is parallel to the view direction")
     r /= np.linalg.norm(r)

@@ -23,6 +23,7 @@ from .raster import Rasterizer
 from .scene import Scene, ShadingOptions
 from .shade import Shader, check_options, effective_samples, lighting_defines
 from .adaptive import check_adaptive, shade_adaptive
+from .validate import validate
 
 MAX_PIXELS = 64 * 1024 * 1024          # refuse larger images before allocating
 PREPARED_CACHE_SIZE = 8               # prepared meshes kept per renderer
@@ -189,7 +190,9 @@ class Renderer:
         shading program for the scene's effect set (clrender/effects.py); False runs the generic
         program (every path present, light types and materials from buffers), for comparison.
         """
-        with self._lock:  # the device's context, queue and kernels serve one frame at a time
+        # the lock: the device's context, queue and kernels serve one frame at a time; errstate: host
+        # arithmetic on user values (a mesh at 1e200) warns on no stderr, the checks say what is wrong
+        with self._lock, np.errstate(all="ignore"):
             return self._render(scene, mode, samples, lanes, extra_defines, region, specialize, **options)
 
     def _render(self, scene, mode, samples, lanes, extra_defines, region, specialize, **options):
@@ -202,6 +205,7 @@ class Renderer:
         check_adaptive(opts)
         W, H = scene.render.width, scene.render.height
         _check_size(W, H)
+        validate(scene, opts, region)  # clrender/validate.py: Python-built scenes meet the file's rules
         rw, rh = (W, H) if region is None else (int(region[2]), int(region[3]))
         t0 = time.perf_counter()
         prepared = self.prepare(scene, opts)

@@ -62,7 +62,7 @@ def test_a_zero_light_direction_names_the_file(default_renderer, tmp_path):
     scene = small_scene()
     scene.source = tmp_path / "s.toml"
     scene.lights = [Light(direction=(0.0, 0.0, 0.0))]
-    with pytest.raises(ClrenderError, match=r"s\.toml: \[\[light\]\] #1"):
+    with pytest.raises(ClrenderError, match=r"s\.toml: lights\[0\]\.direction: must not be zero"):
         default_renderer.render(scene, mode="phong")
 
 

@@ -1,0 +1,80 @@
+"""Issue 18: a scene built in Python is validated at render() time, each error naming the field."""
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from clrender.errors import ClrenderError, MeshError, OptionError, SceneError
+
+from test_reliability import small_scene
+
+
+def _set(path, value):
+    def change(scene):
+        obj, *rest = path.split(".")
+        target = {"cam": scene.camera, "mat": scene.objects[0].material, "light": scene.lights[0],
+                  "mesh": scene.objects[0].mesh, "scene": scene}[obj]
+        setattr(target, rest[0], value(target) if callable(value) else value)
+    return change
+
+
+BAD = [
+    ("cam.view_angle", 0.0, SceneError, "camera.view_angle"),
+    ("cam.view_angle", 200.0, SceneError, "camera.view_angle"),
+    ("cam.parallel_scale", 0.0, SceneError, "camera.parallel_scale"),
+    ("cam.projection", "fisheye", SceneError, "camera.projection"),
+    ("cam.clipping_range", (5.0, 1.0), SceneError, "camera.clipping_range"),
+    ("cam.view_up", (0.0, 1e308, 1e308), None, None),  # valid: must render, no warning
+    ("cam.view_up", (0.0, 0.0, 0.0), SceneError, "camera.view_up"),
+    ("mat.kd", -1.0, SceneError, "objects[0].material.kd"),
+    ("mat.n", float("nan"), SceneError, "objects[0].material.n"),
+    ("light.type", "spot", SceneError, "lights[0].type"),
+    ("light.intensity", float("inf"), SceneError, "lights[0].intensity"),
+    ("mesh.faces", lambda m: np.vstack([m.faces, [[0, 1, len(m.vertices)]]]).astype(np.int32), MeshError,
+     "objects[0].mesh.faces"),
+    ("mesh.faces", lambda m: np.vstack([m.faces, [[0, 1, -1]]]).astype(np.int32), MeshError, "objects[0].mesh.faces"),
+    ("mesh.faces", lambda m: m.faces.astype(float), MeshError, "integer"),
+    ("mesh.faces", lambda m: m.faces[:0], MeshError, "no faces"),
+    ("mesh.normals", lambda m: np.where(np.arange(len(m.normals))[:, None] == 3, np.nan, m.normals), MeshError,
+     r"objects\[0\].mesh.normals\[3\]"),
+    ("mesh.normals", lambda m: m.normals[:-1], MeshError, "objects[0].mesh.normals"),
+    ("scene.ambient", -0.5, SceneError, "ambient"),
+]
+
+
+@pytest.mark.parametrize("path,value,error,field", BAD, ids=[f"{b[0]}={b[3] or 'ok'}-{i}" for i, b in enumerate(BAD)])
+def test_python_objects_are_validated_naming_the_field(default_renderer, path, value, error, field):
+    scene = small_scene()
+    _set(path, value)(scene)
+    if error is None:
+        assert np.isfinite(default_renderer.render(scene, mode="phong").rgb).all()
+        return
+    with pytest.raises(error) as err:
+        default_renderer.render(scene, mode="phong")
+    msg = str(err.value)
+    assert "\n" not in msg
+    assert field.replace("\\", "") in msg.replace("\\", "") or __import__("re").search(field, msg), msg
+
+
+@pytest.mark.parametrize("kw,fragment", [({"samples": True}, "--samples"), ({"region": (0.5, 0, 4, 4)}, "region"),
+                                         ({"region": (0, 0, 99, 4)}, "region")])
+def test_options_are_validated(default_renderer, kw, fragment):
+    with pytest.raises(OptionError, match=fragment):
+        default_renderer.render(small_scene(), mode="footprint", **({"samples": 4} | kw))
+
+
+def test_no_numpy_warning_reaches_stderr(tmp_path):
+    """A mesh at 1e200 and a view_up of 1e308: the one-line error (or image), nothing else on stderr."""
+    code = ("import numpy as np, sys; sys.path.insert(0, 'tests'); from test_reliability import small_scene;"
+            "from clrender import render; from clrender.errors import ClrenderError\n"
+            "s = small_scene(); s.camera.view_up = (0.0, 1e308, 1e308); render(s, mode='phong')\n"
+            "s = small_scene(1e200)\n"
+            "try: render(s, mode='phong')\n"
+            "except ClrenderError as e: print('ERR', e)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stderr == "", proc.stderr[-2000:]
+    assert proc.stdout.startswith("ERR ") and proc.stdout.count("\n") == 1
