@@ -49,3 +49,16 @@ def test_the_adaptive_pilot_at_a_width_not_a_multiple_of_the_lanes(default_rende
     assert_finite(adaptive)
     np.testing.assert_allclose(adaptive, fixed, atol=1e-6)
     assert (adaptive[:, -1].sum(-1) >= 0).all()
+
+
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_point_light_attenuation_hand_computed(default_renderer, precision):
+    """One pixel at the plane's centre, a point light 2 above it: N.L = 1 and
+    att = 1 / (0.5 + 0.25 * 2 + 0.125 * 2^2) = 1 / 1.5, so the pixel is kd / 1.5 (ka = ks = 0).
+    (test_hard_case compared the code with itself: a dropped d^2 passed all its cases.)"""
+    scene = Scene(objects=[SceneObject(meshes.plane(size=4.0), Material(ka=0.0, kd=0.7, ks=0.0))],
+                  lights=[Light(type="point", position=(0.0, 0.0, 2.0), attenuation=(0.5, 0.25, 0.125))],
+                  camera=Camera(position=(0.0, 0.0, 3.0), projection="parallel", parallel_scale=1.0),
+                  render=RenderSettings(1, 1))
+    rgb = default_renderer.render(scene, mode="phong", precision=precision).rgb
+    np.testing.assert_allclose(rgb[0, 0], 0.7 / 1.5, rtol=1e-6)

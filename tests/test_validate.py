@@ -42,6 +42,7 @@ BAD = [
      r"objects\[0\].mesh.normals\[3\]"),
     ("mesh.normals", lambda m: m.normals[:-1], MeshError, "objects[0].mesh.normals"),
     ("scene.ambient", -0.5, SceneError, "ambient"),
+    ("light.attenuation", (0.0, 0.0, 0.0), SceneError, "lights[0].attenuation"),
 ]
 
 
