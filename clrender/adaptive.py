@@ -22,7 +22,7 @@ from clrender.programs import get_kernel
 from clrender.devices import default_lanes, work_group_shape
 from clrender.options import check_region
 from clrender.neighbours import adaptive_extras
-from clrender.shade import centred_frame, shading_defines
+from clrender.shade import centred_frame, in_range, shading_defines
 
 PILOT_SAMPLES = 3  # kernels/shade.cl footprint_pilot_points
 
@@ -79,8 +79,8 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
     shader._upload(prepared, materials, opts.precision)
     q = shader.queue
     # the shader's kept buffers (grown, never reallocated for a camera move), as Shader.shade
-    lights, cam = centred_frame(prepared.center, lights, raycam)
-    lights_buf = shader._frame_buffer("lights", lights.astype(rt))
+    lights, cam = centred_frame(prepared, lights, raycam)
+    lights_buf = shader._frame_buffer("lights", in_range(lights, rt))
     cam_buf = shader._frame_buffer("camera", cam.astype(rt))
     off_buf = shader._frame_buffer("offsets", np.ascontiguousarray(offsets, np.float32))
     rgb = np.empty((h, w, 3), rt)

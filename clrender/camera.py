@@ -27,13 +27,20 @@ class CameraFrame:
     u: np.ndarray
 
 
+def _scaled(v: np.ndarray) -> np.ndarray:
+    """v / max|v_i|: a direction whose length neither overflows (1e308) nor underflows."""
+    m = float(np.max(np.abs(v)))
+    return v / m if m > 0 and np.isfinite(m) else v
+
+
 def camera_frame(camera: Camera) -> CameraFrame:
     eye = np.asarray(camera.position, float)
-    f = np.asarray(camera.focal_point, float) - eye
-    if np.linalg.norm(f) == 0:
+    with np.errstate(over="ignore", invalid="ignore"):
+        f = _scaled(np.asarray(camera.focal_point, float) - eye)
+    if not np.linalg.norm(f) > 0:
         raise SceneError("[camera] position equals focal_point")
     f /= np.linalg.norm(f)
-    r = np.cross(f, np.asarray(camera.view_up, float))
+    r = np.cross(f, _scaled(np.asarray(camera.view_up, float)))
     if np.linalg.norm(r) < 1e-12:
         raise SceneError("[camera] view_up is parallel to the view direction")
     r /= np.linalg.norm(r)
@@ -50,7 +57,9 @@ def clipping_range(scene: Scene, bounds=None) -> tuple[float, float]:
     lo, hi = scene.bounds() if bounds is None else bounds
     corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
     depth = (corners - frame.eye) @ frame.f
-    far = 1.01 * float(depth.max()) + 1e-9
+    # a margin relative to the scene (a fixed 1e-9 swallowed a scene of size 1e-13)
+    extent = max(float(np.max(np.abs(corners - frame.eye))), float(np.max(hi - lo)))
+    far = 1.01 * float(depth.max()) + 1e-9 * extent
     near = max(0.99 * float(depth.min()), 1e-3 * far)
     return near, far
 

@@ -50,12 +50,17 @@ def vtk_single_headlight(lights) -> bool:
     return len(lights) == 1 and lights[0].type == "headlight"
 
 
-def _unit(v, what: str) -> np.ndarray:
+def _unit(v, what: str, source=None) -> np.ndarray:
+    """v / |v|, scaled by its largest component first: |v| of 1e200 overflows and 1e-320 underflows."""
+    where = f"{source}: " if source is not None else ""
     d = np.asarray(v, float)
-    norm = np.linalg.norm(d)
-    if not norm > 0:
-        raise SceneError(f"[[light]] {what}: direction must not be zero")
-    return d / norm
+    if d.shape != (3,) or not np.all(np.isfinite(d)):
+        raise SceneError(f"{where}[[light]] {what}: direction must be three finite numbers, not {v!r}")
+    big = float(np.max(np.abs(d)))
+    if not big > 0:
+        raise SceneError(f"{where}[[light]] {what}: direction must not be zero")
+    d = d / big
+    return d / np.linalg.norm(d)
 
 
 def pack_lights(scene: Scene, view_direction: np.ndarray) -> np.ndarray:
@@ -81,7 +86,7 @@ def pack_lights(scene: Scene, view_direction: np.ndarray) -> np.ndarray:
         else:
             travel = view_direction if light.type == "headlight" else light.direction
             row[LIGHT.TYPE] = LIGHT_DIRECTIONAL
-            row[LIGHT.span("VEC")] = _unit(travel, f"#{k}")
+            row[LIGHT.span("VEC")] = _unit(travel, f"#{k}", scene.source)
         if vtk and light.type == "headlight" and vtk_single_headlight(scene.lights):
             row[LIGHT.TYPE] = LIGHT_VTK_HEADLIGHT
         rows.append(row)
@@ -90,7 +95,7 @@ def pack_lights(scene: Scene, view_direction: np.ndarray) -> np.ndarray:
             row[LIGHT.SPOT_EXP] = float(light.spot_exponent)
             axis = np.zeros(LIGHT.stride)
             axis[LIGHT.TYPE] = LIGHT_SPOT_AXIS
-            axis[LIGHT.span("VEC")] = _unit(light.direction, f"#{k}")
+            axis[LIGHT.span("VEC")] = _unit(light.direction, f"#{k}", scene.source)
             rows.append(axis)
     if vtk:
         eye = np.zeros(LIGHT.stride)

@@ -19,7 +19,7 @@ from clrender.devices import default_lanes, work_group_shape
 from clrender.errors import OptionError
 from clrender.options import MAX_WALK, check_region
 from clrender.programs import get_kernel
-from clrender.shade import centred_frame, shading_defines
+from clrender.shade import centred_frame, in_range, shading_defines
 
 STAT_NAMES = ("tested", "off_centre", "walked", "background", "fallback")  # kernels/neighbours.h NB_STAT_*
 
@@ -91,8 +91,8 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
     shader._upload(prepared, materials, opts.precision)
     adj_buf = _AdjacencyBuffer.get(shader, prepared)
     q = shader.queue
-    lights, cam = centred_frame(prepared.center, lights, raycam)
-    lights_buf = shader._frame_buffer("lights", lights.astype(rt))
+    lights, cam = centred_frame(prepared, lights, raycam)
+    lights_buf = shader._frame_buffer("lights", in_range(lights, rt))
     cam_buf = shader._frame_buffer("camera", cam.astype(rt))
     off_buf = shader._frame_buffer("offsets", np.ascontiguousarray(offsets, np.float32))
     rgb = np.empty((h, w, 3), rt)

@@ -142,7 +142,8 @@ def normal_model(opts: ShadingOptions) -> str:
 
 def check_size(W, H) -> None:
     """An image size within MAX_SIDE per side and MAX_PIXELS in all (one limit for every source)."""
-    if not (isinstance(W, (int, np.integer)) and isinstance(H, (int, np.integer))) or W < 1 or H < 1:
+    integers = all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in (W, H))
+    if not integers or W < 1 or H < 1:
         raise OptionError(f"--size {W}x{H}: width and height must be positive integers")
     if W > MAX_SIDE or H > MAX_SIDE or W * H > MAX_PIXELS:
         raise OptionError(f"--size {W}x{H}: beyond the limit of {MAX_SIDE} pixels a side and {MAX_PIXELS} "

@@ -28,6 +28,16 @@ def png_bytes(rgb: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
+def check_finite_image(rgb, what: str) -> None:
+    """Refuse an image with Inf or NaN, checked on the array as it will be stored (float32)."""
+    finite = np.isfinite(rgb)
+    if not finite.all():
+        big = float(np.max(np.abs(np.asarray(rgb, np.float64)[finite]), initial=0.0))
+        raise OptionError(f"{what}: {int(np.count_nonzero(~finite))} values are not finite in float32 "
+                          f"(the largest finite one {big:.3g}); lower the light, material or background "
+                          f"values, nothing was written")
+
+
 def _part_path(p: Path) -> Path:
     return p.with_name(f".{p.name}.part")
 
@@ -36,13 +46,18 @@ def check_output_path(path) -> Path:
     """Validate before rendering: known suffix, existing folder, and that we can write there
     (probed by creating and removing the temporary file: permission bits alone do not tell,
     e.g. for root or a read-only file system)."""
+    if "\0" in str(path):
+        raise OptionError(f"-o {path!r}: the path contains a NUL byte")
     p = Path(path)
     if p.suffix.lower() not in SUFFIXES:
         raise OptionError(f"-o {path}: output must end in .png or .npy")
-    if not p.parent.exists() and str(p.parent) not in ("", "."):
-        raise OptionError(f"-o {path}: folder {p.parent} does not exist")
-    if p.is_dir():
-        raise OptionError(f"-o {path}: is a folder, not a file name")
+    try:
+        if not p.parent.exists() and str(p.parent) not in ("", "."):
+            raise OptionError(f"-o {path}: folder {p.parent} does not exist")
+        if p.is_dir():
+            raise OptionError(f"-o {path}: is a folder, not a file name")
+    except OSError as err:  # a symlink loop, a name too long
+        raise OptionError(f"-o {path}: {err.strerror or err}") from None
     tmp = _part_path(p)
     try:
         with open(tmp, "wb"):
@@ -55,11 +70,14 @@ def check_output_path(path) -> Path:
 
 def write_image(path, rgb: np.ndarray) -> Path:
     p = check_output_path(path)
+    with np.errstate(over="ignore"):
+        stored = np.ascontiguousarray(rgb, np.float32)
+    check_finite_image(stored, f"-o {path}")  # checked last, after the cast, for every format
     tmp = _part_path(p)
     try:
         if p.suffix.lower() == ".npy":
             with open(tmp, "wb") as fh:
-                np.save(fh, np.ascontiguousarray(rgb, np.float32))
+                np.save(fh, stored)
         else:
             tmp.write_bytes(png_bytes(rgb))
         os.replace(tmp, p)

@@ -6,6 +6,8 @@ the one-call API.
 """
 from __future__ import annotations
 
+import hashlib
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -22,9 +24,10 @@ from clrender.adaptive import check_adaptive, shade_adaptive
 from clrender.effects import derive_effects
 from clrender.neighbours import check_neighbours, halo_region, shade_neighbours
 from clrender.options import CLASSIC_MODES, ShadingOptions, check_options, check_size, effective_samples
-from clrender.output import png_bytes, write_image
+from clrender.output import check_finite_image, png_bytes, write_image
 from clrender.scene import Scene
 from clrender.shade import Shader, lighting_defines
+from clrender.validate import validate
 PREPARED_CACHE_SIZE = 8               # prepared meshes kept per renderer
 MAX_VIS_ENTRIES = 64 * 1024 * 1024     # supersample visibility is done in sample chunks below this
 
@@ -91,8 +94,37 @@ def check_value_range(scene: Scene, precision: str, center, bounds=None) -> None
                              f"shading resolves ({coord_limit:g}){hint}")
 
 
+def mesh_fingerprint(mesh) -> bytes:
+    """A digest of what a prepared mesh is made of: vertices, faces and normals (bytes, dtype,
+    shape).  The cache keys by it, so a mesh changed in place (``vertices *= 0.5``), given new
+    arrays or fewer faces is prepared again; SHA-1 hashes about 1.7 GB/s here."""
+    h = hashlib.sha1()
+    for a in (mesh.vertices, mesh.faces, mesh.normals):
+        a = np.ascontiguousarray(a)
+        h.update(f"{a.dtype.str}{a.shape}".encode())
+        h.update(memoryview(a).cast("B") if a.size else b"")
+    return h.digest()
+
+
+_locks_lock = threading.Lock()
+_device_locks: dict = {}
+
+
+def device_lock(index: int) -> threading.RLock:
+    """One lock per device: every Renderer of a device shares its context, queue and cl.Kernel
+    objects (clrender/programs.py caches them per device), so frames on it run one at a time."""
+    with _locks_lock:
+        return _device_locks.setdefault(index, threading.RLock())
+
+
 class Renderer:
     """Renders scenes on one OpenCL device.
+
+    Safe to share between threads: each frame (upload, enqueue, readback) holds the device's
+    lock, so threads take turns and every image is the one a serial render gives.
+
+    Safe to share between threads: each frame (upload, enqueue, readback) holds the device's
+    lock, so threads take turns and every image is the one a serial render gives.
 
     Examples
     --------
@@ -109,20 +141,24 @@ class Renderer:
         self.rasterizer = Rasterizer(self.ctx, self.queue, self.device)
         self.shader = Shader(self.ctx, self.queue, self.device)
         self._prepared: dict = {}
+        self.prepare_count = 0  # real preparations (tests: an unchanged mesh adds none)
+        self._lock = device_lock(self.device_index)
+        self.prepare_count = 0  # real preparations (tests: an unchanged mesh adds none)
+        self._lock = device_lock(self.device_index)
 
     def prepare(self, scene: Scene, opts: ShadingOptions):
-        """The prepared mesh, cached per scene geometry and subdivision settings."""
+        """The prepared mesh, cached per mesh content (:func:`mesh_fingerprint`) and subdivision settings."""
         sub = (opts.subdivide_angle, opts.subdivide_depth) if needs_subdivision(opts) else None
-        key = (tuple(id(o.mesh) for o in scene.objects), sub)
-        hit = self._prepared.get(key)
-        meshes = [o.mesh for o in scene.objects]
-        if hit is None or not all(a is b for a, b in zip(hit[0], meshes)):
-            prepared = prepare_scene(scene, opts)
-            # keep the meshes alive so their ids stay unique while cached
-            while len(self._prepared) >= PREPARED_CACHE_SIZE:  # long-lived workers see many scenes
-                self._prepared.pop(next(iter(self._prepared)))
-            self._prepared[key] = hit = (meshes, prepared)
-        return hit[1]
+        key = (tuple(mesh_fingerprint(o.mesh) for o in scene.objects), sub)
+        with self._lock:
+            hit = self._prepared.get(key)
+            if hit is None:
+                hit = prepare_scene(scene, opts)
+                self.prepare_count += 1
+                while len(self._prepared) >= PREPARED_CACHE_SIZE:  # long-lived workers see many scenes
+                    self._prepared.pop(next(iter(self._prepared)))
+                self._prepared[key] = hit
+            return hit
 
     def render(self, scene: Scene, mode=None, samples=None, lanes=None, extra_defines=None, region=None,
                specialize: bool = True, **options) -> RenderResult:
@@ -133,7 +169,15 @@ class Renderer:
         shading program for the scene's effect set (clrender/effects.py); False runs the generic
         program (every path present, light types and materials from buffers), for comparison.
         """
+        # the lock: the device's context, queue and kernels serve one frame at a time; errstate: host
+        # arithmetic on user values (a mesh at 1e200) warns on no stderr, the checks say what is wrong
+        with self._lock, np.errstate(all="ignore"):
+            return self._render(scene, mode, samples, lanes, extra_defines, region, specialize, options)
+
+    def _render(self, scene, mode, samples, lanes, extra_defines, region, specialize, options) -> RenderResult:
+        """The frame: prepare -> raster -> shade, under the device's lock."""
         opts = frame_options(scene, mode, samples, options)
+        validate(scene, opts, region)  # clrender/validate.py: Python-built scenes meet the file's rules
         W, H = scene.render.width, scene.render.height
         t0 = time.perf_counter()
         prepared = self.prepare(scene, opts)
@@ -154,9 +198,12 @@ class Renderer:
         rw, rh = (W, H) if region is None else (int(region[2]), int(region[3]))
         timings["msamples_per_s"] = rw * rh * frame.S / max(timings["shade_ms"], 1e-9) / 1e3
         check_finite(acc, opts.mode)
+        with np.errstate(over="ignore"):
+            rgb = np.ascontiguousarray(acc, np.float32)
+        check_finite_image(rgb, f"the {opts.precision} image")  # after the cast: 1e39 is inf in float32
         info = {**prepared.info, "specialized": bool(specialize), "effects": frame.effects.summary(),
                 "mean_samples": float(frame.offsets.shape[0]), **adaptive_info}
-        return RenderResult(np.ascontiguousarray(acc, np.float32), timings, opts.mode, frame.S,
+        return RenderResult(rgb, timings, opts.mode, frame.S,
                             self.device_label, opts, info, rgb_native=acc if acc.dtype == np.float64 else None)
 
     def _frame(self, scene, opts, prepared, W, H, extra_defines, specialize) -> "_Frame":
@@ -255,14 +302,16 @@ def check_finite(acc: np.ndarray, mode: str) -> None:
 
 
 _renderers: dict = {}
+_renderers_lock = threading.Lock()
 
 
 def get_renderer(device=None) -> Renderer:
     """A shared Renderer per device (keeps compiled programs and buffers)."""
     index = select_device_index(device)
-    if index not in _renderers:
-        _renderers[index] = Renderer(index)
-    return _renderers[index]
+    with _renderers_lock:  # two threads asking at once get the same one
+        if index not in _renderers:
+            _renderers[index] = Renderer(index)
+        return _renderers[index]
 
 
 def render(scene: Scene, mode=None, samples=None, device=None, **options) -> RenderResult:
