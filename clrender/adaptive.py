@@ -19,7 +19,7 @@ import numpy as np
 
 from .errors import OptionError
 from .programs import get_kernel
-from .shade import centred_frame, default_lanes, shading_defines, work_group_shape
+from .shade import centred_frame, color_defines, default_lanes, shading_defines, work_group_shape
 
 PILOT_SAMPLES = 3  # kernels/shade.cl footprint_pilot_points
 
@@ -69,6 +69,7 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
     rt = np.float64 if opts.precision == "float64" else np.float32
     lanes = lanes or default_lanes(shader.device, opts.precision)
     defines = shading_defines(opts, raycam.parallel, lanes)
+    defines.update(color_defines(prepared))
     defines.update(extra_defines or {})
     pilot = get_kernel(shader.ctx, shader.device, "shade.cl", "shade_pilot", defines)
     refine = get_kernel(shader.ctx, shader.device, "shade.cl", "shade_refine", defines)
@@ -88,7 +89,8 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
     gsize, lsize = launch_shape(shader.device, -(-w // lanes), h)
     covered_counts = np.zeros(gsize[0] * gsize[1], np.int32)  # padding work-items write none: zeros
     covered_buf = shader._frame_buffer("covered_counts", covered_counts)
-    common = (vis_buf, shader.tris_buf, shader.mat_buf, shader.mats_buf, lights_buf, np.int32(lights.shape[0]),
+    common = (vis_buf, shader.tris_buf, shader.mat_buf, shader.mats_buf, shader.attr_buf, shader.table_buf,
+              lights_buf, np.int32(lights.shape[0]),
               rt(ambient), cam_buf)
     frame = (rt(opts.max_anisotropy), np.int32(w), np.int32(h), np.int32(col0), np.int32(row0),
              np.int32(H_full))

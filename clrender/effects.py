@@ -137,11 +137,14 @@ def _light_effect(scene: Scene, lit: bool) -> Effect:
 def _term_effects(scene: Scene) -> tuple[Effect, Effect, Effect, bool, bool, bool]:
     """Ambient, diffuse and specular: on where any material's term can be non-zero."""
     has_lights = bool(scene.lights)
-    colored = lambda m: any(c != 0 for c in m.color)
-    amb = _materials_with(scene, lambda m: m.ka != 0 and colored(m)) if scene.ambient != 0 else []
-    dif = _materials_with(scene, lambda m: m.kd != 0 and colored(m))
-    spe = _materials_with(scene, lambda m: m.ks != 0)
-    if scene.ambient == 0:
+    data = any(getattr(o, "colors", None) is not None for o in scene.objects)  # colour from data
+    colored = lambda m: data or any(c != 0 for c in (*m.color, *(m.ambient_color or ())))
+    lit = lambda m: getattr(m, "lighting", True)
+    unlit = _materials_with(scene, lambda m: not lit(m) and m.ka + m.kd != 0)  # ambient intensity 1
+    amb = (_materials_with(scene, lambda m: lit(m) and m.ka != 0 and colored(m)) if scene.ambient != 0 else []) + unlit
+    dif = _materials_with(scene, lambda m: lit(m) and m.kd != 0 and colored(m))
+    spe = _materials_with(scene, lambda m: lit(m) and m.ks != 0)
+    if scene.ambient == 0 and not unlit:
         e_amb = Effect("ambient", "off", (("NO_AMBIENT", True),), "the ambient intensity Ia is 0")
     elif not amb:
         e_amb = Effect("ambient", "off", (("NO_AMBIENT", True),), "every material has ka = 0 (or colour 0)")
@@ -240,7 +243,8 @@ def derive_effects(scene: Scene, opts: ShadingOptions | None = None, back_faces:
     normals = _normals_name(opts)
     sampled = opts.mode in ("footprint", "supersample", "toksvig")
     e_norm = Effect("normals", normals, (), f"--mode {opts.mode}" + (f" --normals {opts.normals}" if sampled else ""))
-    footprint, e_fp = _footprint_effect(opts, lit)
+    data = any(getattr(o, "colors", None) is not None for o in scene.objects)  # varies over the footprint
+    footprint, e_fp = _footprint_effect(opts, lit or data)
     e_two = Effect("two-sided", "on", (),
                    "kept on in every build: turning it off is only right while the eye is outside every "
                    "closed, outward-facing mesh and the near plane cuts none, which depends on the camera, "

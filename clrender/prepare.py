@@ -15,7 +15,10 @@ import numpy as np
 from .scene import Scene
 
 TRI_STRIDE = 40
-MAT_STRIDE = 8
+MAT_STRIDE = 20   # kernels/triangles.h MAT_*
+ATTR_STRIDE = 9   # kernels/colors.h: the three corners' colour attributes per triangle
+COLOR_KINDS = {None: 0, "rgb": 1, "table": 2}
+CULL_CODES = {"none": 0, "front": 1, "back": 2}
 
 
 def enlarge_triangles(A, B, C):
@@ -49,6 +52,8 @@ class PreparedMesh:
     center: np.ndarray            # vertices are uploaded relative to this (float32 precision)
     info: dict = field(default_factory=dict)
     bounds: tuple | None = None   # (lo, hi) of the vertices: the scene's bounding box, computed once
+    tri_attr: np.ndarray | None = None     # (m, ATTR_STRIDE) colour attributes, None: no colour data
+    color_table: np.ndarray | None = None  # (k, 3) every object's colour table texels
 
     @property
     def n_triangles(self) -> int:
@@ -96,12 +101,63 @@ def pack_triangles(vertices, faces, normals) -> np.ndarray:
     return data
 
 
+def has_color_data(scene: Scene) -> bool:
+    return any(getattr(o, "colors", None) is not None for o in scene.objects)
+
+
+def color_tables(scene: Scene):
+    """(every table texel (k, 3), each object's first texel index or -1)."""
+    texels, first, at = [np.zeros((1, 3))], [], 1  # texel 0: a black one, the non-table lanes' index
+    for obj in scene.objects:
+        c = getattr(obj, "colors", None)
+        if c is not None and c.kind == "table":
+            t = np.asarray(c.table, np.float64)
+            first.append(at)
+            texels.append(t.reshape(-1, 3))
+            at += t.shape[0] * t.shape[1]
+        else:
+            first.append(-1)
+    return np.concatenate(texels), first
+
+
+def triangle_attributes(scene: Scene) -> np.ndarray:
+    """(m, ATTR_STRIDE): each triangle's corner colour attributes (zeros without data)."""
+    rows = []
+    for obj in scene.objects:
+        f = np.asarray(obj.mesh.faces, np.int64)
+        c = getattr(obj, "colors", None)
+        values = np.zeros((obj.mesh.n_vertices, 3)) if c is None else np.asarray(c.values, np.float64)
+        rows.append(values[f].reshape(-1, ATTR_STRIDE))
+    return np.concatenate(rows)
+
+
+def _material_row(m, vtk_model: bool, unlit_ambient: float) -> list:
+    """One MAT_STRIDE record.  An unlit material (VTK's ka Ca + kd C, no light) is packed as
+    ambient only: ka' = ka + kd, Ca' = (ka Ca + kd C) / ka', kd' = ks' = 0, and the kernel's
+    ambient intensity 1 for it (slot 7)."""
+    color = np.asarray(m.color, float)
+    ca = np.asarray(m.ambient_color if m.ambient_color is not None else m.color, float)
+    cs = np.asarray(m.specular_color if m.specular_color is not None else (m.color if vtk_model else (1, 1, 1)), float)
+    ka, kd, ks = m.ka, m.kd, m.ks
+    unlit = not getattr(m, "lighting", True)
+    if unlit:
+        total = ka + kd
+        ca = (ka * ca + kd * color) / total if total > 0 else ca
+        ka, kd, ks = total, 0.0, 0.0
+    # x^n for n >= 1e30 is 0 or 1 in any precision; n = 1e39 is inf in float32, and inf * log2(1) NaN
+    return [*color, ka, kd, ks, min(m.n, 1e30), 1.0 if unlit else 0.0, *ca, *cs]
+
+
 def pack_materials(scene: Scene) -> np.ndarray:
     out = np.zeros((len(scene.objects), MAT_STRIDE))
+    vtk_model = getattr(scene, "lighting_model", "clrender") == "vtk"
+    _, first = color_tables(scene)
     for k, obj in enumerate(scene.objects):
-        m = obj.material
-        # x^n for n >= 1e30 is 0 or 1 in any precision; n = 1e39 is inf in float32, and inf * log2(1) NaN
-        out[k, :7] = [*m.color, m.ka, m.kd, m.ks, min(m.n, 1e30)]
+        out[k, :14] = _material_row(obj.material, vtk_model, scene.ambient)
+        c = getattr(obj, "colors", None)
+        kind = COLOR_KINDS[None if c is None else c.kind]
+        rows, width = (np.asarray(c.table).shape[:2] if kind == 2 else (1, 1))
+        out[k, 14:20] = [kind, max(first[k], 0), width, rows, 0, CULL_CODES[getattr(obj.material, "culling", "none")]]
     return out
 
 
@@ -114,6 +170,12 @@ def prepare_scene(scene: Scene, options) -> PreparedMesh:
     """Flatten, subdivide if the options' field needs it, pack."""
     vertices, faces, normals, tri_mat = flatten_scene(scene)
     info = {"triangles_in": int(faces.shape[0])}
+    colored = has_color_data(scene)
+    if colored and needs_subdivision(options):
+        from .errors import OptionError
+
+        raise OptionError(f"--field {options.field}: the 90-degree subdivision does not carry colour data "
+                          "(scalars, RGB); use --field extend")
     if needs_subdivision(options):
         from .subdivide import subdivide_for_enlarged
 
@@ -121,5 +183,6 @@ def prepare_scene(scene: Scene, options) -> PreparedMesh:
             vertices, faces, normals, tri_mat, options.subdivide_angle, options.subdivide_depth)
         info.update(sub_info)
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+    attr, table = (triangle_attributes(scene), color_tables(scene)[0]) if colored else (None, None)
     return PreparedMesh(vertices, faces, normals, tri_mat, pack_triangles(vertices, faces, normals),
-                        0.5 * (lo + hi), info, (lo, hi))
+                        0.5 * (lo + hi), info, (lo, hi), attr, table)

@@ -350,6 +350,8 @@ def shade(
     ambient: float,
     specular: str = "blinn",
     view_dir=None,
+    ambient_color=None,
+    specular_color=None,
 ) -> np.ndarray:
     """The shading function, equation (1) with colours (DESIGN.md "Scene file").
 
@@ -377,6 +379,9 @@ def shade(
     specular : {"blinn", "phong"}
     view_dir : array_like (3,), optional
         The camera's view direction ``f``; required by headlights.
+    ambient_color, specular_color : array_like (..., 3) or (3,), optional
+        The ambient term's colour (default C) and the specular term's (default white):
+        ``I = Ia ka Ca + sum_l Il Lc (kd C max(0, N.L) + [N.L > 0] ks Cs max(0, N.H)^n)``.
 
     Returns
     -------
@@ -391,7 +396,9 @@ def shade(
     shape = np.broadcast_shapes(P.shape, N.shape, V.shape)
     C = np.broadcast_to(_f64(color), shape)
     ka, kd, ks, n = (_f64(x)[..., None] for x in (ka, kd, ks, n))
-    out = np.broadcast_to(float(ambient) * ka * C, shape).copy()
+    Ca = C if ambient_color is None else np.broadcast_to(_f64(ambient_color), shape)
+    Cs = 1.0 if specular_color is None else np.broadcast_to(_f64(specular_color), shape)
+    out = np.broadcast_to(float(ambient) * ka * Ca, shape).copy()
     for light in lights:
         Lc = _f64(light.color)
         Il = float(light.intensity)
@@ -421,7 +428,7 @@ def shade(
         else:
             R = 2.0 * ndl * N - L
             base = np.maximum(0.0, _dot(R, V))[..., None]
-        spec = np.where(ndl > 0.0, ks * base**n, 0.0)
+        spec = np.where(ndl > 0.0, ks * base**n, 0.0) * Cs
         diff = kd * C * np.maximum(0.0, ndl)
         out += Il * att * Lc * (diff + spec)
     return out
@@ -649,6 +656,13 @@ class FlatGeometry:
     kd: np.ndarray
     ks: np.ndarray
     n: np.ndarray
+    ambient_color: Optional[np.ndarray] = None   # (M, 3)
+    specular_color: Optional[np.ndarray] = None  # (M, 3)
+    lit: Optional[np.ndarray] = None             # (M,) bool: False = unlit, ka Ca + kd C
+    XA: Optional[np.ndarray] = None              # (F, 3) corner colour data (scene.ColorData values)
+    XB: Optional[np.ndarray] = None
+    XC: Optional[np.ndarray] = None
+    colors: Optional[list] = None                # (M,) each material's ColorData or None
 
     @property
     def n_faces(self) -> int:
@@ -710,7 +724,51 @@ def flatten_scene(scene: Scene, meshes=None) -> FlatGeometry:
         kd=_f64([m.kd for m in mt]),
         ks=_f64([m.ks for m in mt]),
         n=_f64([m.n for m in mt]),
+        ambient_color=_f64([m.color if m.ambient_color is None else m.ambient_color for m in mt]).reshape(-1, 3),
+        specular_color=_f64([(1.0, 1.0, 1.0) if m.specular_color is None else m.specular_color
+                             for m in mt]).reshape(-1, 3),
+        lit=np.array([bool(m.lighting) for m in mt], dtype=bool),
+        **_corner_data(scene, ms),
     )
+
+
+def _corner_data(scene: Scene, ms) -> dict:
+    """XA, XB, XC (F, 3) per face corner and each object's ColorData (empty dict: no data)."""
+    colors = [getattr(o, "colors", None) for o in scene.objects]
+    if all(c is None for c in colors):
+        return {}
+    corners = []
+    for m, c in zip(ms, colors):
+        fc = np.asarray(m.faces, dtype=np.int64).reshape(-1, 3)
+        vals = np.zeros((m.vertices.shape[0], 3)) if c is None else _f64(c.values)
+        corners.append(vals[fc])
+    X = np.concatenate(corners)
+    return {"XA": X[:, 0], "XB": X[:, 1], "XC": X[:, 2], "colors": colors}
+
+
+def data_colors(geo: FlatGeometry, face, P):
+    """(has data (...), colour (..., 3)) at points P of faces ``face``: the corners' data
+    interpolated with P's signed barycentrics; kind "rgb" clamped to [0, 1], kind "table"
+    the nearest texel of (u, v) (its index floor(u width), floor(v rows), clamped)."""
+    c = signed_barycentrics(P, geo.A[face], geo.B[face], geo.C[face])
+    X = c[..., 0:1] * geo.XA[face] + c[..., 1:2] * geo.XB[face] + c[..., 2:3] * geo.XC[face]
+    mat = geo.material[face]
+    out = np.zeros(X.shape)
+    has = np.zeros(mat.shape, dtype=bool)
+    for k, cd in enumerate(geo.colors):
+        sel = mat == k
+        if cd is None or not sel.any():
+            continue
+        has |= sel
+        if cd.kind == "rgb":
+            out[sel] = np.clip(X[sel], 0.0, 1.0)
+        else:
+            tab = _f64(cd.table)
+            rows, width = tab.shape[:2]
+            col = np.clip(np.floor(X[sel][:, 0] * width), 0, width - 1).astype(np.int64)
+            row = np.clip(np.floor(X[sel][:, 1] * rows), 0, rows - 1).astype(np.int64)
+            out[sel] = tab[row, col]
+    return has, out
 
 
 def _moller_trumbore(o, d, geo: FlatGeometry, faces, od, df, near):
@@ -902,9 +960,19 @@ def _facing(geo: FlatGeometry, face, V):
 
 def _shade_faces(scene: Scene, geo: FlatGeometry, face, P, N, V, opts):
     col, ka, kd, ks, n = geo.material_of(face)
+    m = geo.material[face]
+    Ca, Cs = geo.ambient_color[m], geo.specular_color[m]
+    if geo.colors is not None:  # colour from data replaces the ambient and diffuse colour
+        has, data = data_colors(geo, face, np.broadcast_to(P, face.shape + (3,)))
+        col = np.where(has[..., None], data, col)
+        Ca = np.where(has[..., None], data, Ca)
     _, f, _, _ = camera_frame(scene.camera)
-    return shade(P, N, V, col, ka, kd, ks, n, scene.lights, scene.ambient,
-                 specular=opts.specular, view_dir=f)
+    rgb = shade(P, N, V, col, ka, kd, ks, n, scene.lights, scene.ambient,
+                specular=opts.specular, view_dir=f, ambient_color=Ca, specular_color=Cs)
+    unlit = ~geo.lit[m]
+    if unlit.any():  # lighting off: ka Ca + kd C, no light and no ambient intensity
+        rgb = np.where(unlit[..., None], ka[..., None] * Ca + kd[..., None] * col, rgb)
+    return rgb
 
 
 def _interp(kind: str, c, N1, N2, N3):

@@ -122,9 +122,10 @@ class Renderer:
     def prepare(self, scene: Scene, opts: ShadingOptions):
         """The prepared mesh, cached per scene geometry and subdivision settings."""
         sub = (opts.subdivide_angle, opts.subdivide_depth) if needs_subdivision(opts) else None
-        key = (tuple(id(o.mesh) for o in scene.objects), sub)
+        # colour data is geometry too (per-triangle attributes): part of the key
+        meshes = [o.mesh for o in scene.objects] + [getattr(o, "colors", None) for o in scene.objects]
+        key = (tuple(id(m) for m in meshes), sub)
         hit = self._prepared.get(key)
-        meshes = [o.mesh for o in scene.objects]
         if hit is None or not all(a is b for a, b in zip(hit[0], meshes)):
             prepared = prepare_scene(scene, opts)
             # keep the meshes alive so their ids stay unique while cached

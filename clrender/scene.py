@@ -29,6 +29,31 @@ class Material:
     kd: float = 0.7
     ks: float = 0.5
     n: float = 40.0
+    # VTK's separate colours (None: the colour C for ambient; for specular white in the
+    # clrender model, C in the VTK model, as vtkProperty::SetColor sets it)
+    ambient_color: Optional[Vec3] = None
+    specular_color: Optional[Vec3] = None
+    # False: unlit, I = ka Ca + kd C (VTK's lighting off, or a renderer without lights)
+    lighting: bool = True
+    # "front" or "back": those faces are not drawn (VTK's culling; they hide nothing)
+    culling: str = "none"
+
+
+@dataclass
+class ColorData:
+    """Colour from data per vertex of an object's mesh (clrender/colormap.py builds it).
+
+    kind "rgb": ``values`` (n, 3) colours in [0, 1], interpolated over each triangle
+    (VTK's colours mapped per vertex, cell colours on vertices of their own).
+    kind "table": ``values`` (n, 3) texture coordinates (u, v, unused), interpolated
+    and looked up in ``table`` (rows, width, 3) per shading sample, nearest texel,
+    clamped at the edges (VTK's interpolate-before-map colour texture: row 0 the
+    colour map with below and above range colours at its ends, row 1 the NaN colour).
+    The colour replaces the ambient and diffuse colour of eq. (1)."""
+
+    kind: str
+    values: np.ndarray
+    table: Optional[np.ndarray] = None
 
 
 @dataclass
@@ -118,6 +143,7 @@ class SceneObject:
     mesh: Mesh
     material: Material = field(default_factory=Material)
     name: str = ""
+    colors: Optional[ColorData] = None
 
 
 @dataclass

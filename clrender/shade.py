@@ -103,6 +103,11 @@ def lighting_defines(scene) -> dict:
     return {"VTK_LIGHTING": True} if getattr(scene, "lighting_model", "clrender") == "vtk" else {}
 
 
+def color_defines(prepared) -> dict:
+    """COLOR_DATA where the scene has colour from data (kernels/colors.h)."""
+    return {"COLOR_DATA": True} if getattr(prepared, "tri_attr", None) is not None else {}
+
+
 def shading_defines(opts: ShadingOptions, parallel: bool, lanes: int) -> dict:
     """-D switches for kernels/shade.cl: the mode and METHOD.md's open choices."""
     d: dict = {"VW": lanes}
@@ -191,7 +196,7 @@ class Shader:
 
     def device_bytes(self) -> int:
         """Bytes of device memory held: geometry, materials and the per-frame buffers."""
-        held = [getattr(self, n, None) for n in ("tris_buf", "mat_buf", "mats_buf")] + list(self._frame_bufs.values())
+        held = [getattr(self, n, None) for n in ("tris_buf", "mat_buf", "mats_buf", "attr_buf", "table_buf")] + list(self._frame_bufs.values())
         return int(sum(b.size for b in held if b is not None))
 
     def _upload(self, prepared, materials, precision):
@@ -207,6 +212,12 @@ class Shader:
         self.mat_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
                                  hostbuf=np.ascontiguousarray(prepared.tri_material, np.int32))
         self.mats_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=materials.astype(rt))
+        # colour data (kernels/colors.h); one unused real each without it
+        attr = prepared.tri_attr if prepared.tri_attr is not None else np.zeros(1)
+        table = prepared.color_table if prepared.color_table is not None else np.zeros(3)
+        self.attr_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=np.ascontiguousarray(attr, rt))
+        self.table_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
+                                   hostbuf=np.ascontiguousarray(table, rt))
         self._key = key
         self.uploads += 1
 
@@ -227,6 +238,7 @@ class Shader:
         rt = np.float64 if precision == "float64" else np.float32
         lanes = lanes or default_lanes(self.device, precision)
         defines = shading_defines(opts, raycam.parallel, lanes)
+        defines.update(color_defines(prepared))
         defines.update(extra_defines or {})
         kernel = get_kernel(self.ctx, self.device, "shade.cl", "shade", defines)
         self._upload(prepared, materials, precision)
@@ -240,7 +252,7 @@ class Shader:
         local = work_group_shape(self.device)
         groups_x = -(-(-(-W // lanes)) // local[0])
         ev = kernel(self.queue, (groups_x * local[0], H), local, vis_buf, self.tris_buf, self.mat_buf,
-                       self.mats_buf, lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf,
+                       self.mats_buf, self.attr_buf, self.table_buf, lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf,
                        np.int32(offsets.shape[0]), bg[0], bg[1], bg[2], rt(opts.max_anisotropy),
                        np.int32(W), np.int32(H), np.int32(col0), np.int32(row0), np.int32(H_full), out_buf.buf)
         self._read_output(out_buf, rgb, [ev])

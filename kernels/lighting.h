@@ -15,9 +15,12 @@
 #define LIGHT_DIRECTIONAL 0
 #define LIGHT_POINT 1
 
+/* color: the diffuse colour C; ca, cs: the ambient and specular colours
+ * (clrender/prepare.py packs them per lighting model); unlit: 1 for a material
+ * packed as ambient only, which takes ambient intensity 1 (VTK's lighting off). */
 typedef struct {
-    vec3 color;
-    real_v ka, kd, ks, n;
+    vec3 color, ca, cs;
+    real_v ka, kd, ks, n, unlit;
 } material_v;
 
 /* x^n for x >= 0.  With the exponent fixed at build time (SPEC_EXPONENT_INT)
@@ -113,12 +116,20 @@ inline int light_type(int l, global const real *lp)
  * and material once per pixel (light_sums_colour).  Where the light count is fixed
  * at build time (N_LIGHTS) each light keeps its two sums, two scalars a lane;
  * the generic program sums the coloured terms. */
+/* COLOR_DATA (colour from data, kernels/colors.h): C and Ca vary from point
+ * to point, so the sums carry them: D sums C Lc df, A sums Ca. */
+#if defined(CLR_FIXED_LIGHTS) && !defined(COLOR_DATA)
+#define CLR_PER_LIGHT_SUMS
+#endif
 typedef struct {
     real_v count; /* points summed */
-#ifdef CLR_FIXED_LIGHTS
+#ifdef CLR_PER_LIGHT_SUMS
     real_v df[N_LIGHTS], sf[N_LIGHTS];
 #else
     vec3 D, S; /* sum_l Lc_l df_l, sum_l Lc_l sf_l */
+#endif
+#ifdef COLOR_DATA
+    vec3 A; /* sum of the points' ambient colours */
 #endif
 } light_sums;
 
@@ -126,7 +137,10 @@ inline light_sums light_sums_zero(void)
 {
     light_sums a;
     a.count = (real_v)(R(0.0));
-#ifdef CLR_FIXED_LIGHTS
+#ifdef COLOR_DATA
+    a.A = v3_splat(R(0.0), R(0.0), R(0.0));
+#endif
+#ifdef CLR_PER_LIGHT_SUMS
     for (int l = 0; l < N_LIGHTS; ++l) {
         a.df[l] = (real_v)(R(0.0));
         a.sf[l] = (real_v)(R(0.0));
@@ -140,18 +154,32 @@ inline light_sums light_sums_zero(void)
 
 inline vec3 light_rgb(global const real *lp) { return v3_splat(lp[4], lp[5], lp[6]); }
 
-/* Light l's factors added where `take` holds. */
-inline void light_sums_add(light_sums *a, int l, global const real *lp, real_v df, real_v sf, mask_v take)
+/* Light l's factors added where `take` holds (C: the point's diffuse colour). */
+inline void light_sums_add(light_sums *a, int l, global const real *lp, real_v df, real_v sf, mask_v take,
+                           vec3 C)
 {
     df = SEL((real_v)(R(0.0)), df, take);
     sf = SEL((real_v)(R(0.0)), sf, take);
-#ifdef CLR_FIXED_LIGHTS
+#ifdef CLR_PER_LIGHT_SUMS
     a->df[l] += df;
     a->sf[l] += sf;
 #else
     vec3 Lc = light_rgb(lp);
+#ifdef COLOR_DATA
+    a->D = v3_add(a->D, v3(df * Lc.x * C.x, df * Lc.y * C.y, df * Lc.z * C.z));
+#else
     a->D = v3_madd(a->D, df, Lc);
+#endif
     a->S = v3_madd(a->S, sf, Lc);
+#endif
+}
+
+/* The point counted: its ambient colour summed under COLOR_DATA. */
+inline void light_sums_count(light_sums *a, material_v m, mask_v take)
+{
+    a->count += SEL((real_v)(R(0.0)), (real_v)(R(1.0)), take);
+#ifdef COLOR_DATA
+    a->A = v3_add(a->A, v3_select(v3_splat(R(0.0), R(0.0), R(0.0)), m.ca, take));
 #endif
 }
 
@@ -213,9 +241,9 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
             vec3 Rv = v3_sub(v3_scale(N, R(2.0) * ndl), L);
             sf = SEL(zero, att * spec_pow(fmax(v3_dot(Rv, V), (real_v)(R(1e-5))), m.n), df > zero);
         }
-        light_sums_add(a, l, lp, df, sf, take);
+        light_sums_add(a, l, lp, df, sf, take, m.color);
     }
-    a->count += SEL(zero, (real_v)(R(1.0)), take);
+    light_sums_count(a, m, take);
 }
 #else
 inline int is_light_row(int type) { return 1; }
@@ -246,17 +274,20 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
 #ifndef NO_SPECULAR
         sf = SEL(zero, att * specular_term(N, L, V, m.n), ndl > zero);
 #endif
-        light_sums_add(a, l, lp, df, sf, take);
+        light_sums_add(a, l, lp, df, sf, take, m.color);
     }
-    a->count += SEL(zero, (real_v)(R(1.0)), take);
+    light_sums_count(a, m, take);
 }
 #endif /* VTK_LIGHTING */
 
-/* The colour of the summed points (eq. (1) summed, see light_sums). */
+/* The colour of the summed points (eq. (1) summed, see light_sums):
+ *   I = Ia ka Ca + kd C D + ks Cs S
+ * in both lighting models (VTK's Cs is C unless set, clrender's white; Ia is 1
+ * for an unlit material). */
 inline vec3 light_sums_colour(light_sums a, material_v m, global const real *lights, int n_lights,
                               real ambient)
 {
-#ifdef CLR_FIXED_LIGHTS
+#ifdef CLR_PER_LIGHT_SUMS
     vec3 D = v3_splat(R(0.0), R(0.0), R(0.0)), S = D;
     CLR_LIGHT_LOOP {
         global const real *lp = lights + l * LIGHT_STRIDE;
@@ -268,19 +299,20 @@ inline vec3 light_sums_colour(light_sums a, material_v m, global const real *lig
 #else
     vec3 D = a.D, S = a.S;
 #endif
-    real_v amb = (ambient * m.ka) * a.count;
-#ifdef VTK_LIGHTING
-    return v3(m.color.x * (amb + m.kd * D.x + m.ks * S.x),
-              m.color.y * (amb + m.kd * D.y + m.ks * S.y),
-              m.color.z * (amb + m.kd * D.z + m.ks * S.z));
+#ifdef COLOR_DATA
+    vec3 A = a.A;
+    vec3 Cd = v3_splat(R(1.0), R(1.0), R(1.0)); /* D carries the colours */
 #else
+    vec3 A = v3_scale(m.ca, a.count);
+    vec3 Cd = m.color;
+#endif
+    real_v amb = (ambient + m.unlit * (R(1.0) - ambient)) * m.ka;
 #ifdef NO_AMBIENT
     amb = (real_v)(R(0.0));
 #endif
-    return v3(m.color.x * (amb + m.kd * D.x) + m.ks * S.x,
-              m.color.y * (amb + m.kd * D.y) + m.ks * S.y,
-              m.color.z * (amb + m.kd * D.z) + m.ks * S.z);
-#endif
+    return v3(amb * A.x + m.kd * Cd.x * D.x + m.ks * m.cs.x * S.x,
+              amb * A.y + m.kd * Cd.y * D.y + m.ks * m.cs.y * S.y,
+              amb * A.z + m.kd * Cd.z * D.z + m.ks * m.cs.z * S.z);
 }
 
 /* Eq. (1) at surface point P with unit normal N and unit view vector V. */

@@ -118,6 +118,13 @@ __kernel void t_shade_point(global const real *P, global const real *N, global c
     m.kd = mat[8 * i + 4];
     m.ks = mat[8 * i + 5];
     m.n = mat[8 * i + 6];
+    m.unlit = R(0.0);
+    m.ca = m.color; /* clrender/prepare.py's packing without separate colours */
+#ifdef VTK_LIGHTING
+    m.cs = m.color;
+#else
+    m.cs = v3(R(1.0), R(1.0), R(1.0));
+#endif
     st3(out, i, shade_point(ld3(P, i), ld3(N, i), ld3(V, i), m, lights, n_lights, ambient));
 }
 

@@ -13,6 +13,7 @@
  *   NORMALS_QUADRATIC, FIELD_{EXTEND,ENLARGED,HYBRID}, EDGES_CLIP,
  *   BARY_{SIDES,KAHAN}, FOOTPRINT_ELLIPSE, SPECULAR_PHONG, PARALLEL,
  *   SPEC_EXPONENT_INT, N_LIGHTS, LIGHT<k>_TYPE, NO_{AMBIENT,DIFFUSE,SPECULAR},
+ *   COLOR_DATA (colour from data per sample, kernels/colors.h),
  *   ONE_SIDED (scene specialisation, clrender/effects.py), VW, REAL_DOUBLE;
  *   CLR_NO_TRANSPOSE and CLR_GENERAL_LOOP turn the exact shortcuts off (the
  *   transposed triangle gather, the footprint loop without ray tests and
@@ -30,6 +31,7 @@
 #include "lighting.h"
 #include "footprint.h"
 #include "triangles.h"
+#include "colors.h"
 
 #ifndef MAX_ANISOTROPY
 #define MAX_ANISOTROPY max_aniso
@@ -71,9 +73,11 @@ inline tri_v facing_observer(tri_v T, global const real *cam)
 
 /* The pixel's triangle, facing the observer. */
 inline tri_v footprint_triangle(global const real *tris, global const int *tri_mat, global const real *mats,
-                                int_v id, global const real *cam)
+                                global const real *attr, global const real *table, int_v id,
+                                global const real *cam)
 {
-    return facing_observer(gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0))), cam);
+    tri_v T = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));
+    return facing_observer(WITH_COLOUR_DATA(T, attr, table, tri_mat, mats, id), cam);
 }
 
 /* The pixel's footprint on the plane of T (METHOD.md, the whole method, step 3):
@@ -137,7 +141,8 @@ inline vec3 footprint_sample(tri_v T, footprint_v F, vec3 P, global const real *
                              int n_lights, real ambient, mask_v *accepted)
 {
     vec3 N = footprint_normal(T, F, P, accepted);
-    return shade_point(P, N, view_vector(cam, P), T.m, lights, n_lights, ambient);
+    return shade_point(P, N, view_vector(cam, P), SAMPLE_MATERIAL(T, bary_eval(F.bary, P)), lights, n_lights,
+                       ambient);
 }
 
 /* The plane point of pixel offset (ox, oy) in [0, 1]^2, clamped where `clamp`;
@@ -177,7 +182,8 @@ inline light_sums footprint_sum(tri_v T, footprint_v F, global const real *cam, 
         vec3 N = footprint_normal(T, F, P, &accepted);
         if (checked)
             accepted = accepted && hit;
-        light_sums_point(&sums, P, N, view_vector(cam, P), T.m, lights, n_lights, accepted);
+        light_sums_point(&sums, P, N, view_vector(cam, P), SAMPLE_MATERIAL(T, bary_eval(F.bary, P)), lights,
+                         n_lights, accepted);
     }
     return sums;
 }
@@ -332,7 +338,8 @@ inline vec3 footprint_pilot_points(tri_v T, footprint_v F, global const real *ca
         real a = k == 0 ? R(1.0) : R(-0.5), b = k == 0 ? R(0.0) : (k == 1 ? half_sqrt3 : -half_sqrt3);
         vec3 c;
         vec3 P = pilot_point(F, f, rho * (b * ux - a * uy), rho * (a * ux + b * uy), &c);
-        vec3 I = shade_point(P, footprint_field(T, c), view_vector(cam, P), T.m, lights, n_lights, ambient);
+        vec3 I = shade_point(P, footprint_field(T, c), view_vector(cam, P), SAMPLE_MATERIAL(T, c), lights,
+                             n_lights, ambient);
         sum = v3_add(sum, I);
         lo = k ? v3_min(lo, I) : I;
         hi = k ? v3_max(hi, I) : I;
@@ -364,18 +371,22 @@ inline vec3 visible_sample(tri_v T, vec3 P, global const real *cam, global const
 #ifdef MODE_GOURAUD
     /* genuine Gouraud: light each vertex at its own position, interpolate colours */
     vec3 c = bary_signed(P, T.A, T.B, T.C, T.Ng);
-    vec3 I1 = shade_point(T.A, face_viewer(T.NA, T.Ng, V), view_vector(cam, T.A), T.m, lights, n_lights, ambient);
-    vec3 I2 = shade_point(T.B, face_viewer(T.NB, T.Ng, V), view_vector(cam, T.B), T.m, lights, n_lights, ambient);
-    vec3 I3 = shade_point(T.C, face_viewer(T.NC, T.Ng, V), view_vector(cam, T.C), T.m, lights, n_lights, ambient);
+    const real_v o = (real_v)(R(1.0)), z = (real_v)(R(0.0)); /* each vertex's own colour */
+    vec3 I1 = shade_point(T.A, face_viewer(T.NA, T.Ng, V), view_vector(cam, T.A), SAMPLE_MATERIAL(T, v3(o, z, z)),
+                          lights, n_lights, ambient);
+    vec3 I2 = shade_point(T.B, face_viewer(T.NB, T.Ng, V), view_vector(cam, T.B), SAMPLE_MATERIAL(T, v3(z, o, z)),
+                          lights, n_lights, ambient);
+    vec3 I3 = shade_point(T.C, face_viewer(T.NC, T.Ng, V), view_vector(cam, T.C), SAMPLE_MATERIAL(T, v3(z, z, o)),
+                          lights, n_lights, ambient);
     return v3_madd(v3_madd(v3_scale(I1, c.x), c.y, I2), c.z, I3);
 #else
+    vec3 c = bary_signed(P, T.A, T.B, T.C, T.Ng);
 #ifdef MODE_FLAT
     vec3 N = T.Ng;
 #else
-    vec3 c = bary_signed(P, T.A, T.B, T.C, T.Ng);
     vec3 N = normal_field(c, T.NA, T.NB, T.NC);
 #endif
-    return shade_point(P, face_viewer(N, T.Ng, V), V, T.m, lights, n_lights, ambient);
+    return shade_point(P, face_viewer(N, T.Ng, V), V, SAMPLE_MATERIAL(T, c), lights, n_lights, ambient);
 #endif
 }
 
@@ -400,7 +411,7 @@ inline vec3 toksvig_sample(tri_v T, vec3 P, vec3 D, real_v t, global const real 
     }
     real_v len = fmin(R(0.25) * v3_len(Na), (real_v)(R(1.0)));
     real_v ft = len / fmax(len + T.m.n * (R(1.0) - len), (real_v)(REAL_TINY));
-    material_v m = T.m;
+    material_v m = SAMPLE_MATERIAL(T, bary_signed(P, T.A, T.B, T.C, T.Ng));
     m.ks = T.m.ks * (R(1.0) + T.m.n * ft) / (R(1.0) + T.m.n);
     m.n = T.m.n * ft;
     vec3 N = normal_field(bary_signed(P, T.A, T.B, T.C, T.Ng), T.NA, T.NB, T.NC);
@@ -444,6 +455,7 @@ inline void store_rgb(global real *out, vec3 rgb, int row, int col0, int W, int 
 
 __kernel void shade(global const int *vis,          /* triangle id per pixel (footprint) or per sample */
                     global const real *tris, global const int *tri_mat, global const real *mats,
+                    global const real *attr, global const real *table,
                     global const real *lights, int n_lights, real ambient,
                     global const real *cam, global const float *offsets, int n_samples,
                     real bg_r, real bg_g, real bg_b, real max_aniso,
@@ -468,7 +480,7 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
         store_rgb(out, background, row, col0, W, H);
         return;
     }
-    tri_v T = footprint_triangle(tris, tri_mat, mats, id, cam);
+    tri_v T = footprint_triangle(tris, tri_mat, mats, attr, table, id, cam);
     real_v pyv = (real_v)(py);
     footprint_v F = pixel_footprint(T, cam, px, pyv, MAX_ANISOTROPY);
     vec3 rgb = footprint_average(T, F, cam, px, pyv, offsets, n_samples, lights, n_lights, ambient, covered);
@@ -479,6 +491,7 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
         int_v id = gather_int(vis, pix * n_samples + s, 1, 0);
         mask_v covered = TO_MASK_V(id >= (int_v)(0));
         tri_v T = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));
+        T = WITH_COLOUR_DATA(T, attr, table, tri_mat, mats, id);
         real_v x = px + ox, y = (real_v)(py + oy);
         mask_v hit; real_v t;
         vec3 D = ray_direction(cam, x, y);
@@ -512,7 +525,8 @@ inline void mask_lanes(mask_v m, int *out)
  * the work-item's covered pixels (the host sums them: one atomic counter that
  * every work-item adds to costs the two threads a contended cache line each). */
 __kernel void shade_pilot(global const int *vis, global const real *tris, global const int *tri_mat,
-                          global const real *mats, global const real *lights, int n_lights, real ambient,
+                          global const real *mats, global const real *attr, global const real *table,
+                          global const real *lights, int n_lights, real ambient,
                           global const real *cam, real tol, real bg_r, real bg_g, real bg_b, real max_aniso,
                           int W, int H, int col_base, int row_base, int H_full,
                           global real *out, global int *refine_list, volatile global int *counters,
@@ -533,7 +547,7 @@ __kernel void shade_pilot(global const int *vis, global const real *tris, global
         covered_count[item] = 0;
         return;
     }
-    tri_v T = footprint_triangle(tris, tri_mat, mats, id, cam);
+    tri_v T = footprint_triangle(tris, tri_mat, mats, attr, table, id, cam);
     footprint_v F = pixel_footprint(T, cam, px, py, MAX_ANISOTROPY);
     real_v variation;
     vec3 rgb = footprint_pilot(T, F, cam, px, py, lights, n_lights, ambient, covered, &variation);
@@ -564,7 +578,8 @@ __kernel void shade_pilot(global const int *vis, global const real *tris, global
  * the shade kernel's, so tolerance 0 reproduces it exactly) for the listed
  * pixels, VW of them per work-item whatever their positions. */
 __kernel void shade_refine(global const int *vis, global const real *tris, global const int *tri_mat,
-                           global const real *mats, global const real *lights, int n_lights, real ambient,
+                           global const real *mats, global const real *attr, global const real *table,
+                           global const real *lights, int n_lights, real ambient,
                            global const real *cam, global const float *offsets, int n_samples, real max_aniso,
                            int W, int H, int col_base, int row_base, int H_full,
                            global const int *refine_list, int n_refine, global real *out)
@@ -577,7 +592,7 @@ __kernel void shade_refine(global const int *vis, global const real *tris, globa
     real_v px = TO_REAL_V(col + (int_v)(col_base));
     real_v py = TO_REAL_V((int_v)(H_full - 1 - row_base) - row);
     int_v id = gather_int(vis, pix, 1, 0);
-    tri_v T = footprint_triangle(tris, tri_mat, mats, id, cam);
+    tri_v T = footprint_triangle(tris, tri_mat, mats, attr, table, id, cam);
     footprint_v F = pixel_footprint(T, cam, px, py, MAX_ANISOTROPY);
     vec3 rgb = footprint_average(T, F, cam, px, py, offsets, n_samples, lights, n_lights, ambient,
                                   TO_MASK_V(id >= (int_v)(0)));

@@ -21,7 +21,14 @@
 #define TRI_ENA 30
 #define TRI_ENB 33
 #define TRI_ENC 36 /* 39 unused */
-#define MAT_STRIDE 8
+#define MAT_STRIDE 20 /* clrender/prepare.py: C, ka, kd, ks, n, unlit, Ca, Cs, colour data (14..17), -, cull */
+#define MAT_UNLIT 7
+#define MAT_CA 8
+#define MAT_CS 11
+#define MAT_COLOR_KIND 14 /* 0 the material colour, 1 RGB per vertex, 2 a colour table */
+#define MAT_TABLE_FIRST 15
+#define MAT_TABLE_WIDTH 16
+#define MAT_TABLE_ROWS 17
 
 /* The enlarged triangle's signed barycentrics come from the original's
  * (bary_enlarged, eq. (4)); only the paper's side-length test reads its vertices. */
@@ -38,6 +45,11 @@ typedef struct {
     vec3 ENA, ENB, ENC;
 #endif
     material_v m;
+#ifdef COLOR_DATA /* kernels/colors.h */
+    vec3 XA, XB, XC;                /* the corners' colour attributes */
+    real_v ckind, cfirst, cw, crows; /* the material's colour data */
+    global const real *table;       /* every colour table's texels, RGB */
+#endif
 } tri_v;
 
 #if VW > 1
@@ -165,6 +177,9 @@ inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
     T.m.kd = (real_v)(mats[4]);
     T.m.ks = (real_v)(mats[5]);
     T.m.n = (real_v)(mats[6]);
+    T.m.unlit = (real_v)(mats[MAT_UNLIT]);
+    T.m.ca = v3_splat(mats[MAT_CA], mats[MAT_CA + 1], mats[MAT_CA + 2]);
+    T.m.cs = v3_splat(mats[MAT_CS], mats[MAT_CS + 1], mats[MAT_CS + 2]);
 #else
     int_v mid = gather_int(tri_mat, id, 1, 0);
     T.m.color = gather_vec3(mats, mid, MAT_STRIDE, 0);
@@ -172,6 +187,9 @@ inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
     T.m.kd = gather_real(mats, mid, MAT_STRIDE, 4);
     T.m.ks = gather_real(mats, mid, MAT_STRIDE, 5);
     T.m.n = gather_real(mats, mid, MAT_STRIDE, 6);
+    T.m.unlit = gather_real(mats, mid, MAT_STRIDE, MAT_UNLIT);
+    T.m.ca = gather_vec3(mats, mid, MAT_STRIDE, MAT_CA);
+    T.m.cs = gather_vec3(mats, mid, MAT_STRIDE, MAT_CS);
 #endif
     return T;
 }

@@ -1,0 +1,73 @@
+/* colors.h: colour from data (COLOR_DATA; clrender/colormap.py builds it,
+ * clrender/prepare.py packs it).  Per triangle ATTR_STRIDE reals: the three
+ * corners' attributes XA, XB, XC; the material says what they are
+ * (MAT_COLOR_KIND): RGB colours, interpolated, or texture coordinates (u, v)
+ * into a colour table of `crows` x `cw` RGB texels (VTK's colour texture for
+ * interpolate-before-map: nearest texel, clamped at the edges).  The colour
+ * replaces the ambient and diffuse colour of eq. (1) at every shading sample
+ * (footprint samples included); the specular keeps its own colour. */
+#ifndef CLR_COLORS_H
+#define CLR_COLORS_H
+#include "common.h"
+#include "triangles.h"
+
+#define ATTR_STRIDE 9
+
+#if VW == 1
+#define TO_INT_V(x) ((int)(x))
+#else
+#define TO_INT_V(x) CLR_CAT(convert_int, VW)(x)
+#endif
+
+#ifdef COLOR_DATA
+/* T with its colour data gathered (`attr`: per triangle, `table`: the texels). */
+inline tri_v with_colour_data(tri_v T, global const real *attr, global const real *table,
+                              global const int *tri_mat, global const real *mats, int_v id)
+{
+    id = max(id, (int_v)(0));
+    T.XA = gather_vec3(attr, id, ATTR_STRIDE, 0);
+    T.XB = gather_vec3(attr, id, ATTR_STRIDE, 3);
+    T.XC = gather_vec3(attr, id, ATTR_STRIDE, 6);
+    int_v mid = gather_int(tri_mat, id, 1, 0);
+    T.ckind = gather_real(mats, mid, MAT_STRIDE, MAT_COLOR_KIND);
+    T.cfirst = gather_real(mats, mid, MAT_STRIDE, MAT_TABLE_FIRST);
+    T.cw = gather_real(mats, mid, MAT_STRIDE, MAT_TABLE_WIDTH);
+    T.crows = gather_real(mats, mid, MAT_STRIDE, MAT_TABLE_ROWS);
+    T.table = table;
+    return T;
+}
+
+inline vec3 v3_clamp01(vec3 a)
+{
+    const real_v zero = (real_v)(R(0.0)), one = (real_v)(R(1.0));
+    return v3(fmin(fmax(a.x, zero), one), fmin(fmax(a.y, zero), one), fmin(fmax(a.z, zero), one));
+}
+
+/* The nearest texel of (u, v) in [0, 1]^2 (GL_NEAREST, clamp to edge). */
+inline vec3 table_texel(tri_v T, real_v u, real_v v)
+{
+    real_v col = fmin(fmax(floor(u * T.cw), (real_v)(R(0.0))), T.cw - R(1.0));
+    real_v row = fmin(fmax(floor(v * T.crows), (real_v)(R(0.0))), T.crows - R(1.0));
+    real_v at = SEL((real_v)(R(0.0)), T.cfirst + row * T.cw + col, T.ckind == (real_v)(R(2.0)));
+    return gather_vec3(T.table, TO_INT_V(at), 3, 0);
+}
+
+/* T's material at barycentrics c, its colour from the data. */
+inline material_v sample_material(tri_v T, vec3 c)
+{
+    material_v m = T.m;
+    vec3 X = v3_madd(v3_madd(v3_scale(T.XA, c.x), c.y, T.XB), c.z, T.XC);
+    vec3 C = v3_select(v3_clamp01(X), table_texel(T, X.x, X.y), T.ckind == (real_v)(R(2.0)));
+    mask_v data = T.ckind != (real_v)(R(0.0));
+    m.color = v3_select(m.color, C, data);
+    m.ca = v3_select(m.ca, C, data);
+    return m;
+}
+#define WITH_COLOUR_DATA(T, attr, table, tri_mat, mats, id) with_colour_data(T, attr, table, tri_mat, mats, id)
+#define SAMPLE_MATERIAL(T, c) sample_material(T, c)
+#else
+#define WITH_COLOUR_DATA(T, attr, table, tri_mat, mats, id) (T)
+#define SAMPLE_MATERIAL(T, c) ((T).m)
+#endif
+
+#endif /* CLR_COLORS_H */
