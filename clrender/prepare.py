@@ -54,6 +54,7 @@ class PreparedMesh:
     bounds: tuple | None = None   # (lo, hi) of the vertices: the scene's bounding box, computed once
     tri_attr: np.ndarray | None = None     # (m, ATTR_STRIDE) colour attributes, None: no colour data
     color_table: np.ndarray | None = None  # (k, 3) every object's colour table texels
+    tri_cull: np.ndarray | None = None     # (m,) int32 CULL_CODES per triangle, None: no culling
 
     @property
     def n_triangles(self) -> int:
@@ -184,5 +185,7 @@ def prepare_scene(scene: Scene, options) -> PreparedMesh:
         info.update(sub_info)
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
     attr, table = (triangle_attributes(scene), color_tables(scene)[0]) if colored else (None, None)
+    codes = np.array([CULL_CODES[getattr(o.material, "culling", "none")] for o in scene.objects], np.int32)
+    cull = codes[tri_mat] if codes.any() else None
     return PreparedMesh(vertices, faces, normals, tri_mat, pack_triangles(vertices, faces, normals),
-                        0.5 * (lo + hi), info, (lo, hi), attr, table)
+                        0.5 * (lo + hi), info, (lo, hi), attr, table, cull)

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import warnings
 from contextlib import contextmanager
+from dataclasses import replace
 from typing import Optional
 
 import numpy as np
@@ -79,23 +80,75 @@ def _actor_names(ren) -> dict:
     return {id(a): str(k) for k, a in named.items()}
 
 
-def mesh_actors(ren) -> list:
-    """The visible, non-empty surface actors of ``ren``, in the renderer's order."""
+def _input_of(mapper):
+    """The mapper's input after updating its pipeline: PyVista's lazy scalar pipeline leaves it
+    empty until the first render (random_hills, hexbeam, uniform with a default add_mesh)."""
+    try:
+        mapper.Update()
+    except Exception:  # a pipeline that cannot update now: read what is there
+        pass
+    if mapper.GetNumberOfInputPorts() and mapper.GetNumberOfInputConnections(0):
+        return mapper.GetInputDataObject(0, 0)
+    return mapper.GetInput() if hasattr(mapper, "GetInput") else None
+
+
+def _prop_name(prop) -> str:
+    name = prop.GetClassName()
+    return {"vtkVolume": "volume", "vtkAxesActor": "axes", "vtkTextActor": "text", "vtkActor2D": "2D actor",
+            "vtkCubeAxesActor": "axes", "vtkScalarBarActor": "scalar bar",
+            "vtkCornerAnnotation": "text"}.get(name, name)
+
+
+def mesh_actors(ren, skipped: Optional[list] = None) -> list:
+    """The visible vtkActors of ``ren`` with a mapper and data, in the renderer's order; other
+    visible props (volumes, axes, text, 2D actors) are appended to ``skipped`` by kind."""
+    import vtk
+
     out = []
-    actors = ren.GetActors()
-    actors.InitTraversal()
-    for _ in range(actors.GetNumberOfItems()):
-        actor = actors.GetNextActor()
-        mapper = actor.GetMapper()
-        if not actor.GetVisibility() or mapper is None:
+    props = ren.GetViewProps()
+    props.InitTraversal()
+    for _ in range(props.GetNumberOfItems()):
+        prop = props.GetNextProp()
+        if prop is None or not prop.GetVisibility():
             continue
-        prop = actor.GetProperty()
-        if prop.GetOpacity() <= 0.0:
+        if not isinstance(prop, vtk.vtkActor):
+            if skipped is not None:
+                skipped.append(_prop_name(prop))
             continue
-        data = mapper.GetInputAsDataSet() if hasattr(mapper, "GetInputAsDataSet") else mapper.GetInput()
-        if data is None or data.GetNumberOfPoints() == 0:
+        mapper = prop.GetMapper()
+        if mapper is None or prop.GetProperty().GetOpacity() <= 0.0:
             continue
-        out.append(actor)
+        data = _input_of(mapper)
+        if data is None:
+            continue
+        out.append(prop)
+    return out
+
+
+def actor_blocks(actor) -> list:
+    """(block label suffix, dataset, block colour or None) of the actor's input: one per leaf of a composite dataset
+    (MultiBlock, composite actors) that the composite mapper shows, else the dataset."""
+    import vtk
+
+    data = _input_of(actor.GetMapper())
+    if not isinstance(data, vtk.vtkCompositeDataSet):
+        return [("", data, None)] if data is not None and data.GetNumberOfPoints() > 0 else []
+    attrs = getattr(actor.GetMapper(), "GetCompositeDataDisplayAttributes", lambda: None)()
+    out = []
+    it = data.NewIterator()
+    it.SkipEmptyNodesOn()
+    it.InitTraversal()
+    while not it.IsDoneWithTraversal():
+        block = it.GetCurrentDataObject()
+        visible = True
+        if attrs is not None and attrs.HasBlockVisibility(block):
+            visible = attrs.GetBlockVisibility(block)
+        color = None
+        if attrs is not None and attrs.HasBlockColor(block):
+            color = tuple(float(c) for c in attrs.GetBlockColor(block))
+        if visible and isinstance(block, vtk.vtkDataSet) and block.GetNumberOfPoints() > 0:
+            out.append((f"[{it.GetCurrentFlatIndex()}]", block, color))
+        it.GoToNextItem()
     return out
 
 
@@ -147,15 +200,33 @@ def _surface(data, label: str):
     if isinstance(ds, pv.MultiBlock):
         ds = ds.combine()
     if not isinstance(ds, pv.PolyData):
-        ds = ds.extract_surface()
+        ds = ds.extract_surface(algorithm="dataset_surface") if _has_algorithm_kw() else ds.extract_surface()
     if not isinstance(ds, vtk.vtkPolyData):
         raise SceneError(f"{label}: cannot read its dataset ({type(data).__name__}) as a surface")
     return ds
 
 
-def _triangles(poly) -> np.ndarray:
-    tris = [_fan(*_cell_array(poly.GetPolys())), _strips(*_cell_array(poly.GetStrips()))]
-    return np.concatenate(tris).astype(np.int64)
+def _has_algorithm_kw() -> bool:
+    import inspect
+
+    import pyvista as pv
+
+    return "algorithm" in inspect.signature(pv.DataSet.extract_surface).parameters
+
+
+def _triangles(poly, with_cells: bool = False):
+    """The surface's triangles (polygons fanned, then strips); with ``with_cells`` also each
+    triangle's cell id (VTK numbers verts, lines, polys, strips in that order)."""
+    polys, strips = _cell_array(poly.GetPolys()), _cell_array(poly.GetStrips())
+    tris = np.concatenate([_fan(*polys), _strips(*strips)]).astype(np.int64)
+    if not with_cells:
+        return tris
+    first = poly.GetNumberOfVerts() + poly.GetNumberOfLines()
+    ids = []
+    for (offsets, _), base in ((polys, first), (strips, first + poly.GetNumberOfPolys())):
+        n_tri = np.maximum(np.diff(offsets) - 2, 0)
+        ids.append(base + np.repeat(np.arange(n_tri.size), n_tri))
+    return tris, np.concatenate(ids).astype(np.int64)
 
 
 def _actor_matrix(actor) -> Optional[np.ndarray]:
@@ -175,16 +246,27 @@ def _unit_normals(normals: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     return np.where(ok, normals / np.where(ok, length, 1.0), fallback)
 
 
-def actor_mesh(actor, label: str) -> Mesh:
-    """The actor's surface as a clrender Mesh in world coordinates (see the module notes)."""
+class NoSurface(Exception):
+    """An actor's dataset has no polygons or strips (points, lines, edges): skipped."""
+
+
+def actor_mesh(actor, label: str, data=None):
+    """(the actor's surface as a clrender Mesh in world coordinates, its ColorData or None);
+    ``data`` one block of a composite input (default: the mapper's input)."""
     from vtk.util.numpy_support import vtk_to_numpy
 
+    from .colormap import map_scalars
+
     mapper = actor.GetMapper()
-    data = mapper.GetInputAsDataSet() if hasattr(mapper, "GetInputAsDataSet") else mapper.GetInput()
-    poly = _surface(data, label)
-    faces = _triangles(poly)
+    poly = _surface(_input_of(mapper) if data is None else data, label)
+    faces, cells = _triangles(poly, with_cells=True)
     if faces.shape[0] == 0:
-        raise SceneError(f"{label}: has no polygons or triangle strips to render")
+        raise NoSurface(label)
+    try:
+        mapped = map_scalars(mapper, poly)
+    except ValueError as err:
+        _warn(f"{label}: VTK colours it by {err}; clrender uses the property colour")
+        mapped = None
     points = vtk_to_numpy(poly.GetPoints().GetData()).astype(np.float64)
     vtk_normals = poly.GetPointData().GetNormals()
     smooth = actor.GetProperty().GetInterpolation() != VTK_FLAT and vtk_normals is not None
@@ -195,7 +277,9 @@ def actor_mesh(actor, label: str) -> Mesh:
         if normals is not None:
             normals = normals @ np.linalg.inv(matrix[:3, :3])  # inverse transpose, row vectors
     used = np.unique(faces)
-    if smooth:
+    per_cell = mapped is not None and mapped.per_cell
+    colors = None
+    if smooth and not per_cell:
         # keep only the points the triangles use (lines and vertices are not drawn as surfaces)
         remap = np.full(points.shape[0], -1, np.int64)
         remap[used] = np.arange(used.size)
@@ -204,41 +288,93 @@ def actor_mesh(actor, label: str) -> Mesh:
 
         n = _unit_normals(normals[used], angle_weighted_normals(v, f))
         info = {"normals": "point normals"}
+        corner = used
     else:
-        # VTK's flat look: one face normal per triangle, three vertices of its own
+        # three vertices of its own per triangle: VTK's flat look (one face normal) or cell colours
         v = points[faces.reshape(-1)]
         f = np.arange(v.shape[0], dtype=np.int64).reshape(-1, 3)
-        n = np.repeat(_face_normals(points, faces), 3, axis=0)
-        info = {"normals": "face normals (flat interpolation)" if vtk_normals is not None
-                else "face normals (the dataset has no point normals)"}
-    return Mesh(v, f.astype(np.int32), n, name=label, info=info)
+        if smooth:
+            from .meshio import angle_weighted_normals
+
+            n = _unit_normals(normals[faces.reshape(-1)], np.repeat(_face_normals(points, faces), 3, axis=0))
+            info = {"normals": "point normals"}
+        else:
+            n = np.repeat(_face_normals(points, faces), 3, axis=0)
+            info = {"normals": "face normals (flat interpolation)" if vtk_normals is not None
+                    else "face normals (the dataset has no point normals)"}
+        corner = faces.reshape(-1)
+    if mapped is not None:
+        from .scene import ColorData
+
+        values = mapped.data.values[np.repeat(cells, 3)] if per_cell else mapped.data.values[corner]
+        colors = ColorData(mapped.data.kind, values, mapped.data.table)
+        info["colors"] = "cell colours" if per_cell else (
+            "scalars interpolated, then mapped" if mapped.data.kind == "table" else "point colours")
+    return Mesh(v, f.astype(np.int32), n, name=label, info=info), colors
 
 
 # ---------------------------------------------------------------- properties, lights, camera
 
-def actor_material(actor, label: str) -> Material:
+VTK_PBR = 3
+
+
+def _ignore(label: str, what: str, why: str, ignored: list) -> None:
+    _warn(f"{label}: {why}; clrender does not render it ({what} ignored)")
+    ignored.append(f"{label}: {what}")
+
+
+def actor_material(actor, label: str, lit: bool = True, ignored: Optional[list] = None) -> Material:
+    """The actor's property as a Material (VTK's ambient, diffuse and specular colours, lighting,
+    culling); what it cannot render is warned about and listed in ``ignored``."""
+    ignored = [] if ignored is None else ignored
     prop = actor.GetProperty()
     color = tuple(float(c) for c in prop.GetDiffuseColor())
-    for what, other in (("ambient", prop.GetAmbientColor()), ("specular", prop.GetSpecularColor())):
-        if not np.allclose(other, color, atol=1e-6) and (what == "ambient" and prop.GetAmbient() > 0
-                                                        or what == "specular" and prop.GetSpecular() > 0):
-            _warn(f"{label}: its {what} colour {tuple(other)} differs from its colour {color}; "
-                  f"clrender's VTK model uses the colour for both")
-    if not prop.GetLighting():
-        _warn(f"{label}: lighting is off in VTK; clrender lights it")
-    if prop.GetRepresentation() != VTK_SURFACE:
-        _warn(f"{label}: drawn as {prop.GetRepresentationAsString().lower()} in VTK; clrender draws surfaces")
+
+    def own(other):
+        other = tuple(float(c) for c in other)
+        return None if np.allclose(other, color, rtol=0, atol=0) else other
+
+    if prop.GetBackfaceCulling() and prop.GetFrontfaceCulling():
+        _ignore(label, "culling", "VTK culls both its front and back faces", ignored)
+    culling = "back" if prop.GetBackfaceCulling() else ("front" if prop.GetFrontfaceCulling() else "none")
     if prop.GetEdgeVisibility():
-        _warn(f"{label}: VTK draws its edges; clrender does not")
+        _ignore(label, "edges", "VTK draws its edges", ignored)
     if prop.GetOpacity() < 1.0:
-        _warn(f"{label}: opacity {prop.GetOpacity()} is rendered opaque")
-    mapper = actor.GetMapper()
-    if mapper.GetScalarVisibility():
-        data = mapper.GetInputAsDataSet() if hasattr(mapper, "GetInputAsDataSet") else mapper.GetInput()
-        if data.GetPointData().GetScalars() is not None or data.GetCellData().GetScalars() is not None:
-            _warn(f"{label}: VTK colours it by scalars; clrender uses the property colour {color}")
+        _ignore(label, "opacity", f"opacity {prop.GetOpacity():g}: rendered opaque", ignored)
+    if prop.GetInterpolation() == VTK_PBR:
+        _ignore(label, "pbr", "physically based rendering (pbr=True): shaded by Blinn-Phong", ignored)
+    if actor.GetTexture() is not None or prop.GetNumberOfTextures() > 0:
+        _ignore(label, "texture", "VTK maps a texture on it: the property colour is used", ignored)
+    if actor.GetBackfaceProperty() is not None:
+        _ignore(label, "backface property", "VTK shades its back faces with another property", ignored)
     return Material(color=color, ka=float(prop.GetAmbient()), kd=float(prop.GetDiffuse()),
-                    ks=float(prop.GetSpecular()), n=float(prop.GetSpecularPower()))
+                    ks=float(prop.GetSpecular()), n=float(prop.GetSpecularPower()),
+                    ambient_color=own(prop.GetAmbientColor()), specular_color=own(prop.GetSpecularColor()),
+                    lighting=bool(prop.GetLighting()) and lit, culling=culling)
+
+
+def renderer_ignored(ren, ignored: list) -> None:
+    """Render passes (shadows, SSAO, eye-dome lighting): warned about, listed in ``ignored``."""
+    passes = getattr(ren, "_render_passes", None)
+    named = []
+    for attr, what in (("_shadow_map_pass", "shadows"), ("_ssao_pass", "SSAO"), ("_edl_pass", "eye-dome lighting"),
+                       ("_dof_pass", "depth of field"), ("_ssaa_pass", "SSAA"), ("_fxaa_pass", "FXAA")):
+        if passes is not None and getattr(passes, attr, None) is not None:
+            named.append(what)
+    if getattr(ren, "GetUseShadows", lambda: False)() and "shadows" not in named:
+        named.append("shadows")
+    if getattr(ren, "GetUseSSAO", lambda: False)() and "SSAO" not in named:
+        named.append("SSAO")
+    if not named and ren.GetPass() is not None:
+        named.append(f"render pass {ren.GetPass().GetClassName()}")
+    for what in named:
+        _ignore("the renderer", what, f"VTK renders {what}", ignored)
+
+
+def _any_light_on(ren) -> bool:
+    lights = ren.GetLights()
+    lights.InitTraversal()
+    return any(lights.GetNextItem().GetSwitch() for _ in range(lights.GetNumberOfItems()))
 
 
 def lights_from_renderer(ren) -> list[Light]:
@@ -338,14 +474,34 @@ def from_plotter(plotter, renderer=None, shading: Optional[ShadingOptions] = Non
     >>> scene = clrender.Scene.from_plotter(pl)
     >>> result = clrender.render(scene, mode="phong")
     """
+    if getattr(plotter, "_closed", False) or getattr(plotter, "renderers", True) is None:
+        raise SceneError("the plotter was closed; call from_plotter before show()")
     ren = get_renderer(plotter, renderer)
     names = _actor_names(ren)
-    objects = []
-    for k, actor in enumerate(mesh_actors(ren)):
+    objects, skipped, ignored = [], [], []
+    lit = _any_light_on(ren)  # VTK shades every actor unlit in a renderer without a light on
+    for k, actor in enumerate(mesh_actors(ren, skipped)):
         label = names.get(id(actor), f"actor {k}")
-        objects.append(SceneObject(actor_mesh(actor, label), actor_material(actor, label), label))
+        rep = actor.GetProperty().GetRepresentation()
+        if rep != VTK_SURFACE:
+            skipped.append(f"{label} ({actor.GetProperty().GetRepresentationAsString().lower()})")
+            continue
+        material = actor_material(actor, label, lit, ignored)
+        for suffix, block, block_color in actor_blocks(actor):
+            try:
+                mesh, colors = actor_mesh(actor, label + suffix, block)
+            except NoSurface:
+                skipped.append(f"{label + suffix} (points or lines)")
+                continue
+            m = material if block_color is None else replace(material, color=block_color, ambient_color=None,
+                                                             specular_color=None)
+            objects.append(SceneObject(mesh, m, label + suffix, colors))
+    if skipped:
+        _warn(f"not rendered, no surface: {', '.join(skipped)}")
+    renderer_ignored(ren, ignored)
     if not objects:
-        raise SceneError("the plotter shows no mesh actor")
+        raise SceneError("the plotter shows no surface to render"
+                         + (f" (skipped: {', '.join(skipped)})" if skipped else ""))
     W, H = (int(s) for s in ren.GetSize())
     if W < 1 or H < 1:
         raise SceneError(f"the renderer has size {W}x{H}; show or render the plotter first")
@@ -356,7 +512,7 @@ def from_plotter(plotter, renderer=None, shading: Optional[ShadingOptions] = Non
         lights = lights_from_renderer(ren)
     return Scene(objects=objects, lights=lights, camera=camera, ambient=1.0,
                  render=RenderSettings(W, H, tuple(float(c) for c in ren.GetBackground())),
-                 shading=shading or ShadingOptions(), lighting_model="vtk")
+                 shading=shading or ShadingOptions(), lighting_model="vtk", ignored=ignored)
 
 
 # ---------------------------------------------------------------- scene -> plotter

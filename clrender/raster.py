@@ -159,7 +159,9 @@ class Rasterizer:
         rel = np.ascontiguousarray((prepared.vertices - prepared.center).astype(np.float32))
         faces = np.ascontiguousarray(prepared.faces, np.int32)
         self.n_vertices, self.n_tri = rel.shape[0], prepared.n_triangles
-        for name, host in (("verts", rel), ("faces", faces)):
+        cull = getattr(prepared, "tri_cull", None)
+        cull = np.ascontiguousarray(np.zeros(max(self.n_tri, 1), np.int32) if cull is None else cull, np.int32)
+        for name, host in (("verts", rel), ("faces", faces), ("cull", cull)):
             cl.enqueue_copy(self.queue, self._buffer(name, host.nbytes), host)
         for name, per in (("hom", 16), ("vpos", 16)):
             self._buffer(name, per * self.n_vertices)
@@ -209,7 +211,7 @@ class Rasterizer:
         ev = [self._kernel("transform_vertices")(q, _padded(self.n_vertices), (LOCAL,), b["verts"],
                                                  np.int32(self.n_vertices), b["M"], b["hom"], b["vpos"])]
         ev.append(self._kernel("setup_triangles")(q, _padded(self.n_tri), (LOCAL,), b["hom"], b["vpos"], b["faces"],
-                                                  np.int32(self.n_tri), near, *_ints(wx0, wy0, W, H),
+                                                  b["cull"], np.int32(self.n_tri), near, *_ints(wx0, wy0, W, H),
                                                   b["edges"], b["aux"], b["rect"]))
         return ev
 

@@ -124,7 +124,8 @@ class Renderer:
         sub = (opts.subdivide_angle, opts.subdivide_depth) if needs_subdivision(opts) else None
         # colour data is geometry too (per-triangle attributes): part of the key
         meshes = [o.mesh for o in scene.objects] + [getattr(o, "colors", None) for o in scene.objects]
-        key = (tuple(id(m) for m in meshes), sub)
+        culling = tuple(getattr(o.material, "culling", "none") for o in scene.objects)  # per triangle too
+        key = (tuple(id(m) for m in meshes), sub, culling)
         hit = self._prepared.get(key)
         if hit is None or not all(a is b for a, b in zip(hit[0], meshes)):
             prepared = prepare_scene(scene, opts)
@@ -210,7 +211,8 @@ class Renderer:
             bad = int(np.count_nonzero(~np.isfinite(acc)))
             raise RuntimeError(f"internal error: the {opts.mode} kernel produced {bad} non-finite values")
         info = {**prepared.info, "specialized": bool(specialize), "effects": effects.summary(),
-                "mean_samples": float(offsets.shape[0]), **adaptive_info}
+                "mean_samples": float(offsets.shape[0]), **adaptive_info,
+                "ignored": list(getattr(scene, "ignored", []))}
         return RenderResult(rgb, timings, opts.mode, S, self.device_label, opts, info,
                             rgb_native=acc if acc.dtype == np.float64 else None)
 

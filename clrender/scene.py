@@ -167,6 +167,8 @@ class Scene:
     # (R.V specular, specular and ambient tinted by the colour, its single-
     # headlight case and spot cones), set by from_plotter so renders match VTK's.
     lighting_model: str = "clrender"
+    # what the source (a PyVista plotter) shows that is not rendered, "<actor>: <property>"
+    ignored: list = field(default_factory=list)
 
     @classmethod
     def from_file(cls, path) -> "Scene":

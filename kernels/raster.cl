@@ -157,7 +157,7 @@ __attribute__((always_inline)) inline int lines_box(breal3 l0, breal3 l1, breal3
  * neighbourhood.  The same for every region: pixels are full-image pixels, the
  * box depends on the triangle only. */
 __kernel void setup_triangles(global const float4 *hom, global const float4 *vpos, global const int *faces,
-                              int n_tri, float near_depth, int wx0, int wy0, int W, int H,
+                              global const int *cull, int n_tri, float near_depth, int wx0, int wy0, int W, int H,
                               global float4 *edges, global float4 *aux, global int4 *rect)
 {
     int t = get_global_id(0);
@@ -173,6 +173,10 @@ __kernel void setup_triangles(global const float4 *hom, global const float4 *vpo
     float det = m0.x * e0.x + m0.y * e0.y + m0.z * e0.z;
     int in_front = (h0.w > near_depth) || (h1.w > near_depth) || (h2.w > near_depth);
     int valid = det != 0.0f && isfinite(det) && in_front;
+    /* culling (VTK's, clrender/prepare.py CULL_CODES): 1 front faces, 2 back faces; the
+     * front is counter-clockwise in the window (OpenGL's), det > 0 */
+    int c = cull[t];
+    if ((c == 1 && det > 0.0f) || (c == 2 && det < 0.0f)) valid = 0;
     float sgn = det > 0.0f ? 1.0f : -1.0f; /* orient the edges inwards */
     float4 f0 = (float4)(sgn * e0, h0.w), f1 = (float4)(sgn * e1, h1.w), f2 = (float4)(sgn * e2, h2.w);
     /* depth = sum s_i w_i / sum s_i with s_i >= 0: at least min w (1 - 6u) in float */
