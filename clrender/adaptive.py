@@ -69,7 +69,7 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
     rt = np.float64 if opts.precision == "float64" else np.float32
     lanes = lanes or default_lanes(shader.device, opts.precision)
     defines = shading_defines(opts, raycam.parallel, lanes)
-    defines.update(color_defines(prepared))
+    defines.update(color_defines(prepared, materials))
     defines.update(extra_defines or {})
     pilot = get_kernel(shader.ctx, shader.device, "shade.cl", "shade_pilot", defines)
     refine = get_kernel(shader.ctx, shader.device, "shade.cl", "shade_refine", defines)

@@ -92,8 +92,14 @@ def _name(scene: Scene, k: int) -> str:
     return f"object {k} ({obj.name})" if obj.name else f"object {k}"
 
 
+def _materials_of(obj) -> list:
+    """The object's material and its back-face material, if any."""
+    back = getattr(obj.material, "backface", None)
+    return [obj.material] + ([back] if back is not None else [])
+
+
 def _materials_with(scene: Scene, test) -> list[str]:
-    return [_name(scene, k) for k, o in enumerate(scene.objects) if test(o.material)]
+    return [_name(scene, k) for k, o in enumerate(scene.objects) if any(test(m) for m in _materials_of(o))]
 
 
 def _listing(names: list[str], limit: int = 3) -> str:
@@ -167,7 +173,7 @@ def _exponent_effect(scene: Scene, specular: bool, mode: str) -> tuple[Effect, i
         return Effect("exponent", "unused", (), "no specular term"), None
     if mode == "toksvig":
         return Effect("exponent", "per pixel", (), "Toksvig lowers the exponent per pixel: pow()"), None
-    values = sorted({float(o.material.n) for o in scene.objects if o.material.ks != 0})
+    values = sorted({float(m.n) for o in scene.objects for m in _materials_of(o) if m.ks != 0})
     if len(values) > 1:
         shown = ", ".join(f"{v:g}" for v in values[:4])
         return Effect("exponent", "per material", (),
@@ -187,7 +193,7 @@ def _material_effect(scene: Scene) -> Effect:
     work-item instead of gathered per lane by each triangle's material index."""
     from .prepare import pack_materials
 
-    rows = np.unique(pack_materials(scene), axis=0)
+    rows = np.unique(pack_materials(scene)[:, :18], axis=0)  # slot 18 names each record's back material
     if len(rows) == 1:
         return Effect("materials", "1", (("SINGLE_MATERIAL", True),),
                       "one material for every triangle: read once from the buffer, not gathered per pixel")

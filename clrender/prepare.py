@@ -150,7 +150,11 @@ def _material_row(m, vtk_model: bool, unlit_ambient: float) -> list:
 
 
 def pack_materials(scene: Scene) -> np.ndarray:
-    out = np.zeros((len(scene.objects), MAT_STRIDE))
+    """One record per object, then one per back-face material (slot 18: the record seen from
+    the back, kernels/colors.h BACK_MATERIAL)."""
+    backs = [k for k, o in enumerate(scene.objects) if getattr(o.material, "backface", None) is not None]
+    n = len(scene.objects)
+    out = np.zeros((n + len(backs), MAT_STRIDE))
     vtk_model = getattr(scene, "lighting_model", "clrender") == "vtk"
     _, first = color_tables(scene)
     for k, obj in enumerate(scene.objects):
@@ -158,8 +162,16 @@ def pack_materials(scene: Scene) -> np.ndarray:
         c = getattr(obj, "colors", None)
         kind = COLOR_KINDS[None if c is None else c.kind]
         rows, width = (np.asarray(c.table).shape[:2] if kind == 2 else (1, 1))
-        out[k, 14:20] = [kind, max(first[k], 0), width, rows, 0, CULL_CODES[getattr(obj.material, "culling", "none")]]
+        out[k, 14:20] = [kind, max(first[k], 0), width, rows, k, CULL_CODES[getattr(obj.material, "culling", "none")]]
+    for j, k in enumerate(backs):
+        out[n + j] = out[k]
+        out[n + j, :14] = _material_row(scene.objects[k].material.backface, vtk_model, scene.ambient)
+        out[k, 18] = n + j
     return out
+
+
+def has_back_materials(scene: Scene) -> bool:
+    return any(getattr(o.material, "backface", None) is not None for o in scene.objects)
 
 
 def needs_subdivision(options) -> bool:

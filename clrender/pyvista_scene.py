@@ -328,12 +328,6 @@ def actor_material(actor, label: str, lit: bool = True, ignored: Optional[list] 
     culling); what it cannot render is warned about and listed in ``ignored``."""
     ignored = [] if ignored is None else ignored
     prop = actor.GetProperty()
-    color = tuple(float(c) for c in prop.GetDiffuseColor())
-
-    def own(other):
-        other = tuple(float(c) for c in other)
-        return None if np.allclose(other, color, rtol=0, atol=0) else other
-
     if prop.GetBackfaceCulling() and prop.GetFrontfaceCulling():
         _ignore(label, "culling", "VTK culls both its front and back faces", ignored)
     culling = "back" if prop.GetBackfaceCulling() else ("front" if prop.GetFrontfaceCulling() else "none")
@@ -345,12 +339,25 @@ def actor_material(actor, label: str, lit: bool = True, ignored: Optional[list] 
         _ignore(label, "pbr", "physically based rendering (pbr=True): shaded by Blinn-Phong", ignored)
     if actor.GetTexture() is not None or prop.GetNumberOfTextures() > 0:
         _ignore(label, "texture", "VTK maps a texture on it: the property colour is used", ignored)
-    if actor.GetBackfaceProperty() is not None:
-        _ignore(label, "backface property", "VTK shades its back faces with another property", ignored)
+    back = actor.GetBackfaceProperty()
+    lighting = bool(prop.GetLighting()) and lit
+    backface = None if back is None else _property_material(back, lighting)
+    return replace(_property_material(prop, lighting), culling=culling, backface=backface)
+
+
+def _property_material(prop, lighting: bool) -> Material:
+    """A vtkProperty's colours and coefficients (the ambient and specular colours where they
+    differ from the diffuse one)."""
+    color = tuple(float(c) for c in prop.GetDiffuseColor())
+
+    def own(other):
+        other = tuple(float(c) for c in other)
+        return None if np.allclose(other, color, rtol=0, atol=0) else other
+
     return Material(color=color, ka=float(prop.GetAmbient()), kd=float(prop.GetDiffuse()),
                     ks=float(prop.GetSpecular()), n=float(prop.GetSpecularPower()),
                     ambient_color=own(prop.GetAmbientColor()), specular_color=own(prop.GetSpecularColor()),
-                    lighting=bool(prop.GetLighting()) and lit, culling=culling)
+                    lighting=lighting)
 
 
 def renderer_ignored(ren, ignored: list) -> None:

@@ -663,6 +663,7 @@ class FlatGeometry:
     XB: Optional[np.ndarray] = None
     XC: Optional[np.ndarray] = None
     colors: Optional[list] = None                # (M,) each material's ColorData or None
+    back: Optional[np.ndarray] = None            # (M,) the material seen from the back (backface)
 
     @property
     def n_faces(self) -> int:
@@ -710,6 +711,12 @@ def flatten_scene(scene: Scene, meshes=None) -> FlatGeometry:
     ln = _norm(cr)[:, None]
     Ng = np.where(ln > 0.0, cr / np.where(ln > 0.0, ln, 1.0), 0.0)  # no absolute guard: tiny faces keep Ng
     mt = [o.material for o in scene.objects]
+    backs = [k for k, m in enumerate(mt) if getattr(m, "backface", None) is not None]
+    back = np.arange(len(mt))
+    for j, k in enumerate(backs):  # the back-face materials follow the objects'
+        back[k] = len(mt) + j
+    back = np.concatenate([back, len(mt) + np.arange(len(backs))]) if backs else None
+    mt = mt + [mt[k].backface for k in backs]
     return FlatGeometry(
         A=A,
         B=B,
@@ -728,6 +735,7 @@ def flatten_scene(scene: Scene, meshes=None) -> FlatGeometry:
         specular_color=_f64([(1.0, 1.0, 1.0) if m.specular_color is None else m.specular_color
                              for m in mt]).reshape(-1, 3),
         lit=np.array([bool(m.lighting) for m in mt], dtype=bool),
+        back=back,
         **_corner_data(scene, ms),
     )
 
@@ -959,8 +967,10 @@ def _facing(geo: FlatGeometry, face, V):
 
 
 def _shade_faces(scene: Scene, geo: FlatGeometry, face, P, N, V, opts):
-    col, ka, kd, ks, n = geo.material_of(face)
     m = geo.material[face]
+    if geo.back is not None:  # the back-face material where the back is seen (Ng.V < 0)
+        m = np.where(_dot(geo.Ng[face], V) < 0.0, geo.back[m], m)
+    col, ka, kd, ks, n = geo.color[m], geo.ka[m], geo.kd[m], geo.ks[m], geo.n[m]
     Ca, Cs = geo.ambient_color[m], geo.specular_color[m]
     if geo.colors is not None:  # colour from data replaces the ambient and diffuse colour
         has, data = data_colors(geo, face, np.broadcast_to(P, face.shape + (3,)))

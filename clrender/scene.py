@@ -37,6 +37,8 @@ class Material:
     lighting: bool = True
     # "front" or "back": those faces are not drawn (VTK's culling; they hide nothing)
     culling: str = "none"
+    # the back faces' material (VTK's backface property: its colours, coefficients, exponent)
+    backface: Optional["Material"] = None
 
 
 @dataclass

@@ -103,9 +103,13 @@ def lighting_defines(scene) -> dict:
     return {"VTK_LIGHTING": True} if getattr(scene, "lighting_model", "clrender") == "vtk" else {}
 
 
-def color_defines(prepared) -> dict:
-    """COLOR_DATA where the scene has colour from data (kernels/colors.h)."""
-    return {"COLOR_DATA": True} if getattr(prepared, "tri_attr", None) is not None else {}
+def color_defines(prepared, materials=None) -> dict:
+    """COLOR_DATA where the scene has colour from data, BACK_MATERIAL where a material has a
+    back-face material (a record whose MAT_BACK slot names another; kernels/colors.h)."""
+    d = {"COLOR_DATA": True} if getattr(prepared, "tri_attr", None) is not None else {}
+    if materials is not None and np.any(materials[:, 18] != np.arange(materials.shape[0])):
+        d["BACK_MATERIAL"] = True
+    return d
 
 
 def shading_defines(opts: ShadingOptions, parallel: bool, lanes: int) -> dict:
@@ -238,7 +242,7 @@ class Shader:
         rt = np.float64 if precision == "float64" else np.float32
         lanes = lanes or default_lanes(self.device, precision)
         defines = shading_defines(opts, raycam.parallel, lanes)
-        defines.update(color_defines(prepared))
+        defines.update(color_defines(prepared, materials))
         defines.update(extra_defines or {})
         kernel = get_kernel(self.ctx, self.device, "shade.cl", "shade", defines)
         self._upload(prepared, materials, precision)

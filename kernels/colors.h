@@ -70,4 +70,44 @@ inline material_v sample_material(tri_v T, vec3 c)
 #define SAMPLE_MATERIAL(T, c) ((T).m)
 #endif
 
+#ifdef BACK_MATERIAL
+/* VTK's backface property: where the back of T is seen (`back`, Ng.V < 0, gl_FrontFacing
+ * false) its colours, coefficients and exponent are the back material's, the record
+ * MAT_BACK of T's material names (clrender/prepare.py pack_materials). */
+#define MAT_BACK 18
+inline material_v gather_material(global const real *mats, int_v mid)
+{
+    material_v m;
+    m.color = gather_vec3(mats, mid, MAT_STRIDE, 0);
+    m.ka = gather_real(mats, mid, MAT_STRIDE, 3);
+    m.kd = gather_real(mats, mid, MAT_STRIDE, 4);
+    m.ks = gather_real(mats, mid, MAT_STRIDE, 5);
+    m.n = gather_real(mats, mid, MAT_STRIDE, 6);
+    m.unlit = gather_real(mats, mid, MAT_STRIDE, MAT_UNLIT);
+    m.ca = gather_vec3(mats, mid, MAT_STRIDE, MAT_CA);
+    m.cs = gather_vec3(mats, mid, MAT_STRIDE, MAT_CS);
+    return m;
+}
+
+inline tri_v facing_material(tri_v T, global const real *mats, global const int *tri_mat, int_v id, mask_v back)
+{
+    if (!ANY(back)) return T;
+    int_v mid = gather_int(tri_mat, max(id, (int_v)(0)), 1, 0);
+    int_v bid = TO_INT_V(gather_real(mats, mid, MAT_STRIDE, MAT_BACK));
+    material_v b = gather_material(mats, bid);
+    T.m.color = v3_select(T.m.color, b.color, back);
+    T.m.ca = v3_select(T.m.ca, b.ca, back);
+    T.m.cs = v3_select(T.m.cs, b.cs, back);
+    T.m.ka = SEL(T.m.ka, b.ka, back);
+    T.m.kd = SEL(T.m.kd, b.kd, back);
+    T.m.ks = SEL(T.m.ks, b.ks, back);
+    T.m.n = SEL(T.m.n, b.n, back);
+    T.m.unlit = SEL(T.m.unlit, b.unlit, back);
+    return T;
+}
+#define FACING_MATERIAL(T, mats, tri_mat, id, back) facing_material(T, mats, tri_mat, id, back)
+#else
+#define FACING_MATERIAL(T, mats, tri_mat, id, back) (T)
+#endif
+
 #endif /* CLR_COLORS_H */

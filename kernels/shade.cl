@@ -77,6 +77,7 @@ inline tri_v footprint_triangle(global const real *tris, global const int *tri_m
                                 global const real *cam)
 {
     tri_v T = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));
+    T = FACING_MATERIAL(T, mats, tri_mat, id, v3_dot(T.Ng, view_vector(cam, T.A)) < (real_v)(R(0.0)));
     return facing_observer(WITH_COLOUR_DATA(T, attr, table, tri_mat, mats, id), cam);
 }
 
@@ -496,6 +497,7 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
         mask_v hit; real_v t;
         vec3 D = ray_direction(cam, x, y);
         vec3 P = ray_plane(ray_origin(cam, x, y), D, T.A, T.Ng, &hit, &t);
+        T = FACING_MATERIAL(T, mats, tri_mat, id, v3_dot(T.Ng, view_vector(cam, P)) < (real_v)(R(0.0)));
 #ifdef MODE_TOKSVIG
         vec3 I = toksvig_sample(T, P, D, t, cam, lights, n_lights, ambient, MAX_ANISOTROPY);
 #else

@@ -100,3 +100,23 @@ def test_the_colours_show(default_renderer):
     np.testing.assert_allclose(a[unlit & away_from_edges(want["face"])], np.broadcast_to(expected, (1, 3))
                                .repeat((unlit & away_from_edges(want["face"])).sum(), 0), atol=1e-5)
     assert (np.abs(a - np.array([1.0, 0.0, 0.0]) * a.max(axis=-1, keepdims=True)).max(axis=-1) < 0.02).any()
+
+
+@pytest.mark.parametrize("mode,kw", [("phong", {}), ("gouraud", {}), ("footprint", {"samples": 4})])
+def test_back_face_material_matches_the_reference(renderer, mode, kw):
+    """A wavy plane seen from below shows its back-face material (VTK's backface property)."""
+    back = Material((0.9, 0.2, 0.1), 0.3, 0.5, 0.8, 6.0, specular_color=(0.2, 0.9, 0.2))
+    obj = SceneObject(meshes.wavy_plane(size=3.0, resolution=6, amplitude=0.1),
+                      Material((0.2, 0.5, 0.9), 0.2, 0.7, 0.3, 30.0, backface=back), "plate")
+    scene = Scene(objects=[obj], lights=[Light("directional", direction=(0.3, -0.2, 1.0))],
+                  camera=Camera(position=(0.4, -1.2, -4.0), focal_point=(0, 0, 0), view_up=(0, 1, 0)),
+                  ambient=0.3, render=RenderSettings(80, 60, BACKGROUND))
+    want = ref.render_reference(scene, ShadingOptions(mode=mode, **kw))
+    res = renderer.render(scene, mode=mode, **kw)
+    assert_finite(res.rgb)
+    interior = away_from_edges(want["face"])
+    assert interior.sum() > 1000
+    assert np.abs(res.rgb - want["rgb"]).max(axis=-1)[interior].max() < 1e-4
+    front = renderer.render(Scene(**{**scene.__dict__, "objects": [SceneObject(obj.mesh, Material(
+        (0.2, 0.5, 0.9), 0.2, 0.7, 0.3, 30.0))]}), mode=mode, **kw).rgb
+    assert np.abs(front - res.rgb)[interior].max() > 0.2  # the back material shows

@@ -98,6 +98,17 @@ def case_culling():
     return p
 
 
+def case_backface():
+    """The inside of an open hemisphere in the back-face property's colours and coefficients."""
+    p = _plotter()
+    hemi = pv.Sphere(radius=1.0, theta_resolution=24, phi_resolution=16, start_phi=0, end_phi=100)
+    actor = p.add_mesh(hemi, color=(0.3, 0.7, 0.9), smooth_shading=True, specular=0.4)
+    actor.backface_prop = pv.Property(color=(0.9, 0.3, 0.2), ambient=0.2, diffuse=0.6, specular=0.8,
+                                      specular_power=8)
+    p.camera_position = [(1.2, -1.0, -3.6), (0, 0, 0.2), (0, 1, 0)]
+    return p
+
+
 def case_unlit():
     """lighting=False beside a lit actor; and the data colour unlit."""
     p = _plotter()
@@ -160,7 +171,8 @@ def case_lazy_hexbeam():
 
 
 CASES = {"point-interp": case_point_interp, "point-vertex": case_point_vertex, "cell-log": case_cell_log,
-         "rgb-vectors": case_rgb_and_vectors, "culling-back": case_culling, "unlit": case_unlit,
+         "rgb-vectors": case_rgb_and_vectors, "culling-back": case_culling,
+         "backface": case_backface, "unlit": case_unlit,
          "no-lights": case_no_lights, "multiblock": case_multiblock, "mixed": case_mixed,
          "lazy-hills": case_lazy_hills, "lazy-hexbeam": case_lazy_hexbeam}
 
@@ -251,7 +263,7 @@ IGNORED = {
 }
 
 
-@pytest.mark.parametrize("what", list(IGNORED) + ["backface property", "shadows", "SSAO", "eye-dome lighting"])
+@pytest.mark.parametrize("what", list(IGNORED) + ["shadows", "SSAO", "eye-dome lighting"])
 def test_ignored_property_warns_and_is_listed(default_renderer, what):
     p = _plotter()
     mesh = pv.Plane(i_resolution=2, j_resolution=2).texture_map_to_plane()
@@ -259,9 +271,7 @@ def test_ignored_property_warns_and_is_listed(default_renderer, what):
     if kwargs.get("texture"):
         kwargs["texture"] = pv.Texture(np.zeros((4, 4, 3), np.uint8))
     actor = p.add_mesh(mesh, name="plate", **kwargs)
-    if what == "backface property":
-        actor.backface_prop = pv.Property(color="red")
-    elif what == "shadows":
+    if what == "shadows":
         p.enable_shadows()
     elif what == "SSAO":
         p.enable_ssao()
