@@ -27,7 +27,8 @@ from .errors import MeshError
 from .mesh import Mesh
 
 FORMATS = {".obj": "obj", ".ply": "ply", ".stl": "stl", ".off": "off",
-           ".gltf": "gltf", ".glb": "glb"}
+           ".gltf": "gltf", ".glb": "glb", ".vtk": "vtk", ".vtp": "vtp", ".vtu": "vtu", ".vtm": "vtm"}
+VTK_FORMATS = ("vtk", "vtp", "vtu", "vtm")
 AREA_TOLERANCE = 1e-14   # a triangle is zero-area below this times the bbox diagonal squared
 NORMAL_TOLERANCE = 1e-12  # a normal shorter than this has no direction
 
@@ -265,8 +266,29 @@ def _transformed(vertices, faces, normals, matrix):
     return vertices, faces, normals
 
 
+def _read_vtk_parts(path: Path) -> list:
+    """VTK's formats through pyvista.read: blocks combined, the surface extracted and
+    triangulated, its point normals if it has them."""
+    import pyvista as pv
+
+    ds = pv.read(str(path))
+    if isinstance(ds, pv.MultiBlock):
+        ds = ds.combine()
+    from .pyvista_scene import _surface
+
+    surface = _surface(ds, str(path)).triangulate()
+    if surface.GetNumberOfPolys() == 0:
+        return []
+    faces = surface.regular_faces
+    normals = surface.point_data.get("Normals")
+    return [(np.asarray(surface.points, np.float64), np.asarray(faces, np.int64),
+             None if normals is None else np.asarray(normals, np.float64))]
+
+
 def _read_parts(path: Path, fmt: str) -> list:
     """(vertices, faces, normals or None) of every triangle mesh instance in the file."""
+    if fmt in VTK_FORMATS:
+        return _read_vtk_parts(path)
     import trimesh
 
     options = {"process": False}

@@ -601,8 +601,29 @@ def add_scene_objects(plotter, scene: Scene, **mesh_kwargs) -> list:
         kwargs.update(mesh_kwargs)
         actor = plotter.add_mesh(mesh_polydata(obj.mesh), **kwargs)
         actor.GetProperty().SetSpecularPower(float(m.n))  # PyVista's add_mesh refuses n > 128; VTK does not
-        if getattr(scene, "lighting_model", "clrender") == "clrender":
-            actor.GetProperty().SetSpecularColor(1.0, 1.0, 1.0)
+        prop = actor.GetProperty()
+        if m.specular_color is not None:
+            prop.SetSpecularColor(*m.specular_color)
+        elif getattr(scene, "lighting_model", "clrender") == "clrender":
+            prop.SetSpecularColor(1.0, 1.0, 1.0)
+        if m.ambient_color is not None:
+            prop.SetAmbientColor(*m.ambient_color)
+        prop.SetLighting(bool(m.lighting))
+        prop.SetBackfaceCulling(m.culling == "back")
+        prop.SetFrontfaceCulling(m.culling == "front")
+        if m.backface is not None:
+            import vtk
+
+            back = vtk.vtkProperty()
+            b = m.backface
+            back.SetColor(*b.color)
+            back.SetAmbient(float(scene.ambient * b.ka))
+            back.SetDiffuse(float(b.kd))
+            back.SetSpecular(float(b.ks))
+            back.SetSpecularPower(float(b.n))
+            if b.specular_color is not None:
+                back.SetSpecularColor(*b.specular_color)
+            actor.SetBackfaceProperty(back)
         actors.append(actor)
     return actors
 

@@ -283,3 +283,41 @@ def test_ignored_property_warns_and_is_listed(default_renderer, what):
     owner = "the renderer" if what in ("shadows", "SSAO", "eye-dome lighting") else "plate"
     assert f"{owner}: {what}" in scene.ignored
     assert f"{owner}: {what}" in default_renderer.render(scene.with_size(32, 24), mode="phong").info["ignored"]
+
+
+@pytest.mark.parametrize("ext", ["vtk", "vtp", "vtu", "vtm"])
+def test_scene_files_read_vtk_formats(tmp_path, ext):
+    """.vtk/.vtp/.vtu/.vtm through pyvista.read: the surface extracted and triangulated."""
+    from clrender.meshio import load_mesh
+
+    sphere = pv.Sphere(theta_resolution=12, phi_resolution=8)
+    data = {"vtp": sphere, "vtk": sphere, "vtu": sphere.cast_to_unstructured_grid(),
+            "vtm": pv.MultiBlock([sphere, pv.Cube(center=(2, 0, 0))])}[ext]
+    path = tmp_path / f"mesh.{ext}"
+    data.save(str(path))
+    mesh = load_mesh(path)
+    n = sphere.triangulate().n_cells + (12 if ext == "vtm" else 0)
+    assert mesh.n_faces == n and mesh.info["format"] == ext
+    np.testing.assert_allclose(np.linalg.norm(mesh.normals, axis=1), 1.0, atol=1e-9)
+    scene_file = tmp_path / "scene.toml"
+    scene_file.write_text(f"[[object]]\nmesh = \"mesh.{ext}\"\n")
+    from clrender import Scene
+
+    assert Scene.from_file(scene_file).objects[0].mesh.n_faces == n
+
+
+def test_round_trip_keeps_colours_names_and_properties(vtk_renders):
+    """scene -> plotter -> scene keeps specular and ambient colours, names, culling, lighting."""
+    from dataclasses import replace
+
+    from clrender.pyvista_scene import to_plotter
+
+    scene = vtk_renders["unlit"][0]
+    obj = scene.objects[0]
+    mat = replace(obj.material, specular_color=(1.0, 1.0, 1.0), ambient_color=(0.1, 0.2, 0.3), culling="back")
+    scene = replace(scene, objects=[replace(obj, material=mat, name="ball", colors=None)])
+    p = to_plotter(scene, off_screen=True)
+    back = from_plotter(p)
+    p.close()
+    assert back.objects[0].name == "ball"
+    assert back.objects[0].material == mat
