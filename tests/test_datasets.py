@@ -68,3 +68,15 @@ def test_bench_scenes_load():
     assert sphere.objects[0].material.n >= 100 and sphere.objects[0].mesh.n_faces <= 200
     quick = Scene.from_file(DATASETS / "sphere.toml")
     assert (quick.render.width, quick.render.height) == (512, 512)
+
+
+def test_quickstart_scene_shows_the_methods_differ(default_renderer):
+    """datasets/quickstart.toml: a coarse sphere with a small highlight, where footprint and phong
+    differ visibly (datasets/sphere.toml's smooth sphere hides it: under 5/255 everywhere)."""
+    from clrender import Scene
+
+    scene = Scene.from_file(DATASETS / "quickstart.toml").with_size(160, 160)
+    fp = default_renderer.render(scene, mode="footprint", samples=16).rgb
+    ph = default_renderer.render(scene, mode="phong").rgb
+    diff = np.abs(np.clip(fp, 0, 1) - np.clip(ph, 0, 1)).max(axis=-1) * 255
+    assert diff.max() > 30 and (diff > 8).sum() >= 10
