@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from clrender.layout import LIGHT, MAX_TYPED_LIGHTS
+from clrender.layout import LIGHT, MATERIAL, MAX_TYPED_LIGHTS
 from clrender.lights import pack_lights
 from clrender.options import NORMALS_OPTION_MODES, ShadingOptions
 from clrender.prepare import pack_materials
@@ -92,8 +92,14 @@ def object_name(scene: Scene, k: int) -> str:
     return f"object {k} ({obj.name})" if obj.name else f"object {k}"
 
 
+def _materials_of(obj) -> list:
+    """The object's material and its back-face material, if any."""
+    back = getattr(obj.material, "backface", None)
+    return [obj.material] + ([back] if back is not None else [])
+
+
 def _materials_with(scene: Scene, test) -> list[str]:
-    return [object_name(scene, k) for k, o in enumerate(scene.objects) if test(o.material)]
+    return [object_name(scene, k) for k, o in enumerate(scene.objects) if any(test(m) for m in _materials_of(o))]
 
 
 def _listing(names: list[str], limit: int = 3) -> str:
@@ -136,11 +142,14 @@ def _light_effect(scene: Scene, lit: bool) -> Effect:
 def _term_effects(scene: Scene) -> tuple[Effect, Effect, Effect, bool, bool, bool]:
     """Ambient, diffuse and specular: on where any material's term can be non-zero."""
     has_lights = bool(scene.lights)
-    colored = lambda m: any(c != 0 for c in m.color)
-    amb = _materials_with(scene, lambda m: m.ka != 0 and colored(m)) if scene.ambient != 0 else []
-    dif = _materials_with(scene, lambda m: m.kd != 0 and colored(m))
-    spe = _materials_with(scene, lambda m: m.ks != 0)
-    if scene.ambient == 0:
+    data = any(getattr(o, "colors", None) is not None for o in scene.objects)  # colour from data
+    colored = lambda m: data or any(c != 0 for c in (*m.color, *(m.ambient_color or ())))
+    lit = lambda m: getattr(m, "lighting", True)
+    unlit = _materials_with(scene, lambda m: not lit(m) and m.ka + m.kd != 0)  # ambient intensity 1
+    amb = (_materials_with(scene, lambda m: lit(m) and m.ka != 0 and colored(m)) if scene.ambient != 0 else []) + unlit
+    dif = _materials_with(scene, lambda m: lit(m) and m.kd != 0 and colored(m))
+    spe = _materials_with(scene, lambda m: lit(m) and m.ks != 0)
+    if scene.ambient == 0 and not unlit:
         e_amb = Effect("ambient", "off", (("NO_AMBIENT", True),), "the ambient intensity Ia is 0")
     elif not amb:
         e_amb = Effect("ambient", "off", (("NO_AMBIENT", True),), "every material has ka = 0 (or colour 0)")
@@ -163,7 +172,7 @@ def _exponent_effect(scene: Scene, specular: bool, mode: str) -> tuple[Effect, i
         return Effect("exponent", "unused", (), "no specular term"), None
     if mode == "toksvig":
         return Effect("exponent", "per pixel", (), "Toksvig lowers the exponent per pixel: pow()"), None
-    values = sorted({float(o.material.n) for o in scene.objects if o.material.ks != 0})
+    values = sorted({float(m.n) for o in scene.objects for m in _materials_of(o) if m.ks != 0})
     if len(values) > 1:
         shown = ", ".join(f"{v:g}" for v in values[:4])
         return Effect("exponent", "per material", (),
@@ -182,7 +191,7 @@ def _material_effect(scene: Scene) -> Effect:
     """SINGLE_MATERIAL where every object has the same material: its values are read once per
     work-item instead of gathered per lane by each triangle's material index."""
 
-    rows = np.unique(pack_materials(scene), axis=0)
+    rows = np.unique(pack_materials(scene)[:, :MATERIAL.BACK], axis=0)  # MAT_BACK names each record's back material
     if len(rows) == 1:
         return Effect("materials", "1", (("SINGLE_MATERIAL", True),),
                       "one material for every triangle: read once from the buffer, not gathered per pixel")
@@ -238,7 +247,8 @@ def derive_effects(scene: Scene, opts: ShadingOptions | None = None, back_faces:
     normals = _normals_name(opts)
     sampled = opts.mode in NORMALS_OPTION_MODES
     e_norm = Effect("normals", normals, (), f"--mode {opts.mode}" + (f" --normals {opts.normals}" if sampled else ""))
-    footprint, e_fp = _footprint_effect(opts, lit)
+    data = any(getattr(o, "colors", None) is not None for o in scene.objects)  # varies over the footprint
+    footprint, e_fp = _footprint_effect(opts, lit or data)
     e_two = Effect("two-sided", "on", (),
                    "kept on in every build: turning it off is only right while the eye is outside every "
                    "closed, outward-facing mesh and the near plane cuts none, which depends on the camera, "

@@ -150,7 +150,11 @@ class MathKernels:
         """Eq. (1).  ``materials`` (k, 8) rows of (colour, ka, kd, ks, n, 0) per point;
         ``lights`` the (L, 12) rows of clrender.lights.pack_lights."""
         P, N, V = np.broadcast_arrays(*(np.asarray(x, float).reshape(-1, 3) for x in (P, N, V)))
-        mats = np.broadcast_to(np.asarray(materials, float).reshape(-1, MATERIAL.stride), (P.shape[0], MATERIAL.stride))
+        given = np.asarray(materials, float)
+        given = given.reshape(-1, given.shape[-1]) if given.ndim else given.reshape(1, 1)
+        mats = np.zeros((given.shape[0], MATERIAL.stride))  # the fields eq. (1) reads; the rest zero
+        mats[:, :min(given.shape[1], MATERIAL.stride)] = given[:, :MATERIAL.stride]
+        mats = np.broadcast_to(mats, (P.shape[0], MATERIAL.stride))
         bufs = [self._in(a, w) for a, w in ((P, 3), (N, 3), (V, 3), (mats, MATERIAL.stride))]
         lights = np.asarray(lights, float).reshape(-1, LIGHT.stride)
         lbuf, nl = self._in(lights, LIGHT.stride)

@@ -35,6 +35,19 @@ def check_neighbours(opts) -> None:
         raise OptionError(f"--max-walk {steps!r}: must be an integer between 0 and {MAX_WALK}")
 
 
+def check_neighbours_scene(scene, opts) -> None:
+    """The rule's second pass shades hits with their triangle's material colour: colour from data
+    and back-face materials are not carried there yet, so such scenes are refused, not misdrawn."""
+    if opts.mode != "footprint" or opts.edges != "neighbours":
+        return
+    for k, obj in enumerate(scene.objects):
+        what = "colour from data (scalars, RGB)" if getattr(obj, "colors", None) is not None else (
+            "a back-face material" if getattr(obj.material, "backface", None) is not None else None)
+        if what:
+            raise OptionError(f"--edges neighbours: object {k} ({obj.name or 'unnamed'}) has {what}, which "
+                              "the neighbours rule does not shade yet; use --edges enlarged")
+
+
 def prepared_adjacency(prepared) -> np.ndarray:
     """The edge adjacency of the prepared (subdivided) mesh, built once and kept on it."""
     adj = getattr(prepared, "adjacency", None)
@@ -107,7 +120,7 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
     halo_args = (np.int32(hW), np.int32(hH), np.int32(h_col), np.int32(h_row))
     S = int(offsets.shape[0])
     ev1 = pass1(q, (groups_x * local[0], h), local, vis_buf, shader.tris_buf, shader.mat_buf, shader.mats_buf,
-                lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf, np.int32(S), *bg,
+                shader.attr_buf, shader.table_buf, lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf, np.int32(S), *bg,
                 rt(opts.max_anisotropy), *frame, out.buf, *halo_args, list_buf, count_buf)
     cl.enqueue_copy(q, counter, count_buf, wait_for=[ev1])
     ms = (ev1.profile.end - ev1.profile.start) * 1e-6

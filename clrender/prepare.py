@@ -4,7 +4,7 @@ Concatenates the scene's objects into one triangle list with a material index
 per triangle, applies the 90-degree rule's conforming edge subdivision where
 the chosen normal field needs it (clrender/subdivide.py), builds the enlarged
 triangles (docs/method.md eq. (4)) and their extrapolated vertex normals (eq. (5)),
-and packs everything in the TRI_STRIDE layout of kernels/triangles.h.
+and packs everything in the records of clrender/layout.py.
 """
 from __future__ import annotations
 
@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from clrender.layout import MATERIAL, TRIANGLE
+from clrender.errors import OptionError
+from clrender.layout import ATTRIBUTES, COLOR_KINDS, CULL_CODES, MATERIAL, TRIANGLE
 from clrender.scene import Scene
 from clrender.subdivide import extrapolate_normals, subdivide_for_enlarged
 
@@ -41,6 +42,9 @@ class PreparedMesh:
     center: np.ndarray            # vertices are uploaded relative to this (float32 precision)
     info: dict = field(default_factory=dict)
     bounds: tuple | None = None   # (lo, hi) of the vertices: the scene's bounding box, computed once
+    tri_attr: np.ndarray | None = None     # (m, ATTRIBUTES.stride) colour attributes, None: no colour data
+    color_table: np.ndarray | None = None  # (k, 3) every object's colour table texels
+    tri_cull: np.ndarray | None = None     # (m,) int32 CULL_CODES per triangle, None: no culling
 
     @property
     def n_triangles(self) -> int:
@@ -76,7 +80,7 @@ def flatten_scene(scene: Scene):
 
 
 def pack_triangles(vertices, faces, normals) -> np.ndarray:
-    """The TRI_STRIDE record per triangle (kernels/triangles.h)."""
+    """The TRIANGLE record per triangle (clrender/layout.py, kernels/triangles.h)."""
     A, B, C = (vertices[faces[:, i]] for i in range(3))
     NA, NB, NC = (normals[faces[:, i]] for i in range(3))
     EA, EB, EC = enlarge_triangles(A, B, C)
@@ -89,14 +93,83 @@ def pack_triangles(vertices, faces, normals) -> np.ndarray:
     return data
 
 
+def has_color_data(scene: Scene) -> bool:
+    return any(getattr(o, "colors", None) is not None for o in scene.objects)
+
+
+def color_tables(scene: Scene):
+    """(every table texel (k, 3), each object's first texel index or -1)."""
+    texels, first, at = [np.zeros((1, 3))], [], 1  # texel 0: a black one, the non-table lanes' index
+    for obj in scene.objects:
+        c = getattr(obj, "colors", None)
+        if c is not None and c.kind == "table":
+            t = np.asarray(c.table, np.float64)
+            first.append(at)
+            texels.append(t.reshape(-1, 3))
+            at += t.shape[0] * t.shape[1]
+        else:
+            first.append(-1)
+    return np.concatenate(texels), first
+
+
+def triangle_attributes(scene: Scene) -> np.ndarray:
+    """(m, ATTRIBUTES.stride): each triangle's corner colour attributes (zeros without data)."""
+    rows = []
+    for obj in scene.objects:
+        f = np.asarray(obj.mesh.faces, np.int64)
+        c = getattr(obj, "colors", None)
+        values = np.zeros((obj.mesh.n_vertices, 3)) if c is None else np.asarray(c.values, np.float64)
+        rows.append(values[f].reshape(-1, ATTRIBUTES.stride))
+    return np.concatenate(rows)
+
+
+def _material_row(m, vtk_model: bool, unlit_ambient: float) -> np.ndarray:
+    """One MATERIAL record's lighting fields.  An unlit material (VTK's ka Ca + kd C, no light) is packed as
+    ambient only: ka' = ka + kd, Ca' = (ka Ca + kd C) / ka', kd' = ks' = 0, and the kernel's
+    ambient intensity 1 for it (slot 7)."""
+    color = np.asarray(m.color, float)
+    ca = np.asarray(m.ambient_color if m.ambient_color is not None else m.color, float)
+    cs = np.asarray(m.specular_color if m.specular_color is not None else (m.color if vtk_model else (1, 1, 1)), float)
+    ka, kd, ks = m.ka, m.kd, m.ks
+    unlit = not getattr(m, "lighting", True)
+    if unlit:
+        total = ka + kd
+        ca = (ka * ca + kd * color) / total if total > 0 else ca
+        ka, kd, ks = total, 0.0, 0.0
+    row = np.zeros(MATERIAL.COLOR_KIND)  # the fields before the colour data's
+    row[MATERIAL.span("COLOR")], row[MATERIAL.span("CA")], row[MATERIAL.span("CS")] = color, ca, cs
+    # x^n for n >= 1e30 is 0 or 1 in any precision; n = 1e39 is inf in float32, and inf * log2(1) NaN
+    row[[MATERIAL.KA, MATERIAL.KD, MATERIAL.KS, MATERIAL.N]] = ka, kd, ks, min(m.n, 1e30)
+    row[MATERIAL.UNLIT] = 1.0 if unlit else 0.0
+    return row
+
+
 def pack_materials(scene: Scene) -> np.ndarray:
-    out = np.zeros((len(scene.objects), MATERIAL.stride))
+    """One record per object, then one per back-face material (its MATERIAL.BACK: the record seen
+    from the back, kernels/colors.h BACK_MATERIAL)."""
+    backs = [k for k, o in enumerate(scene.objects) if getattr(o.material, "backface", None) is not None]
+    n = len(scene.objects)
+    out = np.zeros((n + len(backs), MATERIAL.stride))
+    vtk_model = getattr(scene, "lighting_model", "clrender") == "vtk"
+    _, first = color_tables(scene)
     for k, obj in enumerate(scene.objects):
-        m = obj.material
-        # x^n for n >= 1e30 is 0 or 1 in any precision; n = 1e39 is inf in float32, and inf * log2(1) NaN
-        out[k, MATERIAL.span("COLOR")] = m.color
-        out[k, [MATERIAL.KA, MATERIAL.KD, MATERIAL.KS, MATERIAL.N]] = m.ka, m.kd, m.ks, min(m.n, 1e30)
+        out[k, :MATERIAL.COLOR_KIND] = _material_row(obj.material, vtk_model, scene.ambient)
+        c = getattr(obj, "colors", None)
+        kind = COLOR_KINDS[None if c is None else c.kind]
+        rows, width = (np.asarray(c.table).shape[:2] if kind == COLOR_KINDS["table"] else (1, 1))
+        out[k, MATERIAL.COLOR_KIND] = kind
+        out[k, [MATERIAL.TABLE_FIRST, MATERIAL.TABLE_WIDTH, MATERIAL.TABLE_ROWS]] = max(first[k], 0), width, rows
+        out[k, MATERIAL.BACK] = k
+        out[k, MATERIAL.CULL] = CULL_CODES[getattr(obj.material, "culling", "none")]
+    for j, k in enumerate(backs):
+        out[n + j] = out[k]
+        out[n + j, :MATERIAL.COLOR_KIND] = _material_row(scene.objects[k].material.backface, vtk_model, scene.ambient)
+        out[k, MATERIAL.BACK] = n + j
     return out
+
+
+def has_back_materials(scene: Scene) -> bool:
+    return any(getattr(o.material, "backface", None) is not None for o in scene.objects)
 
 
 def needs_subdivision(options) -> bool:
@@ -108,10 +181,17 @@ def prepare_scene(scene: Scene, options) -> PreparedMesh:
     """Flatten, subdivide if the options' field needs it, pack."""
     vertices, faces, normals, tri_mat = flatten_scene(scene)
     info = {"triangles_in": int(faces.shape[0])}
+    colored = has_color_data(scene)
+    if colored and needs_subdivision(options):
+        raise OptionError(f"--field {options.field}: the 90-degree subdivision does not carry colour data "
+                          "(scalars, RGB); use --field extend")
     if needs_subdivision(options):
         vertices, faces, normals, tri_mat, sub_info = subdivide_for_enlarged(
             vertices, faces, normals, tri_mat, options.subdivide_angle, options.subdivide_depth)
         info.update(sub_info)
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+    attr, table = (triangle_attributes(scene), color_tables(scene)[0]) if colored else (None, None)
+    codes = np.array([CULL_CODES[getattr(o.material, "culling", "none")] for o in scene.objects], np.int32)
+    cull = codes[tri_mat] if codes.any() else None
     return PreparedMesh(vertices, faces, normals, tri_mat, pack_triangles(vertices, faces, normals),
-                        0.5 * (lo + hi), info, (lo, hi))
+                        0.5 * (lo + hi), info, (lo, hi), attr, table, cull)

@@ -22,7 +22,7 @@ from clrender.prepare import pack_materials, prepare_scene, needs_subdivision
 from clrender.raster import Rasterizer
 from clrender.adaptive import check_adaptive, shade_adaptive
 from clrender.effects import derive_effects
-from clrender.neighbours import check_neighbours, halo_region, shade_neighbours
+from clrender.neighbours import check_neighbours, check_neighbours_scene, halo_region, shade_neighbours
 from clrender.options import CLASSIC_MODES, ShadingOptions, check_options, check_size, effective_samples
 from clrender.output import check_finite_image, png_bytes, write_image
 from clrender.scene import Scene
@@ -106,6 +106,21 @@ def mesh_fingerprint(mesh) -> bytes:
     return h.digest()
 
 
+def object_fingerprint(obj) -> bytes:
+    """What an object contributes to its prepared mesh: the mesh, its colour data, its culling."""
+    h = hashlib.sha1(mesh_fingerprint(obj.mesh))
+    colors = getattr(obj, "colors", None)
+    if colors is not None:
+        h.update(colors.kind.encode())
+        for a in (colors.values, colors.table):
+            if a is not None:
+                a = np.ascontiguousarray(a, np.float64)
+                h.update(f"{a.shape}".encode())
+                h.update(memoryview(a).cast("B") if a.size else b"")
+    h.update(str(getattr(obj.material, "culling", "none")).encode())
+    return h.digest()
+
+
 _locks_lock = threading.Lock()
 _device_locks: dict = {}
 
@@ -143,13 +158,12 @@ class Renderer:
         self._prepared: dict = {}
         self.prepare_count = 0  # real preparations (tests: an unchanged mesh adds none)
         self._lock = device_lock(self.device_index)
-        self.prepare_count = 0  # real preparations (tests: an unchanged mesh adds none)
-        self._lock = device_lock(self.device_index)
 
     def prepare(self, scene: Scene, opts: ShadingOptions):
         """The prepared mesh, cached per mesh content (:func:`mesh_fingerprint`) and subdivision settings."""
         sub = (opts.subdivide_angle, opts.subdivide_depth) if needs_subdivision(opts) else None
-        key = (tuple(mesh_fingerprint(o.mesh) for o in scene.objects), sub)
+        # colour data and culling are per-triangle data of the prepared mesh too: part of the key
+        key = (tuple(object_fingerprint(o) for o in scene.objects), sub)
         with self._lock:
             hit = self._prepared.get(key)
             if hit is None:
@@ -202,7 +216,8 @@ class Renderer:
             rgb = np.ascontiguousarray(acc, np.float32)
         check_finite_image(rgb, f"the {opts.precision} image")  # after the cast: 1e39 is inf in float32
         info = {**prepared.info, "specialized": bool(specialize), "effects": frame.effects.summary(),
-                "mean_samples": float(frame.offsets.shape[0]), **adaptive_info}
+                "mean_samples": float(frame.offsets.shape[0]), **adaptive_info,
+                "ignored": list(getattr(scene, "ignored", []))}
         return RenderResult(rgb, timings, opts.mode, frame.S,
                             self.device_label, opts, info, rgb_native=acc if acc.dtype == np.float64 else None)
 
@@ -275,6 +290,7 @@ def frame_options(scene: Scene, mode, samples, options: dict) -> ShadingOptions:
     check_options(opts)
     check_adaptive(opts)
     check_neighbours(opts)
+    check_neighbours_scene(scene, opts)
     check_size(scene.render.width, scene.render.height)
     return opts
 

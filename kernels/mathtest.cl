@@ -105,7 +105,8 @@ __kernel void t_extrapolate_normal(global const real *NA, global const real *NB,
     st3(out, i, extrapolate_normal(ld3(NA, i), ld3(NB, i)));
 }
 
-/* eq. (1); mat holds MAT_STRIDE (8) reals per point: colour, ka, kd, ks, n */
+/* eq. (1); mat holds a MAT_STRIDE record per point (colour, ka, kd, ks, n read; no separate
+ * ambient or specular colour, lit) */
 __kernel void t_shade_point(global const real *P, global const real *N, global const real *V,
                             global const real *mat, global const real *lights, int n_lights,
                             real ambient, int n, global real *out)
@@ -119,6 +120,13 @@ __kernel void t_shade_point(global const real *P, global const real *N, global c
     m.kd = mi[MAT_KD];
     m.ks = mi[MAT_KS];
     m.n = mi[MAT_N];
+    m.unlit = R(0.0);
+    m.ca = m.color; /* clrender/prepare.py's packing without separate colours */
+#ifdef VTK_LIGHTING
+    m.cs = m.color;
+#else
+    m.cs = v3(R(1.0), R(1.0), R(1.0));
+#endif
     st3(out, i, shade_point(ld3(P, i), ld3(N, i), ld3(V, i), m, lights, n_lights, ambient));
 }
 

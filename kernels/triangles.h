@@ -37,6 +37,11 @@ typedef struct {
     vec3 ENA, ENB, ENC;
 #endif
     material_v m;
+#ifdef COLOR_DATA /* kernels/colors.h */
+    vec3 XA, XB, XC;                /* the corners' colour attributes */
+    real_v ckind, cfirst, cw, crows; /* the material's colour data */
+    global const real *table;       /* every colour table's texels, RGB */
+#endif
 } tri_v;
 
 #if VW > 1
@@ -159,11 +164,14 @@ inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
 #endif
 #endif
 #ifdef SINGLE_MATERIAL /* one material in the scene (clrender/effects.py): read once, not per lane */
-    T.m.color = v3_splat(mats[0], mats[1], mats[2]);
-    T.m.ka = (real_v)(mats[3]);
-    T.m.kd = (real_v)(mats[4]);
-    T.m.ks = (real_v)(mats[5]);
-    T.m.n = (real_v)(mats[6]);
+    T.m.color = v3_splat(mats[MAT_COLOR], mats[MAT_COLOR + 1], mats[MAT_COLOR + 2]);
+    T.m.ka = (real_v)(mats[MAT_KA]);
+    T.m.kd = (real_v)(mats[MAT_KD]);
+    T.m.ks = (real_v)(mats[MAT_KS]);
+    T.m.n = (real_v)(mats[MAT_N]);
+    T.m.unlit = (real_v)(mats[MAT_UNLIT]);
+    T.m.ca = v3_splat(mats[MAT_CA], mats[MAT_CA + 1], mats[MAT_CA + 2]);
+    T.m.cs = v3_splat(mats[MAT_CS], mats[MAT_CS + 1], mats[MAT_CS + 2]);
 #else
     int_v mid = gather_int(tri_mat, id, 1, 0);
     T.m.color = gather_vec3(mats, mid, MAT_STRIDE, MAT_COLOR);
@@ -171,6 +179,9 @@ inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
     T.m.kd = gather_real(mats, mid, MAT_STRIDE, MAT_KD);
     T.m.ks = gather_real(mats, mid, MAT_STRIDE, MAT_KS);
     T.m.n = gather_real(mats, mid, MAT_STRIDE, MAT_N);
+    T.m.unlit = gather_real(mats, mid, MAT_STRIDE, MAT_UNLIT);
+    T.m.ca = gather_vec3(mats, mid, MAT_STRIDE, MAT_CA);
+    T.m.cs = gather_vec3(mats, mid, MAT_STRIDE, MAT_CS);
 #endif
     return T;
 }
