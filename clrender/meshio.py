@@ -266,6 +266,14 @@ def _transformed(vertices, faces, normals, matrix):
     return vertices, faces, normals
 
 
+def _outer_surface(ds):
+    """VTK's dataset surface filter (the algorithm named: newer PyVista warns of a changing default)."""
+    try:
+        return ds.extract_surface(algorithm="dataset_surface")
+    except TypeError:  # a PyVista without the keyword: the same filter is its only one
+        return ds.extract_surface()
+
+
 def _read_vtk_parts(path: Path) -> list:
     """VTK's formats through pyvista.read: blocks combined, the surface extracted and
     triangulated, its point normals if it has them."""
@@ -275,7 +283,7 @@ def _read_vtk_parts(path: Path) -> list:
     if isinstance(ds, pv.MultiBlock):
         ds = ds.combine()
     # the outer surface of a volume mesh (.vtu), as VTK's own geometry filter gives it
-    surface = (ds if isinstance(ds, pv.PolyData) else ds.extract_surface()).triangulate()
+    surface = (ds if isinstance(ds, pv.PolyData) else _outer_surface(ds)).triangulate()
     if surface.GetNumberOfPolys() == 0:
         return []
     faces = surface.regular_faces

@@ -1,4 +1,4 @@
-/* colors.h: colour from data (COLOR_DATA; clrender/colormap.py builds it,
+/* colors.h: colour from data (COLOR_DATA; clrender/plotter/colormap.py builds it,
  * clrender/prepare.py packs it).  Per triangle ATTR_STRIDE reals: the three
  * corners' attributes XA, XB, XC; the material says what they are
  * (MAT_COLOR_KIND): RGB colours, interpolated, or texture coordinates (u, v)

@@ -726,12 +726,17 @@ inline void sample_window(real px, real py, real ox, real oy, real *x, real *y)
 #endif
 }
 
+/* The neighbours rule runs without colour data or back materials (clrender/neighbours.py refuses
+ * them), so its triangles take none. */
+#define NO_ATTR ((global const real *)0)
+#define NO_TABLE ((global const real *)0)
+
 /* One sample shaded on triangle `id` at point P of it: its own normal field, facing
  * and view vector (eq. (1) with the field footprint_field samples). */
 inline vec3 shade_on(global const real *tris, global const int *tri_mat, global const real *mats, int id, vec3 P,
                      global const real *cam, global const real *lights, int n_lights, real ambient)
 {
-    tri_v T = footprint_triangle(tris, tri_mat, mats, id, cam);
+    tri_v T = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, id, cam);
     vec3 c = bary_signed(P, T.A, T.B, T.C, T.Ng);
     return shade_point(P, footprint_field(T, c), view_vector(cam, P), T.m, lights, n_lights, ambient);
 }
@@ -756,7 +761,7 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
     int n_cand = neighbourhood_candidates(vis, adj, vrow, vcol, hW, hH, cand, &bg_near, &uniform);
     int id0 = vis[vrow * hW + vcol];
     vec3 background = v3_splat(bg_r, bg_g, bg_b);
-    tri_v T = footprint_triangle(tris, tri_mat, mats, max(id0, 0), cam);
+    tri_v T = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, max(id0, 0), cam);
     footprint_v F = pixel_footprint(T, cam, px, py, MAX_ANISOTROPY);
     vec3 sum = v3_splat(R(0.0), R(0.0), R(0.0));
     int count = 0, st[NB_STATS] = {0, 0, 0, 0, 0};
