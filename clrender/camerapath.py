@@ -23,14 +23,12 @@ like the scene file's (``orbit.toml: [[key]] #2 position: expected 3 numbers``).
 from __future__ import annotations
 
 import json
-import re
-import tomllib
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from clrender.errors import SceneError
 from clrender.scene import Camera
-from clrender.scenefile import _camera, _check_view, _integer, _read_text, _show, _Where
+from clrender.scenefile import _camera, _check_view, _integer, _read_text, _show, _Where, parse_toml
 
 MAX_FRAMES = 100_000
 _TOP_KEYS = ("scene", "frames", "key")
@@ -126,15 +124,11 @@ def _parse(path: Path) -> dict:
         except json.JSONDecodeError as err:
             raise SceneError(f"{path}: line {err.lineno}, column {err.colno}: JSON syntax error: "
                              f"{err.msg}") from None
+        except RecursionError:
+            raise SceneError(f"{path}: nested too deeply for a camera path") from None
     if suffix != ".toml":
         raise SceneError(f"{path}: a camera path must be a .toml or .json file")
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        found = re.search(r"\(at line (\d+), column (\d+)\)", str(err))
-        at = f"line {found.group(1)}, column {found.group(2)}: " if found else ""
-        message = re.sub(r"\s*\(at .*\)\s*$", "", str(err))
-        raise SceneError(f"{path}: {at}TOML syntax error: {message}") from None
+    return parse_toml(text, str(path))
 
 
 def load_camera_path(path) -> CameraPath:
@@ -171,9 +165,15 @@ def load_camera_path(path) -> CameraPath:
     if not isinstance(scene, str) or not scene.strip():
         raise where.key("scene").error("missing: the scene file the camera moves through"
                                        if scene is None else f"expected a file name, got {_show(scene)}")
-    scene_path = (path.parent / Path(scene).expanduser()).resolve()
-    if not scene_path.is_file():
-        raise where.key("scene").error(f"no such scene file {scene!r} (looked for {scene_path})")
+    if "\0" in scene:
+        raise where.key("scene").error(f"{_show(scene)}: a file name cannot hold a NUL byte")
+    try:
+        scene_path = (path.parent / Path(scene).expanduser()).resolve()
+        found = scene_path.is_file()
+    except (OSError, RuntimeError, ValueError) as err:  # too long; a symlink loop (RuntimeError < 3.13)
+        raise where.key("scene").error(f"{_show(scene)}: {getattr(err, 'strerror', None) or err}") from None
+    if not found:
+        raise where.key("scene").error(f"no such scene file {_show(scene)} (looked for {scene_path})")
     keys = data.get("key")
     if not isinstance(keys, list) or not keys or not all(isinstance(k, dict) for k in keys):
         raise where.table("[[key]]").error(

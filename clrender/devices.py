@@ -123,24 +123,40 @@ def default_device_index() -> int:
     return max(infos, key=_rank).index
 
 
+def _spec_text(text: str, limit: int = 40) -> str:
+    """A device spec as a message shows it (thousands of characters cut short)."""
+    return repr(text) if len(text) <= limit else repr(text[:limit - 3] + "...")
+
+
 def select_device_index(spec: str | int | None = None) -> int:
-    """Index of the device ``spec`` names (None: CLRENDER_DEVICE, else the default)."""
+    """Index of the device ``spec`` names (None: CLRENDER_DEVICE, else the default).
+
+    An index is ASCII digits ('²' or '١' are names, and match none); errors name where the spec
+    came from: ``--device`` or the CLRENDER_DEVICE variable.
+    """
     infos = list_devices()
     if not infos:
         raise DeviceError(NO_DEVICE_HINT)
+    source = "--device"
     if spec is None:
-        spec = os.environ.get("CLRENDER_DEVICE") or None
+        spec, source = os.environ.get("CLRENDER_DEVICE") or None, "CLRENDER_DEVICE"
     if spec is None:
         return default_device_index()
     text = str(spec).strip()
-    if text.isdigit():
-        i = int(text)
-        if i >= len(infos):
-            raise DeviceError(f"--device {i}: only {len(infos)} device(s); see `clrender devices`")
+    where = f"{source} {_spec_text(text)}"
+    if not text:
+        raise DeviceError(f"{source} '': expected a device index or a name substring; see `clrender devices`")
+    if re.fullmatch(r"[+-]?[0-9]+", text, flags=re.ASCII):
+        # thousands of digits: int() would refuse them with a traceback, and any such index is too large
+        i = int(text) if len(text) <= 9 else len(infos)
+        if not 0 <= i < len(infos):
+            shown = text if len(text) <= 9 else _spec_text(text)[1:-1]
+            raise DeviceError(f"{source} {shown}: only {len(infos)} device(s), numbered 0 to {len(infos) - 1}; "
+                              f"see `clrender devices`")
         return i
     matches = [d for d in infos if text.lower() in (d.name + " " + d.platform + " " + d.platform_version).lower()]
     if not matches:
-        raise DeviceError(f"--device '{text}': no device matches; see `clrender devices`")
+        raise DeviceError(f"{where}: no device matches; see `clrender devices`")
     return max(matches, key=_rank).index
 
 

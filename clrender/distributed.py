@@ -48,6 +48,7 @@ from clrender.output import write_image
 from clrender.cli.args import load_scene_with_overrides, parse_size, shading_overrides, add_device_arguments, add_shading_arguments
 from clrender.options import ShadingOptions, check_options, check_size
 from clrender.camerapath import load_camera_path
+from clrender.devices import select_device_index
 
 DEFAULT_TILE = 256
 RETRIES = 2
@@ -67,9 +68,34 @@ def add_cluster_arguments(p: argparse.ArgumentParser, resume: bool = True) -> No
                    help="a running Dask scheduler, e.g. tcp://host:8786 (default: an embedded LocalCluster)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes of the embedded LocalCluster (default: one per core; 0: run inline)")
+    p.add_argument("--force", action="store_true",
+                   help=f"allow --workers beyond {WORKERS_PER_CORE} per core")
     if resume:
         p.add_argument("--resume", action="store_true",
-                       help="skip what the output folder's manifest.json records as finished")
+                       help="skip what the output folder's manifest.json records as finished "
+                            "(and whose file still loads with the right shape)")
+
+
+WORKERS_PER_CORE = 4
+"""--workers beyond this many per core is refused without --force: each worker is a process with its
+own OpenCL context and compiled programs, so a thousand of them on two cores start for minutes."""
+
+
+def max_workers() -> int:
+    """The most --workers allowed without --force."""
+    return WORKERS_PER_CORE * (os.cpu_count() or 1)
+
+
+def check_workers(workers: Optional[int], force: bool = False) -> None:
+    """Refuse a negative --workers, and (unless ``force``) more than :func:`max_workers`."""
+    if workers is None:
+        return
+    if workers < 0:
+        raise OptionError(f"--workers {workers}: expected 0 (inline) or a positive number")
+    if workers > max_workers() and not force:
+        raise OptionError(f"--workers {workers}: more than {WORKERS_PER_CORE} per core ({max_workers()} on "
+                          f"{os.cpu_count() or 1} cores) would spend minutes starting processes; "
+                          f"add --force to start them anyway")
 
 
 def machine_cores() -> int:
@@ -123,8 +149,7 @@ def open_client(scheduler: Optional[str] = None, workers: Optional[int] = None, 
     if scheduler is not None and workers is not None:
         raise OptionError("--workers sizes the embedded cluster; with --scheduler the cluster's own "
                           "workers run the tasks")
-    if workers is not None and workers < 0:
-        raise OptionError(f"--workers {workers}: expected 0 (inline) or a positive number")
+    check_workers(workers, force=True)  # the command line's cap is checked by its command
     if scheduler is None and workers == 0:
         yield None
         return
@@ -183,6 +208,9 @@ def _check_workers(client, device, scheduler, quiet: bool) -> None:
         raise DeviceError(f"{scheduler or 'the Dask cluster'}: a worker cannot run clrender "
                           f"({type(err).__name__}: {err}); every worker needs clrender and an "
                           f"OpenCL device") from None
+    errors = [i["error"] for i in infos.values() if "error" in i]
+    if infos and len(errors) == len(infos):  # no worker can render: one error for the command
+        raise DeviceError(f"{scheduler or 'the Dask cluster'}: no worker has the device: {errors[0]}")
     if quiet:
         return
     devices = sorted({i["device"] for i in infos.values() if "device" in i})
@@ -416,19 +444,19 @@ class Manifest:
         self.header = {"command": command, "clrender": __version__}
         self._saved_at, self._dirty = 0.0, False
         if resume and self.path.exists():
-            try:
-                self.items = dict(json.loads(self.path.read_text())["items"])
-            except (ValueError, KeyError, TypeError) as err:
-                raise OptionError(f"--resume: {self.path} is not a clrender manifest ({err}); "
-                                  f"delete it or run without --resume") from None
+            self.items = _read_manifest(self.path)
 
-    def finished(self, name: str, fingerprint: str) -> bool:
-        """Whether ``name`` was finished with the same settings (and its ``output`` file, if it
-        names one, is still there)."""
+    def finished(self, name: str, fingerprint: str, verify: Optional[Callable[[Path], bool]] = None) -> bool:
+        """Whether ``name`` was finished with the same settings, and its ``output`` file, if it
+        names one, is still there (and passes ``verify``: it loads, with the right shape)."""
         entry = self.items.get(name, {})
         output = entry.get("output")
-        return (entry.get("status") == "done" and entry.get("fingerprint") == fingerprint
-                and (output is None or (self.path.parent / output).exists()))
+        if entry.get("status") != "done" or entry.get("fingerprint") != fingerprint:
+            return False
+        if output is None:
+            return True
+        path = self.path.parent / output
+        return path.is_file() and (verify is None or verify(path))
 
     def record(self, name: str, entry: dict) -> None:
         self.items[name] = entry
@@ -443,6 +471,58 @@ class Manifest:
         tmp.write_text(json.dumps({**self.header, "items": self.items}, indent=1, sort_keys=True))
         os.replace(tmp, self.path)
         self._saved_at, self._dirty = time.monotonic(), False
+
+
+_ENTRY_FIELDS = {"status": str, "fingerprint": str, "output": (str, type(None))}
+"""The manifest entry fields --resume reads, and their types (others are the reader's own notes)."""
+
+
+def _read_manifest(path: Path) -> dict:
+    """The ``items`` of a manifest for --resume, checked field by field (one line naming the fault)."""
+
+    def refuse(why: str):
+        return OptionError(f"--resume: {path} is not a clrender manifest ({why}); delete it or run "
+                           f"without --resume")
+
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise refuse(f"cannot read: {err.strerror or err}") from None
+    except UnicodeDecodeError:
+        raise refuse("not UTF-8 text") from None
+    except RecursionError:
+        raise refuse("nested too deeply") from None
+    except ValueError as err:
+        raise refuse(str(err)) from None
+    if not isinstance(data, dict) or not isinstance(data.get("items"), dict):
+        raise refuse("expected an object with an 'items' object")
+    for name, entry in data["items"].items():
+        if not isinstance(entry, dict):
+            raise refuse(f"item {name[:60]!r} is not an object")
+        for key, kind in _ENTRY_FIELDS.items():
+            if key in entry and not isinstance(entry[key], kind):
+                raise refuse(f"item {name[:60]!r}: {key} has the wrong type")
+        if entry.get("output") is not None and Path(entry["output"]).name != entry["output"]:
+            raise refuse(f"item {name[:60]!r}: output {entry['output'][:60]!r} is not a file name")
+    return dict(data["items"])
+
+
+def output_is_whole(path: Path, width: int, height: int) -> bool:
+    """Whether an output file loads completely as a height x width RGB image (finite, for .npy).
+
+    --resume re-renders an output that fails: a truncated or emptied file, or another image's."""
+    try:
+        if path.suffix.lower() == ".npy":
+            rgb = np.load(path, allow_pickle=False)
+            return (rgb.shape == (height, width, 3) and rgb.dtype == np.float32
+                    and bool(np.isfinite(rgb).all()))
+        from PIL import Image
+
+        with Image.open(path) as image:
+            image.load()  # decodes every row: a truncated file raises here
+            return image.size == (width, height) and image.mode == "RGB"
+    except (OSError, ValueError, EOFError, SyntaxError):  # PIL and numpy's ways of saying "not whole"
+        return False
 
 
 # ---------------------------------------------------------------- images: jobs, tiles, render task
@@ -594,7 +674,7 @@ def render_many(jobs: list[Job], outdir, client=None, *, tile: int = DEFAULT_TIL
         (True if a failure was not a user error).
     """
     outdir = Path(outdir)
-    outdir.mkdir(exist_ok=True)
+    _make_folder(outdir)
     manifest = Manifest(outdir / MANIFEST, resume)
     summary = {"done": [], "skipped": [], "failed": [], "internal": False}
     images, tasks = _plan(jobs, manifest, summary, tile if client is not None else 0, resume, device, task)
@@ -615,10 +695,11 @@ def _plan(jobs, manifest, summary, tile, resume, device, task):
         if job.error is not None:
             _failed(job, {"error": job.error}, manifest, summary)
             continue
-        if resume and manifest.finished(job.name, job.fingerprint):
+        size = job.scene.render
+        if resume and manifest.finished(job.name, job.fingerprint,
+                                        lambda p: output_is_whole(p, size.width, size.height)):
             summary["skipped"].append(job.name)
             continue
-        size = job.scene.render
         regions = tile_regions(size.width, size.height, tile)
         scene = shared.setdefault(id(job.scene), Shared(job.scene))  # the frames of a path share theirs
         for k, region in enumerate(regions):
@@ -718,12 +799,25 @@ def camera_path_jobs(path, args, fmt: str = "png") -> list[Job]:
 
 
 def _output_folder(text: str) -> Path:
+    """The output folder, created if missing (its parent must exist); any OS error as one line."""
+    if "\0" in text:
+        raise OptionError(f"-o {text!r}: the path contains a NUL byte")
     out = Path(text)
-    if out.exists() and not out.is_dir():
-        raise OptionError(f"-o {text}: exists and is not a folder")
-    if not out.exists() and not out.parent.is_dir():
-        raise OptionError(f"-o {text}: folder {out.parent} does not exist")
+    try:
+        if out.exists() and not out.is_dir():
+            raise OptionError(f"-o {text}: exists and is not a folder")
+        if not out.exists() and not out.parent.is_dir():
+            raise OptionError(f"-o {text}: folder {out.parent} does not exist")
+    except OSError as err:  # a symlink loop, a name too long
+        raise OptionError(f"-o {text}: {err.strerror or err}") from None
     return out
+
+
+def _make_folder(out: Path) -> None:
+    try:
+        out.mkdir(exist_ok=True)
+    except OSError as err:
+        raise OptionError(f"-o {out}: cannot create the folder: {err.strerror or err}") from None
 
 
 def configure_render_many(p: argparse.ArgumentParser) -> None:
@@ -746,8 +840,13 @@ def run_render_many(args) -> int:
         raise OptionError("give scene files or --camera-path FILE (one of the two)")
     if args.tile < 0:
         raise OptionError(f"--tile {args.tile}: expected a tile size in pixels, or 0 for no tiling")
+    check_workers(args.workers, args.force)
     outdir = _output_folder(args.out)
     _check_flags(args)
+    if args.resume and (outdir / MANIFEST).is_file():  # a bad manifest before any scene is loaded
+        _read_manifest(outdir / MANIFEST)
+    if args.scheduler is None:  # the device is this machine's: checked once, not once per scene
+        select_device_index(args.device)
     if args.camera_path:
         jobs = camera_path_jobs(args.camera_path, args, args.format)
     else:

@@ -74,6 +74,9 @@ def check_value_range(scene: Scene, precision: str, center, bounds=None) -> None
     value_limit, coord_limit = VALUE_LIMITS[precision]
     where = f"{scene.source}: " if scene.source is not None else ""
     hint = " or render with --precision float64" if precision == "float32" else ""
+    if not max(scene.render.background) <= value_limit:  # the kernel writes it as it is: inf in float32
+        raise SceneError(f"{where}[render] background: {max(scene.render.background):.3g} is beyond "
+                         f"{precision}'s range ({value_limit:g}); use smaller values{hint}")
     light = sum(max(l.color) * l.intensity for l in scene.lights)
     for k, obj in enumerate(scene.objects, 1):
         m = obj.material
@@ -123,9 +126,6 @@ class Renderer:
     Safe to share between threads: each frame (upload, enqueue, readback) holds the device's
     lock, so threads take turns and every image is the one a serial render gives.
 
-    Safe to share between threads: each frame (upload, enqueue, readback) holds the device's
-    lock, so threads take turns and every image is the one a serial render gives.
-
     Examples
     --------
     >>> from clrender import Renderer, Scene
@@ -141,8 +141,6 @@ class Renderer:
         self.rasterizer = Rasterizer(self.ctx, self.queue, self.device)
         self.shader = Shader(self.ctx, self.queue, self.device)
         self._prepared: dict = {}
-        self.prepare_count = 0  # real preparations (tests: an unchanged mesh adds none)
-        self._lock = device_lock(self.device_index)
         self.prepare_count = 0  # real preparations (tests: an unchanged mesh adds none)
         self._lock = device_lock(self.device_index)
 

@@ -507,7 +507,8 @@ def _read_text(path: Path) -> str:
     except OSError as err:
         raise SceneError(f"{path}: cannot read: {err.strerror or err}") from None
     try:
-        return raw.decode("utf-8")
+        # a UTF-8 byte order mark (Windows editors write one) is not part of the document
+        return raw.decode("utf-8").removeprefix("\ufeff")
     except UnicodeDecodeError as err:
         line = raw[: err.start].count(b"\n") + 1
         raise SceneError(f"{path}: line {line}: not UTF-8 text (TOML files are UTF-8)") from None
@@ -546,12 +547,18 @@ def load_scene(path) -> Scene:
     if path.suffix.lower() in MESH_SUFFIXES:
         raise SceneError(f"{path}: a mesh file, where a scene file (.toml) is expected; write a scene "
                          f"whose [[object]] has mesh = \"{path.name}\" (the README's \"Scene files\")")
-    text = _read_text(path)
+    return scene_from_dict(parse_toml(_read_text(path), str(path)), path)
+
+
+def parse_toml(text: str, label: str) -> dict:
+    """A TOML document, or one SceneError line: a syntax error with its line, or nesting too deep
+    for the parser (thousands of levels of arrays)."""
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise _syntax_error(err, str(path)) from None
-    return scene_from_dict(data, path)
+        raise _syntax_error(err, label) from None
+    except RecursionError:
+        raise SceneError(f"{label}: nested too deeply for a scene document") from None
 
 
 # ---------------------------------------------------------------- writing
