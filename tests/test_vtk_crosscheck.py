@@ -142,6 +142,51 @@ def case_flat_strips():
     return p
 
 
+def case_smooth_strips():
+    """Phong interpolation of a triangle-strip mesh: each strip's alternating winding decides which
+    side of its triangles faces the light (a strip read without alternation is lit from behind)."""
+    p = _plotter()
+    strips = pv.Sphere(radius=0.8, theta_resolution=14, phi_resolution=10).strip()
+    assert strips.n_strips > 0 and strips.GetPolys().GetNumberOfCells() == 0
+    p.add_mesh(strips, color=(0.5, 0.8, 0.6), smooth_shading=True, ambient=0.1, specular=0.5,
+               specular_power=12)
+    p.camera_position = [(1.4, -1.2, 2.2), (0, 0, 0), (0, 1, 0)]
+    return p
+
+
+def case_nonuniform_scale():
+    """An actor scaled (3, 0.5, 1) and rotated: normals move by the inverse transpose of its matrix."""
+    p = _plotter(lighting="none")
+    actor = p.add_mesh(pv.Sphere(radius=0.5, theta_resolution=28, phi_resolution=20), color=(0.85, 0.7, 0.4),
+                       smooth_shading=True, ambient=0.1, diffuse=0.8, specular=0.6, specular_power=18)
+    actor.scale = (2.4, 0.6, 1.0)
+    actor.orientation = (25.0, 10.0, 30.0)
+    p.add_light(pv.Light(position=(1.5, 2.0, 3.0), focal_point=(0, 0, 0), light_type="scene light"))
+    p.camera_position = [(0.4, -0.3, 3.6), (0, 0, 0), (0, 1, 0)]
+    return p
+
+
+def case_horizontal_view_angle(window=(SIZE + 40, SIZE - 24)):
+    """A non-square window whose camera's view angle is horizontal (UseHorizontalViewAngle)."""
+    p = _plotter()
+    p.window_size = window
+    p.add_mesh(pv.Sphere(radius=0.8, theta_resolution=24, phi_resolution=16), color=(0.9, 0.6, 0.3),
+               smooth_shading=True, ambient=0.1, diffuse=0.8, specular=0.6, specular_power=20)
+    p.add_mesh(pv.Cube(center=(1.3, 0.0, -0.4), x_length=0.5, y_length=0.9, z_length=0.5),
+               color=(0.4, 0.5, 0.9), ambient=0.1)
+    p.camera_position = [(0.3, 0.4, 4.0), (0.2, 0, 0), (0, 1, 0)]
+    p.camera.SetUseHorizontalViewAngle(True)
+    p.camera.view_angle = 50.0
+    return p
+
+
+def case_tall_window():
+    """A window taller than wide, vertical view angle."""
+    p = case_horizontal_view_angle(window=(SIZE - 30, SIZE + 20))
+    p.camera.SetUseHorizontalViewAngle(False)
+    return p
+
+
 CASES = {
     "sphere-lightkit-perspective": lambda: case_sphere_kit(False),
     "sphere-lightkit-parallel": lambda: case_sphere_kit(True),
@@ -149,6 +194,10 @@ CASES = {
     "spot-ground-parallel": lambda: case_spot_ground(True),
     "headlight-backfaces-transform": case_headlight_backfaces,
     "flat-strips": case_flat_strips,
+    "smooth-strips": case_smooth_strips,
+    "nonuniform-scale": case_nonuniform_scale,
+    "horizontal-view-angle-wide": case_horizontal_view_angle,
+    "tall-window": case_tall_window,
 }
 
 
@@ -174,7 +223,8 @@ def test_phong_equals_vtk(renderer, vtk_renders, case):
     mine = to_uint8(result.rgb).astype(int)
     ids = object_ids(renderer, scene)
     mask = compared_pixels(ids, vtk_img, scene.render.background)
-    assert mask.sum() > 0.25 * SIZE * SIZE, "too few pixels compared: the views do not overlap"
+    assert vtk_img.shape[:2] == (scene.render.height, scene.render.width)
+    assert mask.sum() > 0.15 * mask.size, "too few pixels compared: the views do not overlap"
     # coverage agrees away from silhouettes: the cameras are the same
     vtk_covered = ~np.all(vtk_img == to_uint8(np.asarray(scene.render.background)), axis=2)
     far = ~(dilate(ids > 0, MARGIN) & dilate(ids == 0, MARGIN))
@@ -182,8 +232,44 @@ def test_phong_equals_vtk(renderer, vtk_renders, case):
     diff = np.abs(mine - vtk_img.astype(int))[mask]
     mean = diff.mean()
     within = (diff.max(axis=1) <= 1).mean()
+    least_within, most = TOLERANCE.get(case, (0.999, 255))
     assert mean < 0.5, f"{case}: mean |diff| {mean:.3f}/255"
-    assert within >= 0.999, f"{case}: only {within:.4%} of pixels within 1/255"
+    assert within >= least_within, f"{case}: only {within:.4%} of pixels within 1/255"
+    assert diff.max() <= most, f"{case}: a pixel {diff.max()}/255 off"
+
+
+TOLERANCE = {"nonuniform-scale": (0.96, 6)}
+"""case -> (share of pixels within 1/255, largest |diff| in 1/255), where VTK's model differs from
+clrender's by design: under a non-uniform scale VTK interpolates the transformed normals M^-T n at
+their own lengths (normalising per fragment), clrender interpolates them made unit (prepare.unit_normals,
+as eq. (2) needs).  Measured: 96.5% within 1/255, at most 5/255 (a uniform scale: 100%, 0/255); the
+transform n @ M.T instead of n @ inv(M) gives a mean of 41/255 and 1.9% within 1/255."""
+
+
+def test_nonuniformly_scaled_actor_normals_are_the_ellipsoid_normals():
+    """An independent truth for the normal transform: a unit sphere u scaled by S, rotated by R, is the
+    ellipsoid p = R S u whose exact normal is R S^-1 u (the gradient of |S^-1 R^T p|^2)."""
+    p = pv.Plotter(off_screen=True, window_size=(16, 16))
+    sphere = pv.Sphere(radius=1.0, theta_resolution=16, phi_resolution=12)
+    actor = p.add_mesh(sphere, smooth_shading=True)
+    actor.scale = (2.4, 0.6, 1.0)
+    actor.orientation = (25.0, 10.0, 30.0)
+    mesh = from_plotter(p).objects[0].mesh
+    M = np.array([[actor.GetMatrix().GetElement(i, j) for j in range(3)] for i in range(3)])
+    p.close()
+    S = np.diag([2.4, 0.6, 1.0])
+    R = M @ np.linalg.inv(S)
+    assert np.allclose(R @ R.T, np.eye(3), atol=1e-12), "the actor matrix is R S"
+    u = np.linalg.solve(M, mesh.vertices.T).T  # back on the unit sphere
+    assert np.allclose(np.linalg.norm(u, axis=1), 1.0, atol=1e-6)
+    truth = (R @ np.linalg.inv(S) @ u.T).T
+    truth /= np.linalg.norm(truth, axis=1, keepdims=True)
+    # the sphere's vertex normals are VTK's per-vertex averages, not exactly radial: a few 1e-3 rad
+    angle = np.arccos(np.clip(np.sum(truth * mesh.normals, axis=1), -1.0, 1.0))
+    assert angle.max() < 0.02, f"normals {np.degrees(angle.max()):.2f} deg from the ellipsoid's"
+    wrong = (M @ u.T).T  # the normal moved like a point (n @ M.T): off by tens of degrees here
+    wrong /= np.linalg.norm(wrong, axis=1, keepdims=True)
+    assert np.arccos(np.clip(np.sum(truth * wrong, axis=1), -1, 1)).max() > 0.3
 
 
 def test_the_crosscheck_can_fail(default_renderer, vtk_renders):
