@@ -139,3 +139,35 @@ def test_a_degenerate_sliver_stays_in_its_neighbourhood(renderer):
         px, py = x[0, cols], y[rows, 0]
         assert (px >= lo[t, 0] - grow[t] - 1).all() and (px <= hi[t, 0] + grow[t] + 1).all()
         assert (py >= lo[t, 1] - grow[t] - 1).all() and (py <= hi[t, 1] + grow[t] + 1).all()
+
+
+def doubled_sheet(second) -> Mesh:
+    """A plane whose every triangle is there twice: the copy ``second(faces)`` follows the originals."""
+    base = meshes.plane(size=2.0, resolution=5)
+    f = base.faces
+    return Mesh(base.vertices, np.ascontiguousarray(np.vstack([f, second(f)]).astype(np.int32)), base.normals)
+
+
+@pytest.mark.parametrize("copy", ["same", "reversed"])
+@pytest.mark.parametrize("S", [1, 5])
+def test_depth_ties_go_to_the_lowest_id_in_both_kernels(renderer, copy, S):
+    """The hand-derived truth of the tie rule: a triangle given twice in the same vertex order has
+    bit-equal depths, so every covered sample shows the first copy (id < m), in the tile kernel (with
+    hidden-face skipping) and the per-pixel kernel alike.  Reversed copies (a two-sided sheet) sum
+    the depth in another order, so their ties are not exact: there the kernels must still agree."""
+    offsets = np.vstack([[[0.5, 0.5]], OFFSETS4])[:S].astype(np.float32)
+    sheet = doubled_sheet((lambda f: f) if copy == "same" else (lambda f: f[:, ::-1]))
+    m = sheet.faces.shape[0] // 2
+    for camera in (orbit(20.0, 35.0), orbit(200.0, -40.0), orbit(75.0, 60.0, projection="parallel")):
+        scene = make_scene([sheet], camera, 41, 33)
+        tiles = Rasterizer(renderer.ctx, renderer.queue, renderer.device, per_pixel=False)
+        pixels = Rasterizer(renderer.ctx, renderer.queue, renderer.device, per_pixel=True)
+        a, _ = ids_of(renderer, tiles, scene, offsets)
+        b, _ = ids_of(renderer, pixels, scene, offsets)
+        covered = a >= 0
+        assert covered.mean() > 0.2, "the sheet covers too little to compare"
+        assert np.array_equal(covered, b >= 0)
+        assert np.array_equal(a, b), f"{int((a != b).sum())} samples differ between the kernels"
+        if copy == "same":
+            assert (a[covered] < m).all(), f"tile kernel: {int((a[covered] >= m).sum())} ties to the higher id"
+            assert (b[covered] < m).all(), f"pixel kernel: {int((b[covered] >= m).sum())} ties to the higher id"
