@@ -107,9 +107,22 @@ def test_panels_agree_with_direct_renders(own_scene, default_renderer):
             near |= np.roll(np.roll(mine, dy, 0), dx, 1) != mine
     for title in ("VTK Gouraud (genuine)", "VTK Phong"):
         assert np.array_equal(covered[title][~near], mine[~near]), title
-    # the model difference (Blinn vs VTK's R.V) is visible but small on this scene
-    diff = np.abs(panels[1].image.astype(int) - panels[2].image.astype(int))[~near & mine]
-    assert 0 < diff.mean() < 20
+    # the independent expectation of the VTK Phong panel: clrender in VTK's lighting model, which
+    # tests/test_vtk_crosscheck.py holds to VTK within 0.5/255.  Without the specular term (whose
+    # mapping by to_plotter differs in the highlight: measured 5% of pixels, up to 98/255, noted in
+    # issue 18) the panel must match it; a vertically flipped panel measured 19.8/255 mean, 1.5% within 1/255.
+    from dataclasses import replace
+
+    interior = ~near & mine
+    assert interior.sum() > 0.2 * interior.size
+    matte = replace(scene, objects=[replace(o, material=replace(o.material, ks=0.0)) for o in scene.objects])
+    vtk_panel = compare_panels(matte, default_renderer.device_index, diff="vtk")[1].image
+    vtk_model = to_uint8(default_renderer.render(replace(matte, lighting_model="vtk"), mode="phong").rgb)
+    d = np.abs(vtk_panel.astype(int) - vtk_model.astype(int)).max(axis=-1)[interior]
+    assert d.mean() < 0.5 and (d <= 1).mean() >= 0.99, (d.mean(), (d <= 1).mean())
+    # and the model difference (Blinn vs VTK's R.V) is visible in the panels
+    diff = np.abs(panels[1].image.astype(int) - panels[2].image.astype(int))[interior]
+    assert diff.mean() > 1.0
     assert compose(panels).shape[1] >= 5 * SIZE[0]
 
 
@@ -122,3 +135,30 @@ def test_compare_user_errors_write_nothing(own_scene, tmp_path, capsys):
     assert "--diff" in capsys.readouterr().err and not out.exists()
     assert main(["compare", str(tmp_path / "missing.toml"), "-o", str(out)]) == 2
     assert not out.exists()
+
+
+def test_heatmap_scale_floor_is_one_step_of_255():
+    """Hand-made images: the colour scale is the 99.5th percentile of |a - b| but never below 1/255,
+    so differences under one 8-bit step are not stretched to the top of the colour map."""
+    from matplotlib import colormaps
+
+    from clrender.plotter.compare import heatmap
+
+    magma = lambda x: np.round(np.asarray(colormaps["magma"](x))[:3] * 255.0).astype(np.uint8)
+    a = np.full((20, 20, 3), 0.5)
+    b = a.copy()
+    img, stats = heatmap(a, b)  # equal: the floor, everything at the bottom of the map
+    assert stats["scale"] == 1.0 / 255.0 and stats["max"] == 0.0
+    assert (img == magma(0.0)).all()
+    b[3, 4, 1] += 0.3 / 255.0  # one pixel, 0.3 of a step: the percentile (0) is below the floor
+    img, stats = heatmap(a, b)
+    assert stats["scale"] == 1.0 / 255.0
+    np.testing.assert_array_equal(img[3, 4], magma(0.3))  # 0.3 of the map (no floor: its top)
+    assert not np.array_equal(magma(0.3), magma(1.0))
+    assert (np.delete(img.reshape(-1, 3), 3 * 20 + 4, axis=0) == magma(0.0)).all()
+    b = a + 0.2  # above the floor: the scale is the percentile itself, 0.2
+    b[0, 0] = a[0, 0] + 0.06
+    img, stats = heatmap(a, b)
+    assert np.isclose(stats["scale"], 0.2, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(img[0, 0], magma(0.3))
+    np.testing.assert_array_equal(img[5, 5], magma(1.0))
