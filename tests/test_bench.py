@@ -62,7 +62,31 @@ def test_every_figure_is_finite(quick):
         assert r["pixels_interior"] > 100
 
 
+def test_metrics_score_a_hand_made_error():
+    """What the records' rmse, max_abs and rmse_silhouette mean, on a known error: one channel of one
+    interior pixel off by 0.1 gives max_abs 0.1 and rmse 0.1 / sqrt(3 n) over n interior pixels, and
+    the silhouette, untouched, 0 (so the reference's zeros below are a measurement, not a tautology)."""
+    ref = np.random.default_rng(3).uniform(0.0, 1.0, (6, 8, 3))
+    coverage = np.ones((6, 8))
+    coverage[0] = 0.0
+    silhouette = np.zeros((6, 8), bool)
+    silhouette[1] = True
+    masks = metrics.region_masks(coverage, silhouette)
+    n = int(masks["interior"].sum())
+    assert n == 32
+    test = ref.copy()
+    test[4, 5, 2] += 0.1
+    got = metrics.compare(ref, test, masks, flip=False)
+    assert math.isclose(got["max_abs"], 0.1, rel_tol=1e-12)
+    assert math.isclose(got["rmse"], 0.1 / math.sqrt(3 * n), rel_tol=1e-12)
+    assert got["rmse_silhouette"] == 0.0 and got["max_abs_silhouette"] == 0.0
+    assert got["pixels_interior"] == n and got["pixels_silhouette"] == 8
+    assert metrics.compare(ref, ref, masks, flip=False)["rmse"] == 0.0
+
+
 def test_the_reference_against_itself_is_zero(quick):
+    """The reference's record goes through the same metrics.compare as every method's (checked on a
+    known error above), so its zeros say the pipeline scores the reference against itself."""
     _, doc = quick
     refs = [r for r in doc["records"] if r["method"] == accuracy.REFERENCE_LABEL]
     assert len(refs) >= 4

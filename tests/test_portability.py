@@ -72,6 +72,34 @@ def assert_agree(got: dict, want: dict, what: str) -> None:
         assert rel.max() <= RELATIVE, f"{what} {key}: relative difference {rel.max():.3g} > {RELATIVE:g}"
 
 
+ORACLE_TOLERANCE = 1e-4
+"""Kernel float64 against clrender/oracle.py's float64 (tests/test_footprint.py holds the same bound)."""
+
+
+def assert_matches_oracle(images: dict) -> None:
+    """Each float64 run of the default device equals the independent float64 oracle."""
+    from clrender import oracle
+    from clrender.prepare import needs_subdivision
+    from clrender.scene import Scene
+
+    scene = Scene.from_file(HARDCASES / f"{FLOAT64_SCENE}.toml")
+    for key, name, opts in runs():
+        if not key.endswith("/float64") or opts["mode"] == "toksvig":  # the oracle has no toksvig
+            continue
+        full = scene.shading.with_(**opts)
+        if full.mode in ("flat", "gouraud", "phong", "quadratic") and "samples" not in opts:
+            full = full.with_(samples=1)
+        if needs_subdivision(full):  # the oracle renders the meshes as given (test_footprint.py
+            continue                 # checks the subdividing fields against it on the subdivided mesh)
+        want = oracle.render_reference(scene, full)
+        mask = want["face"] >= 0
+        assert mask.sum() > 50, f"{key}: too few covered pixels"
+        err = np.abs(np.asarray(images[key], np.float64) - want["rgb"]).max(axis=2)[mask]
+        # a ray on a face boundary may land on the neighbouring face in one of the two: a few pixels
+        share = (err < ORACLE_TOLERANCE).mean()
+        assert share >= 0.95, f"{key}: only {share:.2%} of covered pixels within {ORACLE_TOLERANCE:g} of the oracle"
+
+
 _reference: dict = {}
 
 
@@ -91,8 +119,9 @@ def device_images(device_index):
 def test_every_device_agrees_with_the_default(device_index, device_images):
     from clrender.devices import default_device_index, list_devices
 
-    if device_index == default_device_index():
+    if device_index == default_device_index():  # the default itself: against the float64 oracle
         assert len(device_images) == len(runs())
+        assert_matches_oracle(device_images)
         return
     assert_agree(device_images, default_images(), f"device {device_index} ({list_devices()[device_index].label})")
 

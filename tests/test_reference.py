@@ -12,6 +12,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+
+from clrender.errors import OptionError
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -335,7 +337,7 @@ def test_sample_offsets_patterns():
     np.testing.assert_allclose(r2, [[0.5, 0.5], [(0.5 + 1 / g) % 1, (0.5 + 1 / g**2) % 1],
                                     [(0.5 + 2 / g) % 1, (0.5 + 2 / g**2) % 1]], atol=1e-15)
     assert np.all((R.sample_offsets("r2", 256) >= 0) & (R.sample_offsets("r2", 256) < 1))
-    with pytest.raises(Exception):
+    with pytest.raises(OptionError, match="stratified pattern needs a square count, got 8"):
         R.sample_offsets("stratified", 8)
 
 
@@ -646,8 +648,11 @@ def test_render_speed_64px_500_triangles_16spp():
 
 def test_unknown_options_raise():
     sc = sphere_scene(w=4, h=4)
-    for bad in (dict(mode="toksvig"), dict(mode="footprint", field="nope"), dict(mode="footprint", edges="x"),
-                dict(mode="footprint", barycentric="x"), dict(mode="footprint", footprint="x"),
-                dict(mode="phong", specular="x"), dict(mode="supersample", samples=3)):
-        with pytest.raises(Exception):
+    for bad, named in ((dict(mode="toksvig"), "mode"), (dict(mode="footprint", field="nope"), "field"),
+                       (dict(mode="footprint", edges="x"), "edges"),
+                       (dict(mode="footprint", barycentric="x"), "barycentric"),
+                       (dict(mode="footprint", footprint="x"), "footprint"),
+                       (dict(mode="phong", specular="x"), "specular"),
+                       (dict(mode="supersample", samples=3), "samples")):
+        with pytest.raises(OptionError, match=f"^{named}: "):  # the option named, not any exception
             R.render_reference(sc, ShadingOptions(**bad))
