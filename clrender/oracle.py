@@ -1353,15 +1353,6 @@ def watertight_hits(o, d, A, B, C):
     return hit, np.where(hit, t, np.inf)
 
 
-def _through_points(scene: Scene, P):
-    """Camera rays (origin, direction) through points P (N, 3): from the eye in perspective,
-    along the view direction from the eye's plane when parallel."""
-    pos, f, _, _ = camera_frame(scene.camera)
-    if scene.camera.projection == "parallel":
-        return P - _dot(P - pos, f)[:, None] * f, np.broadcast_to(f, P.shape).copy()
-    return np.broadcast_to(pos, P.shape).copy(), P - pos
-
-
 def _candidates(face, adj):
     """Per pixel (H, W, 36): the distinct ids of its 3 x 3 neighbourhood inside the image, then
     their edge neighbours (-1 pads); whether the neighbourhood holds background or leaves the
@@ -1389,12 +1380,22 @@ def _candidates(face, adj):
     return cand, bg, uniform
 
 
+def _walk_edges(c, nb, prev):
+    """The edge each walk crosses: the most negative barycentric (the first of equal ones)
+    whose neighbour is not the face it came from (-1 none: the ray passes a fold there)."""
+    allowed = (c < 0.0) & ((nb < 0) | (nb != prev[:, None]))
+    k = np.argmin(np.where(allowed, c, np.inf), axis=-1)
+    return np.where(allowed.any(axis=-1), k, -1)
+
+
 def _walk(geo: FlatGeometry, adj, start, o, d, max_walk):
-    """The walk across edges from faces ``start`` (N,) for rays (N, 3): (status (N,) 1 hit, 2
-    background (a boundary edge), 0 nothing; face; point)."""
+    """The walk across edges from faces ``start`` (N,) for rays (N, 3), never straight back
+    over the edge it came across: (status (N,) 1 hit, 2 background (a boundary edge), 0
+    nothing; face; point)."""
     n = start.shape[0]
     status = np.zeros(n, dtype=np.int64)
     cur = start.copy()
+    prev = np.full(n, -1, dtype=np.int64)
     P = np.zeros((n, 3))
     live = cur >= 0
     for step in range(max_walk + 1):
@@ -1413,12 +1414,16 @@ def _walk(geo: FlatGeometry, adj, start, o, d, max_walk):
         if step == max_walk:
             live[idx[go]] = False
             break
-        k = np.argmin(c, axis=-1)  # the first of equal minima, as the kernel
-        nb = adj[f, k]
+        k = _walk_edges(c, adj[f], prev[idx])
+        fold = go & (k < 0)
+        nb = adj[f, np.maximum(k, 0)]
+        go &= ~fold
         boundary = go & (nb == -1)
         status[idx[boundary]] = 2
-        live[idx[boundary | (go & (nb < -1))]] = False
-        cur[idx[go & (nb >= 0)]] = nb[go & (nb >= 0)]
+        live[idx[fold | boundary | (go & (nb < -1))]] = False
+        step_on = go & (nb >= 0)
+        prev[idx[step_on]] = f[step_on]
+        cur[idx[step_on]] = nb[step_on]
     return status, cur, P
 
 
@@ -1427,13 +1432,14 @@ def render_neighbours(scene: Scene, options=None, meshes=None, face=None) -> dic
 
     Every footprint sample (:func:`footprint_samples`) that the pixel's face contains (signed
     barycentrics, the ray meeting its plane) is shaded as in :func:`render_footprint`.  Any other
-    sample's camera ray (through its plane point, or through its window position where it has
-    none) is tested (:func:`watertight_hits`) against the candidates: the distinct faces of the
+    sample's camera ray (through its window position, as supersampling's) is tested
+    (:func:`watertight_hits`) against the candidates: the distinct faces of the
     pixel's 3 x 3 neighbourhood in ``face`` (the one-sample visibility, default the centre rays'
     nearest faces) and their edge neighbours (:func:`edge_neighbours`).  The nearest hit (ties:
     the lower id) is shaded with its own face's field, facing and view vector.  Else a walk
-    from the candidate whose plane the ray meets nearest crosses, at most ``max_walk`` times, the
-    edge of the most negative barycentric until a face holds the ray's plane point; a boundary
+    from the candidate nearest to holding the ray (the largest smallest barycentric of its plane
+    point) crosses, at most ``max_walk`` times, the edge of the most negative barycentric (not
+    straight back to the face it came from) until a face holds the ray's plane point; a boundary
     edge makes the sample background.  Else the sample is background where the neighbourhood
     holds background, else today's rule (the centre face's field, eq. (3) against the enlarged
     triangle).  Background samples count in the mean.  Background pixels beside a face resolve
@@ -1483,19 +1489,12 @@ def render_neighbours(scene: Scene, options=None, meshes=None, face=None) -> dic
     j, i, s = np.nonzero(todo)
     stats["tested"] = int(j.size)
     if j.size:
-        Ps = P[j, i, s]
-        through = valid[j, i, s]
-        o, d = np.zeros((j.size, 3)), np.zeros((j.size, 3))
-        if np.any(through):
-            o[through], d[through] = _through_points(scene, Ps[through])
-        if np.any(~through):
-            off = fp["offsets"][s[~through]]
-            if opts.footprint == "ellipse":
-                off = 0.5 + concentric_disk(off) / np.sqrt(np.pi)
-            x = i[~through] + off[:, 0]
-            y = (H - 1 - j[~through]) + off[:, 1]
-            ow, dw = _raw_rays(scene, x, y)
-            o[~through], d[~through] = ow, dw
+        # each sample's own window ray, as supersampling traces it (not the ray through its
+        # plane point, which the anisotropy clamp pulls towards the pixel's centre)
+        off = fp["offsets"][s]
+        if opts.footprint == "ellipse":
+            off = 0.5 + concentric_disk(off) / np.sqrt(np.pi)
+        o, d = _raw_rays(scene, i + off[:, 0], (H - 1 - j) + off[:, 1])
         cf = cand[j, i]  # (N, 36)
         cs = np.where(cf >= 0, cf, 0)
         hitm, t = watertight_hits(o, d, geo.A[cs], geo.B[cs], geo.C[cs])
@@ -1506,19 +1505,20 @@ def render_neighbours(scene: Scene, options=None, meshes=None, face=None) -> dic
         found = np.isfinite(tmin)
         res_face = np.where(found, best, -1)
         res_P = o + np.where(found, tmin, 0.0)[:, None] * d
-        # the walk from the candidate whose plane the ray meets nearest
+        # the walk, for the rays no candidate holds
         rest = np.nonzero(~found)[0]
         status = np.where(found, 1, 0)
         walked = np.zeros(j.size, bool)
         if rest.size:
+            # the start: the candidate nearest to holding the ray (the largest smallest
+            # signed barycentric of its plane point; the first of equal ones)
             cr = cs[rest]
             Pl, okp = _plane_points(o[rest][:, None, :], d[rest][:, None, :], geo.A[cr], geo.Ng[cr])
-            okp &= (cf[rest] >= 0) & (_dot(d[rest][:, None, :], geo.Ng[cr]) != 0.0)
-            tp = np.where(okp, _dot(geo.A[cr] - o[rest][:, None, :], geo.Ng[cr]) /
-                          np.where(okp, _dot(d[rest][:, None, :], geo.Ng[cr]), 1.0), np.inf)
-            tpm = tp.min(axis=1)
-            start = np.where(np.isfinite(tpm), np.where(okp & (tp == tpm[:, None]), cf[rest],
-                                                        np.iinfo(np.int64).max).min(axis=1), -1)
+            okp &= cf[rest] >= 0
+            low = signed_barycentrics(Pl, geo.A[cr], geo.B[cr], geo.C[cr]).min(axis=-1)
+            low = np.where(okp, low, -np.inf)
+            first = np.argmax(low, axis=1)
+            start = np.where(okp.any(axis=1), cf[rest][np.arange(rest.size), first], -1)
             st, wf, wP = _walk(geo, adj, start, o[rest], d[rest], max_walk)
             status[rest] = st
             res_face[rest] = np.where(st == 1, wf, -1)

@@ -2,7 +2,8 @@
  * sample the pixel's triangle does not contain is shaded on the triangle its ray lands on:
  * the nearest watertight hit among the candidates (the distinct ids of the pixel's 3 x 3
  * neighbourhood in the one-sample visibility buffer and their edge neighbours), else the
- * triangle a walk across the edge adjacency reaches, else background where the
+ * triangle a walk across the edge adjacency reaches (from the candidate nearest to holding
+ * the ray, never straight back across the edge it came over), else background where the
  * neighbourhood holds background, else today's rule (the centre triangle's field, eq. (3)
  * against the enlarged triangle).  Scalar code (VW == 1): the listed pixels' candidate
  * sets differ pixel by pixel.  clrender/reference.py's render_neighbours is its float64
@@ -30,21 +31,6 @@
 
 #if VW == 1
 inline real v3_comp(vec3 v, int k) { return k == 0 ? v.x : (k == 1 ? v.y : v.z); }
-
-/* The camera ray through plane point P: from the eye (perspective), or along the
- * view direction from the eye's plane (parallel; D0 is perpendicular to Ox, Oy). */
-inline void ray_through(global const real *cam, vec3 P, vec3 *O, vec3 *D)
-{
-#ifdef PARALLEL
-    vec3 D0 = cam_vec(cam, CAM_D0);
-    real s = v3_dot(v3_sub(P, cam_vec(cam, CAM_O0)), D0) / v3_dot(D0, D0);
-    *O = v3_sub(P, v3_scale(D0, s));
-    *D = D0;
-#else
-    *O = cam_vec(cam, CAM_EYE);
-    *D = v3_sub(P, *O);
-#endif
-}
 
 /* Watertight ray/triangle intersection (Woop, Benthin and Wald 2013): edge functions
  * in a frame sheared so the ray is the z axis, so a ray through a shared edge or
@@ -140,32 +126,53 @@ inline int nearest_candidate(global const real *tris, const int *cand, int n, ve
     return best;
 }
 
-/* The candidate whose plane the ray meets nearest in front (-1 none): the walk's start. */
-inline int nearest_plane(global const real *tris, const int *cand, int n, vec3 O, vec3 D)
+/* The walk's start (-1 none): the candidate nearest to holding the ray, the largest
+ * smallest signed barycentric of the ray's point on its plane (the first of equal ones).
+ * Not the nearest plane point: near a silhouette the planes are grazing, the nearest
+ * plane point can lie beyond a fold of the surface, and a walk from there crosses the
+ * fold edge back and forth. */
+inline int walk_start(global const real *tris, const int *cand, int n, vec3 O, vec3 D)
 {
     int best = -1;
-    real tb = INFINITY;
+    real sb = -INFINITY;
     for (int i = 0; i < n; ++i) {
         vec3 A, B, C, Ng;
         triangle_plane(tris, cand[i], &A, &B, &C, &Ng);
         mask_v ok;
         real t;
-        ray_plane(O, D, A, Ng, &ok, &t);
-        if (ok && (t < tb || (t == tb && cand[i] < best))) {
-            tb = t;
+        vec3 P = ray_plane(O, D, A, Ng, &ok, &t);
+        if (!ok) continue;
+        vec3 c = bary_signed(P, A, B, C, Ng);
+        real low = fmin(c.x, fmin(c.y, c.z));
+        if (low > sb) {
+            sb = low;
             best = cand[i];
         }
     }
     return best;
 }
 
+/* The edge the walk crosses out of a triangle whose point has signed barycentrics c:
+ * the most negative one (the lowest index of equal ones) whose neighbour is not the
+ * triangle it came from (-1 none: the ray passes a fold of the surface there, where
+ * crossing back would only cross again). */
+inline int walk_edge(vec3 c, int3 nb, int prev)
+{
+    real cc[3] = {c.x, c.y, c.z};
+    int nn[3] = {nb.x, nb.y, nb.z};
+    int k = -1;
+    for (int e = 0; e < 3; ++e)
+        if (cc[e] < R(0.0) && (nn[e] < 0 || nn[e] != prev) && (k < 0 || cc[e] < cc[k])) k = e;
+    return k;
+}
+
 /* The walk: from triangle `id`, while the ray's point on its plane is outside it,
- * cross the edge of the most negative signed barycentric (the lowest index of equal
- * ones), at most max_walk times.  NB_HIT with *hit_id and *P where a triangle holds
- * the point, NB_BACKGROUND at a boundary edge, NB_NOTHING otherwise. */
+ * cross walk_edge's edge, at most max_walk times.  NB_HIT with *hit_id and *P where a
+ * triangle holds the point, NB_BACKGROUND at a boundary edge, NB_NOTHING otherwise. */
 inline int walk_adjacency(global const real *tris, global const int *adj, int id, vec3 O, vec3 D, int max_walk,
                           int *hit_id, vec3 *P)
 {
+    int prev = -1;
     for (int step = 0; id >= 0; ++step) {
         vec3 A, B, C, Ng;
         triangle_plane(tris, id, &A, &B, &C, &Ng);
@@ -176,9 +183,11 @@ inline int walk_adjacency(global const real *tris, global const int *adj, int id
         vec3 c = bary_signed(*P, A, B, C, Ng);
         if (inside_signed(c)) { *hit_id = id; return NB_HIT; }
         if (step == max_walk) return NB_NOTHING;
-        int k = (c.y < c.x) ? ((c.z < c.y) ? 2 : 1) : ((c.z < c.x) ? 2 : 0);
+        int k = walk_edge(c, vload3(id, adj), prev);
+        if (k < 0) return NB_NOTHING;
         int nb = adj[3 * id + k];
         if (nb == NB_BOUNDARY) return NB_BACKGROUND;
+        prev = id;
         id = nb;
     }
     return NB_NOTHING; /* a non-manifold edge */
@@ -197,7 +206,7 @@ inline int resolve_sample(global const real *tris, global const int *adj, const 
         *P = v3_madd(O, t, D);
         return NB_HIT;
     }
-    int start = nearest_plane(tris, cand, n, O, D);
+    int start = walk_start(tris, cand, n, O, D);
     if (start < 0) return NB_NOTHING;
     int r = walk_adjacency(tris, adj, start, O, D, max_walk, hit_id, P);
     *walked = r == NB_HIT;

@@ -760,15 +760,12 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
             }
         }
         ++st[NB_STAT_TESTED];
-        vec3 O, D;
-        if (hit) {
-            ray_through(cam, P, &O, &D);
-        } else { /* no plane point: the window ray at the sample's offset */
-            real x, y;
-            sample_window(px, py, ox, oy, &x, &y);
-            O = ray_origin(cam, x, y);
-            D = ray_direction(cam, x, y);
-        }
+        /* the sample's own window ray, as supersampling traces it: not the ray through
+         * the plane point, which the anisotropy clamp pulls towards the centre (at a
+         * silhouette onto the surface, where the sample's ray sees the background) */
+        real x, y;
+        sample_window(px, py, ox, oy, &x, &y);
+        vec3 O = ray_origin(cam, x, y), D = ray_direction(cam, x, y);
         int hit_id, walked;
         vec3 Ph;
         int r = resolve_sample(tris, adj, cand, n_cand, O, D, max_walk, &hit_id, &Ph, &walked);

@@ -24,10 +24,12 @@ from clrender.adjacency import edge_adjacency
 from clrender.errors import ClrenderError, OptionError
 from clrender.mesh import Mesh
 from clrender.scene import Camera, Light, Material, Scene, SceneObject
+from clrender.scenefile import load_scene
 from conftest import assert_finite
 from test_footprint import CAMERA, LIGHT, centre_faces, prepared_mesh, sphere_scene
 
 HARDCASES = Path(__file__).resolve().parent.parent / "datasets" / "hardcases"
+BENCH = HARDCASES.parent / "bench"
 NB = dict(mode="footprint", samples=16, edges="neighbours")
 
 
@@ -138,6 +140,15 @@ def test_wavy_plane_walks(default_renderer):
     assert stats["walked"] > 0
 
 
+def test_teapot_walks_past_folds(default_renderer):
+    """The bench's teapot, whose spout and knob hold triangles smaller than a pixel that no pixel
+    centre sees: the walk starts on the candidate nearest to holding the ray and does not cross
+    back over a fold; the reference agrees on the image and on every count."""
+    scene = load_scene(BENCH / "teapot.toml").with_size(40, 40)
+    stats = _check_against_reference(default_renderer, scene, {}, "float32", 1e-5)
+    assert stats["walked"] > 0
+
+
 # ---------------------------------------------------------------- the independent truth
 @pytest.mark.parametrize("pattern, samples", [("stratified", 16), ("r2", 8), ("stratified", 4)])
 def test_interior_equals_supersample(renderer, pattern, samples):
@@ -156,6 +167,25 @@ def test_interior_equals_supersample(renderer, pattern, samples):
     assert err.max() < 1e-5, f"max {err.max():.2e}"
     # and the test can tell: today's rule differs from supersampling there
     assert np.abs(fp.rgb - ss.rgb).max(axis=2)[inner].max() > 1e-3
+
+
+@pytest.mark.parametrize("samples", [4, 16])
+def test_silhouettes_equal_supersample(renderer, samples):
+    """The bench's coarse sphere (convex: every sample's ray hits a triangle seen at a
+    neighbouring pixel centre, or nothing), with the default anisotropy clamp: silhouette pixels
+    equal supersampling too, because a tested sample traces its own window ray (the ray through
+    its clamped plane point lands on the sphere where the sample's own ray sees background)."""
+    scene = load_scene(BENCH / "coarse_sphere.toml").with_size(48, 48)
+    kw = dict(pattern="stratified", samples=samples)
+    nb = renderer.render(scene, mode="footprint", edges="neighbours", **kw)
+    ss = renderer.render(scene, mode="supersample", **kw)
+    assert_finite(nb.rgb)
+    face = centre_faces(renderer, scene, scene.shading.with_(mode="footprint"))
+    edge = ~interior(face) & (np.abs(ss.rgb - scene.render.background).max(axis=2) > 0)
+    assert edge.sum() > 150
+    err = np.abs(nb.rgb - ss.rgb).max(axis=2)
+    assert err[edge].max() < 1e-5, f"silhouettes: max {err[edge].max():.2e}"
+    assert err.max() < 1e-4, f"max {err.max():.2e}"
 
 
 # ---------------------------------------------------------------- tiles, hard cases
