@@ -107,6 +107,58 @@ inline int neighbourhood_candidates(global const int *vis, global const int *adj
     return n;
 }
 
+/* Window coordinates (x, y) of point P, the inverse of ray_origin / ray_direction;
+ * false where P is not in front of the eye (perspective), where no bound holds. */
+inline bool window_of(global const real *cam, vec3 P, real *x, real *y)
+{
+    vec3 DX = cam_vec(cam, CAM_DX), DY = cam_vec(cam, CAM_DY), D0 = cam_vec(cam, CAM_D0);
+#ifdef PARALLEL
+    vec3 OX = cam_vec(cam, CAM_OX), OY = cam_vec(cam, CAM_OY);
+    vec3 v = v3_sub(P, cam_vec(cam, CAM_O0));
+    vec3 nx = v3_cross(OY, D0), ny = v3_cross(D0, OX);
+    *x = v3_dot(v, nx) / v3_dot(OX, nx);
+    *y = v3_dot(v, ny) / v3_dot(OY, ny);
+    return isfinite(*x) && isfinite(*y);
+#else
+    vec3 v = v3_sub(P, cam_vec(cam, CAM_EYE)); /* v = s (D0 + x DX + y DY), s > 0 in front */
+    vec3 nz = v3_cross(DX, DY);
+    real w = v3_dot(v, nz), det = v3_dot(D0, nz);
+    if (!(w * det > R(0.0))) return false;
+    *x = v3_dot(v, v3_cross(DY, D0)) / w;
+    *y = v3_dot(v, v3_cross(D0, DX)) / w;
+    return isfinite(*x) && isfinite(*y);
+#endif
+}
+
+/* Whether triangle `id`'s projection can meet the window box [x0, x1] x [y0, y1]: false
+ * only where all three corners are in front of the eye and their bounding box lies
+ * apart from it by more than `margin` pixels (then no ray of the box hits it). */
+inline bool may_cover(global const real *tris, global const real *cam, int id, real x0, real x1, real y0,
+                      real y1, real margin)
+{
+    vec3 A, B, C, Ng;
+    triangle_plane(tris, id, &A, &B, &C, &Ng);
+    real ax, ay, bx, by, cx, cy;
+    if (!window_of(cam, A, &ax, &ay) || !window_of(cam, B, &bx, &by) || !window_of(cam, C, &cx, &cy))
+        return true;
+    return fmax(ax, fmax(bx, cx)) >= x0 - margin && fmin(ax, fmin(bx, cx)) <= x1 + margin
+           && fmax(ay, fmax(by, cy)) >= y0 - margin && fmin(ay, fmin(by, cy)) <= y1 + margin;
+}
+
+/* The candidates that may cover the pixel's footprint, into cover (their order kept);
+ * returns how many.  Exact: every other candidate's rays all miss, so the nearest hit
+ * among them is the nearest among all (the walk's start still weighs every candidate). */
+inline int covering(global const real *tris, global const real *cam, const int *cand, int n, real px, real py,
+                    real reach, int *cover)
+{
+    int nk = 0;
+    real xc = px + R(0.5), yc = py + R(0.5), margin = R(1e-3) * (R(1.0) + fabs(xc) + fabs(yc));
+    for (int i = 0; i < n; ++i)
+        if (may_cover(tris, cam, cand[i], xc - reach, xc + reach, yc - reach, yc + reach, margin))
+            cover[nk++] = cand[i];
+    return nk;
+}
+
 /* The nearest watertight hit of ray (O, D) among the candidates: its id (-1 none),
  * t; exact ties go to the lower id. */
 inline int nearest_candidate(global const real *tris, const int *cand, int n, vec3 O, vec3 D, real *t_best)
@@ -193,14 +245,15 @@ inline int walk_adjacency(global const real *tris, global const int *adj, int id
     return NB_NOTHING; /* a non-manifold edge */
 }
 
-/* One sample's ray resolved: NB_HIT (*hit_id, the point *P on it), NB_BACKGROUND or
+/* One sample's ray resolved (hits tested on the candidates that may cover it, `cover`): NB_HIT (*hit_id, the point *P on it), NB_BACKGROUND or
  * NB_NOTHING; *walked where the walk found it. */
-inline int resolve_sample(global const real *tris, global const int *adj, const int *cand, int n, vec3 O, vec3 D,
-                          int max_walk, int *hit_id, vec3 *P, int *walked)
+inline int resolve_sample(global const real *tris, global const int *adj, const int *cand, int n,
+                          const int *cover, int n_cover, vec3 O, vec3 D, int max_walk, int *hit_id, vec3 *P,
+                          int *walked)
 {
     real t;
     *walked = 0;
-    int best = nearest_candidate(tris, cand, n, O, D, &t);
+    int best = nearest_candidate(tris, cover, n_cover, O, D, &t);
     if (best >= 0) {
         *hit_id = best;
         *P = v3_madd(O, t, D);

@@ -738,6 +738,8 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
     int cand[NB_MAX_CANDIDATES], bg_near, uniform;
     int n_cand = neighbourhood_candidates(vis, adj, vrow, vcol, hW, hH, cand, &bg_near, &uniform);
     int id0 = vis[vrow * hW + vcol];
+    int cover[NB_MAX_CANDIDATES];
+    int n_cover = covering(tris, cam, cand, n_cand, px, py, FOOTPRINT_HALF, cover);
     vec3 background = v3_splat(bg_r, bg_g, bg_b);
     tri_v T = footprint_triangle(tris, tri_mat, mats, max(id0, 0), cam);
     footprint_v F = pixel_footprint(T, cam, px, py, MAX_ANISOTROPY);
@@ -768,7 +770,7 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
         vec3 O = ray_origin(cam, x, y), D = ray_direction(cam, x, y);
         int hit_id, walked;
         vec3 Ph;
-        int r = resolve_sample(tris, adj, cand, n_cand, O, D, max_walk, &hit_id, &Ph, &walked);
+        int r = resolve_sample(tris, adj, cand, n_cand, cover, n_cover, O, D, max_walk, &hit_id, &Ph, &walked);
         if (r == NB_HIT) {
             sum = v3_add(sum, shade_on(tris, tri_mat, mats, hit_id, Ph, cam, lights, n_lights, ambient));
             ++count;

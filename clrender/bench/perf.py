@@ -220,6 +220,55 @@ def frame_figures(devices, size: int, n_tri: int, runs: int, vtk: bool = True, s
     return out
 
 
+NEIGHBOUR_METHODS = {  # issue 15's time targets: neighbours against footprint enlarged and supersample
+    "footprint x16 enlarged": {**FRAME_OPTIONS},
+    "footprint x16 neighbours": {**FRAME_OPTIONS, "edges": "neighbours"},
+    "supersample x16": {"mode": "supersample", "samples": 16, "normals": "quadratic"},
+    "supersample x4": {"mode": "supersample", "samples": 4, "normals": "quadratic"},
+}
+
+
+def method_figures(device: int, size: int, n_tri: int, runs: int, step=None) -> dict:
+    """Whole frames of the edge policies and supersampling on one device (interleaved rounds):
+    wall, raster and shade ms, and the neighbours policy's listed pixels."""
+    scene = sphere_scene(sphere_mesh(n_tri), size)
+    renderer = get_renderer(device)
+    info = {}
+
+    def frame(name, opts):
+        def run():
+            t0 = time.perf_counter()
+            res = renderer.render(scene, **opts)
+            wall = (time.perf_counter() - t0) * 1e3
+            assert np.isfinite(res.rgb).all()
+            if "neighbour_pixels" in res.info:
+                info[name] = {"neighbour_pixels": res.info["neighbour_pixels"]}
+            t = res.timings
+            return {"wall_ms": wall, "raster_ms": t["raster_setup_ms"] + t["raster_ms"], "shade_ms": t["shade_ms"]}
+        return run
+
+    res = interleaved({k: frame(k, o) for k, o in NEIGHBOUR_METHODS.items()}, runs, step)
+    return {"device": device, "size": size, "triangles": int(scene.objects[0].mesh.faces.shape[0]),
+            "results": res, "info": info}
+
+
+def methods_markdown(m: dict) -> list:
+    """The edge-policy table: medians and ratios against footprint enlarged and supersample x16."""
+    res = m["results"]
+    base = res["footprint x16 enlarged"]["wall_ms"]["median"]
+    ss = res["supersample x16"]["wall_ms"]["median"]
+    L = ["", f"### Edge policies (device {m['device']}, {m['size']}x{m['size']}, {m['triangles']} triangles)", "",
+         "| method | wall ms, median (min) | raster ms | shade ms | vs footprint enlarged | vs supersample x16 |",
+         "|---|---|---|---|---|---|"]
+    for key, r in res.items():
+        w = r["wall_ms"]["median"]
+        L.append(f"| {key} | {w:.1f} ({r['wall_ms']['min']:.1f}) | {r['raster_ms']['median']:.1f} | "
+                 f"{r['shade_ms']['median']:.1f} | {w / base:.2f}x | {w / ss:.2f}x |")
+    for key, v in m["info"].items():
+        L.append(f"\n{key}: {v['neighbour_pixels']} pixels listed for the rule")
+    return L
+
+
 def memory_figures(device: int, size: int, n_tri: int) -> dict:
     """Device bytes held after a frame and the peak host allocation during one (tracemalloc),
     on a renderer of its own (the shared ones hold buffers grown by the other figures)."""
@@ -297,7 +346,10 @@ def report_markdown(doc: dict) -> str:
           + ", ".join(f"{k} {_mb(v)}" for k, v in m["largest_raster_buffers"].items()),
           f"* host peak during one frame (tracemalloc): {_mb(m['host_peak_bytes'])}",
           f"* a camera move: {m['camera_move_allocations']} buffers allocated, "
-          f"{m['camera_move_geometry_uploads']} geometry uploads", ""]
+          f"{m['camera_move_geometry_uploads']} geometry uploads"]
+    if "methods" in doc:
+        L += methods_markdown(doc["methods"])
+    L.append("")
     return "\n".join(L)
 
 
@@ -317,6 +369,7 @@ def collect(devices, size, runs, vis_triangles=VIS_TRIANGLES, vis_sizes=VIS_SIZE
     doc["visibility"] = visibility_figures(devices[0], size, vis_triangles, vis_sizes, runs, step)
     doc["frame"] = frame_figures(devices, size, frame_triangles, runs, vtk, step)
     doc["memory"] = memory_figures(devices[0], size, frame_triangles)
+    doc["methods"] = method_figures(devices[0], size, frame_triangles, runs, step)
     doc["load_after"] = [round(v, 2) for v in os.getloadavg()]
     return doc
 
@@ -356,7 +409,7 @@ class PerfSection:
         size, tris, sizes, _ = self._sizes(ctx)
         n_dev = len(parse_devices(ctx.args.perf_devices))
         configs = len(tris) + len([s for s in sizes if s != size])
-        return (ctx.runs + 1) * (n_dev + configs + n_dev + 1)
+        return (ctx.runs + 1) * (n_dev + configs + n_dev + 1 + len(NEIGHBOUR_METHODS))
 
     def run(self, ctx):
         size, tris, sizes, frame_tris = self._sizes(ctx)
