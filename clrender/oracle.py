@@ -1380,6 +1380,47 @@ def _candidates(face, adj):
     return cand, bg, uniform
 
 
+def _window_of(scene: Scene, P):
+    """Window coordinates (x, y) of points P (..., 3) and whether each lies in front of the eye
+    (always, when parallel): the inverse of the camera rays (:func:`_raw_rays`), which are affine
+    in (x, y): directions in perspective, origins when parallel."""
+    z = np.zeros(1)
+    o0, d0 = _raw_rays(scene, z, z)
+    ox, dx = _raw_rays(scene, z + 1.0, z)
+    oy, dy = _raw_rays(scene, z, z + 1.0)
+    o0, d0, ox, dx, oy, dy = o0[0], d0[0], ox[0], dx[0], oy[0], dy[0]
+    if scene.camera.projection == "parallel":
+        ex, ey = ox - o0, oy - o0
+        v = P - o0
+        nx, ny = np.cross(ey, d0), np.cross(d0, ex)
+        return _dot(v, nx) / np.dot(ex, nx), _dot(v, ny) / np.dot(ey, ny), np.ones(P.shape[:-1], bool)
+    ex, ey = dx - d0, dy - d0
+    v = P - o0
+    nz = np.cross(ex, ey)
+    w = _dot(v, nz)
+    front = w * np.dot(d0, nz) > 0.0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return _dot(v, np.cross(ey, d0)) / w, _dot(v, np.cross(d0, ex)) / w, front
+
+
+def _alone(scene: Scene, geo: FlatGeometry, face, cand, reach):
+    """Per pixel: whether the centre face is the only candidate whose projected bounding box may
+    meet the footprint's window box (centre +- reach, a margin of 1e-3 (1 + |x| + |y|) pixels)."""
+    H, W = face.shape
+    cs = np.where(cand >= 0, cand, 0)
+    xs, ys, fr = zip(*(_window_of(scene, X[cs]) for X in (geo.A, geo.B, geo.C)))
+    xs, ys = np.stack(xs, -1), np.stack(ys, -1)
+    front = np.all(fr, axis=0) & np.all(np.isfinite(xs) & np.isfinite(ys), axis=-1)
+    xc = np.arange(W)[None, :, None] + 0.5
+    yc = (H - 1 - np.arange(H))[:, None, None] + 0.5
+    margin = 1e-3 * (1.0 + np.abs(xc) + np.abs(yc))
+    with np.errstate(invalid="ignore"):
+        apart = ((xs.max(-1) < xc - reach - margin) | (xs.min(-1) > xc + reach + margin)
+                 | (ys.max(-1) < yc - reach - margin) | (ys.min(-1) > yc + reach + margin))
+    may = (cand >= 0) & ~(front & apart)
+    return (may.sum(-1) == 1) & np.any(may & (cand == face[..., None]), axis=-1)
+
+
 def _walk_edges(c, nb, prev):
     """The edge each walk crosses: the most negative barycentric (the first of equal ones)
     whose neighbour is not the face it came from (-1 none: the ray passes a fold there)."""
@@ -1431,7 +1472,9 @@ def render_neighbours(scene: Scene, options=None, meshes=None, face=None) -> dic
     """Footprint shading under ``edges = "neighbours"`` (clrender/neighbours.py), in float64.
 
     Every footprint sample (:func:`footprint_samples`) that the pixel's face contains (signed
-    barycentrics, the ray meeting its plane) is shaded as in :func:`render_footprint`.  Any other
+    barycentrics, the ray meeting its plane) is shaded as in :func:`render_footprint` where
+    nothing can occlude it: the neighbourhood sees that face alone, or no other candidate's
+    projected bounding box meets the footprint's window box (:func:`_alone`).  Any other
     sample's camera ray (through its window position, as supersampling's) is tested
     (:func:`watertight_hits`) against the candidates: the distinct faces of the
     pixel's 3 x 3 neighbourhood in ``face`` (the one-sample visibility, default the centre rays'
@@ -1461,6 +1504,8 @@ def render_neighbours(scene: Scene, options=None, meshes=None, face=None) -> dic
     bgc = _f64(scene.render.background)
     adj = edge_neighbours(geo)
     cand, bg_near, uniform = _candidates(face, adj)
+    reach = 1.0 / np.sqrt(np.pi) if opts.footprint == "ellipse" else 0.5
+    alone = uniform | _alone(scene, geo, face, cand, reach)
     P, valid = fp["P"], fp["valid"]
     hit = face >= 0
     col = np.zeros((H, W, S, 3))
@@ -1470,7 +1515,7 @@ def render_neighbours(scene: Scene, options=None, meshes=None, face=None) -> dic
     fh = np.where(hit, face, 0)
     c_all = signed_barycentrics(np.where(valid[..., None], P, 0.0), geo.A[fh][:, :, None], geo.B[fh][:, :, None],
                                 geo.C[fh][:, :, None])
-    contained = (hit & uniform)[..., None] & valid & np.all(c_all >= 0.0, axis=-1)
+    contained = (hit & alone)[..., None] & valid & np.all(c_all >= 0.0, axis=-1)
     s_face = _facing(geo, fh, view_vectors(scene, geo.A[fh]))  # (H, W, 1)
 
     def today(mask):

@@ -740,6 +740,7 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
     int id0 = vis[vrow * hW + vcol];
     int cover[NB_MAX_CANDIDATES];
     int n_cover = covering(tris, cam, cand, n_cand, px, py, FOOTPRINT_HALF, cover);
+    int alone = uniform || (n_cover == 1 && cover[0] == id0);
     vec3 background = v3_splat(bg_r, bg_g, bg_b);
     tri_v T = footprint_triangle(tris, tri_mat, mats, max(id0, 0), cam);
     footprint_v F = pixel_footprint(T, cam, px, py, MAX_ANISOTROPY);
@@ -753,8 +754,9 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
         if (id0 >= 0) { /* today's sample point on the centre triangle's plane */
             P = footprint_point(F, T, cam, px, py, ox, oy, &hit, true, true);
             c = bary_eval(F.bary, P);
-            /* contained, and no other triangle around to occlude it: today's sample */
-            if (uniform && hit && inside_signed(c)) {
+            /* contained, and no other triangle around (or none whose projection may meet the
+             * footprint) to occlude it: today's sample */
+            if (alone && hit && inside_signed(c)) {
                 sum = v3_add(sum, shade_point(P, footprint_field(T, c), view_vector(cam, P), T.m, lights, n_lights,
                                               ambient));
                 ++count;
