@@ -760,6 +760,9 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
     int cand[NB_MAX_CANDIDATES], bg_near, uniform;
     int n_cand = neighbourhood_candidates(vis, adj, vrow, vcol, hW, hH, cand, &bg_near, &uniform);
     int id0 = vis[vrow * hW + vcol];
+    int cover[NB_MAX_CANDIDATES];
+    int n_cover = covering(tris, cam, cand, n_cand, px, py, FOOTPRINT_HALF, cover);
+    int alone = uniform || (n_cover == 1 && cover[0] == id0);
     vec3 background = v3_splat(bg_r, bg_g, bg_b);
     tri_v T = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, max(id0, 0), cam);
     footprint_v F = pixel_footprint(T, cam, px, py, MAX_ANISOTROPY);
@@ -773,8 +776,9 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
         if (id0 >= 0) { /* today's sample point on the centre triangle's plane */
             P = footprint_point(F, T, cam, px, py, ox, oy, &hit, true, true);
             c = bary_eval(F.bary, P);
-            /* contained, and no other triangle around to occlude it: today's sample */
-            if (uniform && hit && inside_signed(c)) {
+            /* contained, and no other triangle around (or none whose projection may meet the
+             * footprint) to occlude it: today's sample */
+            if (alone && hit && inside_signed(c)) {
                 sum = v3_add(sum, shade_point(P, footprint_field(T, c), view_vector(cam, P), T.m, lights, n_lights,
                                               ambient));
                 ++count;
@@ -782,18 +786,15 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
             }
         }
         ++st[NB_STAT_TESTED];
-        vec3 O, D;
-        if (hit) {
-            ray_through(cam, P, &O, &D);
-        } else { /* no plane point: the window ray at the sample's offset */
-            real x, y;
-            sample_window(px, py, ox, oy, &x, &y);
-            O = ray_origin(cam, x, y);
-            D = ray_direction(cam, x, y);
-        }
+        /* the sample's own window ray, as supersampling traces it: not the ray through
+         * the plane point, which the anisotropy clamp pulls towards the centre (at a
+         * silhouette onto the surface, where the sample's ray sees the background) */
+        real x, y;
+        sample_window(px, py, ox, oy, &x, &y);
+        vec3 O = ray_origin(cam, x, y), D = ray_direction(cam, x, y);
         int hit_id, walked;
         vec3 Ph;
-        int r = resolve_sample(tris, adj, cand, n_cand, O, D, max_walk, &hit_id, &Ph, &walked);
+        int r = resolve_sample(tris, adj, cand, n_cand, cover, n_cover, O, D, max_walk, &hit_id, &Ph, &walked);
         if (r == NB_HIT) {
             sum = v3_add(sum, shade_on(tris, tri_mat, mats, hit_id, Ph, cam, lights, n_lights, ambient));
             ++count;
