@@ -43,6 +43,9 @@ PROJECTIONS = ("perspective", "parallel")
 LIGHTING_MODELS = ("clrender", "vtk")
 """clrender: eq. (1) as docs/method.md states it; vtk: VTK's own lighting (R.V specular, its
 single-headlight case, spot cones), what a scene taken from a PyVista plotter uses."""
+COMPARE_LIGHTING = "vtk"
+"""The lighting model of clrender's panels in `clrender compare` and `clrender gui` (--lighting):
+the model of the VTK panels beside them, so the panels compare like against like."""
 
 # ---------------------------------------------------------------------------------------------
 # Limits
@@ -164,6 +167,13 @@ def check_region(region, W: int, H: int) -> tuple[int, int, int, int, int]:
     if col0 < 0 or row0 < 0 or w < 1 or h < 1 or col0 + w > W or row0 + h > H:
         raise OptionError(f"region {region} is not inside the {W}x{H} image")
     return col0, row0, w, h, H
+
+
+def check_lighting(value, what: str = "--lighting") -> str:
+    """A lighting model named on the command line or in the GUI, checked."""
+    if value not in LIGHTING_MODELS:
+        raise OptionError(f"{what} {value!r}: expected one of {', '.join(LIGHTING_MODELS)}")
+    return value
 
 
 def choices_text(name: str) -> str:

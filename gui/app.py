@@ -13,7 +13,9 @@ import os
 import sys
 
 from clrender.errors import ClrenderError, OptionError
-from clrender.cli.args import add_device_arguments, add_shading_arguments, load_scene_with_overrides, parse_size
+from clrender.cli.args import (add_device_arguments, add_lighting_argument, add_shading_arguments,
+                               load_scene_with_overrides, parse_size)
+from clrender.options import COMPARE_LIGHTING, check_lighting
 from clrender.output import check_output_path
 
 
@@ -27,6 +29,7 @@ def configure(p) -> None:
                    help="render once, save a screenshot of the window to PNG and exit")
     p.add_argument("--export", default=None, metavar="PNG",
                    help="render once, export the labelled panels to PNG and exit")
+    add_lighting_argument(p)
     add_shading_arguments(p)
     add_device_arguments(p)
 
@@ -46,8 +49,10 @@ def _import_qt():
     return QtWidgets
 
 
-def open_window(scene, device=None, panel_size=None):
-    """A QApplication (reused if one exists) and a shown ComparisonWindow for ``scene``."""
+def open_window(scene, device=None, panel_size=None, lighting=COMPARE_LIGHTING):
+    """A QApplication (reused if one exists) and a shown ComparisonWindow for ``scene`` (panels of
+    ``panel_size`` at first, then following the window; clrender's in ``lighting``'s model)."""
+    check_lighting(lighting)
     _check_display()
     QtWidgets = _import_qt()
     if sys.platform.startswith("linux"):
@@ -58,9 +63,10 @@ def open_window(scene, device=None, panel_size=None):
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
     from clrender.gui.window import ComparisonWindow  # here: the window module imports Qt
 
-    window = ComparisonWindow(scene, device=device, panel_size=panel_size)
+    window = ComparisonWindow(scene, device=device, panel_size=panel_size, lighting=lighting)
     window.show()
     app.processEvents()
+    window.release_size()
     window.refresh()
     return app, window
 
@@ -71,8 +77,9 @@ def run(args) -> int:
             raise OptionError(f"{path}: the screenshot must be a .png")
         if path is not None:
             check_output_path(path)
+    check_lighting(args.lighting)
     scene = load_scene_with_overrides(args)
-    app, window = open_window(scene, args.device, parse_size(args.size))
+    app, window = open_window(scene, args.device, parse_size(args.size), args.lighting)
     if args.screenshot or args.export:
         window.rerender()  # the first frame built the programs: show warm times
         if window.error_text:

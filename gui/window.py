@@ -4,7 +4,13 @@ Five panels in one pyvistaqt QtInteractor (one renderer each, one shared
 camera): VTK Gouraud (genuine), VTK Phong (which VTK's own 'gouraud' equals),
 clrender phong, clrender with the chosen settings, and a difference heatmap.
 clrender's images are shown pixel-exact (vtkImageData -> vtkImageMapper ->
-vtkActor2D, updated in place).
+vtkActor2D, updated in place).  The panels follow the window's size: each is a
+fifth of the render window, read at every frame.
+
+Like against like: clrender's panels light with VTK's model (R.V) by default,
+the model of the VTK panels beside them; the "lighting" control switches to
+clrender's eq. (1), whose specular model (Blinn's N.H or Phong's R.V) the
+"specular" control picks.  Every panel's title names its model.
 
 Re-rendering: the render window's StartEvent (once per VTK frame, after the
 interactor has finished moving the camera; a camera's ModifiedEvent fires
@@ -25,9 +31,10 @@ from dataclasses import replace
 import numpy as np
 from qtpy import QtCore, QtWidgets
 
-from clrender.plotter.compare import Panel, compose, heatmap
+from clrender.plotter.compare import VTK_MODEL_TEXT, Panel, compose, heatmap, model_text, with_lighting
 from clrender.errors import ClrenderError
-from clrender.options import CHOICES, MODES as OPTION_MODES, SAMPLED_MODES
+from clrender.options import (CHOICES, COMPARE_LIGHTING, LIGHTING_MODELS, MODES as OPTION_MODES, SAMPLED_MODES,
+                              check_lighting)
 from clrender.output import to_uint8, write_image
 from clrender.plotter.convert import (add_scene_lights, add_scene_objects, camera_from_vtk, camera_state,
                                     set_vtk_camera)
@@ -86,17 +93,22 @@ class ComparisonWindow(QtWidgets.QMainWindow):
     device : int or str, optional
         OpenCL device for clrender (default: the default device).
     panel_size : (int, int), optional
-        Size of each panel in pixels (default: the scene's, at most 320 wide).
+        Initial size of each panel in pixels (default: the scene's, at most 320 wide); the
+        panels then follow the window's size.
+    lighting : str, default "vtk"
+        The lighting model of clrender's panels (clrender.options.LIGHTING_MODELS).
     """
 
-    def __init__(self, scene, device=None, panel_size=None, parent=None):
+    def __init__(self, scene, device=None, panel_size=None, lighting=COMPARE_LIGHTING, parent=None):
         super().__init__(parent)
         from pyvistaqt import QtInteractor
 
         self.scene = scene
+        self.initial_lighting = check_lighting(lighting)
         self.renderer = get_renderer(device)
         W, H = panel_size or _default_panel_size(scene)
         self.panel_size = (int(W), int(H))
+        self.requested_panel_size = self.panel_size
         self.render_count = 0
         self.last_render_size = None
         self.last_results = {}
@@ -110,12 +122,18 @@ class ComparisonWindow(QtWidgets.QMainWindow):
         layout = QtWidgets.QVBoxLayout(central)
         layout.addLayout(self._build_controls())
         self.plotter = QtInteractor(central, shape=(1, 5), border=False, auto_update=False)
-        self.plotter.interactor.setFixedSize(5 * self.panel_size[0], self.panel_size[1])
-        layout.addWidget(self.plotter.interactor, alignment=QtCore.Qt.AlignmentFlag.AlignLeft)
+        # the initial size; release_size() then lets the panels follow the window
+        self.plotter.interactor.setMinimumSize(5 * self.panel_size[0], self.panel_size[1])
+        self.plotter.interactor.setSizePolicy(QtWidgets.QSizePolicy.Policy.Expanding,
+                                              QtWidgets.QSizePolicy.Policy.Expanding)
+        layout.addWidget(self.plotter.interactor, 1)
         self.status = QtWidgets.QLabel("")
         self.error_label = QtWidgets.QLabel("")
         self.error_label.setStyleSheet("color: #c0392b;")
         self.error_label.setWordWrap(True)
+        for label in (self.status, self.error_label):  # long texts must not widen the window (and the panels)
+            label.setWordWrap(True)
+            label.setSizePolicy(QtWidgets.QSizePolicy.Policy.Ignored, QtWidgets.QSizePolicy.Policy.Preferred)
         layout.addWidget(self.status)
         layout.addWidget(self.error_label)
         self.setCentralWidget(central)
@@ -124,7 +142,7 @@ class ComparisonWindow(QtWidgets.QMainWindow):
     # ------------------------------------------------------------ layout
 
     def _build_controls(self):
-        row = QtWidgets.QHBoxLayout()
+        grid = QtWidgets.QGridLayout()
         sh = self.scene.shading
         self.mode_box = QtWidgets.QComboBox()
         self.mode_box.addItems(MODES)
@@ -144,20 +162,29 @@ class ComparisonWindow(QtWidgets.QMainWindow):
         self.exponent_box.setSpecialValueText("material")  # 0: each material's own n
         self.diff_box = QtWidgets.QComboBox()
         self.diff_box.addItems(("vs clrender phong", "vs supersample x64"))
+        self.lighting_box = QtWidgets.QComboBox()
+        self.lighting_box.addItems(LIGHTING_MODELS)
+        self.lighting_box.setCurrentText(self.initial_lighting)
+        self.specular_box = QtWidgets.QComboBox()  # eq. (1)'s specular model (the VTK model's is R.V)
+        self.specular_box.addItems(CHOICES["specular"])
+        self.specular_box.setCurrentText(sh.specular)
         export = QtWidgets.QPushButton("Export PNG...")
         export.clicked.connect(self._export_dialog)
-        for label, widget in (("mode", self.mode_box), ("samples", self.samples_box),
-                              ("normals", self.normals_box), ("edges", self.edges_box),
-                              ("specular n", self.exponent_box), ("difference", self.diff_box)):
-            row.addWidget(QtWidgets.QLabel(label))
-            row.addWidget(widget)
-        row.addWidget(export)
-        row.addStretch(1)
-        for box in (self.mode_box, self.normals_box, self.edges_box, self.diff_box):
+        controls = (("mode", self.mode_box), ("samples", self.samples_box), ("normals", self.normals_box),
+                    ("edges", self.edges_box), ("lighting", self.lighting_box), ("specular", self.specular_box),
+                    ("specular n", self.exponent_box), ("difference", self.diff_box))
+        for k, (label, widget) in enumerate(controls):  # two rows, so narrow windows can hold them
+            grid.addWidget(QtWidgets.QLabel(label), k // 4, 2 * (k % 4))
+            grid.addWidget(widget, k // 4, 2 * (k % 4) + 1)
+        grid.addWidget(export, 1, 8)
+        grid.setColumnStretch(9, 1)
+        for box in (self.mode_box, self.normals_box, self.edges_box, self.diff_box, self.lighting_box,
+                    self.specular_box):
             box.currentTextChanged.connect(self.settings_changed)
+        self._sync_specular_box()
         self.samples_box.valueChanged.connect(self.settings_changed)
         self.exponent_box.valueChanged.connect(self.settings_changed)
-        return row
+        return grid
 
     def _build_scene(self):
         pl = self.plotter
@@ -172,7 +199,8 @@ class ComparisonWindow(QtWidgets.QMainWindow):
             pl.set_background(bg)
             if k >= CLR_PHONG:
                 self.images[k] = ImagePanel(pl.renderer)
-            self.titles[k] = pl.add_text(title, font_size=7, color="white", name=f"title {k}")
+            model = f"\n{VTK_MODEL_TEXT}" if k in (VTK_GOURAUD, VTK_PHONG) else ""
+            self.titles[k] = pl.add_text(title + model, font_size=7, color="white", name=f"title {k}")
         for k in (VTK_GOURAUD, VTK_PHONG):
             add_scene_lights(pl.renderers[k], self.scene)
         pl.link_views()
@@ -193,17 +221,29 @@ class ComparisonWindow(QtWidgets.QMainWindow):
         opts["samples"] = 1 if mode in SINGLE_SAMPLE else int(self.samples_box.value())
         return opts
 
+    def lighting(self) -> tuple[str, str | None]:
+        """(lighting model, specular model) of clrender's panels, from the controls (the specular
+        model is eq. (1)'s, None in the VTK model, whose specular is R.V)."""
+        model = self.lighting_box.currentText()
+        return model, (self.specular_box.currentText() if model == "clrender" else None)
+
+    def _sync_specular_box(self) -> None:
+        """The specular control applies to the clrender model; the VTK model's is R.V."""
+        self.specular_box.setEnabled(self.lighting_box.currentText() == "clrender")
+
     def current_scene(self, size=None):
-        """The scene as the panels show it now: the shared VTK camera, the exponent control."""
+        """The scene as the panels show it now: the shared VTK camera, the exponent and lighting controls."""
         W, H = size or self.panel_size
         cam = camera_from_vtk(self.plotter.renderers[0].GetActiveCamera(), self.panel_size[0] / self.panel_size[1])
         scene = replace(self.scene, camera=cam, render=replace(self.scene.render, width=int(W), height=int(H)))
+        scene = with_lighting(scene, *self.lighting())
         n = float(self.exponent_box.value())
         if n > 0:
             scene = replace(scene, objects=[replace(o, material=replace(o.material, n=n)) for o in scene.objects])
         return scene
 
     def settings_changed(self, *_):
+        self._sync_specular_box()
         n = float(self.exponent_box.value())
         for actor, obj in zip(self.phong_actors, self.scene.objects):
             actor.GetProperty().SetSpecularPower(n if n > 0 else obj.material.n)
@@ -221,10 +261,26 @@ class ComparisonWindow(QtWidgets.QMainWindow):
 
     def _key(self):
         return (camera_state(self.plotter.renderers[0]), tuple(sorted(self.shading_options().items())),
-                self.exponent_box.value(), self.diff_box.currentText(), self.dragging, self.panel_size)
+                self.exponent_box.value(), self.diff_box.currentText(), self.lighting(), self.dragging,
+                self.panel_size)
+
+    def window_panel_size(self) -> tuple[int, int]:
+        """Each panel's size now: a fifth of the render window (its pixels, as VTK draws them)."""
+        W, H = self.plotter.ren_win.GetSize()
+        return max(1, int(W) // 5), max(1, int(H))
+
+    def release_size(self) -> None:
+        """After the first show: panels of the initial size as far as the controls allow, and a
+        window that may shrink below it too."""
+        W, H = self.requested_panel_size
+        self.plotter.interactor.setMinimumSize(5 * 16, 16)
+        widget = self.plotter.interactor
+        self.resize(self.width() + 5 * W - widget.width(), self.height() + H - widget.height())
+        QtWidgets.QApplication.processEvents()
 
     def _before_render(self, *_):
         """StartEvent of every VTK frame: re-render clrender only if something really changed."""
+        self.panel_size = self.window_panel_size()
         key = self._key()
         if key == self._last_key or self._busy:
             return
@@ -256,12 +312,16 @@ class ComparisonWindow(QtWidgets.QMainWindow):
         img, stats = heatmap(np.clip(chosen.rgb, 0, 1), np.clip(ref.rgb, 0, 1))
         for k, rgb in ((CLR_PHONG, to_uint8(phong.rgb)), (CLR_MODE, to_uint8(chosen.rgb)), (DIFF, img)):
             self.images[k].show(_enlarge(rgb, W, H))
-        self._set_title(CLR_MODE, f"clrender {chosen.mode}" + (f" x{chosen.samples}" if chosen.samples > 1 else ""))
+        model = model_text(scene)
+        self._set_title(CLR_PHONG, f"{TITLES[CLR_PHONG]}\n{model}")
+        self._set_title(CLR_MODE, f"clrender {chosen.mode}" + (f" x{chosen.samples}" if chosen.samples > 1 else "")
+                        + f"\n{model}")
         self._set_title(DIFF, f"|{chosen.mode} - {'phong' if ref is phong else 'supersample x64'}|")
+
         self.render_count += 1
         self.last_render_size = size
         self.last_results = {"phong": phong, "mode": chosen, "reference": ref, "diff": stats, "scene": scene,
-                             "gouraud_host_ms": host_ms}
+                             "gouraud_host_ms": host_ms, "model": model}
         t = chosen.timings
         self.status.setText(
             f"{chosen.mode} x{chosen.samples}: {t['total_ms']:.1f} ms ({t['msamples_per_s']:.0f} Msamples/s)"
@@ -312,7 +372,8 @@ class ComparisonWindow(QtWidgets.QMainWindow):
                 title = f"clrender {r.mode} x{r.samples}"
             if k == DIFF and "diff" in res:
                 title = f"difference, mean {res['diff']['mean'] * 255:.2f}/255"
-            out.append(Panel(title, crop, r.timings["total_ms"] if r is not None else None))
+            note = VTK_MODEL_TEXT if k in (VTK_GOURAUD, VTK_PHONG) else res.get("model", "") if r is not None else ""
+            out.append(Panel(title, crop, r.timings["total_ms"] if r is not None else None, note))
         return out
 
     def export_png(self, path) -> None:

@@ -81,6 +81,7 @@ def test_compare_writes_the_grid(scene_path, own_scene, tmp_path, capsys):
     assert grid.std() > 5.0  # not blank
     for title in ("VTK Gouraud (genuine)", "VTK Phong", "clrender phong", "clrender "):
         assert title in printed.out
+    assert "VTK model (R.V)" in printed.out and "clrender model" not in printed.out
     assert "ms" in printed.out and not list(tmp_path.glob(".*.part"))
 
 
@@ -91,7 +92,7 @@ def test_panels_agree_with_direct_renders(own_scene, default_renderer):
     from clrender.output import to_uint8
 
     scene = Scene.from_file(own_scene).with_size(*SIZE)
-    panels = compare_panels(scene, default_renderer.device_index, diff="vtk")
+    panels = compare_panels(scene, default_renderer.device_index, diff="vtk", lighting="clrender")
     assert [p.title for p in panels][:3] == ["VTK Gouraud (genuine)", "VTK Phong", "clrender phong"]
     assert all(p.image.shape == (SIZE[1], SIZE[0], 3) and p.ms is not None and p.ms >= 0 for p in panels)
     direct = default_renderer.render(scene, mode="phong")
@@ -113,6 +114,73 @@ def test_panels_agree_with_direct_renders(own_scene, default_renderer):
     assert compose(panels).shape[1] >= 5 * SIZE[0]
 
 
+def _interior(covered: np.ndarray, margin: int = 2) -> np.ndarray:
+    """Covered pixels at least ``margin`` pixels from the silhouette."""
+    near = np.zeros_like(covered)
+    for dy in range(-margin, margin + 1):
+        for dx in range(-margin, margin + 1):
+            near |= np.roll(np.roll(covered, dy, 0), dx, 1) != covered
+    return covered & ~near
+
+
+@pytest.mark.parametrize("size", [SIZE, (96, 80)])
+def test_like_against_like_by_default(own_scene, default_renderer, size):
+    """By default clrender's panels light with the VTK panels' model (R.V, VTK_LIGHTING): VTK Phong and
+    clrender phong then agree on interior pixels within the cross-check's bound (mean < 0.5/255, 99.9%
+    within 1/255); in clrender's model (Blinn) they do not.  Each caption names its model."""
+    from clrender import Scene
+    from clrender.output import to_uint8
+    from clrender.plotter.compare import compare_panels, with_lighting
+
+    scene = Scene.from_file(own_scene).with_size(*size)
+    assert scene.lighting_model == "clrender"
+    bg = to_uint8(np.asarray(scene.render.background))
+    stats = {}
+    for lighting in ("vtk", "clrender"):
+        panels = compare_panels(scene, default_renderer.device_index, diff="vtk", lighting=lighting)
+        vtk, mine = panels[1].image.astype(int), panels[2].image.astype(int)
+        inside = _interior(~np.all(panels[2].image == bg, axis=2))
+        assert inside.sum() > 200
+        d = np.abs(vtk - mine).max(axis=2)[inside]
+        stats[lighting] = (d.mean(), (d <= 1).mean())
+        assert "VTK model (R.V)" in panels[0].caption() and "VTK model (R.V)" in panels[1].caption()
+        expected = "VTK model (R.V)" if lighting == "vtk" else "clrender model (Blinn N.H)"
+        assert expected in panels[2].caption() and expected in panels[3].caption()
+        # the clrender panel is a direct render of the scene in that model
+        direct = default_renderer.render(with_lighting(scene, lighting), mode="phong")
+        assert_finite(direct.rgb)
+        np.testing.assert_array_equal(panels[2].image, to_uint8(direct.rgb))
+    assert stats["vtk"][0] < 0.5 and stats["vtk"][1] >= 0.999, stats
+    assert stats["clrender"][0] > 2.0, stats  # Blinn's N.H against VTK's R.V: the highlight differs
+
+
+def test_with_lighting_keeps_the_look_in_vtk():
+    """The VTK model keeps a clrender scene's white specular (and a back face's); a VTK scene taken to
+    the clrender model keeps VTK's tinted specular; the VTK panels' lighting is unchanged."""
+    from clrender import Light, Material, Scene, SceneObject, meshes
+    from clrender.plotter.compare import with_lighting
+    from clrender.plotter.gouraud import corner_colors
+
+    m = Material(color=(0.9, 0.3, 0.1), ks=0.8, n=12, backface=Material(color=(0.1, 0.2, 0.9)))
+    scene = Scene(objects=[SceneObject(meshes.uv_sphere(segments=8, rings=4), m, name="ball")],
+                  lights=[Light(direction=(-1.0, -1.0, -1.0))])
+    vtk = with_lighting(scene, "vtk")
+    assert vtk.lighting_model == "vtk" and vtk.objects[0].name == "ball"
+    assert vtk.objects[0].material.specular_color == (1.0, 1.0, 1.0)
+    assert vtk.objects[0].material.backface.specular_color == (1.0, 1.0, 1.0)
+    np.testing.assert_allclose(corner_colors(vtk, vtk.objects[0]), corner_colors(scene, scene.objects[0]))
+    back = with_lighting(replace_model(scene, "vtk"), "clrender", specular="phong")
+    assert back.lighting_model == "clrender" and back.shading.specular == "phong"
+    assert back.objects[0].material.specular_color == m.color
+    assert with_lighting(vtk, "vtk") is vtk
+
+
+def replace_model(scene, model):
+    from dataclasses import replace
+
+    return replace(scene, lighting_model=model)
+
+
 def test_compare_user_errors_write_nothing(own_scene, tmp_path, capsys):
     bad = tmp_path / "grid.jpg"
     assert main(["compare", str(own_scene), "-o", str(bad)]) == 2
@@ -121,4 +189,9 @@ def test_compare_user_errors_write_nothing(own_scene, tmp_path, capsys):
     assert main(["compare", str(own_scene), "-o", str(out), "--diff", "nope"]) == 2
     assert "--diff" in capsys.readouterr().err and not out.exists()
     assert main(["compare", str(tmp_path / "missing.toml"), "-o", str(out)]) == 2
+    assert not out.exists()
+    capsys.readouterr()
+    assert main(["compare", str(own_scene), "-o", str(out), "--lighting", "blinn"]) == 2
+    err = capsys.readouterr().err
+    assert "--lighting 'blinn'" in err and "clrender, vtk" in err and len(err.strip().splitlines()) == 1
     assert not out.exists()

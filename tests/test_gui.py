@@ -45,7 +45,7 @@ def _child(out: Path) -> int:
     from qtpy import QtWidgets
 
     from clrender.gui.app import open_window
-    from clrender.gui.window import CLR_MODE
+    from clrender.gui.window import CLR_MODE, CLR_PHONG
 
     try:
         app, w = open_window(_scene(), panel_size=PANEL)
@@ -54,7 +54,7 @@ def _child(out: Path) -> int:
         return NO_DISPLAY
     w.samples_box.setValue(4)
     w.refresh()
-    record = {"options": w.shading_options(), "panel": list(PANEL)}
+    record = {"options": w.shading_options(), "panel": list(w.panel_size), "window_width": w.width()}
     before = w.panel_image(CLR_MODE)
     record["camera_before"] = _camera_dict(w.last_results["scene"].camera)
     # nothing changed: more VTK frames and camera ModifiedEvents do not re-render clrender
@@ -91,9 +91,29 @@ def _child(out: Path) -> int:
     w.samples_box.setValue(9)
     w.refresh()
     record["error_cleared"] = w.error_text == ""
+    # like against like: VTK's model by default; the specular control is eq. (1)'s
+    images = {}
+    record["specular_enabled"] = {"vtk": w.specular_box.isEnabled()}
+    record["model"] = {"vtk": w.last_results["model"]}
+    for lighting, specular in (("clrender", "blinn"), ("clrender", "phong"), ("vtk", "blinn")):
+        w.lighting_box.setCurrentText(lighting)
+        w.specular_box.setCurrentText(specular)
+        w.refresh()
+        key = lighting if lighting == "vtk" else specular
+        record["model"][key] = w.last_results["model"]
+        record["specular_enabled"][key] = w.specular_box.isEnabled()
+        images[key] = w.panel_image(CLR_PHONG)
+    record["camera_lighting"] = _camera_dict(w.last_results["scene"].camera)
+    # the panels follow the window's size
+    w.resize(w.width() + 100, w.height() + 40)
+    QtWidgets.QApplication.processEvents()
+    w.refresh()
+    record["panel_resized"] = list(w.panel_size)
+    record["camera_resized"] = _camera_dict(w.last_results["scene"].camera)
+    images["resized"] = w.panel_image(CLR_PHONG)
     w.export_png(out / "panels.png")
     w.grab().save(str(out / "window.png"), "PNG")
-    np.savez(out / "panels.npz", before=before, after=after)
+    np.savez(out / "panels.npz", before=before, after=after, **images)
     (out / "record.json").write_text(json.dumps(record))
     w.close()
     app.processEvents()
@@ -126,24 +146,46 @@ def test_window_follows_the_camera(tmp_path, default_renderer):
     from clrender import Camera
     from clrender.output import to_uint8
 
+    from clrender.plotter.compare import with_lighting
+
     record, panels = _run_child(tmp_path)
+    W, H = record["panel"]
+    assert W >= PANEL[0] and H == PANEL[1]  # the controls may make the window wider than 5 panels
     before, after = panels["before"], panels["after"]
-    assert before.shape == after.shape == (PANEL[1], PANEL[0], 3)
+    assert before.shape == after.shape == (H, W, 3)
     # re-rendered only when the camera really changed
     assert record["renders_without_change"] == 0
     assert record["renders_after_move"] == 1
     assert record["camera_after"]["position"] != record["camera_before"]["position"]
     assert np.abs(after.astype(int) - before.astype(int)).mean() > 1.0
     # the panel equals a direct render of the new camera, in this process
-    cam = record["camera_after"]
-    camera = Camera(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in cam.items()})
-    scene = replace(_scene(), camera=camera)
-    direct = default_renderer.render(scene, **record["options"])
+    def camera(name):
+        return Camera(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in record[name].items()})
+
+    scene = replace(_scene(), camera=camera("camera_after")).with_size(W, H)
+    direct = default_renderer.render(with_lighting(scene, "vtk"), **record["options"])
     assert np.array_equal(to_uint8(direct.rgb), after)
     # drag at reduced resolution, release at full
-    assert record["size_after"] == list(PANEL)
-    assert record["size_dragging"][0] < PANEL[0] and record["size_dragging"][1] < PANEL[1]
-    assert record["size_released"] == list(PANEL)
+    assert record["size_after"] == [W, H]
+    assert record["size_dragging"][0] < W and record["size_dragging"][1] < H
+    assert record["size_released"] == [W, H]
+    # the lighting controls: each clrender phong panel is the direct render in its model
+    assert record["model"] == {"vtk": "VTK model (R.V)", "blinn": "clrender model (Blinn N.H)",
+                               "phong": "clrender model (R.V)"}
+    assert record["specular_enabled"] == {"vtk": False, "blinn": True, "phong": True}
+    scene = replace(_scene(), camera=camera("camera_lighting")).with_size(W, H)
+    for key, (lighting, specular) in {"vtk": ("vtk", None), "blinn": ("clrender", "blinn"),
+                                      "phong": ("clrender", "phong")}.items():
+        direct = default_renderer.render(with_lighting(scene, lighting, specular), mode="phong")
+        assert np.array_equal(to_uint8(direct.rgb), panels[key]), key
+    assert np.abs(panels["blinn"].astype(int) - panels["vtk"].astype(int)).mean() > 0.5
+    # a larger window: larger panels, rendered at their new size
+    W2, H2 = record["panel_resized"]
+    assert W2 > W and H2 > H
+    scene = replace(_scene(), camera=camera("camera_resized")).with_size(W2, H2)
+    direct = default_renderer.render(with_lighting(scene, "vtk"), mode="phong")
+    assert panels["resized"].shape == (H2, W2, 3)
+    assert np.array_equal(to_uint8(direct.rgb), panels["resized"])
     # errors in the window
     assert "--samples 3" in record["error"] and record["visible_after_error"] and record["error_cleared"]
     # the window's screenshot is not blank: controls, five panels, status line

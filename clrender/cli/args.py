@@ -8,8 +8,8 @@ import argparse
 import re
 
 from clrender.errors import OptionError
-from clrender.options import (CHOICES, CLASSIC_MODES, MAX_SAMPLES, MAX_SIDE, check_options, check_size,
-                              choices_text)
+from clrender.options import (CHOICES, CLASSIC_MODES, COMPARE_LIGHTING, LIGHTING_MODELS, MAX_SAMPLES, MAX_SIDE,
+                              check_options, check_size, choices_text)
 from clrender.scene import Scene
 
 
@@ -37,6 +37,14 @@ def add_shading_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-walk", type=int, default=None, dest="max_walk",
                    help="--edges neighbours: most edge crossings of a sample's walk across the mesh")
     p.add_argument("--size", default=None, help=f"WxH, e.g. 512x512 (each side at most {MAX_SIDE})")
+
+
+def add_lighting_argument(p: argparse.ArgumentParser) -> None:
+    """--lighting of the comparison commands (compare, gui): the model of clrender's panels."""
+    p.add_argument("--lighting", default=COMPARE_LIGHTING,
+                   help=f"lighting model of clrender's panels: {' | '.join(LIGHTING_MODELS)} (default "
+                        f"{COMPARE_LIGHTING}: VTK's own, R.V specular, as the VTK panels beside them; clrender: "
+                        "eq. (1) with the scene's --specular)")
 
 
 def shading_overrides(args) -> dict:

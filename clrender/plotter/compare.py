@@ -12,26 +12,30 @@ One image of labelled panels, each with its render time:
    supersampled render (--diff reference, default) or VTK Phong (--diff vtk).
 
 VTK renders through PyVista offscreen with MSAA off, from
-:func:`clrender.plotter.convert.to_plotter`'s scene; VTK lights with its own
-model, so for a scene in clrender's model (Blinn, eq. (1)) panels 2 and 3
-differ by exactly that.  Times are warm: every program is built and every VTK
-shader compiled by an untimed render first.
+:func:`clrender.plotter.convert.to_plotter`'s scene.  VTK lights with its own
+model (R.V specular), so clrender's panels use that model too by default
+(``--lighting vtk``, :func:`with_lighting`): panels 2 and 3 then compare like
+against like and differ only by the renderers.  ``--lighting clrender`` renders
+clrender's panels with eq. (1) as docs/method.md states it (Blinn's N.H unless
+``--specular phong``).  Each caption names its panel's model.  Times are warm:
+every program is built and every VTK shader compiled by an untimed render first.
 """
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from clrender.errors import ClrenderError, OptionError
-from clrender.options import CLASSIC_MODES, NORMALS_OPTION_MODES, check_samples
+from clrender.options import COMPARE_LIGHTING, CLASSIC_MODES, NORMALS_OPTION_MODES, check_lighting, check_samples
 from clrender.plotter.convert import add_scene_lights, add_scene_objects, set_vtk_camera
 from clrender.plotter.gouraud import add_gouraud_actors
 from clrender.output import to_uint8, check_output_path, write_image
 from clrender.render import get_renderer
-from clrender.cli.args import add_device_arguments, add_shading_arguments, load_scene_with_overrides
+from clrender.cli.args import (add_device_arguments, add_lighting_argument, add_shading_arguments,
+                               load_scene_with_overrides)
 
 
 class VTKError(ClrenderError):
@@ -50,6 +54,50 @@ class Panel:
     def caption(self) -> str:
         parts = [f"{self.ms:.1f} ms" if self.ms is not None else "", self.note]
         return ", ".join(p for p in parts if p)
+
+
+# ---------------------------------------------------------------- lighting models
+
+def _with_specular_colour(m, colour):
+    """``m`` (and its back-face material) with an unset specular colour set to ``colour(m)``."""
+    if m is None:
+        return None
+    spec = m.specular_color if m.specular_color is not None else tuple(colour(m))
+    return replace(m, specular_color=spec, backface=_with_specular_colour(m.backface, colour))
+
+
+def with_lighting(scene, lighting: str = COMPARE_LIGHTING, specular: str | None = None):
+    """``scene`` as clrender's comparison panels render it, in lighting model ``lighting``.
+
+    "vtk": VTK's own model (kernels/lighting.h VTK_LIGHTING: R.V specular, its
+    lone-headlight case), the model of the VTK panels beside them.  A scene in
+    the clrender model keeps its look: its white specular colour (eq. (1)) is
+    set explicitly, as clrender/plotter/convert.py gives it to VTK.
+    "clrender": eq. (1) with ``specular`` ("blinn" N.H or "phong" R.V; None:
+    the scene's); a VTK-model scene keeps VTK's specular colour, its colour C.
+    The VTK panels show the same scene either way."""
+    check_lighting(lighting)
+    if lighting == "vtk":
+        if scene.lighting_model == "vtk":
+            return scene
+        white = [replace(o, material=_with_specular_colour(o.material, lambda m: (1.0, 1.0, 1.0)))
+                 for o in scene.objects]
+        return replace(scene, objects=white, lighting_model="vtk")
+    if scene.lighting_model == "vtk":
+        tinted = [replace(o, material=_with_specular_colour(o.material, lambda m: m.color)) for o in scene.objects]
+        scene = replace(scene, objects=tinted, lighting_model="clrender")
+    return scene.with_shading(specular=specular)
+
+
+def model_text(scene) -> str:
+    """The lighting model a clrender render of ``scene`` uses, for captions."""
+    if scene.lighting_model == "vtk":
+        return "VTK model (R.V)"
+    return "clrender model (" + ("R.V" if scene.shading.specular == "phong" else "Blinn N.H") + ")"
+
+
+VTK_MODEL_TEXT = "VTK model (R.V)"
+"""VTK's panels always light with VTK's own model."""
 
 
 # ---------------------------------------------------------------- grid layout
@@ -144,8 +192,8 @@ def vtk_panels(scene) -> tuple[Panel, Panel, np.ndarray]:
         raise VTKError(f"VTK failed to render the scene: {err}") from None
     finally:
         pl.close()
-    return (Panel("VTK Gouraud (genuine)", img_g, host_ms + ms_g, f"host {host_ms:.1f} ms"),
-            Panel("VTK Phong", img_p, ms_p, "= VTK 'gouraud'"),
+    return (Panel("VTK Gouraud (genuine)", img_g, host_ms + ms_g, f"{VTK_MODEL_TEXT}, host {host_ms:.1f} ms"),
+            Panel("VTK Phong", img_p, ms_p, f"{VTK_MODEL_TEXT}, = VTK 'gouraud'"),
             img_p.astype(np.float64) / 255.0)
 
 
@@ -158,8 +206,8 @@ def clrender_panel(renderer, scene, title: str, **opts) -> tuple[Panel, object]:
     _warm(renderer, scene, **opts)
     result = renderer.render(scene, **opts)
     t = result.timings
-    return (Panel(title, to_uint8(result.rgb), t["total_ms"], f"{t['msamples_per_s']:.0f} Msamples/s"),
-            result)
+    return (Panel(title, to_uint8(result.rgb), t["total_ms"],
+                  f"{model_text(scene)}, {t['msamples_per_s']:.0f} Msamples/s"), result)
 
 
 def settings_mode(shading) -> dict:
@@ -171,11 +219,14 @@ def settings_mode(shading) -> dict:
     return {"mode": "footprint", "samples": shading.samples if shading.samples > 1 else 16}
 
 
-def compare_panels(scene, device=None, diff: str = "reference", reference_samples: int = 64) -> list[Panel]:
-    """Render the five panels of ``scene`` (see the module docstring)."""
+def compare_panels(scene, device=None, diff: str = "reference", reference_samples: int = 64,
+                   lighting: str = COMPARE_LIGHTING) -> list[Panel]:
+    """Render the five panels of ``scene`` (see the module docstring); clrender's in ``lighting``'s
+    model (:func:`with_lighting`)."""
 
     if diff not in ("reference", "vtk"):
         raise OptionError(f"--diff {diff!r}: expected reference or vtk")
+    scene = with_lighting(scene, lighting)
     renderer = get_renderer(device)
     gouraud, vtk_phong, vtk_rgb = vtk_panels(scene)
     phong, _ = clrender_panel(renderer, scene, "clrender phong", mode="phong", samples=1)
@@ -203,6 +254,7 @@ def configure(p) -> None:
     p.add_argument("--diff", default="reference", help="heatmap against: reference (supersampled) | vtk")
     p.add_argument("--reference-samples", type=int, default=64, dest="reference_samples",
                    help="samples per pixel of the supersampled reference (default 64)")
+    add_lighting_argument(p)
     add_shading_arguments(p)
     add_device_arguments(p)
 
@@ -212,8 +264,9 @@ def run(args) -> int:
     if args.diff not in ("reference", "vtk"):
         raise OptionError(f"--diff {args.diff!r}: expected reference or vtk")
     check_samples(args.reference_samples, "--reference-samples")
+    check_lighting(args.lighting)
     scene = load_scene_with_overrides(args)
-    panels = compare_panels(scene, args.device, args.diff, args.reference_samples)
+    panels = compare_panels(scene, args.device, args.diff, args.reference_samples, args.lighting)
     write_image(out, compose(panels).astype(np.float32) / 255.0)
     for p in panels:
         print(f"{p.title:28s} {p.caption()}")

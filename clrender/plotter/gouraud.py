@@ -45,7 +45,8 @@ def vtk_lighting(P, N, V, material, lights, ambient: float, view_direction, tint
     view_direction : (3,) float
         The camera's unit forward direction (headlights travel along it).
     tint_specular : bool, default True
-        Specular colour = the material colour (VTK's SetColor); False: white.
+        For a material without its own specular colour: the material colour (VTK's SetColor);
+        False: white.
 
     Returns
     -------
@@ -86,8 +87,12 @@ def vtk_lighting(P, N, V, material, lights, ambient: float, view_direction, tint
         diffuse += df[:, None] * Lc
         specular += sf[:, None] * Lc
     C = np.asarray(material.color, float)
-    Cs = C if tint_specular else np.ones(3)
-    return ambient * material.ka * C + material.kd * C * diffuse + material.ks * Cs * specular
+    if material.specular_color is not None:  # set explicitly (vtkProperty::SetSpecularColor)
+        Cs = np.asarray(material.specular_color, float)
+    else:
+        Cs = C if tint_specular else np.ones(3)
+    Ca = C if material.ambient_color is None else np.asarray(material.ambient_color, float)
+    return ambient * material.ka * Ca + material.kd * C * diffuse + material.ks * Cs * specular
 
 
 def _corner_view(scene: Scene, points):
