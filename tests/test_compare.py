@@ -195,3 +195,33 @@ def test_compare_user_errors_write_nothing(own_scene, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--lighting 'blinn'" in err and "clrender, vtk" in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_quickstart_compares_like_against_like(default_renderer):
+    """The README's quick start (datasets/quickstart.toml): VTK Phong and clrender phong agree on
+    interior pixels (its exponent is one VTK can show), while Gouraud loses the small highlight."""
+    from clrender import Scene
+    from clrender.output import to_uint8
+    from clrender.plotter.compare import compare_panels
+
+    scene = Scene.from_file(DATASETS / "quickstart.toml").with_size(96, 96)
+    panels = compare_panels(scene, default_renderer.device_index, diff="vtk")
+    bg = to_uint8(np.asarray(scene.render.background))
+    inside = _interior(~np.all(panels[2].image == bg, axis=2))
+    d = np.abs(panels[1].image.astype(int) - panels[2].image.astype(int)).max(axis=2)[inside]
+    assert inside.sum() > 1000 and d.mean() < 0.5 and (d <= 1).mean() >= 0.999, (d.mean(), (d <= 1).mean())
+    # the highlight: VTK Phong's brightest interior pixel far above genuine Gouraud's
+    peak = {k: panels[k].image.astype(int).sum(axis=2)[inside].max() for k in (0, 1)}
+    assert peak[1] - peak[0] > 100, peak
+
+
+def test_vtk_clamped_exponent_is_warned():
+    """VTK clamps the specular exponent at 128: to_plotter says so, naming the object."""
+    from clrender import Material, Scene, SceneObject, meshes
+    from clrender.plotter.convert import PlotterWarning, to_plotter
+
+    scene = Scene(objects=[SceneObject(meshes.uv_sphere(segments=8, rings=4), Material(n=3000), name="shiny")])
+    with pytest.warns(PlotterWarning, match=r"shiny: VTK clamps the specular exponent n = 3000 to 128"):
+        pl = to_plotter(scene, off_screen=True)
+    assert pl.renderer.GetActors().GetItemAsObject(0).GetProperty().GetSpecularPower() == 128.0
+    pl.close()

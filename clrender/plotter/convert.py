@@ -581,6 +581,18 @@ def add_scene_lights(ren, scene: Scene) -> None:
         ren.AddLight(vtk_light(light))
 
 
+VTK_MAX_SPECULAR_POWER = 128.0
+"""vtkProperty::SetSpecularPower clamps the exponent to [0, 128]."""
+
+
+def _warn_specular_power(name: str, m) -> None:
+    """VTK cannot show an exponent above 128: say so rather than differ silently."""
+    for what, mat in (("", m), ("back face ", m.backface)):
+        if mat is not None and mat.n > VTK_MAX_SPECULAR_POWER:
+            _warn(f"{name}: VTK clamps the {what}specular exponent n = {mat.n:g} to "
+                  f"{VTK_MAX_SPECULAR_POWER:g}; its image differs from clrender's there")
+
+
 def add_scene_objects(plotter, scene: Scene, **mesh_kwargs) -> list:
     """add_mesh for every object (Phong interpolation, the object's normals); returns the actors.
 
@@ -595,7 +607,8 @@ def add_scene_objects(plotter, scene: Scene, **mesh_kwargs) -> list:
                       specular=float(m.ks), smooth_shading=True, name=obj.name or f"object {k}")
         kwargs.update(mesh_kwargs)
         actor = plotter.add_mesh(mesh_polydata(obj.mesh), **kwargs)
-        actor.GetProperty().SetSpecularPower(float(m.n))  # PyVista's add_mesh refuses n > 128; VTK does not
+        actor.GetProperty().SetSpecularPower(float(m.n))  # PyVista's add_mesh refuses n > 128
+        _warn_specular_power(obj.name or f"object {k}", m)
         prop = actor.GetProperty()
         if m.specular_color is not None:
             prop.SetSpecularColor(*m.specular_color)
