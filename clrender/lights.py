@@ -34,7 +34,7 @@ import numpy as np
 from clrender.errors import SceneError
 from clrender.layout import LIGHT, LIGHT_KINDS
 from clrender.options import LIGHTING_MODELS
-from clrender.scene import Light, Scene
+from clrender.scene import Light, Scene, world_lights
 
 LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_VTK_HEADLIGHT, LIGHT_SPOT_AXIS, LIGHT_VTK_EYE = (
     LIGHT_KINDS[k] for k in ("DIRECTIONAL", "POINT", "VTK_HEADLIGHT", "SPOT_AXIS", "VTK_EYE"))
@@ -76,7 +76,8 @@ def pack_lights(scene: Scene, view_direction: np.ndarray) -> np.ndarray:
         raise SceneError(f"lighting_model {model!r}: expected one of {', '.join(LIGHTING_MODELS)}")
     vtk = model == "vtk"
     rows = []
-    for k, light in enumerate(scene.lights, 1):
+    lights = world_lights(scene)  # camera lights placed for the scene's camera
+    for k, light in enumerate(lights, 1):
         row = np.zeros(LIGHT.stride)
         row[LIGHT.span("COLOR")] = np.asarray(light.color, float) * float(light.intensity)
         row[LIGHT.span("ATTEN")] = light.attenuation
@@ -87,7 +88,7 @@ def pack_lights(scene: Scene, view_direction: np.ndarray) -> np.ndarray:
             travel = view_direction if light.type == "headlight" else light.direction
             row[LIGHT.TYPE] = LIGHT_DIRECTIONAL
             row[LIGHT.span("VEC")] = _unit(travel, f"#{k}", scene.source)
-        if vtk and light.type == "headlight" and vtk_single_headlight(scene.lights):
+        if vtk and light.type == "headlight" and vtk_single_headlight(lights):
             row[LIGHT.TYPE] = LIGHT_VTK_HEADLIGHT
         rows.append(row)
         if vtk and is_spot(light):

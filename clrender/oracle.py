@@ -37,7 +37,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from clrender.errors import OptionError
-from clrender.scene import Camera, Light, Scene, ShadingOptions
+from clrender.scene import Camera, Light, Scene, ShadingOptions, world_lights
 
 __all__ = [
     "PLASTIC",
@@ -986,7 +986,7 @@ def _shade_faces(scene: Scene, geo: FlatGeometry, face, P, N, V, opts):
         col = np.where(has[..., None], data, col)
         Ca = np.where(has[..., None], data, Ca)
     _, f, _, _ = camera_frame(scene.camera)
-    rgb = shade(P, N, V, col, ka, kd, ks, n, scene.lights, scene.ambient,
+    rgb = shade(P, N, V, col, ka, kd, ks, n, world_lights(scene), scene.ambient,
                 specular=opts.specular, view_dir=f, ambient_color=Ca, specular_color=Cs)
     unlit = ~geo.lit[m]
     if unlit.any():  # lighting off: ka Ca + kd C, no light and no ambient intensity

@@ -25,7 +25,7 @@ from clrender.effects import derive_effects
 from clrender.neighbours import check_neighbours, check_neighbours_scene, halo_region, shade_neighbours
 from clrender.options import CLASSIC_MODES, ShadingOptions, check_options, check_size, effective_samples
 from clrender.output import check_finite_image, png_bytes, write_image
-from clrender.scene import Scene
+from clrender.scene import Scene, world_lights
 from clrender.shade import Shader, lighting_defines
 from clrender.validate import validate
 PREPARED_CACHE_SIZE = 8               # prepared meshes kept per renderer
@@ -84,7 +84,7 @@ def check_value_range(scene: Scene, precision: str, center, bounds=None) -> None
                              f"material and light values, beyond {precision}'s range ({value_limit:g}); "
                              f"use smaller values{hint}")
     points = [("[camera] position", scene.camera.position)]
-    points += [(f"[[light]] #{i} position", l.position) for i, l in enumerate(scene.lights, 1) if l.type == "point"]
+    points += [(f"[[light]] #{i} position", l.position) for i, l in enumerate(world_lights(scene), 1) if l.type == "point"]
     lo, hi = scene.bounds() if bounds is None else bounds
     points += [("the meshes' extent", lo), ("the meshes' extent", hi)]
     for what, xyz in points:

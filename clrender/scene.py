@@ -82,7 +82,13 @@ class Light:
     A point light with ``cone_angle`` below 90 degrees is a spot light (VTK's):
     ``direction`` is then its axis, ``cone_angle`` the half-angle of its cone and
     ``spot_exponent`` the falloff (cos to the axis)^e inside it.  Spot cones are
-    part of the VTK lighting model (``Scene.lighting_model = "vtk"``) only."""
+    part of the VTK lighting model (``Scene.lighting_model = "vtk"``) only.
+
+    ``camera_light``: a light fixed to the camera (VTK's camera lights, the
+    light kit's: SetLightTypeToCameraLight).  Its ``direction`` and ``position``
+    are then in VTK's camera-light coordinates (the camera at (0, 0, 1) looking
+    at the origin, view-up +y, one unit = the camera's distance to its focal
+    point), so the light turns with the camera; :func:`world_lights` places it."""
 
     type: str = "directional"
     direction: Vec3 = (-1.0, -1.0, -1.0)
@@ -92,6 +98,7 @@ class Light:
     attenuation: Vec3 = (1.0, 0.0, 0.0)
     cone_angle: float = 180.0
     spot_exponent: float = 1.0
+    camera_light: bool = False
 
 
 @dataclass
@@ -107,6 +114,37 @@ class Camera:
     projection: str = "perspective"
     parallel_scale: float = 1.0
     clipping_range: Optional[tuple[float, float]] = None
+
+
+def _camera_light_transform(camera: Camera):
+    """(rotation, origin, scale) of VTK's camera-light coordinates (vtkCamera's
+    CameraLightTransform: the inverse view transform, scaled by the distance, shifted by -z)."""
+    eye = np.asarray(camera.position, float)
+    focal = np.asarray(camera.focal_point, float)
+    back = eye - focal
+    distance = float(np.linalg.norm(back))
+    back = back / distance
+    right = np.cross(np.asarray(camera.view_up, float), back)
+    right /= np.linalg.norm(right)
+    up = np.cross(back, right)
+    return np.stack([right, up, back], axis=1), focal, distance
+
+
+def world_lights(scene: "Scene") -> list:
+    """The scene's lights in world coordinates for its camera: camera lights (``camera_light``) placed
+    where the camera puts them, every other light as it is."""
+    if not any(light.camera_light for light in scene.lights):
+        return list(scene.lights)
+    rot, focal, distance = _camera_light_transform(scene.camera)
+    out = []
+    for light in scene.lights:
+        if light.camera_light:
+            light = replace(light, camera_light=False,
+                            direction=tuple(float(c) for c in rot @ np.asarray(light.direction, float)),
+                            position=tuple(float(c) for c in focal + distance * (rot @ np.asarray(light.position,
+                                                                                                   float))))
+        out.append(light)
+    return out
 
 
 @dataclass

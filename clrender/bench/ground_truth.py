@@ -42,7 +42,7 @@ from typing import Optional
 import numpy as np
 
 from clrender.options import ShadingOptions, normal_model
-from clrender.scene import Scene
+from clrender.scene import Scene, world_lights
 from clrender.errors import SceneError
 from clrender.scenefile import scene_to_dict
 from clrender.programs import kernel_dir
@@ -457,7 +457,7 @@ class _SamplePass:
             if not sel.any():
                 continue
             m = obj.material
-            colours[sel] = ref.shade(P[sel], N[sel], V[sel], m.color, m.ka, m.kd, m.ks, m.n, self.scene.lights,
+            colours[sel] = ref.shade(P[sel], N[sel], V[sel], m.color, m.ka, m.kd, m.ks, m.n, world_lights(self.scene),
                                      self.scene.ambient, specular=self.scene.shading.specular,
                                      view_dir=self.view_dir)
         out[hit] = colours

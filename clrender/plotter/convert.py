@@ -25,8 +25,9 @@ What is read, and how it maps (docs/design.md, "Matching VTK"):
   in its current world placement (light kit and camera lights included):
   colour = diffuse colour, intensity; positional lights become ``"point"``
   lights with their attenuation and spot cone, headlights stay headlights.
-  Camera lights (the light kit) become world-fixed directional lights where
-  they are now: read the scene again after the camera moves.  Switched-off
+  Camera lights (the light kit's) stay camera lights (``Light.camera_light``,
+  in VTK's camera-light coordinates), so they turn with the camera in clrender
+  too, and :func:`to_plotter` gives them back to VTK as camera lights.  Switched-off
   lights are left out (in VTK a switched-off positional light still selects
   its positional shader, which differs only for a lone headlight).
   ``scene.ambient`` is 1 (VTK's ambient term is ka C, no light colour).
@@ -382,7 +383,8 @@ def _any_light_on(ren) -> bool:
 
 
 def lights_from_renderer(ren) -> list[Light]:
-    """Every switched-on light of ``ren`` where it is now (camera lights follow the camera)."""
+    """Every switched-on light of ``ren``: scene lights where they are, camera lights (the light
+    kit's) in camera-light coordinates (``Light.camera_light``), headlights as headlights."""
     ren.UpdateLightsGeometryToFollowCamera()
     out = []
     lights = ren.GetLights()
@@ -391,20 +393,25 @@ def lights_from_renderer(ren) -> list[Light]:
         light = lights.GetNextItem()
         if not light.GetSwitch():
             continue
-        pos = np.array(light.GetTransformedPosition(), float)
-        focal = np.array(light.GetTransformedFocalPoint(), float)
+        camera_light = bool(light.LightTypeIsCameraLight())
+        if camera_light:  # its own coordinates, which VTK moves with the camera
+            pos, focal = np.array(light.GetPosition(), float), np.array(light.GetFocalPoint(), float)
+        else:
+            pos = np.array(light.GetTransformedPosition(), float)
+            focal = np.array(light.GetTransformedFocalPoint(), float)
         axis = focal - pos
         if not np.linalg.norm(axis) > 0:
             axis = np.array([0.0, 0.0, -1.0])
         axis = tuple(float(c) for c in axis / np.linalg.norm(axis))
         common = dict(color=tuple(float(c) for c in light.GetDiffuseColor()),
-                      intensity=float(light.GetIntensity()))
+                      intensity=float(light.GetIntensity()), camera_light=camera_light)
         if light.GetPositional():
             out.append(Light(type="point", position=tuple(float(c) for c in pos), direction=axis,
                              attenuation=tuple(float(a) for a in light.GetAttenuationValues()),
                              cone_angle=float(light.GetConeAngle()),
                              spot_exponent=float(light.GetExponent()), **common))
         elif light.LightTypeIsHeadlight():
+            common["camera_light"] = False
             out.append(Light(type="headlight", direction=axis, **common))
         else:
             out.append(Light(type="directional", direction=axis, **common))
@@ -533,21 +540,22 @@ def mesh_polydata(mesh: Mesh):
 
 
 def vtk_light(light: Light):
-    """A clrender Light as a pyvista.Light (scene light unless a headlight)."""
+    """A clrender Light as a pyvista.Light (a scene light; a headlight, a camera light as themselves)."""
     import pyvista as pv
 
     d = np.asarray(light.direction, float)
     d = d / np.linalg.norm(d) if np.linalg.norm(d) > 0 else np.array([0.0, 0.0, -1.0])
+    kind = "camera light" if light.camera_light else "scene light"
     if light.type == "headlight":
         out = pv.Light(light_type="headlight")
     elif light.type == "point":
         pos = np.asarray(light.position, float)
-        out = pv.Light(position=tuple(pos), focal_point=tuple(pos + d), light_type="scene light",
+        out = pv.Light(position=tuple(pos), focal_point=tuple(pos + d), light_type=kind,
                        positional=True, cone_angle=float(light.cone_angle),
                        exponent=float(light.spot_exponent),
                        attenuation_values=tuple(float(a) for a in light.attenuation))
     else:
-        out = pv.Light(position=tuple(-d), focal_point=(0.0, 0.0, 0.0), light_type="scene light")
+        out = pv.Light(position=tuple(-d), focal_point=(0.0, 0.0, 0.0), light_type=kind)
     out.diffuse_color = tuple(light.color)
     out.specular_color = tuple(light.color)
     out.intensity = float(light.intensity)

@@ -22,7 +22,7 @@ import numpy as np
 
 from clrender.camera import camera_frame
 from clrender.lights import is_spot, vtk_single_headlight
-from clrender.scene import Scene
+from clrender.scene import Scene, world_lights
 
 RGB_NAME = "gouraud_rgb"
 
@@ -119,7 +119,7 @@ def corner_colors(scene: Scene, obj) -> np.ndarray:
     N = np.asarray(mesh.normals, float)[faces.reshape(-1)]
     N = np.where(np.repeat(front, 3)[:, None], N, -N)
     V, _ = _corner_view(scene, P)
-    return vtk_lighting(P, N, V, obj.material, scene.lights, scene.ambient, fr.f,
+    return vtk_lighting(P, N, V, obj.material, world_lights(scene), scene.ambient, fr.f,
                         tint_specular=getattr(scene, "lighting_model", "clrender") == "vtk")
 
 
