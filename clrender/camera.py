@@ -47,6 +47,24 @@ def camera_frame(camera: Camera) -> CameraFrame:
     return CameraFrame(eye, f, r, np.cross(r, f))
 
 
+def reset_camera(lo, hi, aspect: float = 1.0, view_angle: float = 30.0) -> Camera:
+    """The camera VTK's ResetCamera gives the default view of the box (lo, hi): looking along -z
+    (from +z) at the box's centre, view-up +y, at the distance where the bounding sphere (radius half
+    the diagonal; 1 for a point) fills the view angle, radius / sin(angle / 2); a tall image
+    (aspect < 1) narrows the angle as VTK does.  Parallel scale = the radius; clipping derived."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    centre = (lo + hi) / 2.0
+    radius = float(np.linalg.norm(hi - lo)) / 2.0
+    radius = radius if radius > 0 else 1.0
+    angle = np.radians(view_angle)
+    if aspect < 1.0:
+        angle = 2.0 * np.arctan(np.tan(angle / 2.0) * aspect)
+    distance = radius / np.sin(angle / 2.0)
+    return Camera(position=tuple(float(c) for c in centre + np.array([0.0, 0.0, distance])),
+                  focal_point=tuple(float(c) for c in centre), view_up=(0.0, 1.0, 0.0),
+                  view_angle=float(view_angle), parallel_scale=radius)
+
+
 def clipping_range(scene: Scene, bounds=None) -> tuple[float, float]:
     """(near, far) depths: the camera's own, else from the bounding box as VTK does.
 

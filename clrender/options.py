@@ -40,6 +40,8 @@ CHOICES: dict[str, tuple[str, ...]] = {
 
 LIGHT_TYPES = ("directional", "point", "headlight")
 PROJECTIONS = ("perspective", "parallel")
+CULLING = ("none", "front", "back")
+"""Material.culling: which faces are not drawn (VTK's culling)."""
 LIGHTING_MODELS = ("clrender", "vtk")
 """clrender: eq. (1) as docs/method.md states it; vtk: VTK's own lighting (R.V specular, its
 single-headlight case, spot cones), what a scene taken from a PyVista plotter uses."""

@@ -196,6 +196,10 @@ class Scene:
         """The scene a PyVista plotter shows (see :func:`clrender.plotter.convert.from_plotter`)."""
         return _scene_io("from_plotter", "clrender.plotter.convert (PyVista)")(plotter, renderer)
 
+    def to_file(self, path):
+        """Write the scene as a TOML scene file and its meshes (see :func:`clrender.scenefile.to_file`)."""
+        return _scene_io("to_file", "clrender.scenefile")(self, path)
+
     def to_plotter(self, plotter=None, **kwargs):
         """A PyVista plotter showing this scene (see :func:`clrender.plotter.convert.to_plotter`)."""
         return _scene_io("to_plotter", "clrender.plotter.convert (PyVista)")(self, plotter, **kwargs)

@@ -11,7 +11,8 @@ Tables: ``[render]``, ``[camera]``, ``[ambient]``, ``[[light]]``,
 ``[[object]]`` and ``[shading]`` (every field of
 :class:`~clrender.scene.ShadingOptions`).  Absent keys take the defaults of
 the :mod:`clrender.scene` dataclasses; a file without ``[[light]]`` gets
-``Scene``'s default lights (``light = []`` asks for none: ambient only).
+``Scene``'s default lights (``light = []`` asks for none: ambient only).  A file without ``[camera]`` frames
+its meshes as VTK's ResetCamera does (:func:`clrender.camera.reset_camera`).
 
 An object's ``mesh`` is a built-in generator when it is a bare name
 (``uv_sphere``: no ``.``, no path separator) and otherwise a mesh file,
@@ -25,14 +26,16 @@ import math
 import os
 import re
 import tomllib
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any, Callable, Optional
 
+from clrender.camera import reset_camera
 from clrender.errors import MeshError, SceneError
 from clrender.mesh import Mesh
 from clrender.options import (
     CHOICES,
+    CULLING,
     LIGHT_TYPES,
     LIGHTING_MODELS,
     MAX_PIXELS,
@@ -64,9 +67,11 @@ _CAMERA_KEYS = ("position", "focal_point", "view_up", "view_angle", "projection"
                 "parallel_scale", "clipping_range")
 _AMBIENT_KEYS = ("intensity",)
 _LIGHT_KEYS = ("type", "direction", "position", "color", "intensity", "attenuation", "cone_angle",
-               "spot_exponent")
+               "spot_exponent", "camera_light")
 _OBJECT_KEYS = ("mesh", "params", "material", "name")
-_MATERIAL_KEYS = ("color", "ka", "kd", "ks", "n")
+_MATERIAL_KEYS = ("color", "ka", "kd", "ks", "n", "ambient_color", "specular_color", "lighting", "culling",
+                  "backface")
+_BACKFACE_KEYS = ("color", "ka", "kd", "ks", "n", "ambient_color", "specular_color")
 _SHADING_KEYS = tuple(f.name for f in fields(ShadingOptions))
 _GENERATOR_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
@@ -177,6 +182,13 @@ def _direction(value: Any, where: _Where) -> tuple[float, float, float]:
     if math.hypot(*v) == 0.0:
         raise where.error(f"expected a direction of non-zero length, got {_show(value)}")
     return v
+
+
+def _boolean(value: Any, where: _Where) -> bool:
+    """true or false, else a SceneError."""
+    if not isinstance(value, bool):
+        raise where.error(f"expected true or false, got {_show(value)}")
+    return value
 
 
 def _choice(value: Any, where: _Where, choices: tuple[str, ...]) -> str:
@@ -296,6 +308,7 @@ def _light(table: dict, where: _Where) -> Light:
         "attenuation": _attenuation,
         "cone_angle": lambda v, w: _number(v, w, 0.0),
         "spot_exponent": lambda v, w: _number(v, w, 0.0),
+        "camera_light": _boolean,
     }))
 
 
@@ -314,16 +327,23 @@ def _lights(value: Any, where: _Where) -> list[Light]:
     return [_light(t, where.table(f"[[light]] #{i}")) for i, t in enumerate(items, 1)]
 
 
-def _material(value: Any, where: _Where) -> Material:
-    """An object's material: colour C >= 0 and ka, kd, ks, n >= 0."""
-    _table(value, where, _MATERIAL_KEYS)
+def _material(value: Any, where: _Where, keys: tuple[str, ...] = _MATERIAL_KEYS) -> Material:
+    """An object's material: colour C >= 0 and ka, kd, ks, n >= 0; VTK's ambient and specular colours,
+    lighting (false: unlit), culling and the back faces' material (a table of the same keys)."""
+    _table(value, where, keys)
     coefficient = lambda v, w: _number(v, w, 0.0)  # noqa: E731
+    colour = lambda v, w: _vector(v, w, 3, nonneg=True)  # noqa: E731
     return Material(**_read(value, where, {
-        "color": lambda v, w: _vector(v, w, 3, nonneg=True),
+        "color": colour,
         "ka": coefficient,
         "kd": coefficient,
         "ks": coefficient,
         "n": coefficient,
+        "ambient_color": colour,
+        "specular_color": colour,
+        "lighting": _boolean,
+        "culling": lambda v, w: _choice(v, w, CULLING),
+        "backface": lambda v, w: _material(v, w, _BACKFACE_KEYS),
     }))
 
 
@@ -478,7 +498,11 @@ def scene_from_dict(data: dict, source: Optional[Path] = None) -> Scene:
                                            where.table("[render]").key("lighting_model"), LIGHTING_MODELS)
     folder = Path(source).parent if source is not None else Path.cwd()
     kwargs["objects"] = _objects(data.get("object", []), where, folder)
-    return Scene(**kwargs, source=Path(source) if source is not None else None)
+    scene = Scene(**kwargs, source=Path(source) if source is not None else None)
+    if "camera" not in data:  # frame the meshes as VTK's ResetCamera, not a fixed eye inside them
+        lo, hi = scene.bounds()
+        scene.camera = reset_camera(lo, hi, scene.render.width / scene.render.height)
+    return scene
 
 
 def _syntax_error(err: tomllib.TOMLDecodeError, label: str) -> SceneError:
@@ -578,8 +602,22 @@ def _object_dict(obj: SceneObject, index: int, base: Optional[Path]) -> dict:
     out = _mesh_spec(obj, index, base)
     if obj.name:
         out["name"] = obj.name
-    m = obj.material
-    out["material"] = {"color": list(m.color), "ka": m.ka, "kd": m.kd, "ks": m.ks, "n": m.n}
+    out["material"] = _material_dict(obj.material)
+    return out
+
+
+def _material_dict(m: Material) -> dict:
+    """A material table: the coefficients, and VTK's properties where they are not the defaults."""
+    out = {"color": list(m.color), "ka": m.ka, "kd": m.kd, "ks": m.ks, "n": m.n}
+    for key in ("ambient_color", "specular_color"):
+        if getattr(m, key) is not None:
+            out[key] = list(getattr(m, key))
+    if not m.lighting:
+        out["lighting"] = False
+    if m.culling != "none":
+        out["culling"] = m.culling
+    if m.backface is not None:
+        out["backface"] = {k: v for k, v in _material_dict(m.backface).items() if k in _BACKFACE_KEYS}
     return out
 
 
@@ -588,7 +626,8 @@ def _light_dict(light: Light) -> dict:
     return {"type": light.type, "direction": list(light.direction),
             "position": list(light.position), "color": list(light.color),
             "intensity": light.intensity, "attenuation": list(light.attenuation),
-            "cone_angle": light.cone_angle, "spot_exponent": light.spot_exponent}
+            "cone_angle": light.cone_angle, "spot_exponent": light.spot_exponent,
+            **({"camera_light": True} if light.camera_light else {})}
 
 
 def _plain(obj) -> dict:
@@ -718,4 +757,51 @@ def dump_scene(scene: Scene, path) -> None:
     path.write_text(text, encoding="utf-8")
 
 
+def _write_mesh(mesh: Mesh, path: Path) -> None:
+    """A mesh and its normals as a .vtp file (VTK's XML PolyData), which load_scene reads back."""
+    import numpy as np
+    import pyvista as pv  # deferred: only scenes built from arrays need it
+
+    faces = np.hstack([np.full((mesh.n_faces, 1), 3, np.int64), np.asarray(mesh.faces, np.int64)])
+    poly = pv.PolyData(np.asarray(mesh.vertices, float), faces.ravel())
+    poly.point_data["Normals"] = np.asarray(mesh.normals, float)
+    poly.save(str(path), binary=True)
+
+
+def to_file(scene: Scene, path) -> Path:
+    """Write ``scene`` as a TOML scene file at ``path`` and, for every mesh that did not come from
+    a generator or a file (a scene taken from a PyVista plotter, a mesh built in Python), the mesh
+    as ``<stem>.<k>.vtp`` beside it, so that ``clrender render path`` renders the same scene.
+
+    Raises
+    ------
+    SceneError
+        A path that is not .toml, or an object with colour from data (scalars, textures), which a
+        scene file cannot hold yet; nothing is written then.
+    """
+    path = Path(path)
+    if path.suffix.lower() != ".toml":
+        raise SceneError(f"{path}: a scene file must end in .toml")
+    for k, obj in enumerate(scene.objects, 1):
+        if obj.colors is not None:
+            raise SceneError(f"{path}: object #{k} ({obj.name or obj.mesh.name}) has colour from data "
+                             "(scalars or a texture), which scene files cannot hold yet")
+    objects, written = [], []
+    for k, obj in enumerate(scene.objects, 1):
+        spec = obj.mesh.info.get("spec") if isinstance(obj.mesh.info, dict) else None
+        if not isinstance(spec, dict) or not isinstance(spec.get("mesh"), str):
+            mesh_path = path.with_name(f"{path.stem}.{k}.vtp")
+            written.append((obj.mesh, mesh_path))
+            spec = {"mesh": mesh_path.name, "path": str(mesh_path.resolve())}
+            obj = SceneObject(replace(obj.mesh, info={**obj.mesh.info, "spec": spec}), obj.material, obj.name,
+                              obj.colors)
+        objects.append(obj)
+    text = scene_toml(scene_to_dict(replace(scene, objects=objects), base=path.parent.resolve()))
+    for mesh, mesh_path in written:
+        _write_mesh(mesh, mesh_path)
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
 register_scene_io("from_file", load_scene)
+register_scene_io("to_file", to_file)

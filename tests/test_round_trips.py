@@ -66,3 +66,109 @@ def _world(scene):
     from clrender.scene import world_lights
 
     return [(light, w.direction, w.position) for light, w in zip(scene.lights, world_lights(scene))]
+
+
+def test_to_file_runs_from_the_cli(default_renderer, tmp_path, capsys):
+    """A scene built in PyVista, written by Scene.to_file (TOML + its meshes as .vtp), renders from
+    the CLI as the scene itself does; materials, names and camera lights come back."""
+    from clrender.cli.main import main
+
+    scene = _kit_scene().with_shading(mode="phong")
+    path = scene.to_file(tmp_path / "kit.toml")
+    assert path.is_file() and (tmp_path / "kit.1.vtp").is_file()
+    back = Scene.from_file(path)
+    assert [o.name for o in back.objects] == [o.name for o in scene.objects] == ["ball"]
+    assert back.objects[0].material == scene.objects[0].material
+    assert back.lights == scene.lights and back.lighting_model == "vtk" and back.camera == scene.camera
+    out = tmp_path / "kit.npy"
+    assert main(["render", str(path), "-o", str(out), "--device", str(default_renderer.device_index)]) == 0, \
+        capsys.readouterr().err
+    direct = default_renderer.render(scene).rgb
+    assert_finite(direct)
+    assert np.abs(np.load(out) - direct).max() <= 1.0 / 255.0
+    # what a scene file cannot hold is refused in one line, nothing written
+    from clrender.errors import SceneError
+    from clrender.scene import ColorData
+
+    coloured = replace(scene, objects=[replace(scene.objects[0], colors=ColorData("rgb", np.zeros((3, 3))))])
+    with pytest.raises(SceneError, match=r"object #1 \(ball\) has colour from data"):
+        coloured.to_file(tmp_path / "no.toml")
+    assert not (tmp_path / "no.toml").exists()
+
+
+def test_toml_plotter_scene_keeps_specular_colours_and_names(tmp_path):
+    """TOML -> to_plotter -> from_plotter: the clrender model's white specular becomes an explicit
+    specular colour, names and the back-face material come back, camera lights stay camera lights."""
+    path = tmp_path / "s.toml"
+    path.write_text("""
+[camera]
+position = [0.0, 0.5, 4.0]
+[[light]]
+type = "directional"
+direction = [-1.0, -1.0, -1.0]
+camera_light = true
+[[object]]
+name = "red ball"
+mesh = "uv_sphere"
+params = { segments = 12, rings = 6 }
+material = { color = [0.9, 0.1, 0.1], ks = 0.7, n = 25, culling = "front", backface = { color = [0.1, 0.2, 0.9] } }
+[[object]]
+name = "green ball"
+mesh = "uv_sphere"
+params = { radius = 0.5, segments = 12, rings = 6 }
+material = { color = [0.1, 0.8, 0.2], specular_color = [0.5, 0.5, 1.0], ambient_color = [0.2, 0.2, 0.2] }
+""")
+    scene = Scene.from_file(path)
+    assert scene.lights[0].camera_light
+    p = to_plotter(scene, off_screen=True)
+    back = from_plotter(p)
+    p.close()
+    assert [o.name for o in back.objects] == ["red ball", "green ball"]
+    red, green = (o.material for o in back.objects)
+    assert red.specular_color == (1.0, 1.0, 1.0) and red.culling == "front"
+    assert red.backface is not None and red.backface.color == (0.1, 0.2, 0.9)
+    assert green.specular_color == (0.5, 0.5, 1.0) and green.ambient_color == (0.2, 0.2, 0.2)
+    assert [light.camera_light for light in back.lights] == [True]
+    np.testing.assert_allclose(back.lights[0].direction, np.array([-1.0, -1.0, -1.0]) / np.sqrt(3.0), atol=1e-9)
+
+
+def test_scene_file_without_camera_frames_like_vtk_reset_camera(default_renderer, tmp_path):
+    """No [camera]: VTK's ResetCamera framing (centre of the bounds, bounding-sphere distance, along
+    +z, view-up +y): the same camera as a VTK plotter's reset_camera(), the whole mesh in view, and
+    the same pixels covered."""
+    mesh = pv.Sphere(radius=1.5, center=(3.0, -2.0, 1.0), theta_resolution=24, phi_resolution=16)
+    mesh = mesh.compute_normals()
+    mesh.save(str(tmp_path / "ball.vtp"))
+    for W, H in ((SIZE, SIZE), (SIZE // 2, SIZE)):
+        (tmp_path / "s.toml").write_text(f'[render]\nwidth = {W}\nheight = {H}\n'
+                                         '[[object]]\nmesh = "ball.vtp"\n')
+        scene = Scene.from_file(tmp_path / "s.toml")
+        p = pv.Plotter(off_screen=True, window_size=(W, H))
+        p.disable_anti_aliasing()
+        p.add_mesh(mesh, smooth_shading=True)
+        cam = p.renderer.GetActiveCamera()
+        cam.SetPosition(0.0, 0.0, 1.0), cam.SetFocalPoint(0.0, 0.0, 0.0), cam.SetViewUp(0.0, 1.0, 0.0)
+        p.renderer.ResetCamera()  # VTK's own (PyVista's first render would place its isometric view)
+        p.renderer.camera_set = True
+        p.render()
+        img = p.screenshot(return_img=True)
+        vtk_cam = camera_from_vtk(p.renderer.GetActiveCamera(), W / H)
+        p.close()
+        np.testing.assert_allclose(scene.camera.position, vtk_cam.position, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(scene.camera.focal_point, vtk_cam.focal_point, atol=1e-9)
+        np.testing.assert_allclose(scene.camera.view_up, vtk_cam.view_up, atol=1e-9)
+        assert scene.camera.view_angle == vtk_cam.view_angle == 30.0
+        ids = object_ids(default_renderer, scene)
+        covered = ids > 0
+        assert covered.mean() > 0.1 and not covered[[0, -1], :].any() and not covered[:, [0, -1]].any()
+        bg = img[0, 0, :3]
+        vtk_cov = ~np.all(img[..., :3] == bg, axis=2)
+        edge = compared_pixels(ids, img, np.asarray(bg) / 255.0)
+        far = edge | ~covered & ~_near(covered)
+        assert np.array_equal(vtk_cov[far], covered[far])
+
+
+def _near(mask, r=2):
+    from test_vtk_crosscheck import dilate
+
+    return dilate(mask, r) & dilate(~mask, r)

@@ -155,7 +155,13 @@ def test_absent_keys_take_the_dataclass_defaults(tmp_path):
     scene = load_scene(write(tmp_path, MINIMAL))
     default = Scene()
     assert scene.render == RenderSettings()
-    assert scene.camera == Camera()
+    # no [camera]: VTK's ResetCamera framing of the meshes (view angle 30, along -z, view-up +y)
+    lo, hi = scene.bounds()
+    radius = np.linalg.norm(hi - lo) / 2.0
+    expected = (lo + hi) / 2.0 + [0.0, 0.0, radius / np.sin(np.radians(15.0))]
+    np.testing.assert_allclose(scene.camera.position, expected, rtol=1e-12)
+    np.testing.assert_allclose(scene.camera.focal_point, (lo + hi) / 2.0, atol=1e-12)
+    assert scene.camera.view_up == (0.0, 1.0, 0.0) and scene.camera.view_angle == 30.0
     assert scene.lights == default.lights
     assert scene.ambient == default.ambient
     assert scene.shading == ShadingOptions()

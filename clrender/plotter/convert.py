@@ -79,10 +79,16 @@ def vtk_renderer(plotter, renderer=None):
     return plotter.renderers[int(renderer)]
 
 
+def _vtk_key(obj):
+    """The identity of a VTK object: its C++ address (PyVista's prop collection hands out new Python
+    wrappers, so id() of one is not stable, and a freed wrapper's id is reused)."""
+    return getattr(obj, "__this__", None) or id(obj)
+
+
 def _actor_names(ren) -> dict:
-    """id(actor) -> the name PyVista registered it under (add_mesh's ``name``)."""
+    """_vtk_key(actor) -> the name PyVista registered it under (add_mesh's ``name``)."""
     named = getattr(ren, "_actors", None) or {}
-    return {id(a): str(k) for k, a in named.items()}
+    return {_vtk_key(a): str(k) for k, a in named.items()}
 
 
 def _input_of(mapper):
@@ -492,7 +498,7 @@ def from_plotter(plotter, renderer=None, shading: Optional[ShadingOptions] = Non
     objects, skipped, ignored = [], [], []
     lit = _any_light_on(ren)  # VTK shades every actor unlit in a renderer without a light on
     for k, actor in enumerate(mesh_actors(ren, skipped)):
-        label = names.get(id(actor), f"actor {k}")
+        label = names.get(_vtk_key(actor), f"actor {k}")
         rep = actor.GetProperty().GetRepresentation()
         if rep != VTK_SURFACE:
             skipped.append(f"{label} ({actor.GetProperty().GetRepresentationAsString().lower()})")
