@@ -97,3 +97,16 @@ def assert_finite(a, what="image"):
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+def run_cli(capsys, *args):
+    """(exit code, stderr lines, stdout) of clrender.cli.main.main(args), in-process; argparse's
+    usage errors exit, and count as their exit code."""
+    from clrender.cli.main import main
+
+    try:
+        rc = main([str(a) for a in args])
+    except SystemExit as stop:
+        rc = stop.code
+    captured = capsys.readouterr()
+    return rc, captured.err.strip().splitlines(), captured.out

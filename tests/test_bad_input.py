@@ -17,9 +17,8 @@ import pytest
 import trimesh
 
 from clrender import meshes
-from clrender.cli.main import main
 from clrender.errors import BuildError, DeviceError
-from conftest import DEVICES
+from conftest import DEVICES, run_cli
 
 SCENE = """\
 [render]
@@ -38,14 +37,6 @@ def write_scene(folder, mesh="icosphere", text=None):
     return path
 
 
-def run_cli(capsys, *args):
-    """(exit code, stderr lines, stdout) of clrender.cli.main(args); argparse's usage errors exit."""
-    try:
-        rc = main([str(a) for a in args])
-    except SystemExit as stop:
-        rc = stop.code
-    captured = capsys.readouterr()
-    return rc, captured.err.strip().splitlines(), captured.out
 
 
 def assert_clean_failure(capsys, args, out_dir, *needles):

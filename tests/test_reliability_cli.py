@@ -12,8 +12,7 @@ import os
 import numpy as np
 import pytest
 
-from clrender.cli.main import main
-from conftest import DEVICES
+from conftest import DEVICES, run_cli
 
 SCENE = """\
 [render]
@@ -38,13 +37,6 @@ def write_scene(folder, name="scene.toml", camera="", extra="", text=None, encod
     return path
 
 
-def run_cli(capsys, *args):
-    try:
-        rc = main([str(a) for a in args])
-    except SystemExit as stop:
-        rc = stop.code
-    captured = capsys.readouterr()
-    return rc, captured.err.strip().splitlines(), captured.out
 
 
 def one_line(capsys, *args, needles=()):
