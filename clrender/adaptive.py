@@ -100,7 +100,7 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
              np.int32(H_full))
     pilot_extra, nb_info = (), {}
     if halo is not None:
-        pilot_extra, refine_vis, finish = adaptive_extras(shader, vis_buf, halo, prepared, opts, defines, w, h)
+        pilot_extra, refine_vis, finish = adaptive_extras(shader, vis_buf, halo, prepared, opts, defines, w, h, cam_buf)
         common_refine = (refine_vis,) + common[1:]
     else:
         common_refine = common

@@ -106,7 +106,15 @@ CAMERA = _record("CAM", 24, "footprint.h", [
 ], stride_name="SIZE")
 """The camera, camera.py's RayCamera.packed."""
 
-RECORDS = (TRIANGLE, MATERIAL, LIGHT, CAMERA, ATTRIBUTES)
+PROJECTION = _record("NBP", 16, "neighbours.h", [
+    ("BOX", 4),         # the window-space bounding box: x min, x max, y min, y max
+    ("EDGES", 9),       # per edge (opposite corner 0, 1, 2): unit inward normal x, y and offset d
+    ("MAG", 1),         # the largest window coordinate magnitude of its corners
+    ("VALID", 1),       # 1: every corner in front of the eye (else it may cover anything)
+])
+"""Per triangle and frame, the edges = "neighbours" policy's projection (kernels/shade.cl nb_project)."""
+
+RECORDS = (TRIANGLE, MATERIAL, LIGHT, CAMERA, ATTRIBUTES, PROJECTION)
 
 
 def defines() -> dict:

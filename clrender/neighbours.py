@@ -17,6 +17,7 @@ import numpy as np
 from clrender.adjacency import edge_adjacency
 from clrender.devices import default_lanes, work_group_shape
 from clrender.errors import OptionError
+from clrender.layout import PROJECTION
 from clrender.options import MAX_WALK, check_region
 from clrender.programs import get_kernel
 from clrender.shade import centred_frame, in_range, shading_defines
@@ -81,6 +82,17 @@ class _AdjacencyBuffer:
         return kept[1]
 
 
+def projections(shader, prepared, cam_buf, precision, scalar_defines):
+    """The per-frame projection records of every triangle (kernels/shade.cl nb_project, built with the
+    VW = 1 defines of pass 2), on the device."""
+    n = int(prepared.n_triangles)
+    item = 8 if precision == "float64" else 4
+    buf = shader._frame_buffer("nb_proj", nbytes=item * PROJECTION.stride * max(n, 1))
+    kern = get_kernel(shader.ctx, shader.device, "shade.cl", "nb_project", scalar_defines)
+    kern(shader.queue, (-(-n // 64) * 64,), (64,), shader.tris_buf, cam_buf, np.int32(n), buf).wait()
+    return buf
+
+
 def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient, raycam, offsets, background,
                      opts, W, H, lanes=None, extra_defines=None, region=None):
     """Footprint shading under the neighbours rule.  ``vis_buf``: the one-sample visibility of
@@ -107,6 +119,7 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
     lights, cam = centred_frame(prepared, lights, raycam)
     lights_buf = shader._frame_buffer("lights", in_range(lights, rt))
     cam_buf = shader._frame_buffer("camera", cam.astype(rt))
+    proj_buf = projections(shader, prepared, cam_buf, opts.precision, scalar)
     off_buf = shader._frame_buffer("offsets", np.ascontiguousarray(offsets, np.float32))
     rgb = np.empty((h, w, 3), rt)
     out = shader._output_buffer(rgb)
@@ -121,17 +134,17 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
     S = int(offsets.shape[0])
     ev1 = pass1(q, (groups_x * local[0], h), local, vis_buf, shader.tris_buf, shader.mat_buf, shader.mats_buf,
                 shader.attr_buf, shader.table_buf, lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf, np.int32(S), *bg,
-                rt(opts.max_anisotropy), *frame, out.buf, *halo_args, list_buf, count_buf)
+                rt(opts.max_anisotropy), *frame, out.buf, *halo_args, list_buf, count_buf, adj_buf, proj_buf)
     cl.enqueue_copy(q, counter, count_buf, wait_for=[ev1])
     ms = (ev1.profile.end - ev1.profile.start) * 1e-6
     ms2, info = run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, lights.shape[0], ambient, cam_buf, off_buf,
-                           S, background, opts, frame, halo_args, list_buf, int(counter[0]), out.buf)
+                           S, background, opts, frame, halo_args, list_buf, int(counter[0]), out.buf, proj_buf)
     shader._read_output(out, rgb)
     return rgb, ms + ms2, info
 
 
 def run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, n_lights, ambient, cam_buf, off_buf, S, background,
-               opts, frame, halo_args, list_buf, n_list, out_buf):
+               opts, frame, halo_args, list_buf, n_list, out_buf, proj_buf):
     """shade_neighbours over the n_list pixels of list_buf: (device ms, info)."""
     import pyopencl as cl
 
@@ -144,7 +157,7 @@ def run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, n_lights, ambient, c
         ev2 = pass2(shader.queue, (-(-n_list // lx) * lx,), (lx,), vis_buf, shader.tris_buf, shader.mat_buf,
                     shader.mats_buf, adj_buf, lights_buf, np.int32(n_lights), rt(ambient), cam_buf, off_buf,
                     np.int32(S), *(rt(v) for v in background), rt(opts.max_anisotropy), np.int32(opts.max_walk),
-                    *frame, *halo_args, list_buf, np.int32(n_list), out_buf, stats_buf)
+                    *frame, *halo_args, list_buf, np.int32(n_list), out_buf, stats_buf, proj_buf)
         ev2.wait()
         ms = (ev2.profile.end - ev2.profile.start) * 1e-6
         cl.enqueue_copy(shader.queue, stats, stats_buf)
@@ -153,7 +166,7 @@ def run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, n_lights, ambient, c
                 "neighbour_samples": {name: int(v) for name, v in zip(STAT_NAMES, totals)}}
 
 
-def adaptive_extras(shader, vis_buf, halo, prepared, opts, defines, w, h):
+def adaptive_extras(shader, vis_buf, halo, prepared, opts, defines, w, h, cam_buf):
     """For clrender/adaptive.py: (the pilot's extra arguments, the refine pass's visibility
     without the halo, a function running the rule over the pilot's list)."""
     import pyopencl as cl
@@ -168,11 +181,13 @@ def adaptive_extras(shader, vis_buf, halo, prepared, opts, defines, w, h):
     inner = np.ascontiguousarray(full.reshape(hH, hW)[h_row:h_row + h, h_col:h_col + w])
     inner_buf = shader._frame_buffer("nb_inner_vis", inner)
     pass2 = get_kernel(shader.ctx, shader.device, "shade.cl", "shade_neighbours", {**defines, "VW": 1})
+    proj_buf = projections(shader, prepared, cam_buf, opts.precision, {**defines, "VW": 1})
+    adj_buf = _AdjacencyBuffer.get(shader, prepared)
 
     def finish(lights_buf, n_lights, ambient, cam_buf, off_buf, S, background, frame, out_buf):
         cl.enqueue_copy(shader.queue, counter, count_buf)
-        return run_listed(shader, pass2, vis_buf, _AdjacencyBuffer.get(shader, prepared), lights_buf, n_lights,
+        return run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, n_lights,
                           ambient, cam_buf, off_buf, S, background, opts, frame, halo_args, list_buf,
-                          int(counter[0]), out_buf)
+                          int(counter[0]), out_buf, proj_buf)
 
-    return (*halo_args, list_buf, count_buf), inner_buf, finish
+    return (*halo_args, list_buf, count_buf, adj_buf, proj_buf), inner_buf, finish

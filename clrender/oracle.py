@@ -1481,21 +1481,57 @@ def _window_of(scene: Scene, P):
         return _dot(v, np.cross(ey, d0)) / w, _dot(v, np.cross(d0, ex)) / w, front
 
 
-def _alone(scene: Scene, geo: FlatGeometry, face, cand, reach):
-    """Per pixel: whether the centre face is the only candidate whose projected bounding box may
-    meet the footprint's window box (centre +- reach, a margin of 1e-3 (1 + |x| + |y|) pixels)."""
+NB_MARGIN = 1e-5  # kernels/neighbours.h: of the window coordinates' magnitude
+
+
+def _projections(scene: Scene, geo: FlatGeometry):
+    """Per face, its projection (kernels/shade.cl nb_project, computed here in float64): valid (every
+    corner in front of the eye), box (F, 4) x min, x max, y min, y max, mag (the largest |coordinate|),
+    edges (F, 3, 3): per edge opposite corner k, the unit inward normal and offset d of the line
+    (n . (x, y) = d), or (0, 0, -inf) where the projected area is not far above its rounding."""
+    xs, ys, fr = zip(*(_window_of(scene, X) for X in (geo.A, geo.B, geo.C)))
+    x, y = np.stack(xs, -1), np.stack(ys, -1)  # (F, 3)
+    valid = np.all(fr, axis=0) & np.all(np.isfinite(x) & np.isfinite(y), axis=-1)
+    x, y = np.where(valid[:, None], x, 0.0), np.where(valid[:, None], y, 0.0)
+    box = np.stack([x.min(-1), x.max(-1), y.min(-1), y.max(-1)], -1)
+    mag = np.abs(box).max(-1)
+    area2 = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (y[:, 1] - y[:, 0]) * (x[:, 2] - x[:, 0])
+    a, b = [1, 2, 0], [2, 0, 1]  # edge k runs from corner a[k] to b[k]
+    ex, ey = x[:, b] - x[:, a], y[:, b] - y[:, a]
+    length = np.hypot(ex, ey)
+    oriented = np.abs(area2) > 10.0 * NB_MARGIN * (1.0 + mag) * length.max(-1)
+    sgn = np.where(area2 > 0.0, 1.0, -1.0)[:, None]
+    keep = oriented[:, None] & (length > 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        nx = np.where(keep, -sgn * ey / length, 0.0)
+        ny = np.where(keep, sgn * ex / length, 0.0)
+    d = np.where(keep, nx * x[:, a] + ny * y[:, a], -np.inf)
+    return valid, box, mag, np.stack([nx, ny, d], -1)
+
+
+def _cover(scene: Scene, geo: FlatGeometry, face, cand, reach):
+    """Per pixel and candidate (H, W, 36): whether the candidate's projection may meet the
+    footprint's window box (centre +- reach): false only where it is valid and its bounding box or
+    one of its edge lines lies apart from the box by more than NB_MARGIN (1 + |x| + |y| + mag)."""
     H, W = face.shape
+    valid, box, mag, edges = _projections(scene, geo)
     cs = np.where(cand >= 0, cand, 0)
-    xs, ys, fr = zip(*(_window_of(scene, X[cs]) for X in (geo.A, geo.B, geo.C)))
-    xs, ys = np.stack(xs, -1), np.stack(ys, -1)
-    front = np.all(fr, axis=0) & np.all(np.isfinite(xs) & np.isfinite(ys), axis=-1)
     xc = np.arange(W)[None, :, None] + 0.5
     yc = (H - 1 - np.arange(H))[:, None, None] + 0.5
-    margin = 1e-3 * (1.0 + np.abs(xc) + np.abs(yc))
-    with np.errstate(invalid="ignore"):
-        apart = ((xs.max(-1) < xc - reach - margin) | (xs.min(-1) > xc + reach + margin)
-                 | (ys.max(-1) < yc - reach - margin) | (ys.min(-1) > yc + reach + margin))
-    may = (cand >= 0) & ~(front & apart)
+    m = NB_MARGIN * (1.0 + np.abs(xc) + np.abs(yc) + mag[cs])
+    bx = box[cs]
+    r = reach + m
+    apart = ((bx[..., 1] < xc - r) | (bx[..., 0] > xc + r) | (bx[..., 3] < yc - r) | (bx[..., 2] > yc + r))
+    e = edges[cs]  # (H, W, 36, 3, 3)
+    nx, ny, d = e[..., 0], e[..., 1], e[..., 2]
+    dist = nx * xc[..., None] + ny * yc[..., None] - d + reach * (np.abs(nx) + np.abs(ny))
+    apart |= np.any(dist < -m[..., None], axis=-1)
+    return (cand >= 0) & ~(valid[cs] & apart)
+
+
+def _alone(may, face, cand):
+    """Per pixel: whether the centre face is the only candidate that may cover the footprint
+    (:func:`_cover`)."""
     return (may.sum(-1) == 1) & np.any(may & (cand == face[..., None]), axis=-1)
 
 
@@ -1552,7 +1588,8 @@ def render_neighbours(scene: Scene, options=None, meshes=None, face=None) -> dic
     Every footprint sample (:func:`footprint_samples`) that the pixel's face contains (signed
     barycentrics, the ray meeting its plane) is shaded as in :func:`render_footprint` where
     nothing can occlude it: the neighbourhood sees that face alone, or no other candidate's
-    projected bounding box meets the footprint's window box (:func:`_alone`).  Any other
+    projection (bounding box and edge lines, :func:`_cover`) may meet the footprint's window box
+    (:func:`_alone`).  Any other
     sample's camera ray (through its window position, as supersampling's) is tested
     (:func:`watertight_hits`) against the candidates: the distinct faces of the
     pixel's 3 x 3 neighbourhood in ``face`` (the one-sample visibility, default the centre rays'
@@ -1564,7 +1601,8 @@ def render_neighbours(scene: Scene, options=None, meshes=None, face=None) -> dic
     edge makes the sample background.  Else the sample is background where the neighbourhood
     holds background, else today's rule (the centre face's field, eq. (3) against the enlarged
     triangle).  Background samples count in the mean.  Background pixels beside a face resolve
-    their samples (window rays) the same way.
+    their samples (window rays) the same way where some candidate's projection may meet their
+    footprint; the others stay background.
 
     Returns
     -------
@@ -1583,7 +1621,8 @@ def render_neighbours(scene: Scene, options=None, meshes=None, face=None) -> dic
     adj = edge_neighbours(geo)
     cand, bg_near, uniform = _candidates(face, adj)
     reach = 1.0 / np.sqrt(np.pi) if opts.footprint == "ellipse" else 0.5
-    alone = uniform | _alone(scene, geo, face, cand, reach)
+    may = _cover(scene, geo, face, cand, reach)
+    alone = uniform | _alone(may, face, cand)
     P, valid = fp["P"], fp["valid"]
     hit = face >= 0
     col = np.zeros((H, W, S, 3))
@@ -1608,7 +1647,8 @@ def render_neighbours(scene: Scene, options=None, meshes=None, face=None) -> dic
     where, colr, _ = today(contained)
     col[where], counted[where] = colr, True
     # the rest: rays resolved against the candidates
-    todo = (hit[..., None] & ~contained) | ((~hit & (cand[..., 0] >= 0))[..., None] & np.ones(S, bool))
+    # background pixels whose footprint no candidate may reach stay background, untested
+    todo = (hit[..., None] & ~contained) | ((~hit & may.any(-1))[..., None] & np.ones(S, bool))
     j, i, s = np.nonzero(todo)
     stats["tested"] = int(j.size)
     if j.size:

@@ -29,6 +29,58 @@
 #define NB_STAT_FALLBACK 4  /* today's rule */
 #define NB_STATS 5
 
+/* The projection record of a triangle (clrender/layout.py PROJECTION), nb_project's output:
+ * its window-space bounding box, its three edge lines (unit normals pointing inside,
+ * e(x, y) = nx x + ny y - d, the distance in pixels from the line; zero with d = -INFINITY
+ * where the projection is too thin for f32 to know its orientation), the largest window
+ * coordinate magnitude of its corners, and whether all corners lie in front of the eye. */
+#define NBP_STRIDE 16
+#define NBP_BOX 0
+#define NBP_EDGES 4
+#define NBP_MAG 13
+#define NBP_VALID 14
+#define NB_MARGIN R(1e-5) /* of the coordinates' magnitude: the projection's rounding */
+
+/* Whether triangle `id`'s projection may meet the window box (xc, yc) +- reach: false only
+ * where it is valid and its bounding box, or one of its edge lines, lies apart from the box
+ * by more than the margin (then no ray of the box hits it).  Scalar, any VW. */
+inline bool proj_may_cover(global const real *proj, int id, real xc, real yc, real reach)
+{
+    global const real *p = proj + NBP_STRIDE * id;
+    if (p[NBP_VALID] == R(0.0)) return true;
+    real m = NB_MARGIN * (R(1.0) + fabs(xc) + fabs(yc) + p[NBP_MAG]);
+    real r = reach + m;
+    if (p[NBP_BOX + 1] < xc - r || p[NBP_BOX] > xc + r || p[NBP_BOX + 3] < yc - r || p[NBP_BOX + 2] > yc + r)
+        return false;
+    for (int k = 0; k < 3; ++k) {
+        real nx = p[NBP_EDGES + 3 * k], ny = p[NBP_EDGES + 3 * k + 1], d = p[NBP_EDGES + 3 * k + 2];
+        if (nx * xc + ny * yc - d + reach * (fabs(nx) + fabs(ny)) < -m) return false;
+    }
+    return true;
+}
+
+/* Whether the pixel at halo (vrow, vcol) with centre triangle id0 (-1: background) is alone:
+ * id0 (where >= 0) may cover its footprint's box and no other candidate (the 3 x 3 ids and
+ * their edge neighbours) may.  Pass 1's listing test, pass 2's contained-sample rule. */
+inline bool nb_alone(global const int *vis, global const int *adj, global const real *proj, int id0, int vrow,
+                     int vcol, int hW, int hH, real xc, real yc, real reach)
+{
+    if (id0 >= 0 && !proj_may_cover(proj, id0, xc, yc, reach)) return false;
+    for (int dr = -1; dr <= 1; ++dr)
+        for (int dc = -1; dc <= 1; ++dc) {
+            int r = vrow + dr, c = vcol + dc;
+            if (r < 0 || r >= hH || c < 0 || c >= hW) continue;
+            int id = vis[r * hW + c];
+            if (id < 0) continue;
+            if (id != id0 && proj_may_cover(proj, id, xc, yc, reach)) return false;
+            for (int e = 0; e < 3; ++e) {
+                int nb = adj[3 * id + e];
+                if (nb >= 0 && nb != id0 && proj_may_cover(proj, nb, xc, yc, reach)) return false;
+            }
+        }
+    return true;
+}
+
 #if VW == 1
 inline real v3_comp(vec3 v, int k) { return k == 0 ? v.x : (k == 1 ? v.y : v.z); }
 
@@ -130,31 +182,15 @@ inline bool window_of(global const real *cam, vec3 P, real *x, real *y)
 #endif
 }
 
-/* Whether triangle `id`'s projection can meet the window box [x0, x1] x [y0, y1]: false
- * only where all three corners are in front of the eye and their bounding box lies
- * apart from it by more than `margin` pixels (then no ray of the box hits it). */
-inline bool may_cover(global const real *tris, global const real *cam, int id, real x0, real x1, real y0,
-                      real y1, real margin)
-{
-    vec3 A, B, C, Ng;
-    triangle_plane(tris, id, &A, &B, &C, &Ng);
-    real ax, ay, bx, by, cx, cy;
-    if (!window_of(cam, A, &ax, &ay) || !window_of(cam, B, &bx, &by) || !window_of(cam, C, &cx, &cy))
-        return true;
-    return fmax(ax, fmax(bx, cx)) >= x0 - margin && fmin(ax, fmin(bx, cx)) <= x1 + margin
-           && fmax(ay, fmax(by, cy)) >= y0 - margin && fmin(ay, fmin(by, cy)) <= y1 + margin;
-}
-
-/* The candidates that may cover the pixel's footprint, into cover (their order kept);
- * returns how many.  Exact: every other candidate's rays all miss, so the nearest hit
- * among them is the nearest among all (the walk's start still weighs every candidate). */
-inline int covering(global const real *tris, global const real *cam, const int *cand, int n, real px, real py,
-                    real reach, int *cover)
+/* The candidates whose projection may meet the pixel's footprint box (proj_may_cover),
+ * into cover (their order kept); returns how many.  Exact: every other candidate's rays
+ * all miss, so the nearest hit among them is the nearest among all (the walk's start
+ * still weighs every candidate). */
+inline int covering(global const real *proj, const int *cand, int n, real px, real py, real reach, int *cover)
 {
     int nk = 0;
-    real xc = px + R(0.5), yc = py + R(0.5), margin = R(1e-3) * (R(1.0) + fabs(xc) + fabs(yc));
     for (int i = 0; i < n; ++i)
-        if (may_cover(tris, cam, cand[i], xc - reach, xc + reach, yc - reach, yc + reach, margin))
+        if (proj_may_cover(proj, cand[i], px + R(0.5), py + R(0.5), reach))
             cover[nk++] = cand[i];
     return nk;
 }

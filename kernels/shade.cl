@@ -510,6 +510,50 @@ inline void list_lanes(mask_v m, int_v pix, int col0, int W, global int *list, v
             if (r[l]) list[at++] = p[l];
     }
 }
+
+/* nb_alone for the lanes of `m` (false elsewhere): the centre triangles id, halo rows vrow,
+ * columns vcol, pixels (px, py). */
+inline mask_v lanes_alone(mask_v m, int_v id, global const int *vis, global const int *adj,
+                          global const real *proj, int vrow, int_v vcol, int hW, int hH, real_v px, real py)
+{
+    int mm[VW], ids[VW], vc[VW], out[VW];
+    real pxs[VW];
+#if VW == 1
+    mm[0] = m != 0; ids[0] = id; vc[0] = vcol;
+#else
+    CLR_CAT(vstore, VW)(CLR_CAT(convert_int, VW)(m), 0, mm);
+    CLR_CAT(vstore, VW)(id, 0, ids);
+    CLR_CAT(vstore, VW)(vcol, 0, vc);
+#endif
+    VSTORE(px, pxs);
+    for (int l = 0; l < VW; ++l)
+        out[l] = mm[l] && nb_alone(vis, adj, proj, ids[l], vrow, vc[l], hW, hH, pxs[l] + R(0.5), py + R(0.5),
+                                   FOOTPRINT_HALF);
+#if VW == 1
+    return out[0];
+#else
+    return TO_MASK_V(CLR_CAT(vload, VW)(0, out) != (int_v)(0));
+#endif
+}
+
+/* The background lanes of `m` whose footprint may meet a candidate (pass 2 resolves them). */
+inline mask_v nb_reached(mask_v m, int_v id, global const int *vis, global const int *adj,
+                         global const real *proj, int vrow, int_v vcol, int hW, int hH, real_v px, real py)
+{
+    return m && !lanes_alone(m, id, vis, adj, proj, vrow, vcol, hW, hH, px, py);
+}
+
+/* The lanes pass 2 shades: all but those whose footprint provably stays inside their
+ * triangle (inside) with nothing around to occlude it (one id around, or nb_alone), and
+ * background lanes no candidate may reach. */
+inline mask_v nb_listed(mask_v uniform, mask_v inside, mask_v covered, int_v id, global const int *vis,
+                        global const int *adj, global const real *proj, int vrow, int_v vcol, int hW, int hH,
+                        real_v px, real py)
+{
+    mask_v alone = uniform || lanes_alone(!uniform && ((covered && inside) || !covered), id, vis, adj, proj, vrow,
+                                          vcol, hW, hH, px, py);
+    return SEL(!alone, !(inside && alone), covered);
+}
 #endif
 
 __kernel void shade(global const int *vis,          /* triangle id per pixel (footprint) or per sample */
@@ -520,7 +564,8 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
                     real bg_r, real bg_g, real bg_b, real max_aniso,
                     int W, int H, int col_base, int row_base, int H_full, global real *out
 #ifdef EDGES_NEIGHBOURS /* vis has a one-pixel halo (clrender/neighbours.py); the list of pixels for shade_neighbours */
-                    , int hW, int hH, int h_col, int h_row, global int *nb_list, volatile global int *nb_count
+                    , int hW, int hH, int h_col, int h_row, global int *nb_list, volatile global int *nb_count,
+                    global const int *adj, global const real *proj
 #endif
                     )
 {
@@ -545,8 +590,9 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
 #endif
     mask_v covered = TO_MASK_V(id >= (int_v)(0));
     if (!ANY(covered)) { /* background only: no footprint to shade */
-#ifdef EDGES_NEIGHBOURS
-        list_lanes(!uniform, pix, col0, W, nb_list, nb_count); /* background beside a triangle */
+#ifdef EDGES_NEIGHBOURS /* background whose footprint may meet a triangle around */
+        list_lanes(nb_reached(!uniform, id, vis, adj, proj, row + h_row, col + (int_v)(h_col), hW, hH, px, py),
+                   pix, col0, W, nb_list, nb_count);
 #endif
         store_rgb(out, background, row, col0, W, H);
         return;
@@ -558,7 +604,10 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
     /* the fast path: one id around the pixel and the footprint provably inside its
      * triangle, where the rule shades every sample as today's loop does */
     mask_v inside = footprint_within(F, pilot_frame_at(F, T, cam, px, pyv, true), FOOTPRINT_HALF, false);
-    list_lanes(!(uniform && (inside || !covered)), pix, col0, W, nb_list, nb_count);
+    mask_v listed = nb_listed(uniform, inside, covered, id, vis, adj, proj, row + h_row, col + (int_v)(h_col), hW,
+                              hH, px, py);
+    list_lanes(listed, pix, col0, W, nb_list, nb_count);
+    if (ALL(listed)) return; /* shade_neighbours shades every lane */
 #endif
     vec3 rgb = footprint_average(T, F, cam, px, pyv, offsets, n_samples, lights, n_lights, ambient, covered);
     rgb = v3_select(background, rgb, covered);
@@ -610,7 +659,8 @@ __kernel void shade_pilot(global const int *vis, global const real *tris, global
                           global real *out, global int *refine_list, volatile global int *counters,
                           global int *covered_count
 #ifdef EDGES_NEIGHBOURS /* as shade's: the halo, and the list of the rule's pixels */
-                          , int hW, int hH, int h_col, int h_row, global int *nb_list, volatile global int *nb_count
+                          , int hW, int hH, int h_col, int h_row, global int *nb_list, volatile global int *nb_count,
+                          global const int *adj, global const real *proj
 #endif
                           )
 {
@@ -631,7 +681,8 @@ __kernel void shade_pilot(global const int *vis, global const real *tris, global
     int item = row * get_global_size(0) + get_global_id(0);
     if (!ANY(covered)) { /* background only */
 #ifdef EDGES_NEIGHBOURS
-        list_lanes(!uniform, pix, col0, W, nb_list, nb_count);
+        list_lanes(nb_reached(!uniform, id, vis, adj, proj, row + h_row, col + (int_v)(h_col), hW, hH, px,
+                              (real)(H_full - 1 - (row + row_base))), pix, col0, W, nb_list, nb_count);
 #endif
         store_rgb(out, v3_splat(bg_r, bg_g, bg_b), row, col0, W, H);
         covered_count[item] = 0;
@@ -645,7 +696,8 @@ __kernel void shade_pilot(global const int *vis, global const real *tris, global
     mask_v refine = covered && (variation >= (real_v)(tol));
 #ifdef EDGES_NEIGHBOURS /* a pixel with more than one id around (or leaving its triangle) takes the rule */
     mask_v inside = footprint_within(F, pilot_frame_at(F, T, cam, px, py, true), FOOTPRINT_HALF, false);
-    mask_v listed = !(uniform && (inside || !covered));
+    mask_v listed = nb_listed(uniform, inside, covered, id, vis, adj, proj, row + h_row, col + (int_v)(h_col), hW,
+                              hH, px, (real)(H_full - 1 - (row + row_base)));
     list_lanes(listed, pix, col0, W, nb_list, nb_count);
     refine = refine && !listed;
 #endif
@@ -726,6 +778,51 @@ inline void sample_window(real px, real py, real ox, real oy, real *x, real *y)
 #endif
 }
 
+/* The projection records (neighbours.h NBP_*) of triangles [0, n): per frame, so that the
+ * footprint tests of both passes read 16 reals per candidate instead of projecting its
+ * corners.  An edge line is kept only where the projected area is far above its rounding
+ * (|2 area| > 10 margin (1 + mag) len_max): a wrong orientation would cull a visible sliver. */
+__kernel void nb_project(global const real *tris, global const real *cam, int n, global real *proj)
+{
+    int id = get_global_id(0);
+    if (id >= n) return;
+    global real *p = proj + NBP_STRIDE * id;
+    for (int k = 0; k < NBP_STRIDE; ++k) p[k] = R(0.0);
+    vec3 A, B, C, Ng;
+    triangle_plane(tris, id, &A, &B, &C, &Ng);
+    real x[3], y[3];
+    if (!window_of(cam, A, &x[0], &y[0]) || !window_of(cam, B, &x[1], &y[1]) || !window_of(cam, C, &x[2], &y[2]))
+        return; /* NBP_VALID 0: may cover anything */
+    p[NBP_BOX] = fmin(x[0], fmin(x[1], x[2]));
+    p[NBP_BOX + 1] = fmax(x[0], fmax(x[1], x[2]));
+    p[NBP_BOX + 2] = fmin(y[0], fmin(y[1], y[2]));
+    p[NBP_BOX + 3] = fmax(y[0], fmax(y[1], y[2]));
+    real mag = fmax(fmax(fabs(p[NBP_BOX]), fabs(p[NBP_BOX + 1])), fmax(fabs(p[NBP_BOX + 2]), fabs(p[NBP_BOX + 3])));
+    p[NBP_MAG] = mag;
+    p[NBP_VALID] = R(1.0);
+    real area2 = (x[1] - x[0]) * (y[2] - y[0]) - (y[1] - y[0]) * (x[2] - x[0]);
+    real len_max = R(0.0), len[3];
+    for (int k = 0; k < 3; ++k) {
+        int a = k == 2 ? 0 : k + 1, b = a == 2 ? 0 : a + 1; /* the edge opposite corner k */
+        len[k] = sqrt((x[b] - x[a]) * (x[b] - x[a]) + (y[b] - y[a]) * (y[b] - y[a]));
+        len_max = fmax(len_max, len[k]);
+    }
+    bool oriented = isfinite(area2) && fabs(area2) > R(10.0) * NB_MARGIN * (R(1.0) + mag) * len_max;
+    real sgn = area2 > R(0.0) ? R(1.0) : R(-1.0);
+    for (int k = 0; k < 3; ++k) {
+        int a = k == 2 ? 0 : k + 1, b = a == 2 ? 0 : a + 1;
+        real nx = R(0.0), ny = R(0.0), d = -INFINITY;
+        if (oriented && len[k] > R(0.0)) { /* the inside lies left of a -> b in a counter-clockwise triangle */
+            nx = -sgn * (y[b] - y[a]) / len[k];
+            ny = sgn * (x[b] - x[a]) / len[k];
+            d = nx * x[a] + ny * y[a];
+        }
+        p[NBP_EDGES + 3 * k] = nx;
+        p[NBP_EDGES + 3 * k + 1] = ny;
+        p[NBP_EDGES + 3 * k + 2] = d;
+    }
+}
+
 /* The neighbours rule runs without colour data or back materials (clrender/neighbours.py refuses
  * them), so its triangles take none. */
 #define NO_ATTR ((global const real *)0)
@@ -749,7 +846,8 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
                                int n_samples, real bg_r, real bg_g, real bg_b, real max_aniso, int max_walk,
                                int W, int H, int col_base, int row_base, int H_full,
                                int hW, int hH, int h_col, int h_row,
-                               global const int *nb_list, int n_list, global real *out, global int *stats)
+                               global const int *nb_list, int n_list, global real *out, global int *stats,
+                               global const real *proj)
 {
     int k = get_global_id(0);
     if (k >= n_list) return;
@@ -761,13 +859,22 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
     int n_cand = neighbourhood_candidates(vis, adj, vrow, vcol, hW, hH, cand, &bg_near, &uniform);
     int id0 = vis[vrow * hW + vcol];
     int cover[NB_MAX_CANDIDATES];
-    int n_cover = covering(tris, cam, cand, n_cand, px, py, FOOTPRINT_HALF, cover);
+    int n_cover = covering(proj, cand, n_cand, px, py, FOOTPRINT_HALF, cover);
     int alone = uniform || (n_cover == 1 && cover[0] == id0);
     vec3 background = v3_splat(bg_r, bg_g, bg_b);
+    int st[NB_STATS] = {0, 0, 0, 0, 0};
+    if (id0 < 0 && n_cover == 0) { /* background no candidate may reach (pass 1 lists none such) */
+        out[3 * pix] = bg_r;
+        out[3 * pix + 1] = bg_g;
+        out[3 * pix + 2] = bg_b;
+        for (int j = 0; j < NB_STATS; ++j)
+            stats[NB_STATS * k + j] = 0;
+        return;
+    }
     tri_v T = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, max(id0, 0), cam);
     footprint_v F = pixel_footprint(T, cam, px, py, MAX_ANISOTROPY);
     vec3 sum = v3_splat(R(0.0), R(0.0), R(0.0));
-    int count = 0, st[NB_STATS] = {0, 0, 0, 0, 0};
+    int count = 0;
     for (int s = 0; s < n_samples; ++s) {
         real ox = offsets[2 * s], oy = offsets[2 * s + 1];
         mask_v hit = 0;
