@@ -140,6 +140,7 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
     ms2, info = run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, lights.shape[0], ambient, cam_buf, off_buf,
                            S, background, opts, frame, halo_args, list_buf, int(counter[0]), out.buf, proj_buf)
     shader._read_output(out, rgb)
+    info["neighbour_pass_ms"] = (ms, ms2)
     return rgb, ms + ms2, info
 
 
@@ -153,7 +154,10 @@ def run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, n_lights, ambient, c
     ms = 0.0
     if n_list:
         stats_buf = shader._frame_buffer("nb_stats", nbytes=stats.nbytes)
-        lx = 64 if not (shader.device.type & cl.device_type.CPU) else 8
+        # one work-item per group on a CPU: the listed pixels diverge (candidates, walks), and PoCL's
+        # loops over a group's work-items only add overhead (Debian's PoCL 3.1, 1024 x 1024 sphere:
+        # pass 2 1403 ms at 1, 1856 ms at 8)
+        lx = 64 if not (shader.device.type & cl.device_type.CPU) else 1
         ev2 = pass2(shader.queue, (-(-n_list // lx) * lx,), (lx,), vis_buf, shader.tris_buf, shader.mat_buf,
                     shader.mats_buf, adj_buf, lights_buf, np.int32(n_lights), rt(ambient), cam_buf, off_buf,
                     np.int32(S), *(rt(v) for v in background), rt(opts.max_anisotropy), np.int32(opts.max_walk),

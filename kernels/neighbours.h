@@ -59,6 +59,52 @@ inline bool proj_may_cover(global const real *proj, int id, real xc, real yc, re
     return true;
 }
 
+/* Whether window point (x, y) lies inside triangle id's projection by more than the margin m:
+ * a valid record whose three edge lines are all kept. */
+inline bool proj_inside(global const real *proj, int id, real x, real y, real m)
+{
+    global const real *p = proj + NBP_STRIDE * id;
+    if (p[NBP_VALID] == R(0.0)) return false;
+    for (int k = 0; k < 3; ++k) {
+        real nx = p[NBP_EDGES + 3 * k], ny = p[NBP_EDGES + 3 * k + 1], d = p[NBP_EDGES + 3 * k + 2];
+        if (d == -INFINITY || !(nx * x + ny * y - d > m)) return false;
+    }
+    return true;
+}
+
+/* Whether window point (x, y) lies outside triangle id's projection by more than the margin m
+ * (proj_may_cover's test for a box of no extent). */
+inline bool proj_outside(global const real *proj, int id, real x, real y, real m)
+{
+    global const real *p = proj + NBP_STRIDE * id;
+    if (p[NBP_VALID] == R(0.0)) return false;
+    if (p[NBP_BOX + 1] < x - m || p[NBP_BOX] > x + m || p[NBP_BOX + 3] < y - m || p[NBP_BOX + 2] > y + m)
+        return true;
+    for (int k = 0; k < 3; ++k) {
+        real nx = p[NBP_EDGES + 3 * k], ny = p[NBP_EDGES + 3 * k + 1], d = p[NBP_EDGES + 3 * k + 2];
+        if (nx * x + ny * y - d < -m) return true;
+    }
+    return false;
+}
+
+/* The one covering candidate the ray through window point (x, y) provably meets (-1 none
+ * known): inside its projection and outside every other's, by margins of NB_MARGIN (1 + |x|
+ * + |y| + mag) (each record's mag).  Then the nearest watertight hit among them is its, and
+ * the hit point is the ray's point on its plane: no ray tests needed. */
+inline int only_cover(global const real *proj, const int *cover, int n, real x, real y)
+{
+    real m0 = NB_MARGIN * (R(1.0) + fabs(x) + fabs(y));
+    int found = -1;
+    for (int i = 0; i < n; ++i) {
+        real m = m0 + NB_MARGIN * proj[NBP_STRIDE * cover[i] + NBP_MAG];
+        if (found < 0 && proj_inside(proj, cover[i], x, y, m))
+            found = cover[i];
+        else if (!proj_outside(proj, cover[i], x, y, m))
+            return -1;
+    }
+    return found;
+}
+
 /* Whether the pixel at halo (vrow, vcol) with centre triangle id0 (-1: background) is alone:
  * id0 (where >= 0) may cover its footprint's box and no other candidate (the 3 x 3 ids and
  * their edge neighbours) may.  Pass 1's listing test, pass 2's contained-sample rule. */

@@ -828,16 +828,6 @@ __kernel void nb_project(global const real *tris, global const real *cam, int n,
 #define NO_ATTR ((global const real *)0)
 #define NO_TABLE ((global const real *)0)
 
-/* One sample shaded on triangle `id` at point P of it: its own normal field, facing
- * and view vector (eq. (1) with the field footprint_field samples). */
-inline vec3 shade_on(global const real *tris, global const int *tri_mat, global const real *mats, int id, vec3 P,
-                     global const real *cam, global const real *lights, int n_lights, real ambient)
-{
-    tri_v T = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, id, cam);
-    vec3 c = bary_signed(P, T.A, T.B, T.C, T.Ng);
-    return shade_point(P, footprint_field(T, c), view_vector(cam, P), T.m, lights, n_lights, ambient);
-}
-
 /* The listed pixels (shade's nb_list) under the neighbours rule, one per work-item;
  * stats[NB_STATS * k + j] counts pixel k's samples (neighbours.h NB_STAT_*). */
 __kernel void shade_neighbours(global const int *vis, global const real *tris, global const int *tri_mat,
@@ -874,7 +864,8 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
     tri_v T = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, max(id0, 0), cam);
     footprint_v F = pixel_footprint(T, cam, px, py, MAX_ANISOTROPY);
     vec3 sum = v3_splat(R(0.0), R(0.0), R(0.0));
-    int count = 0;
+    int count = 0, other_id = max(id0, 0);
+    tri_v Tother = T; /* the hit's triangle: its own field, facing and view vector (eq. (1)) */
     for (int s = 0; s < n_samples; ++s) {
         real ox = offsets[2 * s], oy = offsets[2 * s + 1];
         mask_v hit = 0;
@@ -899,11 +890,32 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
         real x, y;
         sample_window(px, py, ox, oy, &x, &y);
         vec3 O = ray_origin(cam, x, y), D = ray_direction(cam, x, y);
-        int hit_id, walked;
+        int hit_id, walked = 0, r = NB_NOTHING;
         vec3 Ph;
-        int r = resolve_sample(tris, adj, cand, n_cand, cover, n_cover, O, D, max_walk, &hit_id, &Ph, &walked);
+        int one = only_cover(proj, cover, n_cover, x, y);
+        if (one >= 0) { /* the hit is one's: no ray tests */
+            if (one != other_id) {
+                other_id = one;
+                Tother = one == id0 ? T : footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, one, cam);
+            }
+            mask_v ok;
+            real t;
+            Ph = ray_plane(O, D, Tother.A, Tother.Ng, &ok, &t);
+            if (ok) {
+                hit_id = one;
+                r = NB_HIT;
+            }
+        }
+        if (r != NB_HIT)
+            r = resolve_sample(tris, adj, cand, n_cand, cover, n_cover, O, D, max_walk, &hit_id, &Ph, &walked);
         if (r == NB_HIT) {
-            sum = v3_add(sum, shade_on(tris, tri_mat, mats, hit_id, Ph, cam, lights, n_lights, ambient));
+            if (hit_id != other_id) { /* the last other triangle hit, kept: runs of samples land on one */
+                other_id = hit_id;
+                Tother = hit_id == id0 ? T : footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, hit_id, cam);
+            }
+            vec3 ch = bary_signed(Ph, Tother.A, Tother.B, Tother.C, Tother.Ng);
+            sum = v3_add(sum, shade_point(Ph, footprint_field(Tother, ch), view_vector(cam, Ph), Tother.m, lights,
+                                          n_lights, ambient));
             ++count;
             st[NB_STAT_OFF_CENTRE] += hit_id != id0;
             st[NB_STAT_WALKED] += walked;
