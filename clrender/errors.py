@@ -7,6 +7,15 @@ element at fault.
 """
 
 
+def show(value, limit: int = 80) -> str:
+    """A value as one short line for a message (an array's repr spans lines)."""
+    try:
+        text = " ".join(repr(value).split())
+    except Exception:  # a hostile __repr__: the type is enough
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
 class ClrenderError(Exception):
     """A user-facing error: one line, no traceback, exit code 2."""
 

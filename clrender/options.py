@@ -11,7 +11,7 @@ from typing import Optional
 
 import numpy as np
 
-from clrender.errors import OptionError
+from clrender.errors import OptionError, show
 
 # ---------------------------------------------------------------------------------------------
 # Modes and mode groups
@@ -111,19 +111,30 @@ def check_options(opts: ShadingOptions) -> None:
     """Reject invalid options with one line naming the option."""
     for name, allowed in CHOICES.items():
         value = getattr(opts, name)
-        if value not in allowed:
-            raise OptionError(f"{flag(name)} {value!r}: expected one of {', '.join(allowed)}")
+        if not isinstance(value, str) or value not in allowed:
+            raise OptionError(f"{flag(name)} {show(value)}: expected one of {', '.join(allowed)}")
     check_samples(opts.samples)
     if opts.mode in CLASSIC_MODES and opts.samples != 1:
         raise OptionError(f"--samples {opts.samples}: mode {opts.mode} shades one sample per pixel "
                           f"(use --mode {' or '.join(SAMPLED_MODES)})")
-    if not opts.max_anisotropy >= 1.0:
-        raise OptionError(f"--max-anisotropy {opts.max_anisotropy}: must be >= 1")
+    if not _real(opts.max_anisotropy) or not 1.0 <= opts.max_anisotropy < float("inf"):
+        raise OptionError(f"--max-anisotropy {show(opts.max_anisotropy)}: must be a finite number >= 1")
+    # checked whatever the mode, so a bad value is refused before it matters (not only when subdividing)
+    if not _real(opts.subdivide_angle) or not 0.0 < opts.subdivide_angle <= 180.0:
+        raise OptionError(f"--subdivide-angle {show(opts.subdivide_angle)}: must be a number of degrees in (0, 180]")
+    depth = opts.subdivide_depth
+    if isinstance(depth, bool) or not isinstance(depth, (int, np.integer)) or not 0 <= depth <= MAX_SUBDIVIDE_DEPTH:
+        raise OptionError(f"--subdivide-depth {show(depth)}: must be an integer between 0 and {MAX_SUBDIVIDE_DEPTH}")
+
+
+def _real(value) -> bool:
+    """A real number, not a bool (True is an int to Python)."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
 
 
 def check_samples(samples, what: str = "--samples") -> None:
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or not 1 <= samples <= MAX_SAMPLES:
-        raise OptionError(f"{what} {samples!r}: must be an integer between 1 and {MAX_SAMPLES}")
+        raise OptionError(f"{what} {show(samples)}: must be an integer between 1 and {MAX_SAMPLES}")
 
 
 def effective_samples(opts: ShadingOptions) -> int:

@@ -59,9 +59,24 @@ class RenderResult:
                 f"({msps:.1f} Msamples/s), total {t['total_ms']:.1f} ms")
 
 
-# Largest shaded value and coordinate each precision takes (below float32's 3.4e38: a pixel
-# sums a few terms, and the kernels square coordinate differences).
-VALUE_LIMITS = {"float32": (1e37, 1e18), "float64": (1e300, 1e150)}
+# Largest shaded value and coordinate each precision takes.  The value limit is below float32's
+# 3.4e38 in both precisions: a pixel sums a few terms, and the image is stored in float32 whatever
+# the precision (a float64 render of 1e39 is inf in the .npy).  Coordinates: the kernels square
+# coordinate differences.
+VALUE_LIMITS = {"float32": (1e37, 1e18), "float64": (1e37, 1e150)}
+REAL_TINY = {"float32": 1e-30, "float64": 1e-300}  # kernels/common.h: the attenuation's floor
+
+
+def max_attenuation(light, lo, hi, precision: str) -> float:
+    """The largest 1/(a0 + a1 d + a2 d^2) a point light reaches on the meshes: d is at least the
+    light's distance to their bounding box (0 inside it), and the kernel floors the sum at REAL_TINY."""
+    if light.type != "point":
+        return 1.0
+    a0, a1, a2 = (float(a) for a in light.attenuation)
+    pos = np.asarray(light.position, float)
+    d = float(np.linalg.norm(np.maximum(np.maximum(lo - pos, pos - hi), 0.0)))
+    den = a0 + d * (a1 + d * a2)
+    return 1.0 / max(den, REAL_TINY[precision]) if np.isfinite(den) else 0.0
 
 
 def check_value_range(scene: Scene, precision: str, center, bounds=None) -> None:
@@ -69,27 +84,41 @@ def check_value_range(scene: Scene, precision: str, center, bounds=None) -> None
 
     A scene file may hold ks = 1e39 or a camera 1e39 away: valid numbers, but inf in float32,
     and the image NaN (found by tests/test_fuzz.py).  The shading bound is eq. (1) with every
-    dot product and attenuation at 1: Ia ka C + sum_l |Lc| (kd C + ks).
+    dot product at 1 and each point light's attenuation at its largest on the meshes' box:
+    Ia ka |Ca| + sum_l |Lc| att_l (kd |C| + ks |Cs|) (tests/test_fuzz_objects.py found that a
+    tiny a0 overflows the kernel otherwise).
     """
     value_limit, coord_limit = VALUE_LIMITS[precision]
     where = f"{scene.source}: " if scene.source is not None else ""
     hint = " or render with --precision float64" if precision == "float32" else ""
-    if not max(scene.render.background) <= value_limit:  # the kernel writes it as it is: inf in float32
-        raise SceneError(f"{where}[render] background: {max(scene.render.background):.3g} is beyond "
+    big = max(abs(float(c)) for c in scene.render.background)
+    if not big <= value_limit:  # the kernel writes it as it is: inf in float32
+        raise SceneError(f"{where}[render] background: {big:.3g} is beyond "
                          f"{precision}'s range ({value_limit:g}); use smaller values{hint}")
-    light = sum(max(l.color) * l.intensity for l in scene.lights)
-    for k, obj in enumerate(scene.objects, 1):
-        m = obj.material
-        c = max(m.color)
-        bound = scene.ambient * m.ka * c + light * (m.kd * c + m.ks)
-        if not bound <= value_limit:
-            raise SceneError(f"{where}[[object]] #{k} material: the shading reaches {bound:.3g} with these "
-                             f"material and light values, beyond {precision}'s range ({value_limit:g}); "
-                             f"use smaller values{hint}")
-    points = [("[camera] position", scene.camera.position)]
-    points += [(f"[[light]] #{i} position", l.position) for i, l in enumerate(scene.lights, 1) if l.type == "point"]
     lo, hi = scene.bounds() if bounds is None else bounds
-    points += [("the meshes' extent", lo), ("the meshes' extent", hi)]
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    for k, l in enumerate(scene.lights, 1):
+        light = max(l.color) * l.intensity * max_attenuation(l, lo, hi, precision)
+        if not light <= value_limit:
+            raise SceneError(f"{where}[[light]] #{k} (lights[{k - 1}]): colour x intensity / attenuation reaches "
+                             f"{light:.3g} on the meshes, beyond {precision}'s range ({value_limit:g}); use a "
+                             f"larger attenuation or a smaller intensity")
+    light = sum(max(l.color) * l.intensity * max_attenuation(l, lo, hi, precision) for l in scene.lights)
+    for k, obj in enumerate(scene.objects, 1):
+        for m in (obj.material, getattr(obj.material, "backface", None)):
+            if m is None:
+                continue
+            c = max(m.color)
+            ca = max(m.ambient_color) if m.ambient_color is not None else c
+            cs = max(m.specular_color) if m.specular_color is not None else max(c, 1.0)
+            bound = scene.ambient * m.ka * ca + light * (m.kd * c + m.ks * cs)
+            if not bound <= value_limit:
+                raise SceneError(f"{where}[[object]] #{k} material: the shading reaches {bound:.3g} with these "
+                                 f"material and light values, beyond {precision}'s range ({value_limit:g}); "
+                                 f"use smaller values{hint}")
+    # the meshes first: a mesh too large is named as such, not the camera that is far from its centre
+    points = [("the meshes' extent", lo), ("the meshes' extent", hi), ("[camera] position", scene.camera.position)]
+    points += [(f"[[light]] #{i} position", l.position) for i, l in enumerate(scene.lights, 1) if l.type == "point"]
     for what, xyz in points:
         far = float(np.max(np.abs(np.asarray(xyz, float) - center)))
         if not far <= coord_limit:

@@ -17,7 +17,8 @@ from test_reliability import small_scene
 def test_npy_from_a_float64_render_beyond_float32_is_refused(default_renderer, tmp_path):
     scene = small_scene()
     scene.render.background = (1e39, 0.0, 0.0)  # finite in float64, inf in the float32 image
-    with pytest.raises(OptionError, match="not finite in float32"):
+    # refused before rendering (the value range counts the float32 image in both precisions)
+    with pytest.raises(ClrenderError, match="background.*float64's range"):
         default_renderer.render(scene, mode="phong", precision="float64")
 
 
