@@ -278,3 +278,239 @@ def test_the_fuzz_exercises_both_outcomes(tmp_path, capsys):
         capsys.readouterr()
         outcomes.append(rc)
     assert outcomes.count(0) >= 3 and outcomes.count(2) >= 10, outcomes
+
+
+# ---------------------------------------------------------------- a corpus generated from the schema
+# Issue 18's classes beyond the mutations above: huge numbers in every numeric key, wrong types in
+# every key, deep nesting, byte order marks, NUL bytes in names.  The keys come from the readers'
+# own key lists (clrender/scenefile.py), so a key added there is fuzzed here without an edit; the
+# base document below gives each key a valid value, whose TOML type says which types are wrong.
+
+from clrender import scenefile  # noqa: E402
+
+BASE_VALUES = {
+    "[render]": {"width": "12", "height": "10", "background": "[0.1, 0.1, 0.2]", "lighting_model": '"clrender"'},
+    "[camera]": {"position": "[0.4, -0.6, 4.0]", "focal_point": "[0.0, 0.0, 0.0]", "view_up": "[0.0, 1.0, 0.0]",
+                 "view_angle": "35.0", "projection": '"perspective"', "parallel_scale": "1.0",
+                 "clipping_range": "[0.5, 20.0]"},
+    "[ambient]": {"intensity": "0.2"},
+    "[[light]]": {"type": '"point"', "direction": "[-1.0, -1.0, -1.0]", "position": "[2.0, 3.0, 4.0]",
+                  "color": "[1.0, 1.0, 1.0]", "intensity": "0.8", "attenuation": "[1.0, 0.0, 0.0]",
+                  "cone_angle": "180.0", "spot_exponent": "1.0"},
+    "[[object]]": {"mesh": '"uv_sphere"', "params": "{ radius = 0.8, segments = 8, rings = 4 }",
+                   "material": "{ color = [0.9, 0.6, 0.3], ka = 0.2, kd = 0.7, ks = 0.5, n = 40.0 }",
+                   "name": '"ball"'},
+    "[shading]": {"mode": '"footprint"', "samples": "4", "pattern": '"stratified"', "footprint": '"quad"',
+                  "normals": '"quadratic"', "field": '"extend"', "edges": '"enlarged"', "barycentric": '"signed"',
+                  "max_anisotropy": "16.0", "specular": '"blinn"', "precision": '"float32"',
+                  "subdivide_angle": "90.0", "subdivide_depth": "4", "max_walk": "16"},
+}
+MATERIAL_VALUES = {"color": "[0.9, 0.6, 0.3]", "ka": "0.2", "kd": "0.7", "ks": "0.5", "n": "40.0"}
+SCHEMA_KEYS = {"[render]": scenefile._RENDER_KEYS, "[camera]": scenefile._CAMERA_KEYS,
+               "[ambient]": scenefile._AMBIENT_KEYS, "[[light]]": scenefile._LIGHT_KEYS,
+               "[[object]]": scenefile._OBJECT_KEYS, "[shading]": scenefile._SHADING_KEYS}
+OPTIONAL = {("[shading]", "adaptive")}  # None by default: the base leaves it out (mode footprint takes it)
+
+
+def test_the_corpus_base_covers_every_schema_key():
+    for table, keys in SCHEMA_KEYS.items():
+        missing = set(keys) - set(BASE_VALUES[table]) - {k for t, k in OPTIONAL if t == table}
+        assert not missing, f"{table}: no base value for {sorted(missing)}"
+    assert set(scenefile._MATERIAL_KEYS) == set(MATERIAL_VALUES)
+
+
+def corpus_toml(table_values) -> str:
+    out = []
+    for table, values in table_values.items():
+        out.append(table)
+        out += [f"{k} = {v}" for k, v in values.items()]
+        out.append("")
+    return "\n".join(out)
+
+
+def _kind(raw: str) -> str:
+    if raw.startswith('"'):
+        return "string"
+    if raw.startswith("{"):
+        return "table"
+    if raw.startswith("["):
+        return "vector"
+    return "number"
+
+
+HUGE = {"number": ["1e308", "-1e308", "1.7976931348623157e308", "1e-320", "99999999999999999999999999999",
+                   "-99999999999999999999999999999", "inf", "nan"],
+        "vector": ["[1e308, 1e308, 1e308]", "[-1e308, 1e308, -1e308]", "[1e-320, 1e-320, 1e-320]",
+                   "[99999999999999999999999999999, 0, 0]"]}
+WRONG_TYPES = {"string": '"x"', "bool": "true", "number": "7", "float": "2.5", "array": "[1, 2]",
+               "strings": '["a", "b", "c"]', "table": "{ a = 1 }", "datetime": "1979-05-27T07:32:00Z",
+               "date": "1979-05-27", "empty": "[]", "nested": "[[1.0, 2.0, 3.0]]", "mixed": '[1.0, "2", 3.0]'}
+RIGHT = {"string": {"string"}, "number": {"number", "float"}, "vector": set(), "table": {"table", "empty"}}
+
+
+def _keyed_cases():
+    cases = []
+    for table, values in BASE_VALUES.items():
+        for key, raw in values.items():
+            kind = _kind(raw)
+            for value in HUGE.get(kind, []):
+                cases.append((f"huge-{table.strip('[]')}.{key}={value}", table, key, value, False))
+            for name, value in WRONG_TYPES.items():
+                if name in RIGHT[kind] or (key == "params" and name in ("table", "empty")) \
+                        or (key == "clipping_range" and name == "array"):  # [1, 2]: a valid (near, far)
+                    continue
+                cases.append((f"type-{table.strip('[]')}.{key}={name}", table, key, value, True))
+    for key, raw in MATERIAL_VALUES.items():
+        kind = _kind(raw)
+        for value in HUGE[kind]:
+            cases.append((f"huge-material.{key}={value}", "material", key, value, False))
+        for name, value in WRONG_TYPES.items():
+            if name not in RIGHT[kind]:
+                cases.append((f"type-material.{key}={name}", "material", key, value, True))
+    return cases
+
+
+KEYED_CASES = _keyed_cases()
+
+
+def _keyed_document(table, key, value) -> str:
+    values = {t: dict(v) for t, v in BASE_VALUES.items()}
+    if table == "material":
+        material = dict(MATERIAL_VALUES, **{key: value})
+        values["[[object]]"]["material"] = "{ " + ", ".join(f"{k} = {v}" for k, v in material.items()) + " }"
+    else:
+        values[table][key] = value
+    return corpus_toml(values)
+
+
+def run_cli(tmp_path, capsys, text: bytes | str, extra=()):
+    scene = tmp_path / "scene.toml"
+    scene.write_bytes(text.encode() if isinstance(text, str) else text)
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    signal.alarm(CASE_SECONDS)
+    try:
+        rc = main(["render", str(scene), "--size", SIZE, "-o", str(out_dir / "o.npy"), *extra])
+    except SystemExit as stop:
+        rc = stop.code
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+    captured = capsys.readouterr()
+    err_lines = captured.err.strip().splitlines()
+    return rc, err_lines, check_outcome(rc, err_lines, captured.out if rc != 0 else "", out_dir, str(scene))
+
+
+def test_the_corpus_base_renders(tmp_path, capsys):
+    rc, err, outcome = run_cli(tmp_path, capsys, corpus_toml(BASE_VALUES))
+    assert outcome == "rendered", err
+
+
+@pytest.mark.parametrize("case, table, key, value, wrong_type", KEYED_CASES, ids=[c[0] for c in KEYED_CASES])
+def test_every_key_huge_or_of_the_wrong_type(tmp_path, capsys, case, table, key, value, wrong_type):
+    """A wrong type in any key: refused, exit 2, one line naming the key, nothing written.  A huge
+    number: a finite image or the same clean refusal (1e308 is a valid spot exponent)."""
+    rc, err, outcome = run_cli(tmp_path, capsys, _keyed_document(table, key, value))
+    if wrong_type:
+        assert outcome == "refused", f"{case}: a wrong type was accepted"
+    if outcome == "refused" and (wrong_type or value not in ("inf", "nan")):
+        assert key in err[0] or table in err[0] or "scene.toml" in err[0], f"{case}: {err[0]}"
+    if wrong_type:
+        assert key in err[0], f"{case}: the message does not name {key!r}: {err[0]}"
+
+
+def _deep_table(depth):
+    return "{ a = " * depth + "1" + " }" * depth
+
+
+def _deep_array(depth):
+    return "[" * depth + "1.0" + "]" * depth
+
+
+DEEP_CASES = [(f"{t.strip('[]')}.{k}-{kind}{d}", t, k, (_deep_table if kind == "table" else _deep_array)(d))
+              for t, k in [("[camera]", "position"), ("[[light]]", "color"), ("[[object]]", "params"),
+                           ("[[object]]", "material"), ("[shading]", "samples"), ("[render]", "background")]
+              for kind in ("table", "array") for d in (3, 200, 3000)]
+
+
+@pytest.mark.parametrize("case, table, key, value", DEEP_CASES, ids=[c[0] for c in DEEP_CASES])
+def test_deep_nesting_in_every_kind_of_key(tmp_path, capsys, case, table, key, value):
+    values = {t: dict(v) for t, v in BASE_VALUES.items()}
+    values[table][key] = value
+    rc, err, outcome = run_cli(tmp_path, capsys, corpus_toml(values))
+    assert outcome == "refused", case
+    assert "scene.toml" in err[0], err[0]
+
+
+def test_deep_dotted_table_headers(tmp_path, capsys):
+    """[object.params.a.a.a...]: thousands of header levels, one line."""
+    text = corpus_toml(BASE_VALUES) + "\n[shading." + ".".join(["a"] * 3000) + "]\nx = 1\n"
+    rc, err, outcome = run_cli(tmp_path, capsys, text)
+    assert outcome == "refused" and "scene.toml" in err[0], err
+
+
+BOM = "\ufeff".encode()
+BOM_CASES = {
+    "utf8-bom": (BOM + corpus_toml(BASE_VALUES).encode(), "rendered"),
+    "two-boms": (BOM + BOM + corpus_toml(BASE_VALUES).encode(), "refused"),
+    "bom-mid-file": (corpus_toml(BASE_VALUES).replace("[camera]", "\ufeff[camera]").encode(), "refused"),
+    "bom-in-a-key": (corpus_toml(BASE_VALUES).replace("view_angle", "view\ufeff_angle").encode(), "refused"),
+    "utf16-le-bom": (b"\xff\xfe" + corpus_toml(BASE_VALUES).encode("utf-16-le"), "refused"),
+    "utf16-be-bom": (b"\xfe\xff" + corpus_toml(BASE_VALUES).encode("utf-16-be"), "refused"),
+    "utf32-bom": (b"\xff\xfe\x00\x00" + corpus_toml(BASE_VALUES).encode("utf-32-le"), "refused"),
+    "bom-only": (BOM, "refused"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BOM_CASES))
+def test_byte_order_marks(tmp_path, capsys, case):
+    text, expected = BOM_CASES[case]
+    rc, err, outcome = run_cli(tmp_path, capsys, text)
+    assert outcome == expected, (case, err)
+
+
+def _with(table, key, value):
+    values = {t: dict(v) for t, v in BASE_VALUES.items()}
+    values[table][key] = value
+    return corpus_toml(values)
+
+
+NUL_CASES = {
+    "mesh-path-escaped": (_with("[[object]]", "mesh", '"m\\u0000.obj"') , "mesh"),
+    "mesh-path-dir-escaped": (_with("[[object]]", "mesh", '"sub\\u0000/m.obj"'), "mesh"),
+    "generator-escaped": (_with("[[object]]", "mesh", '"uv_sphere\\u0000"'), "mesh"),
+    "choice-escaped": (_with("[shading]", "mode", '"phong\\u0000"'), "mode"),
+    "light-type-escaped": (_with("[[light]]", "type", '"point\\u0000"'), "type"),
+    "param-key-escaped": (_with("[[object]]", "params", '{ "rad\\u0000ius" = 0.8 }'), "parameter"),
+    "raw-nul-in-string": (_with("[[object]]", "name", '"ba\x00ll"'), "scene.toml"),
+    "raw-nul-in-key": (_with("[camera]", "view_angle", "35.0").replace("view_angle", "view\x00angle"), "scene.toml"),
+    "raw-nul-at-start": ("\x00" + corpus_toml(BASE_VALUES), "scene.toml"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(NUL_CASES))
+def test_nul_bytes_in_names(tmp_path, capsys, case):
+    text, needle = NUL_CASES[case]
+    rc, err, outcome = run_cli(tmp_path, capsys, text)
+    assert outcome == "refused", case
+    assert needle in err[0], err[0]
+
+
+def test_a_nul_byte_in_an_object_name_is_only_a_label(tmp_path, capsys):
+    """name is a label, never a path: "\\u0000" in it renders (and is not an error)."""
+    rc, err, outcome = run_cli(tmp_path, capsys, _with("[[object]]", "name", '"ba\\u0000ll"'))
+    assert outcome == "rendered", err
+
+
+@pytest.mark.parametrize("path", ["o\x00.npy", "out/\x00/o.npy"])
+def test_a_nul_byte_in_the_output_path(tmp_path, capsys, path):
+    scene = tmp_path / "scene.toml"
+    scene.write_text(corpus_toml(BASE_VALUES))
+    try:
+        rc = main(["render", str(scene), "--size", SIZE, "-o", str(tmp_path / path)])
+    except SystemExit as stop:
+        rc = stop.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "NUL" in err[0], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml"]
