@@ -209,3 +209,85 @@ def test_hard_case_adaptive_pilot_stays_finite(renderer, name):
     assert first.rgb.tobytes() == renderer.render(scene, **over).rgb.tobytes()
     if "float64" in G.case(name).precisions:
         assert_finite(renderer.render(scene, precision="float64", **over).rgb_native, f"{name} adaptive float64")
+
+
+# ---------------------------------------------------------------- against independent truths
+# The tests above compare the code with itself (float32 with float64, a device with another); these
+# compare it with clrender/oracle.py's float64 render and with values computed by hand, so a formula
+# wrong in both precisions alike (a dropped d^2 in kernels/lighting.h) fails here.
+
+ORACLE_CASES = ["normals_spread", "needles", "degenerate", "bad_normals", "grazing_80", "grazing_89", "inside",
+                "near_plane", "unit", "far_origin", "scale_small", "scale_large", "exponents", "image_1x1"]
+ORACLE_MODES = [("flat", {}), ("gouraud", {}), ("phong", {}), ("quadratic", {}),
+                ("footprint", {"samples": 4, "field": "extend"}), ("supersample", {"samples": 4})]
+ORACLE_TOLERANCE = 1e-4  # float64 kernels against the float64 oracle (tests/test_portability.py's bound)
+
+
+def tiny(scene: Scene, side: int = 20) -> Scene:
+    """The case at a tiny size (the oracle casts rays in numpy), its aspect ratio kept."""
+    W, H = scene.render.width, scene.render.height
+    k = max(W, H) / float(side)
+    return scene.with_size(max(1, round(W / k)), max(1, round(H / k))) if k > 1 else scene
+
+
+@pytest.mark.parametrize("mode, over", ORACLE_MODES, ids=[m for m, _ in ORACLE_MODES])
+@pytest.mark.parametrize("name", ORACLE_CASES)
+def test_hard_case_against_the_float64_oracle(default_renderer, name, mode, over):
+    """The default device's float64 render of the case equals the oracle's on the covered pixels
+    (a ray on a face boundary may take the neighbouring face in one of the two: 95% of them)."""
+    from clrender import oracle
+
+    scene = tiny(scene_of(name), 48 if name == "exponents" else 20)  # exponents: a small object
+    if "float64" not in G.case(name).precisions:
+        pytest.skip(f"{name}: float32 only")
+    got = default_renderer.render(scene, mode=mode, precision="float64", **over).rgb_native
+    assert_finite(got, f"{name} {mode}")
+    opts = scene.shading.with_(mode=mode, **over)
+    if mode in G.CLASSIC or mode in ("flat", "gouraud", "phong", "quadratic"):
+        opts = opts.with_(samples=1)
+    want = oracle.render_reference(scene, opts)
+    covered = want["face"] >= 0
+    assert covered.any(), f"{name}: the oracle sees nothing"
+    err = np.abs(got - want["rgb"]).max(axis=2)
+    share = float((err[covered] < ORACLE_TOLERANCE).mean())
+    assert share >= 0.95, (f"{name} {mode}: {share:.1%} of {int(covered.sum())} covered pixels within "
+                           f"{ORACLE_TOLERANCE:g} of the oracle (max {err[covered].max():.3g})")
+
+
+def _attenuation_scene(attenuation, d, W=10, H=8, s=1.5):
+    """A plane z = 0 (normals +z), a point light at (0, 0, d), a parallel view down -z: only the
+    attenuated diffuse term, I = (N.L) / (a0 + a1 r + a2 r^2), r the light's distance."""
+    from clrender.scene import Camera, Light, Material, RenderSettings
+
+    v = np.array([[-4, -4, 0], [4, -4, 0], [4, 4, 0], [-4, 4, 0]], float)
+    mesh = Mesh(v, np.array([[0, 1, 2], [0, 2, 3]], np.int32), np.tile([0.0, 0.0, 1.0], (4, 1)), name="plane")
+    return Scene(objects=[SceneObject(mesh, Material(color=(1.0, 1.0, 1.0), ka=0.0, kd=1.0, ks=0.0, n=1.0))],
+                 lights=[Light(type="point", position=(0.0, 0.0, d), attenuation=attenuation)],
+                 camera=Camera(position=(0.0, 0.0, 10.0), projection="parallel", parallel_scale=s),
+                 ambient=0.0, render=RenderSettings(W, H))
+
+
+def _attenuation_by_hand(attenuation, d, W=10, H=8, s=1.5):
+    """Pixel centres of the parallel view: x = (2 (i + 1/2) / W - 1) s W / H, y likewise with s.
+    The image is symmetric in x and y, so neither axis' direction matters."""
+    a0, a1, a2 = attenuation
+    x = (2 * (np.arange(W) + 0.5) / W - 1) * s * W / H
+    y = (2 * (np.arange(H) + 0.5) / H - 1) * s
+    r = np.sqrt(x[None, :] ** 2 + y[:, None] ** 2 + d * d)
+    return (d / r) / (a0 + a1 * r + a2 * r * r)
+
+
+@pytest.mark.parametrize("attenuation", [(0.0, 0.0, 1.0), (1.0, 0.5, 0.25), (0.0, 1.0, 0.0), (0.2, 0.0, 3.0)])
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+@pytest.mark.parametrize("mode", ["phong", "footprint"])
+def test_point_light_attenuation_by_hand(renderer, attenuation, precision, mode):
+    """1/(a0 + a1 d + a2 d^2) times N.L, computed by hand per pixel (kernels/lighting.h): dropping
+    any term, or d^2 for d, moves every pixel."""
+    scene = _attenuation_scene(attenuation, 2.0)
+    over = {"samples": 1} if mode == "footprint" else {}
+    res = renderer.render(scene, mode=mode, precision=precision, **over)
+    got = res.rgb_native if res.rgb_native is not None else res.rgb.astype(np.float64)
+    want = _attenuation_by_hand(attenuation, 2.0)
+    tol = 1e-5 if precision == "float32" else 1e-9
+    for c in range(3):
+        np.testing.assert_allclose(got[..., c], want, rtol=tol, atol=tol, err_msg=f"channel {c}")
