@@ -308,3 +308,28 @@ def test_tiny_attenuation_near_the_surface(default_renderer, capfd, a0, precisio
     light.position, light.attenuation, light.intensity = (0.0, 0.0, 1.0), (a0, 0.0, 0.0), 1e10
     check_contract(default_renderer, scene, capfd, _names("lights[0]", "[[light]] #1", "[[object]] #1 material"),
                    mode="phong", precision=precision)
+
+
+def test_a_bright_light_far_from_the_surface_is_not_refused(default_renderer, capfd):
+    """The attenuation bound uses the light's distance to the meshes' box: a0 = 1e-40 with a2 = 1
+    and the light 2 units from the unit sphere's box attenuates by at most 1/4 (by hand), so
+    intensity 1e30 renders, finite, no brighter than 1e30 (kd C + ks) / 4."""
+    scene = base_scene("point", "perspective")
+    light = scene.lights[0]
+    light.position, light.attenuation, light.intensity = (0.0, 0.0, 3.0), (1e-40, 0.0, 1.0), 1e30
+    res = check_contract(default_renderer, scene, capfd, "no error expected", mode="phong")
+    m = scene.objects[0].material
+    assert res is not None
+    assert 0.0 < res.rgb.max() <= 1e30 * (m.kd * 0.9 + m.ks) / 4.0 * 1.001
+
+
+def test_a_black_glossy_material_counts_its_white_highlight(default_renderer, capfd):
+    """Colour 0, ks = 1e10 and a light of 1e30: the white highlight reaches 1e40, beyond float32 (the
+    clrender model's specular colour is white, not the colour): refused, naming the material."""
+    scene = base_scene("directional", "perspective")
+    m = scene.objects[0].material
+    m.color, m.ks, m.kd = (0.0, 0.0, 0.0), 1e10, 0.0
+    scene.lights[0].intensity = 1e30
+    with pytest.raises(ClrenderError, match=re.escape("[[object]] #1 material")):
+        default_renderer.render(scene, mode="phong")
+    assert capfd.readouterr().err == ""

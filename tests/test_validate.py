@@ -24,6 +24,7 @@ def _set(path, value):
 BAD = [
     ("cam.view_angle", 0.0, SceneError, "camera.view_angle"),
     ("cam.view_angle", 200.0, SceneError, "camera.view_angle"),
+    ("cam.view_angle", 180.0, SceneError, "camera.view_angle"),  # the scene file's bound: open at 180
     ("cam.parallel_scale", 0.0, SceneError, "camera.parallel_scale"),
     ("cam.projection", "fisheye", SceneError, "camera.projection"),
     ("cam.clipping_range", (5.0, 1.0), SceneError, "camera.clipping_range"),
@@ -33,6 +34,7 @@ BAD = [
     ("mat.n", float("nan"), SceneError, "objects[0].material.n"),
     ("light.type", "spot", SceneError, "lights[0].type"),
     ("light.intensity", float("inf"), SceneError, "lights[0].intensity"),
+    ("light.intensity", -1.0, SceneError, "lights[0].intensity"),  # the scene file's bound: >= 0
     ("mesh.faces", lambda m: np.vstack([m.faces, [[0, 1, len(m.vertices)]]]).astype(np.int32), MeshError,
      "objects[0].mesh.faces"),
     ("mesh.faces", lambda m: np.vstack([m.faces, [[0, 1, -1]]]).astype(np.int32), MeshError, "objects[0].mesh.faces"),
@@ -79,3 +81,13 @@ def test_no_numpy_warning_reaches_stderr(tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stderr == "", proc.stderr[-2000:]
     assert proc.stdout.startswith("ERR ") and proc.stdout.count("\n") == 1
+
+
+def test_exactly_64_megapixels_is_the_limit():
+    """8192 x 8192 = 64 Mi pixels is allowed, one pixel more is not (the documented limit, by hand)."""
+    from clrender.options import check_size
+
+    check_size(8192, 8192)
+    check_size(16384, 4096)
+    with pytest.raises(OptionError, match="--size"):
+        check_size(8192, 8193)
