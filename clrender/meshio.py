@@ -18,6 +18,7 @@ names the file (or mesh) and the element at fault.
 from __future__ import annotations
 
 import re
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
@@ -338,7 +339,11 @@ def _read_parts(path: Path, fmt: str, label: str = "") -> list:
         data = path.read_bytes()
         if _OBJ_NEGATIVE.search(data):
             source = io.BytesIO(obj_absolute_indices(data, label or str(path)))
-    scene = trimesh.load_scene(source, file_type=fmt, **options)
+    # a file's huge or malformed numbers overflow in trimesh's casts: the values are checked
+    # afterwards (finite, in range) with a message naming the file, so its warnings are noise
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        scene = trimesh.load_scene(source, file_type=fmt, **options)
     parts = []
     for node in scene.graph.nodes_geometry:
         matrix, name = scene.graph[node]
