@@ -87,6 +87,23 @@ def pocl_version(info: DeviceInfo) -> str | None:
     return m.group(1) if m else None
 
 
+# PoCL releases whose kernel library LLVM does not inline into the kernels (the pip wheel's
+# 3.0-rc2: its builtins are compiled for another CPU target, so every sqrt, fmax, vload8 of a
+# float8 is a call); kernels/builtins.h gives them inline versions (CLR_INLINE_BUILTINS).
+OUT_OF_LINE_BUILTINS_POCL = ("3.0",)
+
+
+def inline_builtins(platform_version: str, driver_version: str = "") -> bool:
+    """Whether kernels for this device build with CLR_INLINE_BUILTINS (kernels/builtins.h):
+    the PoCL versions of OUT_OF_LINE_BUILTINS_POCL; CLRENDER_INLINE_BUILTINS=1 / 0 forces it on / off
+    for every device (to compare the two builds)."""
+    forced = os.environ.get("CLRENDER_INLINE_BUILTINS", "").strip()
+    if forced in ("0", "1"):
+        return forced == "1"
+    m = re.search(r"PoCL (\d+\.\d+)", f"{platform_version} {driver_version}")
+    return bool(m) and m.group(1) in OUT_OF_LINE_BUILTINS_POCL
+
+
 def pocl_and_llvm(info: DeviceInfo) -> str:
     """'PoCL 3.1+debian (LLVM 15.0.6)' for a report's device line (the platform version elsewhere)."""
     version = pocl_version(info)

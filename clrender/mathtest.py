@@ -34,7 +34,7 @@ class MathKernels:
     precision : {"float32", "float64"}
     """
 
-    def __init__(self, device_index: int, precision: str = "float32"):
+    def __init__(self, device_index: int, precision: str = "float32", inline_builtins=None):
         if precision not in PRECISIONS:
             raise ValueError(f"precision {precision!r}: expected one of {PRECISIONS}")
         self.device = cl_device(device_index)
@@ -43,10 +43,15 @@ class MathKernels:
         self.ctx, self.queue = context_and_queue(device_index)
         self.precision = precision
         self.dtype = np.float64 if precision == "float64" else np.float32
+        # None: the device's choice (clrender/programs.py); True / False: kernels/builtins.h's
+        # inline versions or the device's own builtins
+        self.inline_builtins = inline_builtins
 
     # ---- plumbing -------------------------------------------------------
     def _defines(self, extra=None) -> dict:
         d = {"VW": 1}
+        if self.inline_builtins is not None:
+            d["CLR_INLINE_BUILTINS"] = bool(self.inline_builtins)
         if self.precision == "float64":
             d["REAL_DOUBLE"] = True
         d.update(extra or {})
@@ -188,3 +193,27 @@ class MathKernels:
         """The concentric map to the disk of one pixel's area (radius 1/sqrt(pi))."""
         return self._vec_fn("t_concentric_disk", [np.asarray(offsets, float).reshape(-1, 2)], width_out=2,
                             widths=[2])
+
+    def builtins(self, a, b, c):
+        """kernels/mathtest.cl t_builtins on rows a, b, c (length a multiple of 8): a dict of the
+        real results sqrt(|a|), fma, fmax, fmin, floor, clamp(a, -1, 1), select(a, b, a < b),
+        (real)(int)clamp(a, +-1e6), and isfinite(a) (first 4 of each lane group), any / all(a < b)
+        per group (lane groups of 8 in float32, 4 in float64)."""
+        import pyopencl as cl
+
+        bw = 4 if self.precision == "float64" else 8
+        bufs = [self._in(np.asarray(v, np.float64).reshape(-1, bw), bw) for v in (a, b, c)]
+        groups = bufs[0][1]
+        n = groups * bw
+        out = self._out(groups * 8, bw)
+        iout = self._out(groups, bw + 2, np.int32)
+        kernel = get_kernel(self.ctx, self.device, "mathtest.cl", "t_builtins", self._defines())
+        ev = kernel(self.queue, (max(groups, 1),), None, *[b for b, _ in bufs], np.int32(n), out[0], iout[0])
+        cl.enqueue_copy(self.queue, out[1], out[0], wait_for=[ev])
+        cl.enqueue_copy(self.queue, iout[1], iout[0], wait_for=[ev])
+        r = out[1][:groups * 8].reshape(groups, 8, bw).astype(np.float64)
+        names = ("sqrt", "fma", "fmax", "fmin", "floor", "clamp", "select", "convert")
+        res = {k: r[:, j].reshape(-1) for j, k in enumerate(names)}
+        ints = iout[1][:groups]
+        res["isfinite"], res["any"], res["all"] = ints[:, :4], ints[:, bw], ints[:, bw + 1]
+        return res

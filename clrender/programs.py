@@ -16,6 +16,7 @@ from importlib import resources
 from functools import lru_cache
 from pathlib import Path
 
+from clrender.devices import inline_builtins
 from clrender.errors import BuildError
 
 _lock = threading.Lock()
@@ -79,12 +80,28 @@ def _relevant_log(log: str, limit: int = 12) -> str:
     return " | ".join((lines or log.splitlines())[:limit]).strip()
 
 
+def device_inlines_builtins(device) -> bool:
+    """clrender.devices.inline_builtins for a pyopencl device (its platform's and driver's versions),
+    memoised per device and CLRENDER_INLINE_BUILTINS value."""
+    key = (device.int_ptr, os.environ.get("CLRENDER_INLINE_BUILTINS", ""))
+    hit = _inline_builtins.get(key)
+    if hit is None:
+        hit = _inline_builtins[key] = inline_builtins(device.platform.version, device.driver_version)
+    return hit
+
+
+_inline_builtins: dict = {}
+
+
 def get_program(ctx, device, name: str, defines: dict | None = None, extra_options=()):
     """Build (or fetch) ``name`` for ``device`` with ``-D`` ``defines``."""
     import pyopencl as cl
 
     global build_count
-    opts = [f"-D{k}" if v is None or v is True else f"-D{k}={v}" for k, v in sorted((defines or {}).items())
+    defines = dict(defines or {})
+    if "CLR_INLINE_BUILTINS" not in defines and device_inlines_builtins(device):
+        defines["CLR_INLINE_BUILTINS"] = True  # kernels/builtins.h: the wheel's PoCL calls its builtins
+    opts = [f"-D{k}" if v is None or v is True else f"-D{k}={v}" for k, v in sorted(defines.items())
             if v is not False]
     opts += list(extra_options)
     opts.append(f"-I{kernel_dir()}")

@@ -9,6 +9,7 @@
  */
 #ifndef CLR_COMMON_H
 #define CLR_COMMON_H
+#include "builtins.h" /* CLR_INLINE_BUILTINS: the wheel's PoCL gets inline builtins */
 
 #ifdef REAL_DOUBLE
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable

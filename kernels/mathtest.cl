@@ -173,3 +173,47 @@ __kernel void t_concentric_disk(global const real *o, int n, global real *out)
     out[2 * i] = dx;
     out[2 * i + 1] = dy;
 }
+
+/* The hot builtins on lanes of real8 (real4 in float64: the shading kernel's VW), the
+ * device's own or kernels/builtins.h's (CLR_INLINE_BUILTINS); 8 real results and 3 int
+ * results per lane (isfinite, any, all of a row), rows of 8 values of a, b, c. */
+#ifdef REAL_DOUBLE
+#define BW 4
+typedef double4 realb;
+typedef long4 maskb;
+#define LOADB vload4
+#define STOREB vstore4
+#define TO_INTB convert_int4
+#define TO_REALB convert_double4
+#define ISFINITE4(x) convert_int4(isfinite(x))
+#else
+#define BW 8
+typedef float8 realb;
+typedef int8 maskb;
+#define LOADB vload8
+#define STOREB vstore8
+#define TO_INTB convert_int8
+#define TO_REALB convert_float8
+#define ISFINITE4(x) isfinite(x).lo
+#endif
+__kernel void t_builtins(global const real *a, global const real *b, global const real *c, int n,
+                         global real *out, global int *iout)
+{
+    int i = get_global_id(0);
+    if (i * BW >= n) return;
+    realb x = LOADB(i, a), y = LOADB(i, b), z = LOADB(i, c);
+    maskb lt = x < y;
+    global real *o = out + (size_t)i * 8 * BW;
+    STOREB(sqrt(fabs(x)), 0, o);
+    STOREB(fma(x, y, z), 1, o);
+    STOREB(fmax(x, y), 2, o);
+    STOREB(fmin(x, y), 3, o);
+    STOREB(floor(x), 4, o);
+    STOREB(clamp(x, (real)(-1.0), (real)(1.0)), 5, o);
+    STOREB(select(x, y, lt), 6, o);
+    STOREB(TO_REALB(TO_INTB(clamp(x, (real)(-1e6), (real)(1e6)))), 7, o);
+    global int *io = iout + (size_t)i * (BW + 2);
+    vstore4(ISFINITE4(x), 0, io); /* lanes 0..3 of isfinite */
+    io[BW] = any(lt);
+    io[BW + 1] = all(lt);
+}

@@ -29,6 +29,7 @@
  * the edge normal points into by a fixed rule.
  */
 #pragma OPENCL FP_CONTRACT OFF
+#include "builtins.h" /* CLR_INLINE_BUILTINS: the wheel's PoCL gets inline builtins */
 
 #ifndef TILE
 #define TILE 16

@@ -505,3 +505,64 @@ def test_concentric_disk_fixed(mk):
     r = 1 / np.sqrt(np.pi)
     want = np.array([[0, 0], [-r, 0], [0, -r], [-r * np.sqrt(0.5), -r * np.sqrt(0.5)], [r / 2, 0]])
     np.testing.assert_allclose(mk.concentric_disk(off), want, atol=tol(mk))
+
+
+# ---- kernels/builtins.h: the inline builtins (CLR_INLINE_BUILTINS, the wheel's PoCL) ----------------
+HARD_VALUES = [0.0, -0.0, 1.0, -1.0, 0.5, -0.5, 1.5, -1.5, 2.5, -2.5, 1e-45, -1e-45, 1e-38, 3.4e38, -3.4e38,
+               np.inf, -np.inf, np.nan, 1e6 + 0.5, -7.25, 123.456, 4194304.5, 0.999999, 1e-7]
+
+
+def builtin_inputs(precision: str):
+    """Rows a, b, c: every pair of the hard values (NaN, inf, signed zeros, denormals, halves)
+    and random values over many scales, as many as a whole number of lane groups."""
+    rng = np.random.default_rng(17)
+    h = np.array(HARD_VALUES)
+    a, b = np.repeat(h, h.size), np.tile(h, h.size)
+    n_rand = 256
+    a = np.concatenate([a, rng.standard_normal(n_rand) * 10.0 ** rng.integers(-8, 9, n_rand)])
+    b = np.concatenate([b, rng.standard_normal(n_rand) * 10.0 ** rng.integers(-8, 9, n_rand)])
+    pad = (-a.size) % 8
+    a, b = np.concatenate([a, np.zeros(pad)]), np.concatenate([b, np.ones(pad)])
+    c = np.roll(a, 3)
+    dt = np.float64 if precision == "float64" else np.float32
+    with np.errstate(over="ignore"):
+        return tuple(x.astype(dt).astype(np.float64) for x in (a, b, c))
+
+
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_inline_builtins_match_the_devices_and_numpy(device_index, precision):
+    """kernels/builtins.h's sqrt, fma, fmax, fmin, floor, clamp, select, convert, isfinite, any, all
+    on lane vectors give what the device's own builtins give (bit for bit, NaN for NaN) on hard
+    and random values, and both what numpy gives (sqrt within OpenCL's 3 ulp, fma within one
+    rounding of the exact a b + c)."""
+    from clrender.devices import cl_device
+
+    if precision == "float64" and "cl_khr_fp64" not in cl_device(device_index).extensions:
+        pytest.skip("no fp64 on this device")
+    a, b, c = builtin_inputs(precision)
+    got = {flag: MathKernels(device_index, precision, inline_builtins=flag).builtins(a, b, c)
+           for flag in (False, True)}
+    for k in got[False]:
+        np.testing.assert_array_equal(got[True][k], got[False][k], err_msg=k)
+    r = got[True]
+    dt = np.float64 if precision == "float64" else np.float32
+    ulp = float(np.finfo(dt).eps)
+    with np.errstate(all="ignore"):
+        sq = np.sqrt(np.abs(a))
+        np.testing.assert_allclose(r["sqrt"], sq, rtol=3 * ulp, atol=0)
+        exact = a * b + c  # float64: exact enough for float32 inputs; below, the bound of one rounding
+        fin = np.isfinite(exact) & (np.abs(a * b) < 1e300) & np.isfinite(r["fma"])
+        assert np.all(np.abs(r["fma"][fin] - exact[fin]) <= ulp * (np.abs(a * b) + np.abs(c))[fin]
+                      + float(np.finfo(dt).smallest_subnormal))
+        np.testing.assert_array_equal(r["fmax"], np.fmax(a, b))
+        np.testing.assert_array_equal(r["fmin"], np.fmin(a, b))
+        np.testing.assert_array_equal(r["floor"], np.floor(a))
+        np.testing.assert_array_equal(r["clamp"], np.fmin(np.fmax(a, -1.0), 1.0))
+        np.testing.assert_array_equal(r["select"], np.where(a < b, b, a))
+        np.testing.assert_array_equal(r["convert"], np.trunc(np.fmin(np.fmax(a, -1e6), 1e6)))
+    bw = 4 if precision == "float64" else 8
+    groups = a.reshape(-1, bw)
+    np.testing.assert_array_equal(r["isfinite"], np.where(np.isfinite(groups[:, :4]), -1, 0))
+    lt = a.reshape(-1, bw) < b.reshape(-1, bw)
+    np.testing.assert_array_equal(r["any"], lt.any(axis=1).astype(np.int32))
+    np.testing.assert_array_equal(r["all"], lt.all(axis=1).astype(np.int32))

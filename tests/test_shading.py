@@ -274,3 +274,32 @@ def test_every_mode_finite_at_grazing_angles(renderer):
         res = renderer.render(scene, mode=mode, samples=samples)
         assert_finite(res.rgb, mode)
         assert np.isfinite(list(res.timings.values())).all()
+
+
+@pytest.mark.parametrize("mode,samples,precision", [("phong", None, "float32"), ("gouraud", None, "float32"),
+                                                    ("footprint", 9, "float32"), ("footprint", 4, "float64"),
+                                                    ("supersample", 4, "float32"), ("toksvig", None, "float32")])
+def test_inline_builtins_give_the_same_image(renderer, mode, samples, precision):
+    """kernels/builtins.h (CLR_INLINE_BUILTINS, what the wheel's PoCL builds with) against the
+    device's own builtins, in the whole shading kernel's lanes: the same image to 1e-6 (bit for
+    bit on this machine's two PoCL builds), on the grazing torus and against the float64
+    reference sphere of test_sphere_matches_numpy_reference."""
+    from clrender.devices import list_devices
+
+    if precision == "float64" and not list_devices()[renderer.device_index].fp64:
+        pytest.skip("device has no fp64")
+    cam = Camera(position=(0.0, -4.0, 0.6), focal_point=(0.0, 0.0, 0.0), view_up=(0.0, 0.0, 1.0), view_angle=45.0)
+    torus = Scene(objects=[SceneObject(meshes.torus(1.0, 0.35, 24, 12), MATERIAL)],
+                  lights=[Light("point", position=(0.0, -1.0, 0.0)), Light("headlight", intensity=0.5)],
+                  camera=cam, render=RenderSettings(45, 30))
+    for scene in (torus, sphere_scene("perspective", W=45, H=40)):
+        kw = dict(mode=mode, samples=samples, precision=precision)
+        imgs = {flag: renderer.render(scene, extra_defines={"CLR_INLINE_BUILTINS": flag}, **kw) for flag in (False, True)}
+        for res in imgs.values():
+            assert_finite(res.rgb, mode)
+        err = np.abs(imgs[True].rgb - imgs[False].rgb).max()
+        assert err <= 1e-6, f"{mode}/{precision}: inline builtins differ by {err:.2e}"
+    if mode in ("phong", "gouraud"):
+        want = ref.render_reference(scene, ShadingOptions(mode=mode))
+        interior = away_from_edges(want["face"])
+        assert np.abs(imgs[True].rgb - want["rgb"]).max(axis=-1)[interior].max() <= 1e-4
