@@ -200,7 +200,8 @@ class Renderer:
         check_finite(acc, opts.mode)
         with np.errstate(over="ignore"):
             rgb = np.ascontiguousarray(acc, np.float32)
-        check_finite_image(rgb, f"the {opts.precision} image")  # after the cast: 1e39 is inf in float32
+        if rgb is not acc:  # after the cast: 1e39 is inf in float32 (a float32 image was checked above)
+            check_finite_image(rgb, f"the {opts.precision} image")
         info = {**prepared.info, "specialized": bool(specialize), "effects": frame.effects.summary(),
                 "mean_samples": float(frame.offsets.shape[0]), **adaptive_info}
         return RenderResult(rgb, timings, opts.mode, frame.S,
@@ -226,6 +227,9 @@ class Renderer:
         vis_buf, _, rt = self.rasterizer.visibility(prepared, raycam, W, H, vis_off, region=region)
         timings["raster_setup_ms"] += rt["raster_setup_ms"]
         timings["raster_ms"] += rt["raster_ms"]
+        stages = timings.setdefault("raster_stages_ms", {})  # per kernel, summed over the chunks
+        for name, ms in {**rt["raster_stages_ms"], "rasterize": rt["raster_ms"]}.items():
+            stages[name] = stages.get(name, 0.0) + ms
         return vis_buf
 
     def _shade(self, vis_buf, prepared, scene, frame, shade_off, opts, W, H, lanes, region, halo, timings):

@@ -28,7 +28,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from clrender.devices import list_devices, pocl_and_llvm, select_device_index
+from clrender.devices import cl_device, list_devices, pocl_and_llvm, select_device_index
+from clrender.programs import device_inlines_builtins
 from clrender.errors import OptionError
 from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, ShadingOptions
 from clrender.render import Renderer, get_renderer
@@ -44,6 +45,8 @@ VIS_SIZES = (256, 512, 1024, 2048)
 QUICK = {"size": 128, "vis_triangles": (2_000, 10_000), "vis_sizes": (64, 128), "frame_triangles": 10_000}
 FRAME_OPTIONS = {"mode": "footprint", "samples": 16, "normals": "quadratic", "edges": "enlarged"}
 EXPONENT = 32.0
+PHONG_OPTIONS = {"mode": "phong", "samples": 1}
+SUPERSAMPLE_OPTIONS = {"mode": "supersample", "samples": 16}
 
 
 # ---------------------------------------------------------------------- scenes
@@ -68,19 +71,21 @@ def sphere_scene(mesh, size: int):
                  render=RenderSettings(size, size))
 
 
-def vtk_plotter(mesh, size: int):
-    """The same sphere in PyVista (off screen, no MSAA): one light, Phong, the same material."""
+def vtk_plotter(mesh, size: int, light_kit: bool = True):
+    """The same sphere in PyVista (off screen, MSAA off), Phong, the same material: with the
+    plotter's default light kit (issue 17's frame), or one scene light along LIGHT_DIRECTION."""
     import pyvista as pv
 
 
     m = Material(n=EXPONENT)
-    pl = pv.Plotter(off_screen=True, window_size=(size, size), lighting="none")
+    pl = pv.Plotter(off_screen=True, window_size=(size, size), lighting="light kit" if light_kit else "none")
     pl.disable_anti_aliasing()
     pl.add_mesh(mesh_polydata(mesh), smooth_shading=True, color=m.color, ambient=m.ka, diffuse=m.kd,
                 specular=m.ks, specular_power=m.n)
     pos, focal, up, angle = CAMERA
-    pl.add_light(pv.Light(position=tuple(-np.asarray(LIGHT_DIRECTION)), focal_point=(0.0, 0.0, 0.0),
-                          light_type="scene light", positional=False))
+    if not light_kit:
+        pl.add_light(pv.Light(position=tuple(-np.asarray(LIGHT_DIRECTION)), focal_point=(0.0, 0.0, 0.0),
+                              light_type="scene light", positional=False))
     pl.camera_position = [pos, focal, up]
     pl.camera.view_angle = angle
     return pl
@@ -136,10 +141,35 @@ def shading_figures(devices, size: int, n_tri: int, runs: int, step=None) -> dic
             return {"shade_ms": t["shade_ms"], "msamples_per_s": size * size * 16 / t["shade_ms"] / 1e3}
         return run
 
-    res = interleaved({d: job(d) for d in devices}, runs, step)
+    def ss_job(dev):
+        def run():
+            t = get_renderer(dev).render(scene, **SUPERSAMPLE_OPTIONS).timings
+            return {"shade_ms": t["shade_ms"], "msamples_per_s": size * size * 16 / t["shade_ms"] / 1e3,
+                    "raster_ms": t["raster_setup_ms"] + t["raster_ms"]}
+        return run
+
+    def builtins_job(dev):  # the same device with its own (out-of-line) builtins: what inlining gains
+        run = job(dev)
+
+        def off():
+            os.environ["CLRENDER_INLINE_BUILTINS"] = "0"
+            try:
+                return run()
+            finally:
+                os.environ.pop("CLRENDER_INLINE_BUILTINS")
+        return off
+
+    jobs = {d: job(d) for d in devices}
+    jobs.update({f"ss{d}": ss_job(d) for d in devices})
+    inlined = [d for d in devices if device_inlines_builtins(cl_device(d))
+               and "CLRENDER_INLINE_BUILTINS" not in os.environ]
+    jobs.update({f"builtins{d}": builtins_job(d) for d in inlined})
+    res = interleaved(jobs, runs, step)
     info = get_renderer(devices[0]).render(scene, **FRAME_OPTIONS).info
     return {"size": size, "triangles": int(info.get("triangles_in", 0)), "effects": info.get("effects"),
-            "devices": {str(d): res[d] for d in devices}}
+            "devices": {str(d): res[d] for d in devices},
+            "supersample": {str(d): res[f"ss{d}"] for d in devices},
+            "own_builtins": {str(d): res[f"builtins{d}"] for d in inlined}}
 
 
 def _visibility_job(renderer, scene):
@@ -200,10 +230,10 @@ def frame_figures(devices, size: int, n_tri: int, runs: int, vtk: bool = True, s
         scene = sphere_scene(mesh, size)
     out["scene"] = "the PyVista plotter's scene (Scene.from_plotter)" if plotter is not None else "sphere_scene"
 
-    def frame(dev):
+    def frame(dev, opts=FRAME_OPTIONS):
         def run():
             t0 = time.perf_counter()
-            res = get_renderer(dev).render(scene, **FRAME_OPTIONS)
+            res = get_renderer(dev).render(scene, **opts)
             wall = (time.perf_counter() - t0) * 1e3
             t = res.timings
             assert np.isfinite(res.rgb).all()
@@ -212,6 +242,7 @@ def frame_figures(devices, size: int, n_tri: int, runs: int, vtk: bool = True, s
 
     for d in devices:
         jobs[f"clrender{d}"] = frame(d)
+    jobs[f"phong{devices[0]}"] = frame(devices[0], PHONG_OPTIONS)
     res = interleaved(jobs, runs, step)
     out["triangles"] = int(sum(o.mesh.faces.shape[0] for o in scene.objects))
     out["results"] = res
@@ -247,6 +278,108 @@ def memory_figures(device: int, size: int, n_tri: int) -> dict:
             "camera_move_geometry_uploads": renderer.rasterizer.uploads - counts[2]}
 
 
+# ---------------------------------------------------------------------- the profile (docs/profile.md)
+PEAK_GFLOPS = 400.0   # PoCL's measured FP32 peak on this machine (issue 17)
+PEAK_GBS = 25.0       # and its memory bandwidth
+PROFILE_CONFIGS = (("phong x1", {"mode": "phong", "samples": 1}),
+                   ("footprint x16", FRAME_OPTIONS),
+                   ("supersample x16", {"mode": "supersample", "samples": 16}))
+# Work per item, counted from the kernel sources (a division or square root counts as one flop,
+# though each costs 5 to 10 multiply-adds' time): (flops, bytes) per vertex / triangle / tile-pair /
+# sample, the bytes being each item's reads and writes of device memory.
+STAGE_WORK = {
+    "transform": ("vertex", 30, 12 + 32),
+    "setup": ("triangle", 200, 12 + 3 * 32 + 96),
+    "count_bins": ("triangle", 4, 16),
+    "scatter_bins": ("tile pair", 2, 16 + 4),
+    "rasterize": ("sample", 40, 4),
+}
+SHADE_WORK = {"phong": (150, 4 + 84 + 12), "footprint": (170, 0), "supersample": (150, 4 + 84)}
+FOOTPRINT_PIXEL_BYTES = 4 + 84 + 12  # footprint: one id, one triangle record and one colour per pixel
+
+
+def _stage_items(name, n_vert, n_tri, pairs, samples):
+    return {"vertex": n_vert, "triangle": n_tri, "tile pair": pairs, "sample": samples}[STAGE_WORK[name][0]]
+
+
+def stage_bounds(name, ms, items, flops_per, bytes_per) -> dict:
+    """A stage's achieved GFLOP/s, GB/s and its bound: max(flops / peak, bytes / bandwidth)."""
+    flops, nbytes = flops_per * items, bytes_per * items
+    bound_ms = max(flops / (PEAK_GFLOPS * 1e9), nbytes / (PEAK_GBS * 1e9)) * 1e3
+    return {"ms": ms, "items": int(items), "gflops": flops / max(ms, 1e-9) / 1e6,
+            "gbs": nbytes / max(ms, 1e-9) / 1e6, "bound_ms": bound_ms, "gap": ms / max(bound_ms, 1e-9)}
+
+
+def profile_figures(device: int, size: int, n_tri: int, runs: int, step=None) -> dict:
+    """Where a frame's time goes: per raster kernel, the shading kernel and the host (the wall
+    time less every kernel's device time: Python, uploads, readback, checks), for phong x1,
+    footprint x16 and supersample x16 in interleaved rounds, each against its bound."""
+    renderer = get_renderer(device)
+    scene = sphere_scene(sphere_mesh(n_tri), size)
+
+    def job(opts):
+        def run():
+            t0 = time.perf_counter()
+            res = renderer.render(scene, **opts)
+            wall = (time.perf_counter() - t0) * 1e3
+            t = res.timings
+            device_ms = t["raster_setup_ms"] + t["raster_ms"] + t["shade_ms"]
+            out = {"wall_ms": wall, "shade_ms": t["shade_ms"], "prepare_ms": t["prepare_ms"],
+                   "host_ms": wall - device_ms, "tile_pairs": 0.0}
+            out.update({f"k_{k}": v for k, v in t["raster_stages_ms"].items()})
+            return out
+        return run
+
+    res = interleaved({name: job(o) for name, o in PROFILE_CONFIGS}, runs, step)
+    prepared = renderer.prepare(scene, ShadingOptions(mode="phong"))
+    n_vert, n_tri_real = prepared.vertices.shape[0], prepared.n_triangles
+    raycam = ray_camera(scene, size, size)
+    _, _, vt = renderer.rasterizer.visibility(prepared, raycam, size, size, np.array([[0.5, 0.5]], np.float32))
+    pairs = vt["tile_pairs"]
+    rows = {}
+    for name, opts in PROFILE_CONFIGS:
+        r = res[name]
+        S = opts["samples"]
+        vis_samples = size * size * (1 if opts["mode"] == "footprint" else S)
+        stages = {}
+        for k in [k[2:] for k in r if k.startswith("k_")]:
+            ms = r["k_" + k]["median"]
+            if k in STAGE_WORK:
+                _, f, b = STAGE_WORK[k]
+                stages[k] = stage_bounds(k, ms, _stage_items(k, n_vert, n_tri_real, pairs, vis_samples), f, b)
+            else:
+                stages[k] = {"ms": ms}
+        f, b = SHADE_WORK[opts["mode"]]
+        shade = stage_bounds("shade", r["shade_ms"]["median"], size * size * S, f, b)
+        if opts["mode"] == "footprint":  # its bytes are per pixel, not per sample
+            shade = stage_bounds("shade", r["shade_ms"]["median"], size * size * S, f,
+                                 FOOTPRINT_PIXEL_BYTES / S)
+        rows[name] = {"wall_ms": r["wall_ms"], "host_ms": r["host_ms"], "prepare_ms": r["prepare_ms"],
+                      "stages": stages, "shade": shade, "msamples_per_s": size * size * S / r["shade_ms"]["median"] / 1e3}
+    return {"device": device, "size": size, "triangles": int(n_tri_real), "vertices": int(n_vert),
+            "tile_pairs": int(pairs), "peak_gflops": PEAK_GFLOPS, "peak_gbs": PEAK_GBS, "configs": rows}
+
+
+def profile_markdown(p: dict) -> list:
+    L = [f"### Profile: where a frame's time goes (device {p['device']}, {p['size']}x{p['size']}, "
+         f"{p['triangles']} triangles, {p['tile_pairs']} tile pairs; bounds at {p['peak_gflops']:.0f} GFLOP/s, "
+         f"{p['peak_gbs']:.0f} GB/s)", "",
+         "| frame | stage | ms (median) | items | GFLOP/s | GB/s | bound ms | measured / bound |",
+         "|---|---|---|---|---|---|---|---|"]
+    for name, r in p["configs"].items():
+        for k, st in list(r["stages"].items()) + [("shade", r["shade"])]:
+            if "gap" in st:
+                L.append(f"| {name} | {k} | {st['ms']:.2f} | {st['items']} | {st['gflops']:.1f} | {st['gbs']:.1f} | "
+                         f"{st['bound_ms']:.2f} | {st['gap']:.0f}x |")
+            else:
+                L.append(f"| {name} | {k} | {st['ms']:.2f} | | | | | |")
+        L.append(f"| {name} | host (wall - kernels; prepare lookup {r['prepare_ms']['median']:.1f}) | "
+                 f"{r['host_ms']['median']:.1f} | | | | | |")
+        L.append(f"| {name} | **whole frame (wall)** | **{r['wall_ms']['median']:.1f}** | | | | | "
+                 f"shading {r['msamples_per_s']:.0f} M samples/s |")
+    return L + [""]
+
+
 # ---------------------------------------------------------------------- report
 def _mb(n) -> str:
     return f"{n / 2**20:.1f} MiB"
@@ -254,7 +387,7 @@ def _mb(n) -> str:
 
 def report_markdown(doc: dict) -> str:
     """The report as Markdown tables (also what the command prints)."""
-    L = ["## Performance (issue 7)", "",
+    L = ["## Performance (issues 7 and 17)", "",
          f"Command: `{doc['command']}`  ",
          f"Load average before / after: {doc['load_before']} / {doc['load_after']} "
          f"(a shared {os.cpu_count()}-core machine: compare figures of one table, measured in interleaved rounds)  ",
@@ -269,6 +402,16 @@ def report_markdown(doc: dict) -> str:
         r = sh["devices"][str(d["index"])]
         L.append(f"| {d['index']}: {d['name']} | {d['pocl']} | {r['shade_ms']['median']:.1f} "
                  f"({r['shade_ms']['min']:.1f}) | {r['msamples_per_s']['median']:.0f} ({size_best(r):.0f}) |")
+    for d, r in sh.get("own_builtins", {}).items():
+        L.append(f"| {d}: the same, its own out-of-line builtins (CLRENDER_INLINE_BUILTINS=0) | | "
+                 f"{r['shade_ms']['median']:.1f} ({r['shade_ms']['min']:.1f}) | {r['msamples_per_s']['median']:.0f} "
+                 f"({size_best(r):.0f}) |")
+    L += ["", "Supersample x16 (per-sample visibility, every sample shaded), same scene and rounds:", "",
+          "| device | shade ms, median (min) | M samples/s, median (best) | visibility ms |", "|---|---|---|---|"]
+    for d in doc["devices"]:
+        r = sh["supersample"][str(d["index"])]
+        L.append(f"| {d['index']}: {d['name']} | {r['shade_ms']['median']:.1f} ({r['shade_ms']['min']:.1f}) | "
+                 f"{r['msamples_per_s']['median']:.0f} ({size_best(r):.0f}) | {r['raster_ms']['median']:.1f} |")
     vis = doc["visibility"]
     L += ["", f"### Visibility pass (device {vis['device']}; device ms = every raster kernel, setup + tiles)", "",
           "| triangles | size | device ms | setup ms | tiles ms | wall ms | ms per M triangles | ns per pixel |",
@@ -288,7 +431,9 @@ def report_markdown(doc: dict) -> str:
         w = r["wall_ms"]
         ratio = f"{w['median'] / vtk_ms:.2f}x" if vtk_ms else "-"
         extra = (f"{r['raster_ms']['median']:.1f} | {r['shade_ms']['median']:.1f}" if "raster_ms" in r else "- | -")
-        name = "VTK (PyVista, screenshot included)" if key == "vtk" else f"clrender, device {key[-1]}"
+        name = ("VTK's Phong, 1 sample, MSAA off (PyVista, light kit, screenshot included)" if key == "vtk"
+                else f"clrender phong x1, device {key[-1]}" if key.startswith("phong")
+                else f"clrender footprint x16, device {key[-1]}")
         L.append(f"| {name} | {w['median']:.1f} ({w['min']:.1f}) | {extra} | {ratio} |")
     m = doc["memory"]
     L += ["", f"### Memory (device {m['device']}, footprint x16, {m['size']}x{m['size']}, {m['triangles']} triangles)",
@@ -298,7 +443,50 @@ def report_markdown(doc: dict) -> str:
           f"* host peak during one frame (tracemalloc): {_mb(m['host_peak_bytes'])}",
           f"* a camera move: {m['camera_move_allocations']} buffers allocated, "
           f"{m['camera_move_geometry_uploads']} geometry uploads", ""]
+    if "profile" in doc:
+        L += profile_markdown(doc["profile"])
+    L += targets_markdown(doc)
     return "\n".join(L)
+
+
+def target_rows(doc: dict) -> list:
+    """(target, measured, met) for issue 17's targets, from this run's figures."""
+    rows = []
+    fr = doc["frame"]["results"]
+    d0 = str(doc["devices"][0]["index"])
+    vtk = fr.get("vtk", {}).get("wall_ms", {}).get("median")
+    if vtk:
+        fp, ph = fr[f"clrender{d0}"]["wall_ms"]["median"], fr[f"phong{d0}"]["wall_ms"]["median"]
+        rows.append(("whole frame footprint x16 <= 0.5 x VTK's 1-sample Phong frame",
+                     f"{fp:.1f} ms / {vtk:.1f} ms = {fp / vtk:.2f}x", fp / vtk <= 0.5))
+        rows.append(("whole frame phong x1 <= 0.2 x VTK's frame", f"{ph:.1f} ms / {vtk:.1f} ms = {ph / vtk:.2f}x",
+                     ph / vtk <= 0.2))
+    vis = [r for r in doc["visibility"]["rows"] if r["size"] == doc["shading"]["size"]
+           and abs(r["triangles"] - FRAME_TRIANGLES) < FRAME_TRIANGLES // 10]
+    if vis:
+        v = vis[0]["device_ms"]["median"]
+        rows.append(("visibility (set-up + raster) <= 8 ms", f"{v:.1f} ms", v <= 8.0))
+    sh = doc["shading"]
+    fp = sh["devices"][d0]["msamples_per_s"]["median"]
+    ss = sh["supersample"][d0]["msamples_per_s"]["median"]
+    rows.append(("footprint shading >= 1000 M samples/s", f"{fp:.0f} M samples/s", fp >= 1000))
+    rows.append(("supersample shading >= 200 M samples/s", f"{ss:.0f} M samples/s", ss >= 200))
+    if len(doc["devices"]) > 1:
+        d1 = str(doc["devices"][1]["index"])
+        a = sh["devices"][d0]["shade_ms"]["median"]
+        b = sh["devices"][d1]["shade_ms"]["median"]
+        fa, fb = fr[f"clrender{d0}"]["wall_ms"]["median"], fr[f"clrender{d1}"]["wall_ms"]["median"]
+        rows.append((f"footprint x16 on device {d1} within 1.5 x device {d0}",
+                     f"shading {b:.1f} / {a:.1f} ms = {b / a:.2f}x; whole frame {fb:.1f} / {fa:.1f} ms = {fb / fa:.2f}x",
+                     b / a <= 1.5 and fb / fa <= 1.5))
+    return rows
+
+
+def targets_markdown(doc: dict) -> list:
+    L = ["### Issue 17's targets (this run, medians of interleaved rounds)", "", "| target | measured | met |",
+         "|---|---|---|"]
+    L += [f"| {t} | {m} | {'yes' if ok else '**no**'} |" for t, m, ok in target_rows(doc)]
+    return L + [""]
 
 
 def size_best(r) -> float:
@@ -317,6 +505,7 @@ def collect(devices, size, runs, vis_triangles=VIS_TRIANGLES, vis_sizes=VIS_SIZE
     doc["visibility"] = visibility_figures(devices[0], size, vis_triangles, vis_sizes, runs, step)
     doc["frame"] = frame_figures(devices, size, frame_triangles, runs, vtk, step)
     doc["memory"] = memory_figures(devices[0], size, frame_triangles)
+    doc["profile"] = profile_figures(devices[0], size, frame_triangles, runs, step)
     doc["load_after"] = [round(v, 2) for v in os.getloadavg()]
     return doc
 
@@ -356,7 +545,7 @@ class PerfSection:
         size, tris, sizes, _ = self._sizes(ctx)
         n_dev = len(parse_devices(ctx.args.perf_devices))
         configs = len(tris) + len([s for s in sizes if s != size])
-        return (ctx.runs + 1) * (n_dev + configs + n_dev + 1)
+        return (ctx.runs + 1) * (3 * n_dev + configs + n_dev + 2 + len(PROFILE_CONFIGS))
 
     def run(self, ctx):
         size, tris, sizes, frame_tris = self._sizes(ctx)
