@@ -368,7 +368,9 @@ inline vec3 footprint_pilot(tri_v T, footprint_v F, global const real *cam, real
     return footprint_pilot_points(T, F, cam, px, py, lights, n_lights, ambient, variation, false);
 }
 #else
-/* One sample of the triangle seen through it, the classic modes' normals. */
+/* One sample of the triangle seen through it, the classic modes' normals (inlined: the
+ * triangle's lane struct stays in registers). */
+CLR_INLINE_HOT
 inline vec3 visible_sample(tri_v T, vec3 P, global const real *cam, global const real *lights,
                            int n_lights, real ambient)
 {

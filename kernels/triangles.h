@@ -66,9 +66,8 @@ inline vec3 span_vec3(real rows[TRI_SPAN_MAX][VW], int j)
  * perfect shuffle: after log2(16) of them row l, column j sits at row j,
  * column l).  Written out in full: PoCL keeps the vectors in registers only
  * unrolled.  Measured on this machine: Debian's PoCL 3.1 (AVX-512) spends
- * 5.7 ms of a 1024x1024 frame's CPU time on it against the span copies' 9.3;
- * at 8 lanes it is no faster there and slower on the wheel's PoCL 3.0, so
- * other widths keep the copies. */
+ * 5.7 ms of a 1024x1024 frame's CPU time on it against the span copies' 9.3.
+ * 8 lanes: the block below; other widths keep the copies. */
 #define TRI_TRANSPOSE
 #ifdef REAL_DOUBLE
 typedef ulong16 lane_mask_t;
@@ -83,6 +82,24 @@ typedef uint16 lane_mask_t;
     CLR_ZIP(v[6], v[14], w, 6) CLR_ZIP(v[7], v[15], w, 7)
 #define CLR_TRANSPOSE(v, w) CLR_ZIP_ROUND(v, w) CLR_ZIP_ROUND(w, v) CLR_ZIP_ROUND(v, w) CLR_ZIP_ROUND(w, v)
 
+#define CLR_TRANSPOSED v /* an even number of rounds: the result is back in v */
+#endif
+
+#if VW == 8 && !defined(CLR_NO_TRANSPOSE)
+/* The same at 8 lanes, three rounds of zipping vector i with vector i + 4, written with
+ * clang's __builtin_shufflevector (a plain LLVM shufflevector: no builtin call on the
+ * wheel's PoCL, whose shuffle2 is one).  Against the span copies (perf on Debian's PoCL 3.1:
+ * a third of a phong x1 frame's shading went to their extract-and-store loop). */
+#define TRI_TRANSPOSE
+#define CLR_ZIP(a, b, w, i) w[2 * (i)] = __builtin_shufflevector(a, b, 0, 8, 1, 9, 2, 10, 3, 11); \
+    w[2 * (i) + 1] = __builtin_shufflevector(a, b, 4, 12, 5, 13, 6, 14, 7, 15);
+#define CLR_ZIP_ROUND(v, w) CLR_ZIP(v[0], v[4], w, 0) CLR_ZIP(v[1], v[5], w, 1) CLR_ZIP(v[2], v[6], w, 2) \
+    CLR_ZIP(v[3], v[7], w, 3)
+#define CLR_TRANSPOSE(v, w) CLR_ZIP_ROUND(v, w) CLR_ZIP_ROUND(w, v) CLR_ZIP_ROUND(v, w)
+#define CLR_TRANSPOSED w /* three rounds: the result is in w */
+#endif
+
+#ifdef TRI_TRANSPOSE
 CLR_INLINE_HOT
 inline void gather_block(global const real *tris, const int *ids, int k0, real_v *out)
 {
@@ -93,10 +110,14 @@ inline void gather_block(global const real *tris, const int *ids, int k0, real_v
     CLR_TRANSPOSE(v, w)
 #pragma unroll
     for (int l = 0; l < VW; ++l)
-        out[l] = v[l];
+        out[l] = CLR_TRANSPOSED[l];
 }
 #endif
 
+/* Forced inline: PoCL keeps it out of line otherwise, returning the whole lane struct (about
+ * 0.8 kB at 8 lanes) through memory, and no caller's unused fields are dropped (perf: 11 % of a
+ * phong x1 frame in gather_triangle itself on Debian's PoCL 3.1). */
+CLR_INLINE_HOT
 inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
                              global const real *mats, int_v id)
 {
@@ -106,7 +127,7 @@ inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
     real rows[TRI_SPAN_MAX][VW];
     VSTORE(id, ids);
 #ifdef TRI_TRANSPOSE
-    real_v f[32]; /* reals 0 .. 31: two blocks */
+    real_v f[32]; /* reals 0 .. 31: two blocks of 16 or three of 8 */
 #pragma unroll
     for (int k0 = 0; k0 < 21; k0 += VW)
         gather_block(tris, ids, k0, f + k0);
