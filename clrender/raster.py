@@ -134,6 +134,8 @@ class Rasterizer:
         self.ctx, self.queue, self.device = ctx, queue, device
         self.per_pixel = (not is_cpu(device)) if per_pixel is None else bool(per_pixel)
         self.lanes = raster_lanes(device)
+        # setup_triangles_lanes (CPUs): PoCL leaves the one-triangle kernel scalar; False runs that one
+        self.lanes_setup = not self.per_pixel
         self._bufs: dict = {}
         self._views: dict = {}
         self._kernels: dict = {}
@@ -236,9 +238,13 @@ class Rasterizer:
         cl.enqueue_copy(q, self._buffer("M", M.nbytes), M)
         ev = [self._kernel("transform_vertices")(q, _padded(self.n_vertices), (LOCAL,), b["verts"],
                                                  np.int32(self.n_vertices), b["M"], b["hom"], b["vpos"])]
-        ev.append(self._kernel("setup_triangles")(q, _padded(self.n_tri), (LOCAL,), b["hom"], b["vpos"], b["faces"],
-                                                  np.int32(self.n_tri), near, *_ints(wx0, wy0, W, H),
-                                                  b["edges"], b["aux"], b["rect"]))
+        if self.lanes_setup:  # CPUs: RVW triangles per work-item in SIMD lanes, the same buffers bit for bit
+            name, items = "setup_triangles_lanes", -(-self.n_tri // self.lanes)
+        else:
+            name, items = "setup_triangles", self.n_tri
+        ev.append(self._kernel(name)(q, _padded(items), (LOCAL,), b["hom"], b["vpos"], b["faces"],
+                                     np.int32(self.n_tri), near, *_ints(wx0, wy0, W, H),
+                                     b["edges"], b["aux"], b["rect"]))
         return ev
 
     def _bin(self, n_tx, n_tiles, wx0, wy0) -> tuple:

@@ -227,9 +227,9 @@ class Renderer:
         vis_buf, _, rt = self.rasterizer.visibility(prepared, raycam, W, H, vis_off, region=region)
         timings["raster_setup_ms"] += rt["raster_setup_ms"]
         timings["raster_ms"] += rt["raster_ms"]
-        stages = timings.setdefault("raster_stages_ms", {})  # per kernel, summed over the chunks
-        for name, ms in {**rt["raster_stages_ms"], "rasterize": rt["raster_ms"]}.items():
-            stages[name] = stages.get(name, 0.0) + ms
+        for name, ms in {**rt["raster_stages_ms"], "rasterize": rt["raster_ms"]}.items():  # per kernel, summed
+            key = f"raster_stage_{name}_ms"
+            timings[key] = timings.get(key, 0.0) + ms
         return vis_buf
 
     def _shade(self, vis_buf, prepared, scene, frame, shade_off, opts, W, H, lanes, region, halo, timings):

@@ -18,6 +18,14 @@
  */
 #ifndef CLR_BUILTINS_H
 #define CLR_BUILTINS_H
+/* CLR_CAT(CLR_BI(vload), VW): the name of vload<VW>, this header's where it is on.  A name
+ * made by token pasting is not routed by the macros below (PoCL's clang, unlike cpp, leaves
+ * it the builtin), so the kernels paste the clr_ name itself. */
+#ifdef CLR_INLINE_BUILTINS
+#define CLR_BI(name) clr_##name
+#else
+#define CLR_BI(name) name
+#endif
 #ifdef CLR_INLINE_BUILTINS
 
 #define CLR_OVL __attribute__((overloadable, always_inline)) inline
@@ -123,24 +131,43 @@ CLR_SELECT(long, long)
 CLR_ANY(long)
 #endif
 
-/* vloadN / vstoreN element by element (LLVM merges them into one vector access):
- * macros, so that any address space works */
+/* vloadN / vstoreN element by element (LLVM merges them into one vector access), for
+ * every address space; convert_<type>N by __builtin_convertvector (round to nearest into
+ * reals, towards zero into integers, as convert_ without _rte / _sat); the kernels name them
+ * through CLR_BI when they paste the width on. */
 #define CLR_E2(p) (p)[0], (p)[1]
 #define CLR_E4(p) CLR_E2(p), (p)[2], (p)[3]
 #define CLR_E8(p) CLR_E4(p), (p)[4], (p)[5], (p)[6], (p)[7]
 #define CLR_E16(p) CLR_E8(p), (p)[8], (p)[9], (p)[10], (p)[11], (p)[12], (p)[13], (p)[14], (p)[15]
-#define CLR_VLOAD(N, o, p) ({ typedef __typeof__((p)[0] + 0) clr_e_; typedef clr_e_ clr_v_ __attribute__((ext_vector_type(N))); \
-    (clr_v_)(CLR_E##N((p) + (size_t)(o) * N)); })
 #define CLR_S2(v, p) (p)[0] = (v).s0; (p)[1] = (v).s1;
 #define CLR_S4(v, p) CLR_S2(v, p) (p)[2] = (v).s2; (p)[3] = (v).s3;
 #define CLR_S8(v, p) CLR_S4(v, p) (p)[4] = (v).s4; (p)[5] = (v).s5; (p)[6] = (v).s6; (p)[7] = (v).s7;
 #define CLR_S16(v, p) CLR_S8(v, p) (p)[8] = (v).s8; (p)[9] = (v).s9; (p)[10] = (v).sa; (p)[11] = (v).sb; \
     (p)[12] = (v).sc; (p)[13] = (v).sd; (p)[14] = (v).se; (p)[15] = (v).sf;
-#define CLR_VSTORE(N, v, o, p) do { __typeof__(v) clr_w_ = (v); CLR_S##N(clr_w_, (p) + (size_t)(o) * N) } while (0)
-
-/* convert_<real|int|long>N from integer or real vectors: __builtin_convertvector
- * (round to nearest into reals, towards zero into integers, as convert_ without _rte/_sat) */
-#define CLR_CONVERT(T, N, x) __builtin_convertvector((x), T##N)
+#define CLR_VLOAD_AS(T, N, AS) CLR_OVL T##N clr_vload##N(size_t o, const AS T *p) { p += o * N; \
+    return (T##N)(CLR_E##N(p)); }
+#define CLR_VSTORE_AS(T, N, AS) CLR_OVL void clr_vstore##N(T##N v, size_t o, AS T *p) { p += o * N; CLR_S##N(v, p) }
+#define CLR_VLS_N(T, N) CLR_VLOAD_AS(T, N, global) CLR_VLOAD_AS(T, N, private) CLR_VLOAD_AS(T, N, local) \
+    CLR_VLOAD_AS(T, N, constant) CLR_VSTORE_AS(T, N, global) CLR_VSTORE_AS(T, N, private) CLR_VSTORE_AS(T, N, local)
+#define CLR_VLS(T) CLR_VLS_N(T, 4) CLR_VLS_N(T, 8) CLR_VLS_N(T, 16)
+#define CLR_CONV_N(T, S, N) CLR_OVL T##N clr_convert_##T##N(S##N x) { return __builtin_convertvector(x, T##N); }
+#define CLR_CONV(T, S) CLR_CONV_N(T, S, 4) CLR_CONV_N(T, S, 8) CLR_CONV_N(T, S, 16)
+CLR_VLS(float)
+CLR_VLS(int)
+CLR_CONV(float, int)
+CLR_CONV(int, int)
+CLR_CONV(int, float)
+#if defined(cl_khr_fp64)
+CLR_VLS(double)
+CLR_VLS(long)
+CLR_CONV(double, int)
+CLR_CONV(double, float)
+CLR_CONV(float, double)
+CLR_CONV(int, double)
+CLR_CONV(int, long)
+CLR_CONV(long, int)
+CLR_CONV(long, long)
+#endif
 
 #undef sqrt
 #define sqrt(x) clr_sqrt(x)
@@ -169,37 +196,37 @@ CLR_ANY(long)
 #undef all
 #define all(m) clr_all(m)
 #undef vload4
-#define vload4(o, p) CLR_VLOAD(4, o, p)
+#define vload4 clr_vload4
 #undef vload8
-#define vload8(o, p) CLR_VLOAD(8, o, p)
+#define vload8 clr_vload8
 #undef vload16
-#define vload16(o, p) CLR_VLOAD(16, o, p)
+#define vload16 clr_vload16
 #undef vstore4
-#define vstore4(v, o, p) CLR_VSTORE(4, v, o, p)
+#define vstore4 clr_vstore4
 #undef vstore8
-#define vstore8(v, o, p) CLR_VSTORE(8, v, o, p)
+#define vstore8 clr_vstore8
 #undef vstore16
-#define vstore16(v, o, p) CLR_VSTORE(16, v, o, p)
+#define vstore16 clr_vstore16
 #undef convert_float4
-#define convert_float4(x) CLR_CONVERT(float, 4, x)
+#define convert_float4 clr_convert_float4
 #undef convert_float8
-#define convert_float8(x) CLR_CONVERT(float, 8, x)
+#define convert_float8 clr_convert_float8
 #undef convert_float16
-#define convert_float16(x) CLR_CONVERT(float, 16, x)
+#define convert_float16 clr_convert_float16
 #undef convert_double4
-#define convert_double4(x) CLR_CONVERT(double, 4, x)
+#define convert_double4 clr_convert_double4
 #undef convert_double8
-#define convert_double8(x) CLR_CONVERT(double, 8, x)
+#define convert_double8 clr_convert_double8
 #undef convert_int4
-#define convert_int4(x) CLR_CONVERT(int, 4, x)
+#define convert_int4 clr_convert_int4
 #undef convert_int8
-#define convert_int8(x) CLR_CONVERT(int, 8, x)
+#define convert_int8 clr_convert_int8
 #undef convert_int16
-#define convert_int16(x) CLR_CONVERT(int, 16, x)
+#define convert_int16 clr_convert_int16
 #undef convert_long4
-#define convert_long4(x) CLR_CONVERT(long, 4, x)
+#define convert_long4 clr_convert_long4
 #undef convert_long8
-#define convert_long8(x) CLR_CONVERT(long, 8, x)
+#define convert_long8 clr_convert_long8
 
 #endif /* CLR_INLINE_BUILTINS */
 #endif /* CLR_BUILTINS_H */

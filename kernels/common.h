@@ -64,14 +64,14 @@ typedef CLR_CAT(REAL_NAME, VW) real_v;
 typedef CLR_CAT(int, VW) int_v;
 #ifdef REAL_DOUBLE
 typedef CLR_CAT(long, VW) mask_v;
-#define TO_MASK_V(x) CLR_CAT(convert_long, VW)(x)
+#define TO_MASK_V(x) CLR_CAT(CLR_BI(convert_long), VW)(x)
 #else
 typedef CLR_CAT(int, VW) mask_v;
 #define TO_MASK_V(x) (x)
 #endif
-#define VLOAD(p) CLR_CAT(vload, VW)(0, (p))
-#define VSTORE(v, p) CLR_CAT(vstore, VW)((v), 0, (p))
-#define TO_REAL_V(x) CLR_CAT(CLR_CAT(convert_, REAL_NAME), VW)(x)
+#define VLOAD(p) CLR_CAT(CLR_BI(vload), VW)(0, (p))
+#define VSTORE(v, p) CLR_CAT(CLR_BI(vstore), VW)((v), 0, (p))
+#define TO_REAL_V(x) CLR_CAT(CLR_CAT(CLR_BI(convert_), REAL_NAME), VW)(x)
 #endif
 
 /* Every lane set, whatever the mask's width. */
@@ -153,19 +153,19 @@ inline real_v gather_real(global const real *buf, int_v idx, int stride, int k)
 {
     int ids[VW];
     real tmp[VW];
-    CLR_CAT(vstore, VW)(idx, 0, ids);
+    CLR_CAT(CLR_BI(vstore), VW)(idx, 0, ids);
     for (int l = 0; l < VW; ++l)
         tmp[l] = buf[ids[l] * stride + k];
-    return CLR_CAT(vload, VW)(0, tmp);
+    return CLR_CAT(CLR_BI(vload), VW)(0, tmp);
 }
 inline int_v gather_int(global const int *buf, int_v idx, int stride, int k)
 {
     int ids[VW];
     int tmp[VW];
-    CLR_CAT(vstore, VW)(idx, 0, ids);
+    CLR_CAT(CLR_BI(vstore), VW)(idx, 0, ids);
     for (int l = 0; l < VW; ++l)
         tmp[l] = buf[ids[l] * stride + k];
-    return CLR_CAT(vload, VW)(0, tmp);
+    return CLR_CAT(CLR_BI(vload), VW)(0, tmp);
 }
 #endif
 
@@ -177,11 +177,11 @@ inline int_v load_row_ints(global const int *buf, int first, int n_valid)
     return buf[first];
 #else
     if (n_valid >= VW)
-        return CLR_CAT(vload, VW)(0, buf + first);
+        return CLR_CAT(CLR_BI(vload), VW)(0, buf + first);
     int tmp[VW];
     for (int l = 0; l < VW; ++l)
         tmp[l] = buf[first + min(l, n_valid - 1)];
-    return CLR_CAT(vload, VW)(0, tmp);
+    return CLR_CAT(CLR_BI(vload), VW)(0, tmp);
 #endif
 }
 

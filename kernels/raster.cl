@@ -207,6 +207,208 @@ __kernel void setup_triangles(global const float4 *hom, global const float4 *vpo
     rect[t] = r;
 }
 
+#ifdef RVW
+/* setup_triangles on RVW triangles per work-item in SIMD lanes (CPUs): PoCL's
+ * work-group vectoriser leaves setup_triangles scalar (its float4 / double
+ * arithmetic is vector-typed, which LLVM's loop vectoriser does not widen), a
+ * latency-bound chain of about 500 scalar instructions per triangle.  Lane l
+ * computes triangle t0 + l with the same IEEE operations in the same order
+ * (FP_CONTRACT OFF), so the buffers are bit for bit setup_triangles' ones
+ * (tests/test_raster.py compares them). */
+/* double8 on AVX2 targets: "changes the ABI" of functions that are all inlined */
+#pragma clang diagnostic ignored "-Wpsabi"
+typedef CLR_CAT(float, RVW) sfloatv;
+typedef CLR_CAT(int, RVW) sintv;
+#if defined(cl_khr_fp64) && !defined(BOX_FLOAT)
+typedef CLR_CAT(double, RVW) sbrealv;
+typedef CLR_CAT(long, RVW) sbmaskv;
+#define TO_BREALV CLR_CAT(CLR_BI(convert_double), RVW)
+#define BMASK_TO_INT CLR_CAT(CLR_BI(convert_int), RVW)
+#else
+typedef sfloatv sbrealv;
+typedef sintv sbmaskv;
+#define TO_BREALV(x) (x)
+#define BMASK_TO_INT(x) (x)
+#endif
+#define SVLOAD CLR_CAT(CLR_BI(vload), RVW)
+#define SVSTORE CLR_CAT(CLR_BI(vstore), RVW)
+#define TO_SINTV CLR_CAT(CLR_BI(convert_int), RVW)
+
+/* base[idx[l] * stride + k] for the lanes */
+inline sfloatv lanes_gather(global const float *base, const int *idx, int stride, int k)
+{
+    float tmp[RVW];
+    for (int l = 0; l < RVW; ++l) tmp[l] = base[idx[l] * stride + k];
+    return SVLOAD(0, tmp);
+}
+
+typedef struct { sfloatv x, y, z; } sv3;
+typedef struct { sbrealv x, y, z; } sb3;
+
+inline sv3 sv3_cross(sv3 a, sv3 b)
+{
+    sv3 c;
+    c.x = a.y * b.z - a.z * b.y;
+    c.y = a.z * b.x - a.x * b.z;
+    c.z = a.x * b.y - a.y * b.x;
+    return c;
+}
+
+inline sb3 sb3_cross(sb3 a, sb3 b)
+{
+    sb3 c;
+    c.x = a.y * b.z - a.z * b.y;
+    c.y = a.z * b.x - a.x * b.z;
+    c.z = a.x * b.y - a.y * b.x;
+    return c;
+}
+
+/* A vertex's h and vpos for the lanes (vertex indices v). */
+typedef struct { sfloatv hx, hy, hz, hw, px, py, rx, ry; } svert;
+
+__attribute__((always_inline)) inline svert lanes_vertex(global const float *hom, global const float *vpos, const int *v)
+{
+    svert a;
+    a.hx = lanes_gather(hom, v, 4, 0); a.hy = lanes_gather(hom, v, 4, 1);
+    a.hz = lanes_gather(hom, v, 4, 2); a.hw = lanes_gather(hom, v, 4, 3);
+    a.px = lanes_gather(vpos, v, 4, 0); a.py = lanes_gather(vpos, v, 4, 1);
+    a.rx = lanes_gather(vpos, v, 4, 2); a.ry = lanes_gather(vpos, v, 4, 3);
+    return a;
+}
+
+/* edge_function for the lanes: origin of the lower vertex index (ia < ib per lane). */
+inline sv3 lanes_edge(svert a, svert b, const int *ia, const int *ib, sfloatv *ox, sfloatv *oy)
+{
+    int lo[RVW];
+    for (int l = 0; l < RVW; ++l) lo[l] = -(ia[l] < ib[l]);
+    sintv a_lower = SVLOAD(0, lo);
+    *ox = select(b.rx, a.rx, a_lower);
+    *oy = select(b.ry, a.ry, a_lower);
+    sv3 ma, mb;
+    ma.x = a.hx - *ox * a.hz; ma.y = a.hy - *oy * a.hz; ma.z = a.hz;
+    mb.x = b.hx - *ox * b.hz; mb.y = b.hy - *oy * b.hz; mb.z = b.hz;
+    return sv3_cross(ma, mb);
+}
+
+/* moved_out_line for the lanes */
+inline sb3 lanes_line(sv3 e, sfloatv ox, sfloatv oy, sbrealv reach)
+{
+    const sbrealv u4 = (sbrealv)((breal)(5.0 / 16777216.0));
+    sbrealv ex = TO_BREALV(e.x), ey = TO_BREALV(e.y), ez = TO_BREALV(e.z);
+    sb3 l;
+    l.x = ex;
+    l.y = ey;
+    l.z = ez - ex * TO_BREALV(ox) - ey * TO_BREALV(oy);
+    l.z += u4 * ((fabs(ex) + fabs(ey)) * reach + fabs(ez)) + (sbrealv)((breal)1e-30);
+    return l;
+}
+
+/* lines_box for the lanes: its mask (-1 where the lines bound a cell) and box */
+__attribute__((always_inline)) inline sbmaskv lanes_box(sb3 l0, sb3 l1, sb3 l2, sbrealv *bx0, sbrealv *by0,
+                                                        sbrealv *bx1, sbrealv *by1)
+{
+    sb3 c2 = sb3_cross(l0, l1), c0 = sb3_cross(l1, l2), c1 = sb3_cross(l2, l0);
+    sbrealv D = l2.x * c2.x + l2.y * c2.y + l2.z * c2.z;
+    const sbrealv zero = (sbrealv)((breal)0), one = (sbrealv)((breal)1);
+    sbmaskv ok = (D / c0.z > zero) & (D / c1.z > zero) & (D / c2.z > zero);
+    sbrealv i0 = one / c0.z, i1 = one / c1.z, i2 = one / c2.z;
+    sbrealv x0 = c0.x * i0, x1 = c1.x * i1, x2 = c2.x * i2;
+    sbrealv y0 = c0.y * i0, y1 = c1.y * i1, y2 = c2.y * i2;
+    *bx0 = fmin(x0, fmin(x1, x2));
+    *by0 = fmin(y0, fmin(y1, y2));
+    *bx1 = fmax(x0, fmax(x1, x2));
+    *by1 = fmax(y0, fmax(y1, y2));
+    return ok & isfinite(*bx0) & isfinite(*by0) & isfinite(*bx1) & isfinite(*by1);
+}
+
+inline sintv lanes_pixel_floor(sbrealv v, int lo, int hi)
+{
+    return TO_SINTV(floor(clamp(v, (breal)(lo - 1), (breal)(hi + 1))));
+}
+
+__kernel void setup_triangles_lanes(global const float4 *hom4, global const float4 *vpos4, global const int *faces,
+                                    int n_tri, float near_depth, int wx0, int wy0, int W, int H,
+                                    global float4 *edges, global float4 *aux, global int4 *rect)
+{
+    int t0 = get_global_id(0) * RVW;
+    if (t0 >= n_tri) return;
+    global const float *hom = (global const float *)hom4, *vpos = (global const float *)vpos4;
+    int i0[RVW], i1[RVW], i2[RVW];
+    for (int l = 0; l < RVW; ++l) { /* lanes past the end repeat the last triangle, stored by none */
+        int t = min(t0 + l, n_tri - 1);
+        i0[l] = faces[3 * t];
+        i1[l] = faces[3 * t + 1];
+        i2[l] = faces[3 * t + 2];
+    }
+    svert a = lanes_vertex(hom, vpos, i0), b = lanes_vertex(hom, vpos, i1), c = lanes_vertex(hom, vpos, i2);
+    sfloatv o0x, o0y, o1x, o1y, o2x, o2y;
+    sv3 e0 = lanes_edge(b, c, i1, i2, &o0x, &o0y);
+    sv3 e1 = lanes_edge(c, a, i2, i0, &o1x, &o1y);
+    sv3 e2 = lanes_edge(a, b, i0, i1, &o2x, &o2y);
+    sfloatv m0x = a.hx - o0x * a.hz, m0y = a.hy - o0y * a.hz;
+    sfloatv det = m0x * e0.x + m0y * e0.y + a.hz * e0.z;
+    const sfloatv fzero = (sfloatv)(0.0f);
+    sintv in_front = (a.hw > near_depth) | (b.hw > near_depth) | (c.hw > near_depth);
+    sintv valid = (det != fzero) & isfinite(det) & in_front;
+    sfloatv sgn = select((sfloatv)(-1.0f), (sfloatv)(1.0f), det > fzero);
+    e0.x *= sgn; e0.y *= sgn; e0.z *= sgn;
+    e1.x *= sgn; e1.y *= sgn; e1.z *= sgn;
+    e2.x *= sgn; e2.y *= sgn; e2.z *= sgn;
+    sfloatv wmin = fmin(a.hw, fmin(b.hw, c.hw));
+    sfloatv zlo = select(fzero, wmin * (1.0f - 16.0f / 16777216.0f), (wmin > fzero) & isfinite(wmin));
+    /* the box */
+    sbrealv vx0 = TO_BREALV(fmin(a.px, fmin(b.px, c.px))), vy0 = TO_BREALV(fmin(a.py, fmin(b.py, c.py)));
+    sbrealv vx1 = TO_BREALV(fmax(a.px, fmax(b.px, c.px))), vy1 = TO_BREALV(fmax(a.py, fmax(b.py, c.py)));
+    sbrealv grow = fmax(vx1 - vx0, vy1 - vy0) + (sbrealv)((breal)1.0);
+    sbrealv limx0 = vx0 + -grow, limy0 = vy0 + -grow, limx1 = vx1 + grow, limy1 = vy1 + grow;
+    sbrealv reach = (sbrealv)((breal)3.0) * grow + (sbrealv)((breal)2.0);
+    sbrealv bx0, by0, bx1, by1;
+    sbmaskv tight = lanes_box(lanes_line(e0, o0x, o0y, reach), lanes_line(e1, o1x, o1y, reach),
+                              lanes_line(e2, o2x, o2y, reach), &bx0, &by0, &bx1, &by1);
+    bx0 = select(limx0, fmax(bx0, limx0), tight);
+    by0 = select(limy0, fmax(by0, limy0), tight);
+    bx1 = select(limx1, fmin(bx1, limx1), tight);
+    by1 = select(limy1, fmin(by1, limy1), tight);
+    bx0 += (sbrealv)(-BOX_SLACK); by0 += (sbrealv)(-BOX_SLACK);
+    bx1 += (sbrealv)(BOX_SLACK); by1 += (sbrealv)(BOX_SLACK);
+    int xa = wx0, ya = wy0, xb = wx0 + W - 1, yb = wy0 + H - 1;
+    sintv rx = max(lanes_pixel_floor(bx0, xa, xb), (sintv)(xa)), ry = max(lanes_pixel_floor(by0, ya, yb), (sintv)(ya));
+    sintv rz = min(lanes_pixel_floor(bx1, xa, xb), (sintv)(xb)), rw = min(lanes_pixel_floor(by1, ya, yb), (sintv)(yb));
+    sintv all_front = (a.hz > fzero) & (b.hz > fzero) & (c.hz > fzero);
+    sintv any_front = (a.hz > fzero) | (b.hz > fzero) | (c.hz > fzero);
+    sintv finite = BMASK_TO_INT(isfinite(bx0) & isfinite(by0) & isfinite(bx1) & isfinite(by1));
+    sintv empty = ~(all_front & finite), every = any_front & ~all_front;
+    rx = select(select(rx, (sintv)(0), empty), (sintv)(xa), every);
+    ry = select(select(ry, (sintv)(0), empty), (sintv)(ya), every);
+    rz = select(select(rz, (sintv)(-1), empty), (sintv)(xb), every);
+    rw = select(select(rw, (sintv)(-1), empty), (sintv)(yb), every);
+    sintv none = ~valid | (rz < rx) | (rw < ry);
+    rx = select(rx, (sintv)(0), none);
+    ry = select(ry, (sintv)(0), none);
+    rz = select(rz, (sintv)(-1), none);
+    rw = select(rw, (sintv)(-1), none);
+    /* lane by lane into the records */
+    float f[27][RVW];
+    int r4[4][RVW];
+    SVSTORE(e0.x, 0, f[0]); SVSTORE(e0.y, 0, f[1]); SVSTORE(e0.z, 0, f[2]); SVSTORE(a.hw, 0, f[3]);
+    SVSTORE(e1.x, 0, f[4]); SVSTORE(e1.y, 0, f[5]); SVSTORE(e1.z, 0, f[6]); SVSTORE(b.hw, 0, f[7]);
+    SVSTORE(e2.x, 0, f[8]); SVSTORE(e2.y, 0, f[9]); SVSTORE(e2.z, 0, f[10]); SVSTORE(c.hw, 0, f[11]);
+    SVSTORE(o0x, 0, f[12]); SVSTORE(o0y, 0, f[13]); SVSTORE(o1x, 0, f[14]); SVSTORE(o1y, 0, f[15]);
+    SVSTORE(o2x, 0, f[16]); SVSTORE(o2y, 0, f[17]); SVSTORE(sgn, 0, f[18]); SVSTORE(zlo, 0, f[19]);
+    SVSTORE(rx, 0, r4[0]); SVSTORE(ry, 0, r4[1]); SVSTORE(rz, 0, r4[2]); SVSTORE(rw, 0, r4[3]);
+    int n = min(RVW, n_tri - t0);
+    for (int l = 0; l < n; ++l) {
+        int t = t0 + l;
+        edges[3 * t] = (float4)(f[0][l], f[1][l], f[2][l], f[3][l]);
+        edges[3 * t + 1] = (float4)(f[4][l], f[5][l], f[6][l], f[7][l]);
+        edges[3 * t + 2] = (float4)(f[8][l], f[9][l], f[10][l], f[11][l]);
+        aux[2 * t] = (float4)(f[12][l], f[13][l], f[14][l], f[15][l]);
+        aux[2 * t + 1] = (float4)(f[16][l], f[17][l], f[18][l], f[19][l]);
+        rect[t] = (int4)(r4[0][l], r4[1][l], r4[2][l], r4[3][l]);
+    }
+}
+#endif
+
 /* A triangle's pixel box -> its rectangle of region tiles (empty: x1 < x0). */
 inline int4 tile_rect(int4 r, int wx0, int wy0)
 {
@@ -324,9 +526,9 @@ inline int edge_tie(float4 e)
 constant int LANE_INDEX[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
 typedef CLR_CAT(float, RVW) floatv;
 typedef CLR_CAT(int, RVW) intv;
-#define CONVERT_FLOATV CLR_CAT(convert_float, RVW)
-#define VLOADV CLR_CAT(vload, RVW)
-#define VSTOREV CLR_CAT(vstore, RVW)
+#define CONVERT_FLOATV CLR_CAT(CLR_BI(convert_float), RVW)
+#define VLOADV CLR_CAT(CLR_BI(vload), RVW)
+#define VSTOREV CLR_CAT(CLR_BI(vstore), RVW)
 
 /* max over RVW lanes */
 inline float lanes_max(floatv v)

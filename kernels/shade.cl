@@ -431,7 +431,7 @@ inline int_v lane_columns(int first)
 #else
     int tmp[VW];
     for (int l = 0; l < VW; ++l) tmp[l] = first + l;
-    return CLR_CAT(vload, VW)(0, tmp);
+    return CLR_CAT(CLR_BI(vload), VW)(0, tmp);
 #endif
 }
 
@@ -580,7 +580,7 @@ inline void mask_lanes(mask_v m, int *out)
 #if VW == 1
     out[0] = m != 0;
 #else
-    CLR_CAT(vstore, VW)(CLR_CAT(convert_int, VW)(m), 0, out);
+    CLR_CAT(CLR_BI(vstore), VW)(CLR_CAT(CLR_BI(convert_int), VW)(m), 0, out);
 #endif
 }
 
@@ -641,7 +641,7 @@ __kernel void shade_pilot(global const int *vis, global const real *tris, global
 #if VW == 1
     p[0] = pix;
 #else
-    CLR_CAT(vstore, VW)(pix, 0, p);
+    CLR_CAT(CLR_BI(vstore), VW)(pix, 0, p);
 #endif
     int n_ref = 0, n_cov = 0;
     for (int l = 0; l < VW && col0 + l < W; ++l) {
@@ -685,7 +685,7 @@ __kernel void shade_refine(global const int *vis, global const real *tris, globa
     real rr[VW], gg[VW], bb[VW];
     int p[VW];
     VSTORE(rgb.x, rr); VSTORE(rgb.y, gg); VSTORE(rgb.z, bb);
-    CLR_CAT(vstore, VW)(pix, 0, p);
+    CLR_CAT(CLR_BI(vstore), VW)(pix, 0, p);
     for (int l = 0; l < VW && first + l < n_refine; ++l) {
         out[3 * p[l]] = rr[l];
         out[3 * p[l] + 1] = gg[l];

@@ -238,3 +238,54 @@ def test_visibility_and_render_are_deterministic(renderer):
     r1 = renderer.render(scene, mode="phong").rgb
     r2 = renderer.render(scene, mode="phong").rgb
     assert r1.tobytes() == r2.tobytes()
+
+
+def _setup_buffers(renderer, scene, region=None):
+    """edges, aux, rect (as int32 bits) and the ids of one visibility pass."""
+    import pyopencl as cl
+
+    W, H = scene.render.width, scene.render.height
+    ras = renderer.rasterizer
+    prepared = renderer.prepare(scene, ShadingOptions(mode="phong"))
+    vis, _, _ = ras.visibility(prepared, ray_camera(scene, W, H), W, H, CENTRE, region=region)
+    out = {}
+    for name, per in (("edges", 12), ("aux", 8), ("rect", 4)):
+        a = np.empty(ras.buffers()[name].size // 4, np.int32)
+        cl.enqueue_copy(renderer.queue, a, ras.buffers()[name])
+        out[name] = a[:per * ras.n_tri]
+    n = (W if region is None else region[2]) * (H if region is None else region[3])
+    out["ids"] = np.empty(n, np.int32)
+    cl.enqueue_copy(renderer.queue, out["ids"], vis)
+    return out
+
+
+@pytest.mark.parametrize("case", ["sphere", "ground", "behind", "region"])
+def test_setup_in_lanes_matches_the_one_triangle_kernel(renderer, case):
+    """setup_triangles_lanes (CPUs: RVW triangles per work-item) writes the very bits of
+    setup_triangles: edge functions, origins, orientation, depth bound and pixel box, on a
+    sphere (a triangle count that leaves a partial lane group), a ground plane crossing the
+    eye plane, triangles behind the eye, and a region of the image."""
+    if renderer.rasterizer.per_pixel:
+        pytest.skip("GPUs run setup_triangles only")
+    region = None
+    if case == "ground":
+        scene = ground_scene()
+    elif case == "behind":
+        cam = Camera(position=(0.0, 0.0, 0.0), focal_point=(0.0, 0.0, 1.0), view_up=(0.0, 1.0, 0.0))
+        scene = make_scene([meshes.uv_sphere(1.0, 13, 7, center=(0.0, 0.0, -3.0)),
+                            meshes.uv_sphere(0.5, 9, 5, center=(0.2, 0.1, 0.8))], cam, 41, 37)
+    else:
+        scene = make_scene([meshes.uv_sphere(1.0, 37, 19)], orbit_camera(30.0, 20.0), 83, 61)
+        region = (13, 7, 40, 33) if case == "region" else None
+    ras = renderer.rasterizer
+    try:
+        got = {}
+        for lanes in (False, True):
+            ras.lanes_setup = lanes
+            got[lanes] = _setup_buffers(renderer, scene, region)
+    finally:
+        ras.lanes_setup = True
+    assert ras.n_tri % ras.lanes != 0 or case != "sphere"
+    for k in got[False]:
+        np.testing.assert_array_equal(got[True][k], got[False][k], err_msg=k)
+    assert (got[True]["ids"] >= 0).any()

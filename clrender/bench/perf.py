@@ -326,7 +326,7 @@ def profile_figures(device: int, size: int, n_tri: int, runs: int, step=None) ->
             device_ms = t["raster_setup_ms"] + t["raster_ms"] + t["shade_ms"]
             out = {"wall_ms": wall, "shade_ms": t["shade_ms"], "prepare_ms": t["prepare_ms"],
                    "host_ms": wall - device_ms, "tile_pairs": 0.0}
-            out.update({f"k_{k}": v for k, v in t["raster_stages_ms"].items()})
+            out.update({f"k_{k[len('raster_stage_'):-3]}": v for k, v in t.items() if k.startswith("raster_stage_")})
             return out
         return run
 
