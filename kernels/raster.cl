@@ -215,6 +215,13 @@ __kernel void setup_triangles(global const float4 *hom, global const float4 *vpo
  * computes triangle t0 + l with the same IEEE operations in the same order
  * (FP_CONTRACT OFF), so the buffers are bit for bit setup_triangles' ones
  * (tests/test_raster.py compares them). */
+/* forced inlining, not at -cl-opt-disable: the forced inliner's noalias scopes are what
+ * Oclgrind 21.10 cannot run (as CLR_INLINE_HOT in common.h) */
+#ifdef __OPTIMIZE__
+#define LANES_INLINE __attribute__((always_inline))
+#else
+#define LANES_INLINE
+#endif
 /* double8 on AVX2 targets: "changes the ABI" of functions that are all inlined */
 #pragma clang diagnostic ignored "-Wpsabi"
 typedef CLR_CAT(float, RVW) sfloatv;
@@ -266,7 +273,7 @@ inline sb3 sb3_cross(sb3 a, sb3 b)
 /* A vertex's h and vpos for the lanes (vertex indices v). */
 typedef struct { sfloatv hx, hy, hz, hw, px, py, rx, ry; } svert;
 
-__attribute__((always_inline)) inline svert lanes_vertex(global const float *hom, global const float *vpos, const int *v)
+LANES_INLINE inline svert lanes_vertex(global const float *hom, global const float *vpos, const int *v)
 {
     svert a;
     a.hx = lanes_gather(hom, v, 4, 0); a.hy = lanes_gather(hom, v, 4, 1);
@@ -304,7 +311,7 @@ inline sb3 lanes_line(sv3 e, sfloatv ox, sfloatv oy, sbrealv reach)
 }
 
 /* lines_box for the lanes: its mask (-1 where the lines bound a cell) and box */
-__attribute__((always_inline)) inline sbmaskv lanes_box(sb3 l0, sb3 l1, sb3 l2, sbrealv *bx0, sbrealv *by0,
+LANES_INLINE inline sbmaskv lanes_box(sb3 l0, sb3 l1, sb3 l2, sbrealv *bx0, sbrealv *by0,
                                                         sbrealv *bx1, sbrealv *by1)
 {
     sb3 c2 = sb3_cross(l0, l1), c0 = sb3_cross(l1, l2), c1 = sb3_cross(l2, l0);
