@@ -93,14 +93,25 @@ def device_inlines_builtins(device) -> bool:
 _inline_builtins: dict = {}
 
 
+def device_defines(device) -> dict:
+    """Switches a device's kernels build with unless the caller sets them: CLR_INLINE_BUILTINS
+    (kernels/builtins.h) where the builtins are calls (the wheel's PoCL); CLR_NO_TRANSPOSE off
+    PoCL (Oclgrind): the 8-lane in-register transpose of kernels/triangles.h was measured on
+    PoCL only, and Oclgrind's uninitialised-value tracking flags its shuffles."""
+    d = {}
+    if device_inlines_builtins(device):
+        d["CLR_INLINE_BUILTINS"] = True
+    if "pocl" not in device.platform.name.lower():
+        d["CLR_NO_TRANSPOSE"] = True
+    return d
+
+
 def get_program(ctx, device, name: str, defines: dict | None = None, extra_options=()):
     """Build (or fetch) ``name`` for ``device`` with ``-D`` ``defines``."""
     import pyopencl as cl
 
     global build_count
-    defines = dict(defines or {})
-    if "CLR_INLINE_BUILTINS" not in defines and device_inlines_builtins(device):
-        defines["CLR_INLINE_BUILTINS"] = True  # kernels/builtins.h: the wheel's PoCL calls its builtins
+    defines = {**device_defines(device), **(defines or {})}
     opts = [f"-D{k}" if v is None or v is True else f"-D{k}={v}" for k, v in sorted(defines.items())
             if v is not False]
     opts += list(extra_options)

@@ -238,7 +238,7 @@ class Rasterizer:
         cl.enqueue_copy(q, self._buffer("M", M.nbytes), M)
         ev = [self._kernel("transform_vertices")(q, _padded(self.n_vertices), (LOCAL,), b["verts"],
                                                  np.int32(self.n_vertices), b["M"], b["hom"], b["vpos"])]
-        if self.lanes_setup:  # CPUs: RVW triangles per work-item in SIMD lanes, the same buffers bit for bit
+        if self.lanes_setup and not self.per_pixel:  # CPUs: RVW triangles per work-item in SIMD lanes, the same buffers bit for bit
             name, items = "setup_triangles_lanes", -(-self.n_tri // self.lanes)
         else:
             name, items = "setup_triangles", self.n_tri

@@ -146,10 +146,12 @@ class Renderer:
         self.prepare_count = 0  # real preparations (tests: an unchanged mesh adds none)
         self._lock = device_lock(self.device_index)
 
-    def prepare(self, scene: Scene, opts: ShadingOptions):
+    def prepare(self, scene: Scene, opts: ShadingOptions, fingerprints=None):
         """The prepared mesh, cached per mesh content (:func:`mesh_fingerprint`) and subdivision settings."""
         sub = (opts.subdivide_angle, opts.subdivide_depth) if needs_subdivision(opts) else None
-        key = (tuple(mesh_fingerprint(o.mesh) for o in scene.objects), sub)
+        if fingerprints is None:
+            fingerprints = tuple(mesh_fingerprint(o.mesh) for o in scene.objects)
+        key = (fingerprints, sub)
         with self._lock:
             hit = self._prepared.get(key)
             if hit is None:
@@ -159,6 +161,22 @@ class Renderer:
                     self._prepared.pop(next(iter(self._prepared)))
                 self._prepared[key] = hit
             return hit
+
+    @staticmethod
+    def _fingerprints(scene):
+        """The meshes' digests, or None where an object is no well-formed mesh (validate says why)."""
+        try:
+            if not all(isinstance(a, np.ndarray) for o in scene.objects
+                       for a in (o.mesh.vertices, o.mesh.faces, o.mesh.normals)):
+                return None
+            return tuple(mesh_fingerprint(o.mesh) for o in scene.objects)
+        except (AttributeError, TypeError, ValueError):
+            return None
+
+    def _seen(self, fingerprints) -> bool:
+        """Whether meshes of this content were validated and prepared (are in the cache)."""
+        with self._lock:
+            return any(key[0] == fingerprints for key in self._prepared)
 
     def render(self, scene: Scene, mode=None, samples=None, lanes=None, extra_defines=None, region=None,
                specialize: bool = True, **options) -> RenderResult:
@@ -177,10 +195,13 @@ class Renderer:
     def _render(self, scene, mode, samples, lanes, extra_defines, region, specialize, options) -> RenderResult:
         """The frame: prepare -> raster -> shade, under the device's lock."""
         opts = frame_options(scene, mode, samples, options)
-        validate(scene, opts, region)  # clrender/validate.py: Python-built scenes meet the file's rules
-        W, H = scene.render.width, scene.render.height
         t0 = time.perf_counter()
-        prepared = self.prepare(scene, opts)
+        fingerprints = self._fingerprints(scene)
+        # clrender/validate.py: Python-built scenes meet the file's rules; meshes whose content was
+        # validated and prepared before (a camera move) are not scanned again
+        validate(scene, opts, region, meshes=fingerprints is None or not self._seen(fingerprints))
+        W, H = scene.render.width, scene.render.height
+        prepared = self.prepare(scene, opts, fingerprints)
         check_value_range(scene, opts.precision, prepared.center, prepared.bounds)
         t_prep = time.perf_counter()
         frame = self._frame(scene, opts, prepared, W, H, extra_defines, specialize)

@@ -123,13 +123,16 @@ def check_region(region, W: int, H: int) -> None:
         raise OptionError(f"region {region!r}: not inside the {W}x{H} image")
 
 
-def validate(scene, opts, region=None) -> None:
-    """Every field of ``scene`` a render reads, and ``region``; errors name the field."""
+def validate(scene, opts, region=None, meshes: bool = True) -> None:
+    """Every field of ``scene`` a render reads, and ``region``; errors name the field.
+    ``meshes`` False skips the meshes' arrays: the renderer passes it when their content (its
+    digest) is that of meshes it validated and prepared before."""
     where = f"{scene.source}: " if scene.source is not None else ""
     try:
         with np.errstate(all="ignore"):
             for k, obj in enumerate(scene.objects):
-                check_mesh(obj.mesh, f"objects[{k}].mesh")
+                if meshes:
+                    check_mesh(obj.mesh, f"objects[{k}].mesh")
                 check_material(obj.material, f"objects[{k}].material")
             for k, light in enumerate(scene.lights):
                 check_light(light, f"lights[{k}]")

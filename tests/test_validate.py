@@ -79,3 +79,19 @@ def test_no_numpy_warning_reaches_stderr(tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stderr == "", proc.stderr[-2000:]
     assert proc.stdout.startswith("ERR ") and proc.stdout.count("\n") == 1
+
+
+def test_a_mesh_spoiled_in_place_after_a_frame_is_refused(default_renderer):
+    """A camera move skips the scan of meshes whose content was validated and prepared before
+    (clrender/render.py); a mesh changed in place has another digest and is scanned again."""
+    scene = small_scene()
+    mesh = scene.objects[0].mesh
+    assert np.isfinite(default_renderer.render(scene, mode="phong").rgb).all()
+    assert np.isfinite(default_renderer.render(scene, mode="phong").rgb).all()  # the skip: same content
+    mesh.vertices[0, 1] = np.nan
+    with pytest.raises(MeshError, match=r"objects\[0\]\.mesh\.vertices"):
+        default_renderer.render(scene, mode="phong")
+    mesh.vertices[0, 1] = 0.0
+    mesh.faces[0, 0] = mesh.vertices.shape[0]
+    with pytest.raises(MeshError, match=r"objects\[0\]\.mesh\.faces\[0\]"):
+        default_renderer.render(scene, mode="phong")
