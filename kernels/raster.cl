@@ -585,6 +585,20 @@ __kernel void rasterize_tiles(global const int *tile_first, global const int *ti
         int lx0 = (tile % n_tx) * TILE, ly0 = (tile / n_tx) * TILE;
         int tw = min(TILE, W - lx0), th = min(TILE, H - ly0);
         int ax0 = wx0 + lx0, ay0 = wy0 + ly0; /* full-image pixel of the tile's corner */
+        int first = tile_first[tile], end = tile_first[tile + 1];
+        if (first == end) { /* no triangle: background, without the scratch planes' set-up and scans */
+            for (int ly = 0; ly < th; ++ly) {
+                size_t out = ((size_t)(H - 1 - (ly0 + ly)) * W + lx0) * n_samples_total + sample_base;
+                for (int lx = 0; lx < tw; ++lx, out += n_samples_total)
+                    for (int s = 0; s < RS; ++s) {
+                        vis[out + s] = -1;
+#ifdef COUNT_COVERAGE
+                        coverage[out + s] = 0;
+#endif
+                    }
+            }
+            continue;
+        }
         for (int i = 0; i < plane * RS; i += RVW) {
             VSTOREV((floatv)INFINITY, 0, zb + i);
             VSTOREV((intv)(-1), 0, ib + i);
@@ -592,7 +606,6 @@ __kernel void rasterize_tiles(global const int *tile_first, global const int *ti
             VSTOREV((intv)(0), 0, hb + i);
 #endif
         }
-        int first = tile_first[tile], end = tile_first[tile + 1];
         float zfar = INFINITY; /* the farthest depth in the tile after pass 0 */
         for (int pass = 0; pass < 2; ++pass) {
             for (int k = first; k < end; ++k) {
@@ -642,6 +655,8 @@ __kernel void rasterize_tiles(global const int *tile_first, global const int *ti
                     }
                 }
             }
+            if (pass == 1)
+                break; /* the last pass: no later one reads zfar */
             /* the farthest depth over the tile's samples (inf while one is empty) */
             zfar = -INFINITY;
             for (int s = 0; s < RS; ++s)
