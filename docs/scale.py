@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import resource
 import statistics
 import subprocess
@@ -110,7 +111,10 @@ def plot(doc: dict, path: str) -> None:
         ax.set_ylabel("MiB")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle(f"clrender footprint (x16 unless varied), {doc['device']}; base: {BASE}", fontsize=9)
+    pocl = re.search(r"PoCL (\S+)", doc["device"])
+    dev = doc["device"].split(" [")[0] + (f", PoCL {pocl.group(1)}" if pocl else "")
+    fig.suptitle(f"clrender footprint (x16 unless varied) on {dev}, load {doc['load_before'][0]:.1f}; "
+                 f"base {BASE['triangles']} triangles, {BASE['size']}^2 px, {BASE['samples']} samples", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
 
@@ -122,8 +126,13 @@ def main(argv=None) -> None:
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--max-triangles", type=int, default=max(TRIANGLES))
     ap.add_argument("--timeout", type=int, default=900, help="seconds per configuration")
+    ap.add_argument("--replot", action="store_true", help="redraw scale.png from --out's scale.json")
     ap.add_argument("--one", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
+    if a.replot:
+        with open(os.path.join(a.out, "scale.json")) as f:
+            plot(json.load(f), os.path.join(a.out, "scale.png"))
+        return
     if a.one:
         tri, size, samples = (int(v) for v in a.one.split(","))
         print(json.dumps(one(tri, size, samples, a.device, a.runs)))
