@@ -189,11 +189,13 @@ class Renderer:
         self.prepare_count = 0  # real preparations (tests: an unchanged mesh adds none)
         self._lock = device_lock(self.device_index)
 
-    def prepare(self, scene: Scene, opts: ShadingOptions):
-        """The prepared mesh, cached per mesh content (:func:`mesh_fingerprint`) and subdivision settings."""
+    def prepare(self, scene: Scene, opts: ShadingOptions, fingerprints=None):
+        """The prepared mesh, cached per object content (:func:`object_fingerprint`) and subdivision settings."""
         sub = (opts.subdivide_angle, opts.subdivide_depth) if needs_subdivision(opts) else None
         # colour data and culling are per-triangle data of the prepared mesh too: part of the key
-        key = (tuple(object_fingerprint(o) for o in scene.objects), sub)
+        if fingerprints is None:
+            fingerprints = tuple(object_fingerprint(o) for o in scene.objects)
+        key = (fingerprints, sub)
         with self._lock:
             hit = self._prepared.get(key)
             if hit is None:
@@ -203,6 +205,22 @@ class Renderer:
                     self._prepared.pop(next(iter(self._prepared)))
                 self._prepared[key] = hit
             return hit
+
+    @staticmethod
+    def _fingerprints(scene):
+        """The meshes' digests, or None where an object is no well-formed mesh (validate says why)."""
+        try:
+            if not all(isinstance(a, np.ndarray) for o in scene.objects
+                       for a in (o.mesh.vertices, o.mesh.faces, o.mesh.normals)):
+                return None
+            return tuple(object_fingerprint(o) for o in scene.objects)
+        except (AttributeError, TypeError, ValueError):
+            return None
+
+    def _seen(self, fingerprints) -> bool:
+        """Whether meshes of this content were validated and prepared (are in the cache)."""
+        with self._lock:
+            return any(key[0] == fingerprints for key in self._prepared)
 
     def render(self, scene: Scene, mode=None, samples=None, lanes=None, extra_defines=None, region=None,
                specialize: bool = True, **options) -> RenderResult:
@@ -221,10 +239,13 @@ class Renderer:
     def _render(self, scene, mode, samples, lanes, extra_defines, region, specialize, options) -> RenderResult:
         """The frame: prepare -> raster -> shade, under the device's lock."""
         opts = frame_options(scene, mode, samples, options)
-        validate(scene, opts, region)  # clrender/validate.py: Python-built scenes meet the file's rules
-        W, H = scene.render.width, scene.render.height
         t0 = time.perf_counter()
-        prepared = self.prepare(scene, opts)
+        fingerprints = self._fingerprints(scene)
+        # clrender/validate.py: Python-built scenes meet the file's rules; meshes whose content was
+        # validated and prepared before (a camera move) are not scanned again
+        validate(scene, opts, region, meshes=fingerprints is None or not self._seen(fingerprints))
+        W, H = scene.render.width, scene.render.height
+        prepared = self.prepare(scene, opts, fingerprints)
         check_value_range(scene, opts.precision, prepared.center, prepared.bounds)
         t_prep = time.perf_counter()
         frame = self._frame(scene, opts, prepared, W, H, extra_defines, specialize)
@@ -244,7 +265,8 @@ class Renderer:
         check_finite(acc, opts.mode)
         with np.errstate(over="ignore"):
             rgb = np.ascontiguousarray(acc, np.float32)
-        check_finite_image(rgb, f"the {opts.precision} image")  # after the cast: 1e39 is inf in float32
+        if rgb is not acc:  # after the cast: 1e39 is inf in float32 (a float32 image was checked above)
+            check_finite_image(rgb, f"the {opts.precision} image")
         info = {**prepared.info, "specialized": bool(specialize), "effects": frame.effects.summary(),
                 "mean_samples": float(frame.offsets.shape[0]), **adaptive_info,
                 "ignored": list(getattr(scene, "ignored", []))}
@@ -271,6 +293,9 @@ class Renderer:
         vis_buf, _, rt = self.rasterizer.visibility(prepared, raycam, W, H, vis_off, region=region)
         timings["raster_setup_ms"] += rt["raster_setup_ms"]
         timings["raster_ms"] += rt["raster_ms"]
+        for name, ms in {**rt["raster_stages_ms"], "rasterize": rt["raster_ms"]}.items():  # per kernel, summed
+            key = f"raster_stage_{name}_ms"
+            timings[key] = timings.get(key, 0.0) + ms
         return vis_buf
 
     def _shade(self, vis_buf, prepared, scene, frame, shade_off, opts, W, H, lanes, region, halo, timings):

@@ -376,7 +376,9 @@ inline vec3 footprint_pilot(tri_v T, footprint_v F, global const real *cam, real
     return footprint_pilot_points(T, F, cam, px, py, lights, n_lights, ambient, variation, false);
 }
 #else
-/* One sample of the triangle seen through it, the classic modes' normals. */
+/* One sample of the triangle seen through it, the classic modes' normals (inlined: the
+ * triangle's lane struct stays in registers). */
+CLR_INLINE_HOT
 inline vec3 visible_sample(tri_v T, vec3 P, global const real *cam, global const real *lights,
                            int n_lights, real ambient)
 {
@@ -441,7 +443,7 @@ inline int_v lane_columns(int first)
 #else
     int tmp[VW];
     for (int l = 0; l < VW; ++l) tmp[l] = first + l;
-    return CLR_CAT(vload, VW)(0, tmp);
+    return CLR_CAT(CLR_BI(vload), VW)(0, tmp);
 #endif
 }
 
@@ -499,8 +501,8 @@ inline void list_lanes(mask_v m, int_v pix, int col0, int W, global int *list, v
     r[0] = m != 0;
     p[0] = pix;
 #else
-    CLR_CAT(vstore, VW)(CLR_CAT(convert_int, VW)(m), 0, r);
-    CLR_CAT(vstore, VW)(pix, 0, p);
+    CLR_CAT(CLR_BI(vstore), VW)(CLR_CAT(CLR_BI(convert_int), VW)(m), 0, r);
+    CLR_CAT(CLR_BI(vstore), VW)(pix, 0, p);
 #endif
     int n = 0;
     for (int l = 0; l < VW && col0 + l < W; ++l) n += r[l] != 0;
@@ -521,9 +523,9 @@ inline mask_v lanes_alone(mask_v m, int_v id, global const int *vis, global cons
 #if VW == 1
     mm[0] = m != 0; ids[0] = id; vc[0] = vcol;
 #else
-    CLR_CAT(vstore, VW)(CLR_CAT(convert_int, VW)(m), 0, mm);
-    CLR_CAT(vstore, VW)(id, 0, ids);
-    CLR_CAT(vstore, VW)(vcol, 0, vc);
+    CLR_CAT(CLR_BI(vstore), VW)(CLR_CAT(CLR_BI(convert_int), VW)(m), 0, mm);
+    CLR_CAT(CLR_BI(vstore), VW)(id, 0, ids);
+    CLR_CAT(CLR_BI(vstore), VW)(vcol, 0, vc);
 #endif
     VSTORE(px, pxs);
     for (int l = 0; l < VW; ++l)
@@ -642,7 +644,7 @@ inline void mask_lanes(mask_v m, int *out)
 #if VW == 1
     out[0] = m != 0;
 #else
-    CLR_CAT(vstore, VW)(CLR_CAT(convert_int, VW)(m), 0, out);
+    CLR_CAT(CLR_BI(vstore), VW)(CLR_CAT(CLR_BI(convert_int), VW)(m), 0, out);
 #endif
 }
 
@@ -707,7 +709,7 @@ __kernel void shade_pilot(global const int *vis, global const real *tris, global
 #if VW == 1
     p[0] = pix;
 #else
-    CLR_CAT(vstore, VW)(pix, 0, p);
+    CLR_CAT(CLR_BI(vstore), VW)(pix, 0, p);
 #endif
     int n_ref = 0, n_cov = 0;
     for (int l = 0; l < VW && col0 + l < W; ++l) {
@@ -752,7 +754,7 @@ __kernel void shade_refine(global const int *vis, global const real *tris, globa
     real rr[VW], gg[VW], bb[VW];
     int p[VW];
     VSTORE(rgb.x, rr); VSTORE(rgb.y, gg); VSTORE(rgb.z, bb);
-    CLR_CAT(vstore, VW)(pix, 0, p);
+    CLR_CAT(CLR_BI(vstore), VW)(pix, 0, p);
     for (int l = 0; l < VW && first + l < n_refine; ++l) {
         out[3 * p[l]] = rr[l];
         out[3 * p[l] + 1] = gg[l];
