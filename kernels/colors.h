@@ -19,7 +19,7 @@
 #if VW == 1
 #define TO_INT_V(x) ((int)(x))
 #else
-#define TO_INT_V(x) CLR_CAT(convert_int, VW)(x)
+#define TO_INT_V(x) CLR_CAT(CLR_BI(convert_int), VW)(x)
 #endif
 
 #ifdef COLOR_DATA

@@ -534,7 +534,7 @@ inline mask_v lanes_alone(mask_v m, int_v id, global const int *vis, global cons
 #if VW == 1
     return out[0];
 #else
-    return TO_MASK_V(CLR_CAT(vload, VW)(0, out) != (int_v)(0));
+    return TO_MASK_V(CLR_CAT(CLR_BI(vload), VW)(0, out) != (int_v)(0));
 #endif
 }
 
