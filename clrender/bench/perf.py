@@ -436,7 +436,7 @@ def _mb(n) -> str:
 
 def report_markdown(doc: dict) -> str:
     """The report as Markdown tables (also what the command prints)."""
-    L = ["## Performance (issues 7 and 17)", "",
+    L = ["## Performance", "",
          f"Command: `{doc['command']}`  ",
          f"Load average before / after: {doc['load_before']} / {doc['load_after']} "
          f"(a shared {os.cpu_count()}-core machine: compare figures of one table, measured in interleaved rounds)  ",
@@ -534,7 +534,7 @@ def target_rows(doc: dict) -> list:
 
 
 def targets_markdown(doc: dict) -> list:
-    L = ["### Issue 17's targets (this run, medians of interleaved rounds)", "", "| target | measured | met |",
+    L = ["### Targets (this run, medians of interleaved rounds)", "", "| target | measured | met |",
          "|---|---|---|"]
     L += [f"| {t} | {m} | {'yes' if ok else '**no**'} |" for t, m, ok in target_rows(doc)]
     return L + [""]
@@ -579,7 +579,7 @@ class PerfSection:
 
     def configure(self, parser) -> None:
         parser.add_argument("--perf", action="store_true",
-                            help="only the performance report of issue 7 (clrender/bench/perf.py): shading and "
+                            help="only the performance report (clrender/bench/perf.py): shading and "
                                  "visibility passes on both PoCL builds, a whole frame against VTK, memory")
         parser.add_argument("--perf-devices", default=None,
                             help="devices for --perf, comma-separated (default: the first two)")
