@@ -338,18 +338,19 @@ inline sintv lanes_pixel_floor(sbrealv v, int lo, int hi)
 }
 
 __kernel void setup_triangles_lanes(global const float4 *hom4, global const float4 *vpos4, global const int *faces,
-                                    int n_tri, float near_depth, int wx0, int wy0, int W, int H,
+                                    global const int *cull, int n_tri, float near_depth, int wx0, int wy0, int W, int H,
                                     global float4 *edges, global float4 *aux, global int4 *rect)
 {
     int t0 = get_global_id(0) * RVW;
     if (t0 >= n_tri) return;
     global const float *hom = (global const float *)hom4, *vpos = (global const float *)vpos4;
-    int i0[RVW], i1[RVW], i2[RVW];
+    int i0[RVW], i1[RVW], i2[RVW], cc[RVW];
     for (int l = 0; l < RVW; ++l) { /* lanes past the end repeat the last triangle, stored by none */
         int t = min(t0 + l, n_tri - 1);
         i0[l] = faces[3 * t];
         i1[l] = faces[3 * t + 1];
         i2[l] = faces[3 * t + 2];
+        cc[l] = cull[t];
     }
     svert a = lanes_vertex(hom, vpos, i0), b = lanes_vertex(hom, vpos, i1), c = lanes_vertex(hom, vpos, i2);
     sfloatv o0x, o0y, o1x, o1y, o2x, o2y;
@@ -361,6 +362,9 @@ __kernel void setup_triangles_lanes(global const float4 *hom4, global const floa
     const sfloatv fzero = (sfloatv)(0.0f);
     sintv in_front = (a.hw > near_depth) | (b.hw > near_depth) | (c.hw > near_depth);
     sintv valid = (det != fzero) & isfinite(det) & in_front;
+    /* culling as setup_triangles': 1 front faces (det > 0), 2 back faces */
+    sintv code = SVLOAD(0, cc);
+    valid &= ~(((code == (sintv)(1)) & (det > fzero)) | ((code == (sintv)(2)) & (det < fzero)));
     sfloatv sgn = select((sfloatv)(-1.0f), (sfloatv)(1.0f), det > fzero);
     e0.x *= sgn; e0.y *= sgn; e0.z *= sgn;
     e1.x *= sgn; e1.y *= sgn; e1.z *= sgn;
