@@ -3,7 +3,7 @@
 Each function here calls one thin kernel of kernels/mathtest.cl, which calls
 the header function the renderer itself uses (kernels/*.h), on every row of
 its array arguments, and returns float64 numpy arrays.  Tests compare them
-with clrender/oracle.py; the benchmark can use them to show the
+with clrender/oracle/; the benchmark can use them to show the
 barycentric forms' precision.
 
 Examples

@@ -1,6 +1,6 @@
 /* mathtest.cl: thin entry points over the shared device-math headers, one
  * work-item per array element, so tests/test_kernel_math.py can compare each
- * function with clrender/oracle.py's float64 formulas.  No math here: every
+ * function with clrender/oracle/'s float64 formulas.  No math here: every
  * kernel loads its arguments, calls the header function the renderer uses and
  * stores the result.  Built with VW=1 (scalar lanes) in float or double
  * (REAL_DOUBLE); BARY_SIDES / BARY_KAHAN / PARALLEL / SPECULAR_PHONG /

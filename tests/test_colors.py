@@ -1,5 +1,5 @@
 """Colour from data (kernels/colors.h) and the material's own colours against the float64
-reference (clrender/oracle.py), every mode, every device: per-vertex RGB interpolated,
+reference (clrender/oracle/), every mode, every device: per-vertex RGB interpolated,
 a colour table looked up per sample (nearest texel, clamped), an unlit object, separate
 ambient and specular colours.  The crosscheck against VTK's own rendering is
 tests/test_vtk_scalars.py."""

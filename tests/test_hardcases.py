@@ -213,7 +213,7 @@ def test_hard_case_adaptive_pilot_stays_finite(renderer, name):
 
 # ---------------------------------------------------------------- against independent truths
 # The tests above compare the code with itself (float32 with float64, a device with another); these
-# compare it with clrender/oracle.py's float64 render and with values computed by hand, so a formula
+# compare it with clrender/oracle/'s float64 render and with values computed by hand, so a formula
 # wrong in both precisions alike (a dropped d^2 in kernels/lighting.h) fails here.
 
 ORACLE_CASES = ["normals_spread", "needles", "degenerate", "bad_normals", "grazing_80", "grazing_89", "inside",

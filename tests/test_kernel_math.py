@@ -1,4 +1,4 @@
-"""The shared device-math headers (kernels/*.h) against clrender/oracle.py.
+"""The shared device-math headers (kernels/*.h) against clrender/oracle/.
 
 Every function the shading kernel uses is run through kernels/mathtest.cl
 (clrender/mathtest.py) on fixed hard cases and on random triangles, normals,

@@ -73,7 +73,7 @@ def assert_agree(got: dict, want: dict, what: str) -> None:
 
 
 ORACLE_TOLERANCE = 1e-4
-"""Kernel float64 against clrender/oracle.py's float64 (tests/test_footprint.py holds the same bound)."""
+"""Kernel float64 against clrender/oracle/'s float64 (tests/test_footprint.py holds the same bound)."""
 
 
 def assert_matches_oracle(images: dict) -> None:

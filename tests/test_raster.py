@@ -5,7 +5,7 @@ triangles cover each sample, front and back faces alike): on a closed convex
 mesh every sample is covered 0 or 2 times, on an open sheet 0 or 1 times, never
 a crack (an odd count inside) nor a double hit.  Which triangle is visible is
 checked against an independent float64 numpy ray cast (Möller-Trumbore in
-clrender/oracle.py, with its own camera), so the camera transform, the
+clrender/oracle/, with its own camera), so the camera transform, the
 near plane and the depth test are checked too.
 """
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """The benchmark's references (clrender/bench/ground_truth.py): cross-checked against the kernels, the
-numpy oracle of clrender/oracle.py and the analytic surfaces; the disk cache's keys."""
+numpy oracle of clrender/oracle/ and the analytic surfaces; the disk cache's keys."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -49,7 +49,7 @@ def test_numpy_pass_reproduces_the_kernels_model_reference(default_renderer, no_
 
 
 def test_model_reference_matches_the_numpy_oracle(default_renderer, no_cache):
-    """Against clrender/oracle.py's own ray casting (float64, Moller-Trumbore): the raster pass
+    """Against clrender/oracle/'s own ray casting (float64, Moller-Trumbore): the raster pass
     may give a sample on a shared edge to the other triangle, so compare away from silhouettes."""
     from clrender import oracle as oracle
     from clrender.bench.ground_truth import REFERENCE_SAMPLES, compute_references

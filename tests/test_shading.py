@@ -3,7 +3,7 @@
 (a) a quad facing a parallel camera, compared pixel by pixel with the
 shading function of docs/design.md written out below in float64 (no clrender
 code involved), in every mode; (b) a sphere against the independent numpy
-reference (clrender/oracle.py) away from triangle edges; (c) float32 vs
+reference (clrender/oracle/) away from triangle edges; (c) float32 vs
 float64; (d) one pixel per work-item vs SIMD lanes; (e) every output finite.
 """
 from __future__ import annotations

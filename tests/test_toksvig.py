@@ -1,6 +1,6 @@
 """Mode "toksvig" (kernels/shade.cl MODE_TOKSVIG): Toksvig's specular antialiasing, the benchmark's
 single-sample competitor, against a float64 numpy evaluation of its formula built on the oracle
-of clrender/oracle.py."""
+of clrender/oracle/."""
 from __future__ import annotations
 
 import numpy as np
