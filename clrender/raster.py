@@ -77,12 +77,12 @@ def window_matrix(raycam, center, bounds=None) -> tuple:
     rows = slice(3, 4) if raycam.parallel else slice(0, 4)
     M[rows] = np.ldexp(M[rows], -k)
     if bounds is not None:
-        check_window_extent(M, center, bounds)
+        check_window_extent(M, center, bounds, raycam.parallel)
     return (np.ascontiguousarray(M, np.float32),
             np.float32(np.ldexp(float(raycam.near), -k)))
 
 
-def check_window_extent(M, center, bounds) -> None:
+def check_window_extent(M, center, bounds, parallel: bool = False) -> None:
     """Refuse a view so narrow that the scene spans more than MAX_WINDOW_COORDINATE pixels
     (view_angle or parallel_scale 1e-20): its float32 edge functions overflow, and the image would
     be background only.  h is affine in v, so the bounding box's corners bound it."""
@@ -93,8 +93,10 @@ def check_window_extent(M, center, bounds) -> None:
         h = (corners - np.asarray(center, np.float64)) @ M[:3, :3].T + M[:3, 3]
         reach = float(np.max(np.abs(h)))
     if not reach <= MAX_WINDOW_COORDINATE:
-        raise SceneError(f"[camera] view_angle / parallel_scale: the view is so narrow that the scene spans "
-                         f"{reach:.3g} pixels, beyond what the float32 visibility pass resolves "
+        spans = f"{reach:.3g} pixels" if np.isfinite(reach) else "more pixels than any float holds"
+        what = "camera.parallel_scale" if parallel else "camera.view_angle"
+        raise SceneError(f"{what} ([camera] view_angle / parallel_scale in a scene file): the view is so "
+                         f"narrow that the scene spans {spans}, beyond what the float32 visibility pass resolves "
                          f"({MAX_WINDOW_COORDINATE:g}); widen the view or move the camera")
 
 
@@ -240,7 +242,7 @@ class Rasterizer:
         cl.enqueue_copy(q, self._buffer("M", M.nbytes), M)
         ev = [self._kernel("transform_vertices")(q, _padded(self.n_vertices), (LOCAL,), b["verts"],
                                                  np.int32(self.n_vertices), b["M"], b["hom"], b["vpos"])]
-        if self.lanes_setup:  # CPUs: RVW triangles per work-item in SIMD lanes, the same buffers bit for bit
+        if self.lanes_setup and not self.per_pixel:  # CPUs: RVW triangles per work-item in SIMD lanes, the same buffers bit for bit
             name, items = "setup_triangles_lanes", -(-self.n_tri // self.lanes)
         else:
             name, items = "setup_triangles", self.n_tri

@@ -255,9 +255,11 @@ def test_mutant_as_a_process(tmp_path, case, target, op, seed):
     out_dir = tmp_path / "out"
     out_dir.mkdir()
     env = {k: v for k, v in os.environ.items() if k != "CLRENDER_DEVICE"}
-    proc = subprocess.run([sys.executable, "-m", "clrender.cli.main", "render", str(scene), "--size", SIZE,
+    # from a neutral folder: `python -m` puts the working folder first on sys.path, and a source tree
+    # there would shadow the installed package (every render would then fail alike)
+    proc = subprocess.run([sys.executable, "-m", "clrender.cli", "render", str(scene), "--size", SIZE,
                            "-o", str(out_dir / "o.npy")], capture_output=True, text=True, env=env,
-                          timeout=300)
+                          timeout=300, cwd=out_dir)
     assert "Traceback" not in proc.stderr, proc.stderr
     ours = [ln for ln in proc.stderr.splitlines() if ln.startswith("clrender")]
     assert proc.returncode in (0, 2), f"{case}: exit {proc.returncode}: {proc.stderr[-2000:]}"
@@ -296,7 +298,7 @@ BASE_VALUES = {
     "[ambient]": {"intensity": "0.2"},
     "[[light]]": {"type": '"point"', "direction": "[-1.0, -1.0, -1.0]", "position": "[2.0, 3.0, 4.0]",
                   "color": "[1.0, 1.0, 1.0]", "intensity": "0.8", "attenuation": "[1.0, 0.0, 0.0]",
-                  "cone_angle": "180.0", "spot_exponent": "1.0"},
+                  "cone_angle": "180.0", "spot_exponent": "1.0", "camera_light": "false"},
     "[[object]]": {"mesh": '"uv_sphere"', "params": "{ radius = 0.8, segments = 8, rings = 4 }",
                    "material": "{ color = [0.9, 0.6, 0.3], ka = 0.2, kd = 0.7, ks = 0.5, n = 40.0 }",
                    "name": '"ball"'},
@@ -305,7 +307,9 @@ BASE_VALUES = {
                   "max_anisotropy": "16.0", "specular": '"blinn"', "precision": '"float32"',
                   "subdivide_angle": "90.0", "subdivide_depth": "4", "max_walk": "16"},
 }
-MATERIAL_VALUES = {"color": "[0.9, 0.6, 0.3]", "ka": "0.2", "kd": "0.7", "ks": "0.5", "n": "40.0"}
+MATERIAL_VALUES = {"color": "[0.9, 0.6, 0.3]", "ka": "0.2", "kd": "0.7", "ks": "0.5", "n": "40.0",
+                   "ambient_color": "[0.9, 0.6, 0.3]", "specular_color": "[1.0, 1.0, 1.0]", "lighting": "true",
+                   "culling": "\"none\"", "backface": "{ color = [0.2, 0.4, 0.8] }"}
 SCHEMA_KEYS = {"[render]": scenefile._RENDER_KEYS, "[camera]": scenefile._CAMERA_KEYS,
                "[ambient]": scenefile._AMBIENT_KEYS, "[[light]]": scenefile._LIGHT_KEYS,
                "[[object]]": scenefile._OBJECT_KEYS, "[shading]": scenefile._SHADING_KEYS}
@@ -329,6 +333,8 @@ def corpus_toml(table_values) -> str:
 
 
 def _kind(raw: str) -> str:
+    if raw in ("true", "false"):
+        return "bool"
     if raw.startswith('"'):
         return "string"
     if raw.startswith("{"):
@@ -345,7 +351,8 @@ HUGE = {"number": ["1e308", "-1e308", "1.7976931348623157e308", "1e-320", "99999
 WRONG_TYPES = {"string": '"x"', "bool": "true", "number": "7", "float": "2.5", "array": "[1, 2]",
                "strings": '["a", "b", "c"]', "table": "{ a = 1 }", "datetime": "1979-05-27T07:32:00Z",
                "date": "1979-05-27", "empty": "[]", "nested": "[[1.0, 2.0, 3.0]]", "mixed": '[1.0, "2", 3.0]'}
-RIGHT = {"string": {"string"}, "number": {"number", "float"}, "vector": set(), "table": {"table", "empty"}}
+RIGHT = {"string": {"string"}, "number": {"number", "float"}, "vector": set(), "table": {"table", "empty"},
+         "bool": {"bool"}}
 
 
 def _keyed_cases():
@@ -362,7 +369,7 @@ def _keyed_cases():
                 cases.append((f"type-{table.strip('[]')}.{key}={name}", table, key, value, True))
     for key, raw in MATERIAL_VALUES.items():
         kind = _kind(raw)
-        for value in HUGE[kind]:
+        for value in HUGE.get(kind, []):
             cases.append((f"huge-material.{key}={value}", "material", key, value, False))
         for name, value in WRONG_TYPES.items():
             if name not in RIGHT[kind]:

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import subprocess
+from pathlib import Path
 import sys
 
 import numpy as np
@@ -71,13 +72,16 @@ def test_options_are_validated(default_renderer, kw, fragment):
 
 def test_no_numpy_warning_reaches_stderr(tmp_path):
     """A mesh at 1e200 and a view_up of 1e308: the one-line error (or image), nothing else on stderr."""
-    code = ("import numpy as np, sys; sys.path.insert(0, 'tests'); from test_reliability import small_scene;"
+    here = str(Path(__file__).resolve().parent)
+    code = (f"import numpy as np, sys; sys.path.insert(0, {here!r}); from test_reliability import small_scene;"
             "from clrender import render; from clrender.errors import ClrenderError\n"
             "s = small_scene(); s.camera.view_up = (0.0, 1e308, 1e308); render(s, mode='phong')\n"
             "s = small_scene(1e200)\n"
             "try: render(s, mode='phong')\n"
             "except ClrenderError as e: print('ERR', e)\n")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    # from a neutral folder: `python -c` puts the working folder first on sys.path, and a source tree
+    # there would shadow the installed package
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stderr == "", proc.stderr[-2000:]
     assert proc.stdout.startswith("ERR ") and proc.stdout.count("\n") == 1
