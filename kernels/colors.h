@@ -76,21 +76,8 @@ inline material_v sample_material(tri_v T, vec3 c)
 #ifdef BACK_MATERIAL
 /* VTK's backface property: where the back of T is seen (`back`, Ng.V < 0, gl_FrontFacing
  * false) its colours, coefficients and exponent are the back material's, the record
- * MAT_BACK of T's material names (clrender/prepare.py pack_materials). */
-inline material_v gather_material(global const real *mats, int_v mid)
-{
-    material_v m;
-    m.color = gather_vec3(mats, mid, MAT_STRIDE, MAT_COLOR);
-    m.ka = gather_real(mats, mid, MAT_STRIDE, MAT_KA);
-    m.kd = gather_real(mats, mid, MAT_STRIDE, MAT_KD);
-    m.ks = gather_real(mats, mid, MAT_STRIDE, MAT_KS);
-    m.n = gather_real(mats, mid, MAT_STRIDE, MAT_N);
-    m.unlit = gather_real(mats, mid, MAT_STRIDE, MAT_UNLIT);
-    m.ca = gather_vec3(mats, mid, MAT_STRIDE, MAT_CA);
-    m.cs = gather_vec3(mats, mid, MAT_STRIDE, MAT_CS);
-    return m;
-}
-
+ * MAT_BACK of T's material names (clrender/prepare.py pack_materials; gathered by
+ * triangles.h's gather_material). */
 inline tri_v facing_material(tri_v T, global const real *mats, global const int *tri_mat, int_v id, mask_v back)
 {
     if (!ANY(back)) return T;

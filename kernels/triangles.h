@@ -119,6 +119,23 @@ inline void gather_block(global const real *tris, const int *ids, int k0, real_v
 }
 #endif
 
+/* Each lane's material record (MAT_*, clrender/layout.py MATERIAL); also the back-face
+ * material's (kernels/colors.h).  Forced inline, as gather_triangle below. */
+CLR_INLINE_HOT
+inline material_v gather_material(global const real *mats, int_v mid)
+{
+    material_v m;
+    m.color = gather_vec3(mats, mid, MAT_STRIDE, MAT_COLOR);
+    m.ka = gather_real(mats, mid, MAT_STRIDE, MAT_KA);
+    m.kd = gather_real(mats, mid, MAT_STRIDE, MAT_KD);
+    m.ks = gather_real(mats, mid, MAT_STRIDE, MAT_KS);
+    m.n = gather_real(mats, mid, MAT_STRIDE, MAT_N);
+    m.unlit = gather_real(mats, mid, MAT_STRIDE, MAT_UNLIT);
+    m.ca = gather_vec3(mats, mid, MAT_STRIDE, MAT_CA);
+    m.cs = gather_vec3(mats, mid, MAT_STRIDE, MAT_CS);
+    return m;
+}
+
 /* Forced inline: PoCL keeps it out of line otherwise, returning the whole lane struct (about
  * 0.8 kB at 8 lanes) through memory, and no caller's unused fields are dropped (perf: 11 % of a
  * phong x1 frame in gather_triangle itself on Debian's PoCL 3.1). */
@@ -194,15 +211,7 @@ inline tri_v gather_triangle(global const real *tris, global const int *tri_mat,
     T.m.ca = v3_splat(mats[MAT_CA], mats[MAT_CA + 1], mats[MAT_CA + 2]);
     T.m.cs = v3_splat(mats[MAT_CS], mats[MAT_CS + 1], mats[MAT_CS + 2]);
 #else
-    int_v mid = gather_int(tri_mat, id, 1, 0);
-    T.m.color = gather_vec3(mats, mid, MAT_STRIDE, MAT_COLOR);
-    T.m.ka = gather_real(mats, mid, MAT_STRIDE, MAT_KA);
-    T.m.kd = gather_real(mats, mid, MAT_STRIDE, MAT_KD);
-    T.m.ks = gather_real(mats, mid, MAT_STRIDE, MAT_KS);
-    T.m.n = gather_real(mats, mid, MAT_STRIDE, MAT_N);
-    T.m.unlit = gather_real(mats, mid, MAT_STRIDE, MAT_UNLIT);
-    T.m.ca = gather_vec3(mats, mid, MAT_STRIDE, MAT_CA);
-    T.m.cs = gather_vec3(mats, mid, MAT_STRIDE, MAT_CS);
+    T.m = gather_material(mats, gather_int(tri_mat, id, 1, 0));
 #endif
     return T;
 }
