@@ -12,10 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from clrender.errors import OptionError
 from clrender.layout import ATTRIBUTES, COLOR_KINDS, CULL_CODES, MATERIAL, TRIANGLE
 from clrender.scene import Scene
-from clrender.subdivide import extrapolate_normals, subdivide_for_enlarged
+from clrender.subdivide import extrapolate_normals, subdivide_with_corners
 
 
 
@@ -123,6 +122,30 @@ def triangle_attributes(scene: Scene) -> np.ndarray:
     return np.concatenate(rows)
 
 
+CORNER_FIELDS = ("XA", "XB", "XC")
+"""The ATTRIBUTES fields given per corner A, B, C (interpolated linearly over the triangle)."""
+
+
+def attribute_corners(attr: np.ndarray) -> np.ndarray:
+    """(m, ATTRIBUTES.stride) records -> (m, 3, d): per corner its field's reals, then the record's
+    other reals (per-triangle constants, none today) repeated, so that the subdivision's linear
+    carry (clrender/subdivide.py) treats every real of the record, whatever the colour kind."""
+    rest = np.setdiff1d(np.arange(ATTRIBUTES.stride), ATTRIBUTES.columns(*CORNER_FIELDS))
+    return np.stack([np.concatenate([attr[:, ATTRIBUTES.span(f)], attr[:, rest]], axis=1)
+                     for f in CORNER_FIELDS], axis=1)
+
+
+def attribute_records(corners: np.ndarray) -> np.ndarray:
+    """:func:`attribute_corners`'s inverse (the constants read from corner A)."""
+    rest = np.setdiff1d(np.arange(ATTRIBUTES.stride), ATTRIBUTES.columns(*CORNER_FIELDS))
+    attr = np.zeros((corners.shape[0], ATTRIBUTES.stride))
+    for k, f in enumerate(CORNER_FIELDS):
+        width = ATTRIBUTES.widths[f]
+        attr[:, ATTRIBUTES.span(f)] = corners[:, k, :width]
+    attr[:, rest] = corners[:, 0, corners.shape[2] - rest.size:]
+    return attr
+
+
 def _material_row(m, vtk_model: bool, unlit_ambient: float) -> np.ndarray:
     """One MATERIAL record's lighting fields.  An unlit material (VTK's ka Ca + kd C, no light) is packed as
     ambient only: ka' = ka + kd, Ca' = (ka Ca + kd C) / ka', kd' = ks' = 0, and the kernel's
@@ -178,19 +201,24 @@ def needs_subdivision(options) -> bool:
 
 
 def prepare_scene(scene: Scene, options) -> PreparedMesh:
-    """Flatten, subdivide if the options' field needs it, pack."""
+    """Flatten, subdivide if the options' field needs it, pack.
+
+    Everything per triangle rides through the subdivision: the material index (so the back-face
+    material and the culling code, both read through it) and the colour attributes (every real
+    of the ATTRIBUTES record, as data per corner interpolated linearly: the colour at each
+    surface point is the unsubdivided triangle's)."""
     vertices, faces, normals, tri_mat = flatten_scene(scene)
     info = {"triangles_in": int(faces.shape[0])}
     colored = has_color_data(scene)
-    if colored and needs_subdivision(options):
-        raise OptionError(f"--field {options.field}: the 90-degree subdivision does not carry colour data "
-                          "(scalars, RGB); use --field extend")
+    attr = triangle_attributes(scene) if colored else None
     if needs_subdivision(options):
-        vertices, faces, normals, tri_mat, sub_info = subdivide_for_enlarged(
-            vertices, faces, normals, tri_mat, options.subdivide_angle, options.subdivide_depth)
+        corners = None if attr is None else attribute_corners(attr)
+        vertices, faces, normals, tri_mat, corners, sub_info = subdivide_with_corners(
+            vertices, faces, normals, tri_mat, corners, options.subdivide_angle, options.subdivide_depth)
+        attr = None if corners is None else attribute_records(corners)
         info.update(sub_info)
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
-    attr, table = (triangle_attributes(scene), color_tables(scene)[0]) if colored else (None, None)
+    table = color_tables(scene)[0] if colored else None
     codes = np.array([CULL_CODES[getattr(o.material, "culling", "none")] for o in scene.objects], np.int32)
     cull = codes[tri_mat] if codes.any() else None
     return PreparedMesh(vertices, faces, normals, tri_mat, pack_triangles(vertices, faces, normals),

@@ -121,8 +121,20 @@ def _rotate(a: np.ndarray, r: np.ndarray) -> np.ndarray:
     return np.take_along_axis(a, idx, axis=1)
 
 
-def _split_round(V, F, N, mat, bad):
-    """One round: split every edge of the ``bad`` faces; re-triangulate all faces touching one."""
+def _corner_nodes(X: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Per face, the corner data of the six nodes [v0, v1, v2, m0, m1, m2] after the rotation ``r``:
+    the corners' own, then each edge midpoint's (X_k + X_k+1) / 2, the linear interpolation at
+    the point (1/2, 1/2) of the edge -- where :func:`_split_round` puts the new vertex.  Selection
+    and one average, no product with a zero weight, so an infinite corner stays confined to the
+    children that touch it."""
+    idx = (r[:, None] + np.arange(3)[None, :]) % 3
+    Xr = np.take_along_axis(X, idx[:, :, None], axis=1)            # (m, 3, d)
+    return np.concatenate([Xr, 0.5 * (Xr + np.roll(Xr, -1, axis=1))], axis=1)
+
+
+def _split_round(V, F, N, mat, bad, corners=None):
+    """One round: split every edge of the ``bad`` faces; re-triangulate all faces touching one.
+    ``corners`` (m, 3, d), optional: data per face corner, carried to the children (linear)."""
     m = F.shape[0]
     pid = position_ids(V)
     ev = np.stack([F, np.roll(F, -1, axis=1)], axis=-1)          # (m, 3, 2): edge k = (v_k, v_k+1)
@@ -154,6 +166,8 @@ def _split_round(V, F, N, mat, bad):
 
     Vall = np.concatenate([V, newP])
     pieces, parents = [nodes[nsplit == 0][:, :3]], [np.flatnonzero(nsplit == 0)]
+    # the children's corners as columns of their parent's six nodes (for the corner data)
+    columns = [np.broadcast_to(np.arange(3), (parents[0].size, 3))]
     two = nsplit == 2
     if np.any(two):  # the quad (v0, m0, m1, v2): cut along its shorter diagonal
         q = nodes[two]
@@ -165,15 +179,23 @@ def _split_round(V, F, N, mat, bad):
         for row in table:
             pieces.append(nodes[sel][:, row])
             parents.append(sel)
+            columns.append(np.broadcast_to(row, (sel.size, 3)))
     if np.any(two):
         sel = np.flatnonzero(two)
         for ra, rb in zip(_TWO_A, _TWO_B):
-            pieces.append(np.where(use_b[:, None], nodes[sel][:, rb], nodes[sel][:, ra]))
+            col = np.where(use_b[:, None], rb[None, :], ra[None, :])
+            pieces.append(np.take_along_axis(nodes[sel], col, axis=1))
             parents.append(sel)
+            columns.append(col)
     faces = np.concatenate(pieces)
     parent = np.concatenate(parents)
     order = np.argsort(parent, kind="stable")                    # children stay where the parent was
-    return (Vall, faces[order], np.concatenate([N, newN]), mat[parent[order]])
+    carried = None
+    if corners is not None:
+        node_data = _corner_nodes(corners, r)                    # (m, 6, d)
+        col = np.concatenate(columns)[order]
+        carried = np.take_along_axis(node_data[parent[order]], col[:, :, None], axis=1)
+    return Vall, faces[order], np.concatenate([N, newN]), mat[parent[order]], carried
 
 
 def subdivide_for_enlarged(vertices, faces, normals, tri_mat, angle_deg: float = 90.0,
@@ -208,6 +230,28 @@ def subdivide_for_enlarged(vertices, faces, normals, tri_mat, angle_deg: float =
     >>> info["rule_breakers_left"]
     0
     """
+    V, F, N, mat, _, info = subdivide_with_corners(vertices, faces, normals, tri_mat, None, angle_deg, max_depth)
+    return V, F, N, mat, info
+
+
+def subdivide_with_corners(vertices, faces, normals, tri_mat, corners, angle_deg: float = 90.0,
+                           max_depth: int = 4):
+    """:func:`subdivide_for_enlarged` that also carries data per face corner to the children.
+
+    ``corners`` (m, 3, d) float (or None): any data given at each face's three corners and
+    meant to be interpolated linearly over the face (the colour attributes of
+    clrender/layout.py's ATTRIBUTES record: RGB, colour-table or texture coordinates; a cell
+    value repeated at the three corners).  A child's corner gets the parent's linear
+    interpolation at that point -- the parent's own corner, or the average of the two corners
+    of the edge whose midpoint it is -- so the data at every point of the surface is the
+    parent's (exactly: the children lie in the parent's plane and the interpolation is linear
+    in barycentrics).  Data is per face, not per vertex: two faces sharing a vertex keep
+    their own values there (a cell scalar's jump stays sharp).
+
+    Returns
+    -------
+    vertices, faces, normals, tri_mat, corners (m', 3, d) float64 or None, info
+    """
     if not (isinstance(angle_deg, (int, float, np.floating, np.integer)) and 0.0 < angle_deg <= 180.0):
         raise OptionError(f"subdivide_angle {angle_deg!r}: must be a number of degrees in (0, 180]")
     if not isinstance(max_depth, (int, np.integer)) or isinstance(max_depth, bool) or not 0 <= max_depth <= 16:
@@ -216,6 +260,7 @@ def subdivide_for_enlarged(vertices, faces, normals, tri_mat, angle_deg: float =
     F = np.array(faces, dtype=np.int64).reshape(-1, 3)
     N = np.array(normals, dtype=np.float64).reshape(-1, 3)
     mat = np.array(tri_mat, dtype=np.int64).reshape(-1)
+    X = None if corners is None else np.array(corners, dtype=np.float64).reshape(F.shape[0], 3, -1)
     m0 = F.shape[0]
     rounds = 0
     bad = rule_breakers(F, N, angle_deg) if m0 else np.zeros(0, bool)
@@ -227,9 +272,9 @@ def subdivide_for_enlarged(vertices, faces, normals, tri_mat, angle_deg: float =
                 f"subdivision would pass {MAX_SUBDIVIDED_TRIANGLES} triangles (round {rounds + 1}: "
                 f"{int(np.count_nonzero(bad))} of {F.shape[0]} faces to split); raise subdivide_angle "
                 f"or lower subdivide_depth")
-        V, F, N, mat = _split_round(V, F, N, mat, bad)
+        V, F, N, mat, X = _split_round(V, F, N, mat, bad, X)
         rounds += 1
         bad = rule_breakers(F, N, angle_deg)
     info = {"triangles_added": int(F.shape[0] - m0), "rule_breakers_left": int(np.count_nonzero(bad)),
             "rounds": rounds}
-    return V, F.astype(np.int32), N, mat.astype(np.int32), info
+    return V, F.astype(np.int32), N, mat.astype(np.int32), X, info

@@ -16,7 +16,7 @@ from clrender import meshes
 from clrender import oracle as ref
 from clrender.errors import OptionError
 from clrender.mesh import Mesh
-from clrender.subdivide import enlarged_spread, position_ids, subdivide_for_enlarged
+from clrender.subdivide import enlarged_spread, position_ids, subdivide_for_enlarged, subdivide_with_corners
 
 
 def bipyramid(n: int = 4, drop_deg: float = 10.0) -> Mesh:
@@ -205,3 +205,71 @@ def test_bad_options(angle, depth):
     mesh = meshes.icosphere(subdivisions=0)
     with pytest.raises(OptionError, match="subdivide"):
         run(mesh, angle=angle, depth=depth)
+
+
+# --------------------------------------------------------------------------
+# data per face corner (colour attributes, any kind) carried through the subdivision
+# --------------------------------------------------------------------------
+def per_face_corner_data(mesh, seed=3, d=3):
+    """Data per face corner that jumps between faces (each face's own values, as cell data and
+    per-face texture coordinates have), with large and small magnitudes."""
+    rng = np.random.default_rng(seed)
+    return rng.normal(size=(mesh.n_faces, 3, d)) * np.array([1.0, 1e3, 1e-3])[:d]
+
+
+@pytest.mark.parametrize("name", list(closed_meshes()))
+def test_corner_data_is_the_parents_linear_interpolation(name):
+    """Each child's corner data is the original face's data interpolated (float64 signed
+    barycentrics from the reference) at that corner, over every round (the original face known
+    through tri_mat = its index, which children inherit); the unsplit faces keep theirs verbatim."""
+    mesh = closed_meshes()[name]
+    X = per_face_corner_data(mesh)
+    origin = np.arange(mesh.n_faces, dtype=np.int32)
+    v, f, n, t, Y, info = subdivide_with_corners(mesh.vertices, mesh.faces, mesh.normals, origin, X)
+    assert info["triangles_added"] > 0 and Y.shape == (f.shape[0], 3, 3)
+    P = mesh.vertices[mesh.faces[t]]
+    for k in range(3):
+        c = ref.signed_barycentrics(v[f[:, k]], P[:, 0], P[:, 1], P[:, 2])
+        want = np.einsum("ij,ijd->id", c, X[t])
+        np.testing.assert_allclose(Y[:, k], want, rtol=1e-12, atol=1e-12 * np.abs(X).max())
+    kids = np.bincount(t, minlength=mesh.n_faces)
+    single = np.flatnonzero(kids == 1)
+    assert np.array_equal(Y[np.searchsorted(t, single)], X[single])
+    # the same geometry as without data: the carry changes nothing else
+    plain = subdivide_for_enlarged(mesh.vertices, mesh.faces, mesh.normals, origin)
+    for a, b in zip(plain[:4], (v, f, n, t)):
+        assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("name", ["uv_sphere_12x6", "bipyramid_100deg", "cylinder_6"])
+def test_data_at_points_unchanged_by_subdivision(name):
+    """Random points of every child: the data interpolated in the child equals the data
+    interpolated in its original face at the same point (the surface's colour is unchanged)."""
+    mesh = closed_meshes()[name]
+    X = per_face_corner_data(mesh, seed=5)
+    origin = np.arange(mesh.n_faces, dtype=np.int32)
+    v, f, n, t, Y, _ = subdivide_with_corners(mesh.vertices, mesh.faces, mesh.normals, origin, X, 90.0, 4)
+    rng = np.random.default_rng(7)
+    w = rng.dirichlet(np.ones(3), size=(f.shape[0], 5))                   # (m', 5, 3) inside each child
+    Q = np.einsum("isk,ikc->isc", w, v[f])                                 # the points
+    in_child = np.einsum("isk,ikd->isd", w, Y)
+    P = mesh.vertices[mesh.faces[t]][:, None]
+    c = ref.signed_barycentrics(Q, P[:, :, 0], P[:, :, 1], P[:, :, 2])
+    in_parent = np.einsum("isk,ikd->isd", c, X[t])
+    np.testing.assert_allclose(in_child, in_parent, rtol=1e-11, atol=1e-11 * np.abs(X).max())
+
+
+def test_infinite_corner_stays_in_the_children_that_touch_it():
+    """The carry averages and selects (no zero-weight products): an infinite corner value reaches
+    exactly the child corners where that corner's barycentric weight is positive, never a NaN."""
+    mesh = bipyramid()
+    X = np.ones((mesh.n_faces, 3, 1))
+    X[0, 0, 0] = np.inf
+    v, f, n, t, Y, _ = subdivide_with_corners(mesh.vertices, mesh.faces, mesh.normals,
+                                              np.arange(mesh.n_faces), X, 90.0, 1)
+    assert not np.isnan(Y).any()
+    assert np.isinf(Y[t != 0]).sum() == 0
+    P = mesh.vertices[mesh.faces[0]]
+    for j in np.flatnonzero(t == 0):
+        c = ref.signed_barycentrics(v[f[j]], P[0], P[1], P[2])
+        assert np.array_equal(np.isinf(Y[j, :, 0]), c[:, 0] > 1e-12)

@@ -42,6 +42,8 @@ from clrender.scene import Camera, Light, Scene, ShadingOptions, world_lights
 __all__ = [
     "PLASTIC",
     "signed_barycentrics",
+    "containing_faces",
+    "surface_data",
     "side_length_barycentrics",
     "spherical_midpoint",
     "linear_normal",
@@ -750,17 +752,63 @@ def flatten_scene(scene: Scene, meshes=None) -> FlatGeometry:
 
 
 def _corner_data(scene: Scene, ms) -> dict:
-    """XA, XB, XC (F, 3) per face corner and each object's ColorData (empty dict: no data)."""
+    """XA, XB, XC (F, 3) per face corner and each object's ColorData (empty dict: no data).
+
+    An object whose mesh is replaced (``meshes``, e.g. subdivided) carries its data as a
+    function on the original surface: each corner of a replacing face gets the data of the
+    original face it lies on (:func:`containing_faces`), interpolated there with its signed
+    barycentrics."""
     colors = [getattr(o, "colors", None) for o in scene.objects]
     if all(c is None for c in colors):
         return {}
     corners = []
-    for m, c in zip(ms, colors):
+    for obj, m, c in zip(scene.objects, ms, colors):
         fc = np.asarray(m.faces, dtype=np.int64).reshape(-1, 3)
-        vals = np.zeros((m.vertices.shape[0], 3)) if c is None else _f64(c.values)
-        corners.append(vals[fc])
+        if c is None:
+            corners.append(np.zeros(fc.shape + (3,)))
+        elif m is obj.mesh:
+            corners.append(_f64(c.values)[fc])
+        else:
+            corners.append(surface_data(obj.mesh, _f64(c.values), _f64(m.vertices)[fc]))
     X = np.concatenate(corners)
     return {"XA": X[:, 0], "XB": X[:, 1], "XC": X[:, 2], "colors": colors}
+
+
+def containing_faces(mesh, points) -> np.ndarray:
+    """Per point (k, 3), the face of ``mesh`` it lies on: the nearest face plane (distance below
+    1e-9 of the mesh's size) among the faces whose signed barycentrics are all >= -1e-9, ties to
+    the lowest id.  OptionError where a point lies on none (the replacing mesh is no
+    subdivision of this surface)."""
+    P = _f64(points).reshape(-1, 3)
+    fc = np.asarray(mesh.faces, dtype=np.int64).reshape(-1, 3)
+    V = _f64(mesh.vertices)
+    A, B, C = V[fc[:, 0]], V[fc[:, 1]], V[fc[:, 2]]
+    n = _normalize(_cross(B - A, C - A))
+    size = float(np.abs(V).max()) if V.size else 1.0
+    out = np.empty(P.shape[0], dtype=np.int64)
+    for lo in range(0, P.shape[0], 256):
+        p = P[lo:lo + 256, None, :]
+        dist = np.abs(_dot(p - A[None], n[None]))                       # (k, F)
+        c = signed_barycentrics(p, A[None], B[None], C[None])
+        on = (c.min(axis=-1) >= -1e-9) & (dist <= 1e-9 * size)
+        if not np.all(on.any(axis=1)):
+            raise OptionError("meshes: a replacing mesh's point lies on no face of the object's own mesh, "
+                              "so its colour data cannot be carried")
+        out[lo:lo + 256] = np.argmin(np.where(on, dist, np.inf), axis=1)
+    return out
+
+
+def surface_data(mesh, values, corners) -> np.ndarray:
+    """Per-vertex ``values`` (n, d) of ``mesh`` at the ``corners`` (k, 3, 3) of faces lying on its
+    surface: each face's containing face found from its centroid (a corner on an edge would be
+    ambiguous where the data jumps there, cell data), then the containing face's corner values
+    weighted by each corner's signed barycentrics in it.  Returns (k, 3, d)."""
+    P = _f64(corners).reshape(-1, 3, 3)
+    f = containing_faces(mesh, P.mean(axis=1))
+    fc = np.asarray(mesh.faces, dtype=np.int64).reshape(-1, 3)[f]
+    V = _f64(mesh.vertices)
+    c = signed_barycentrics(P, *(V[fc[:, j]][:, None, :] for j in range(3)))   # (k, 3 corners, 3)
+    return np.einsum("kij,kjd->kid", c, values[fc])
 
 
 def data_colors(geo: FlatGeometry, face, P):
