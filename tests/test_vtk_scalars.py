@@ -170,11 +170,48 @@ def case_lazy_hexbeam():
     return p
 
 
+def _nan_sphere():
+    s = _sphere()
+    s["height"][::9] = np.nan
+    return s
+
+
+def case_cmap_coolwarm_nan():
+    """The second of three colormaps with clim and a NaN colour (with case_point_interp's viridis)."""
+    p = _plotter()
+    p.add_mesh(_nan_sphere(), scalars="height", cmap="coolwarm", clim=(-0.5, 0.6), nan_color="magenta",
+               smooth_shading=True, specular=0.3, show_scalar_bar=False)
+    p.camera_position = VIEW
+    return p
+
+
+def case_cmap_plasma_nan_vertex():
+    """The third colormap with clim and a NaN colour, its colours mapped per vertex."""
+    p = _plotter()
+    p.add_mesh(_nan_sphere(), scalars="height", cmap="plasma", clim=(-0.4, 0.7), nan_color=(0.1, 0.9, 0.1),
+               interpolate_before_map=False, smooth_shading=True, specular=0.3, show_scalar_bar=False)
+    p.camera_position = VIEW
+    return p
+
+
+def case_cell_vertex_mode():
+    """Cell scalars with interpolate_before_map off (the other of VTK's two modes)."""
+    p = _plotter()
+    s = _sphere((16, 10))
+    s.cell_data["band"] = np.arange(s.n_cells) % 7 - 3.0
+    p.add_mesh(s, scalars="band", cmap="viridis", clim=(-2.5, 2.5), interpolate_before_map=False,
+               smooth_shading=True, specular=0.4, show_scalar_bar=False)
+    p.camera_position = VIEW
+    return p
+
+
 CASES = {"point-interp": case_point_interp, "point-vertex": case_point_vertex, "cell-log": case_cell_log,
          "rgb-vectors": case_rgb_and_vectors, "culling-back": case_culling,
          "backface": case_backface, "unlit": case_unlit,
          "no-lights": case_no_lights, "multiblock": case_multiblock, "mixed": case_mixed,
-         "lazy-hills": case_lazy_hills, "lazy-hexbeam": case_lazy_hexbeam}
+         "lazy-hills": case_lazy_hills, "lazy-hexbeam": case_lazy_hexbeam,
+         "cmap-coolwarm-nan": case_cmap_coolwarm_nan, "cmap-plasma-nan-vertex": case_cmap_plasma_nan_vertex,
+         "cell-vertex-mode": case_cell_vertex_mode}
 
 
 @pytest.fixture(scope="module")
@@ -283,6 +320,76 @@ def test_ignored_property_warns_and_is_listed(default_renderer, what):
     owner = "the renderer" if what in ("shadows", "SSAO", "eye-dome lighting") else "plate"
     assert f"{owner}: {what}" in scene.ignored
     assert f"{owner}: {what}" in default_renderer.render(scene.with_size(32, 24), mode="phong").info["ignored"]
+
+
+def test_three_colormaps_with_clim_and_nan_colour(vtk_renders):
+    """The three colormap cases use three tables, and each shows its NaN colour (the crosscheck
+    above then holds on them): the NaN texel is the one given, and VTK's image has it."""
+    nan_colours = {"point-interp": (255, 0, 0), "cmap-coolwarm-nan": (255, 0, 255),
+                   "cmap-plasma-nan-vertex": (26, 230, 26)}
+    tables = []
+    for case, rgb in nan_colours.items():
+        scene, img, _ = vtk_renders[case]
+        colors = scene.objects[0].colors
+        if colors.kind == "table":
+            np.testing.assert_allclose(colors.table[1, 0] * 255, rgb, atol=1)
+            tables.append(colors.table[0])
+        else:  # per vertex: the NaN points carry the NaN colour
+            assert (np.abs(colors.values * 255 - rgb).max(axis=1) < 1).sum() > 10
+        lit = img[..., :3].astype(int)
+        hue = lit / np.maximum(lit.max(axis=2, keepdims=True), 1)
+        want = np.array(rgb) / max(rgb)
+        assert (np.abs(hue - want).max(axis=2) < 0.05).sum() > 20, f"{case}: VTK shows no NaN colour"
+    assert len(tables) == 2 and np.abs(tables[0][1:-1].mean(axis=0) - tables[1][1:-1].mean(axis=0)).max() > 0.05
+
+
+def test_cell_scalars_in_both_modes_read(vtk_renders):
+    assert vtk_renders["cell-vertex-mode"][0].objects[0].mesh.info["colors"] == "cell colours"
+    assert vtk_renders["cell-log"][0].objects[0].mesh.info["colors"] == "cell colours"
+    assert vtk_renders["point-vertex"][0].objects[0].colors.kind == "rgb"
+    assert vtk_renders["point-interp"][0].objects[0].colors.kind == "table"
+
+
+TRANSLUCENT = {
+    "opacity transfer function": dict(scalars="height", opacity="linear"),
+    "nan_opacity": dict(scalars="height", nan_opacity=0.3),
+    "per-vertex opacity": dict(scalars="height", opacity="sigmoid", interpolate_before_map=False),
+    "RGBA scalars": dict(scalars="rgba", rgb=True),
+}
+
+
+@pytest.mark.parametrize("how", list(TRANSLUCENT))
+def test_translucent_colours_warn_as_opacity(how):
+    """An alpha below 1 in the colours (VTK then draws the actor translucent) is named like the
+    property's opacity; the same scalars without it give no warning."""
+    s = _sphere((12, 8))
+    rgba = np.full((s.n_points, 4), 200, np.uint8)
+    rgba[::3, 3] = 100
+    s["rgba"] = rgba
+    for kwargs, warned in ((TRANSLUCENT[how], True), ({"scalars": TRANSLUCENT[how]["scalars"],
+                                                       "rgb": TRANSLUCENT[how].get("rgb", False)}, False)):
+        if not warned and how == "RGBA scalars":
+            s["rgba"] = rgba[:, :3].copy()
+        p = _plotter()
+        p.add_mesh(s, name="ball", show_scalar_bar=False, **kwargs)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            scene = from_plotter(p)
+        p.close()
+        messages = [str(w.message) for w in caught if w.category is PlotterWarning]
+        assert (("ball: opacity" in scene.ignored) == warned
+                and any("ball:" in m and "(opacity ignored)" in m for m in messages) == warned), (how, messages)
+
+
+def test_cube_axes_skipped_with_the_warning():
+    """show_grid's cube axes draw themselves (a vtkActor without a mapper): named as axes."""
+    p = _plotter()
+    p.add_mesh(_sphere((12, 8)), color="white")
+    p.show_grid()
+    with pytest.warns(PlotterWarning, match=r"not rendered, no surface: .*axes"):
+        scene = from_plotter(p)
+    p.close()
+    assert len(scene.objects) == 1
 
 
 @pytest.mark.parametrize("ext", ["vtk", "vtp", "vtu", "vtm"])

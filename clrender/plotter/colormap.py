@@ -33,6 +33,10 @@ class MappedColors:
 
     data: ColorData
     per_cell: bool
+    translucent: bool = False
+    """An alpha below 1 anywhere in the colours or the colour texture (``opacity=`` a transfer
+    function, ``nan_opacity``, RGBA scalars): VTK then draws the actor in its translucent pass --
+    even where every fragment it draws is opaque (a ``nan_opacity`` with no NaN showed 34/255 off)."""
 
 
 def _scalars(mapper, poly):
@@ -66,17 +70,20 @@ def map_scalars(mapper, poly) -> Optional[MappedColors]:
     tex, coords = pm.GetColorTextureMap(), pm.GetColorCoordinates()
     if tex is not None and coords is not None and flag == 0:
         w, h, _ = tex.GetDimensions()
-        texels = vtk_to_numpy(tex.GetPointData().GetScalars()).reshape(h, w, -1)[..., :3] / 255.0
+        raw = vtk_to_numpy(tex.GetPointData().GetScalars()).reshape(h, w, -1)
+        texels = raw[..., :3] / 255.0
         uv = vtk_to_numpy(coords).astype(np.float64).reshape(-1, coords.GetNumberOfComponents())
         values = np.zeros((uv.shape[0], 3))
         values[:, :min(2, uv.shape[1])] = uv[:, :2]
-        return MappedColors(ColorData("table", values, texels.astype(np.float64)), False)
+        translucent = raw.shape[2] == 4 and raw[..., 3].min() < 255
+        return MappedColors(ColorData("table", values, texels.astype(np.float64)), False, bool(translucent))
     if colors is None:
         return None
     rgb = vtk_to_numpy(colors).reshape(-1, colors.GetNumberOfComponents()).astype(np.float64)
+    translucent = rgb.shape[1] in (2, 4) and rgb.shape[0] > 0 and rgb[:, -1].min() < 255
     if rgb.shape[1] < 3:  # luminance (+ alpha)
         rgb = np.repeat(rgb[:, :1], 3, axis=1)
-    return MappedColors(ColorData("rgb", rgb[:, :3] / 255.0), flag == 1)
+    return MappedColors(ColorData("rgb", rgb[:, :3] / 255.0), flag == 1, bool(translucent))
 
 
 def lookup_table_colors(values, table, clim, below=None, above=None, nan=(0.5, 0.5, 0.5), log=False):

@@ -127,6 +127,10 @@ def mesh_actors(ren, skipped: Optional[list] = None) -> list:
                 skipped.append(_prop_name(prop))
             continue
         mapper = prop.GetMapper()
+        if mapper is None and prop.GetClassName() not in ("vtkActor", "vtkOpenGLActor"):
+            if skipped is not None:  # an actor that draws itself (show_grid's cube axes)
+                skipped.append(_prop_name(prop))
+            continue
         if mapper is None or prop.GetProperty().GetOpacity() <= 0.0:
             continue
         data = _input_of(mapper)
@@ -314,6 +318,8 @@ def actor_mesh(actor, label: str, data=None):
         colors = ColorData(mapped.data.kind, values, mapped.data.table)
         info["colors"] = "cell colours" if per_cell else (
             "scalars interpolated, then mapped" if mapped.data.kind == "table" else "point colours")
+        if mapped.translucent:
+            info["translucent colours"] = True
     return Mesh(v, f.astype(np.int32), n, name=label, info=info), colors
 
 
@@ -512,6 +518,9 @@ def from_plotter(plotter, renderer=None, shading: Optional[ShadingOptions] = Non
                 continue
             m = material if block_color is None else replace(material, color=block_color, ambient_color=None,
                                                              specular_color=None)
+            if mesh.info.get("translucent colours") and f"{label}: opacity" not in ignored:
+                _ignore(label + suffix, "opacity", "its colours' alpha is below 1 (an opacity transfer function, "
+                        "nan_opacity or RGBA scalars): rendered opaque", ignored)
             objects.append(SceneObject(mesh, m, label + suffix, colors))
     if skipped:
         _warn(f"not rendered, no surface: {', '.join(skipped)}")
