@@ -392,6 +392,33 @@ def test_cube_axes_skipped_with_the_warning():
     assert len(scene.objects) == 1
 
 
+def test_volumes_text_and_point_glyphs_skipped_with_one_warning(default_renderer):
+    """The rest of the issue's list of actors without a surface -- a volume, text, points drawn as
+    sphere glyphs, a wireframe, a silhouette read after a render -- beside a surface: one warning
+    names each, the surface renders."""
+    from pyvista import examples
+
+    p = _plotter()
+    p.add_mesh(_sphere((12, 8)), color="white", name="ball", silhouette=True)
+    p.add_volume(examples.load_uniform(), opacity="linear", name="cloud", show_scalar_bar=False)
+    p.add_text("hello", name="title")
+    p.add_mesh(pv.PolyData(np.random.default_rng(0).uniform(-1, 1, (20, 3))), render_points_as_spheres=True,
+               point_size=8, name="dots")
+    p.add_mesh(pv.Cube(), style="wireframe", name="cage")
+    p.render()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        scene = from_plotter(p)
+    p.close()
+    skipped = [str(w.message) for w in caught if w.category is PlotterWarning
+               and str(w.message).startswith("not rendered, no surface")]
+    assert len(skipped) == 1, skipped
+    for part in ("volume", "text", "dots (points or lines)", "cage (wireframe)", "silhouette (points or lines)"):
+        assert part in skipped[0], (part, skipped[0])
+    assert [o.name for o in scene.objects] == ["ball"]
+    assert_finite(default_renderer.render(scene.with_size(32, 24), mode="phong").rgb)
+
+
 @pytest.mark.parametrize("ext", ["vtk", "vtp", "vtu", "vtm"])
 def test_scene_files_read_vtk_formats(tmp_path, ext):
     """.vtk/.vtp/.vtu/.vtm through pyvista.read: the surface extracted and triangulated."""
