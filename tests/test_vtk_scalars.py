@@ -205,13 +205,28 @@ def case_cell_vertex_mode():
     return p
 
 
+def case_categories_and_component():
+    """Categories (one colour per distinct value) beside one vector component mapped."""
+    p = _plotter()
+    a = _sphere((20, 12))
+    a["kind"] = (np.arange(a.n_points) % 4).astype(float)
+    p.add_mesh(a.translate((-0.9, 0, 0), inplace=False), scalars="kind", categories=True, cmap="Set1",
+               smooth_shading=True, show_scalar_bar=False)
+    b = _sphere((20, 12))
+    b["vec"] = b.points * np.array([1.0, 2.0, 0.5])
+    p.add_mesh(b.translate((0.9, 0, 0), inplace=False), scalars="vec", component=1, cmap="magma",
+               smooth_shading=True, show_scalar_bar=False)
+    p.camera_position = [(0, 0.5, 5.0), (0, 0, 0), (0, 1, 0)]
+    return p
+
+
 CASES = {"point-interp": case_point_interp, "point-vertex": case_point_vertex, "cell-log": case_cell_log,
          "rgb-vectors": case_rgb_and_vectors, "culling-back": case_culling,
          "backface": case_backface, "unlit": case_unlit,
          "no-lights": case_no_lights, "multiblock": case_multiblock, "mixed": case_mixed,
          "lazy-hills": case_lazy_hills, "lazy-hexbeam": case_lazy_hexbeam,
          "cmap-coolwarm-nan": case_cmap_coolwarm_nan, "cmap-plasma-nan-vertex": case_cmap_plasma_nan_vertex,
-         "cell-vertex-mode": case_cell_vertex_mode}
+         "cell-vertex-mode": case_cell_vertex_mode, "categories-component": case_categories_and_component}
 
 
 @pytest.fixture(scope="module")
