@@ -786,15 +786,16 @@ def containing_faces(mesh, points) -> np.ndarray:
     n = _normalize(_cross(B - A, C - A))
     size = float(np.abs(V).max()) if V.size else 1.0
     out = np.empty(P.shape[0], dtype=np.int64)
-    for lo in range(0, P.shape[0], 256):
-        p = P[lo:lo + 256, None, :]
+    chunk = max(1, (1 << 20) // max(1, fc.shape[0]))  # points per pass: about 1 M point-face pairs
+    for lo in range(0, P.shape[0], chunk):
+        p = P[lo:lo + chunk, None, :]
         dist = np.abs(_dot(p - A[None], n[None]))                       # (k, F)
         c = signed_barycentrics(p, A[None], B[None], C[None])
         on = (c.min(axis=-1) >= -1e-9) & (dist <= 1e-9 * size)
         if not np.all(on.any(axis=1)):
             raise OptionError("meshes: a replacing mesh's point lies on no face of the object's own mesh, "
                               "so its colour data cannot be carried")
-        out[lo:lo + 256] = np.argmin(np.where(on, dist, np.inf), axis=1)
+        out[lo:lo + chunk] = np.argmin(np.where(on, dist, np.inf), axis=1)
     return out
 
 
