@@ -4,7 +4,8 @@ kernels.  ``core`` holds the formulas, the camera, the geometry and the render m
 ``neighbours`` the ``edges = "neighbours"`` policy, built on core's helpers.
 """
 from clrender.oracle.core import (
-    PLASTIC, signed_barycentrics, containing_faces, surface_data, side_length_barycentrics, spherical_midpoint, linear_normal,
+    PLASTIC, signed_barycentrics, containing_faces, surface_data, side_length_barycentrics, spherical_midpoint,
+    linear_normal,
     quadratic_normal, enlarge_triangle, extrapolate_normals, shade, camera_frame, clipping_range,
     window_rays, sample_rays, view_vectors, sample_offsets, concentric_disk, footprint_pilot,
     PILOT_RADII, FlatGeometry, flatten_scene, nearest_hits, footprint_jacobian, footprint_samples,

@@ -755,9 +755,9 @@ def _corner_data(scene: Scene, ms) -> dict:
     """XA, XB, XC (F, 3) per face corner and each object's ColorData (empty dict: no data).
 
     An object whose mesh is replaced (``meshes``, e.g. subdivided) carries its data as a
-    function on the original surface: each corner of a replacing face gets the data of the
-    original face it lies on (:func:`containing_faces`), interpolated there with its signed
-    barycentrics."""
+    function on the original surface: each replacing face's corners get the data of the
+    original face the face lies on, interpolated there with their signed barycentrics
+    (:func:`surface_data`)."""
     colors = [getattr(o, "colors", None) for o in scene.objects]
     if all(c is None for c in colors):
         return {}
