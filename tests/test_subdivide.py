@@ -4,8 +4,9 @@ Checked against independent facts: edge counts on closed meshes (every edge
 shared by exactly two faces, once in each direction: no T-junction), the
 surface's area and signed volume (midpoint splits of flat triangles change
 neither; a flipped child would change the volume), each child lying inside
-its parent with the parent's material, and the rule itself recomputed with
-reference.extrapolate_normals.
+its parent with the parent's material, the rule itself recomputed with
+reference.extrapolate_normals, and data per face corner (the colour attributes) carried as the
+original face's linear interpolation (tests/test_subdivide_colors.py renders it).
 """
 from __future__ import annotations
 

@@ -3,8 +3,9 @@ colour from data (point and cell scalars, both interpolation modes, three colorm
 and NaN colour, log scale, n_colors, RGB colours, vector magnitude), culling, unlit actors, a
 MultiBlock, a mixed scene of surfaces, points, lines and axes, a lazy pipeline read before the
 first render.  Pixels more than 2 px from a silhouette: mean |diff| below 0.5/255 and at least
-99.9% within 1/255.  Also: every ignored property's warning and info["ignored"], the closed
-plotter's message."""
+99.9% within 1/255.  Also: every ignored property's warning and info["ignored"] (translucent
+colours among them), the skipped actors' one warning (volumes, text, point glyphs, wireframes,
+silhouettes, cube axes), the closed plotter's message."""
 from __future__ import annotations
 
 import warnings
