@@ -83,7 +83,7 @@ def test_colour_data_through_the_subdivision_matches_the_oracle(renderer, field)
     assert set(np.unique(seen).tolist()) == {0, 1, 2, 3}
     err = np.abs(res.rgb - want["rgb"]).max(axis=-1)[interior]
     step = np.abs(np.diff(_table()[0], axis=0)).max()  # a texel boundary either side of a sample
-    assert (err <= 1e-4).mean() >= 0.99, f"{(err > 1e-4).mean():.3%} off, max {err.max():.2e}"
+    assert (err <= 1e-4).mean() >= 0.995, f"{(err > 1e-4).mean():.3%} off, max {err.max():.2e}"
     assert err.max() <= step + 1e-4, f"max error {err.max():.3f}"
     # and the colour data shows: the same render without it differs
     plain = replace(scene, objects=[SceneObject(o.mesh, o.material, o.name) for o in scene.objects])
