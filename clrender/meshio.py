@@ -175,6 +175,12 @@ def _zero_area(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return repeated | (area <= AREA_TOLERANCE * diagonal2)
 
 
+def kept_faces(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Indices of the faces :func:`clean_mesh` keeps (it drops only zero-area ones, in order), so
+    that per-face data of a file can follow its faces."""
+    return np.flatnonzero(~_zero_area(np.asarray(vertices, np.float64), np.asarray(faces, np.int64)))
+
+
 def clean_mesh(mesh: Mesh, where: str = "") -> Mesh:
     """Make a mesh safe to render; done to every mesh before rendering.
 
@@ -275,16 +281,22 @@ def _outer_surface(ds):
         return ds.extract_surface()
 
 
-def _read_vtk_parts(path: Path) -> list:
-    """VTK's formats through pyvista.read: blocks combined, the surface extracted and
-    triangulated, its point normals if it has them."""
+def read_vtk_surface(path: Path):
+    """A VTK-format file through pyvista.read as the triangulated pyvista.PolyData clrender renders:
+    blocks combined, the outer surface extracted, point and cell data kept (clrender.datacolors
+    maps them)."""
     import pyvista as pv
 
     ds = pv.read(str(path))
     if isinstance(ds, pv.MultiBlock):
         ds = ds.combine()
     # the outer surface of a volume mesh (.vtu), as VTK's own geometry filter gives it
-    surface = (ds if isinstance(ds, pv.PolyData) else _outer_surface(ds)).triangulate()
+    return (ds if isinstance(ds, pv.PolyData) else _outer_surface(ds)).triangulate()
+
+
+def _read_vtk_parts(path: Path) -> list:
+    """VTK's formats through pyvista.read (:func:`read_vtk_surface`), its point normals if it has them."""
+    surface = read_vtk_surface(path)
     if surface.GetNumberOfPolys() == 0:
         return []
     faces = surface.regular_faces

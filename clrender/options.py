@@ -45,6 +45,10 @@ CULLING = ("none", "front", "back")
 LIGHTING_MODELS = ("clrender", "vtk")
 """clrender: eq. (1) as docs/method.md states it; vtk: VTK's own lighting (R.V specular, its
 single-headlight case, spot cones), what a scene taken from a PyVista plotter uses."""
+SCALAR_PREFERENCES = ("point", "cell")
+"""A scene object's ``preference``: which of a mesh file's arrays ``scalars`` names (add_mesh's)."""
+COLOR_DATA_KINDS = ("rgb", "table")
+"""A scene object's ``color_data``: the ColorData kind Scene.to_file stored in its mesh file."""
 COMPARE_LIGHTING = "vtk"
 """The lighting model of clrender's panels in `clrender compare` and `clrender gui` (--lighting):
 the model of the VTK panels beside them, so the panels compare like against like."""
@@ -61,6 +65,8 @@ MAX_SUBDIVIDE_DEPTH = 16
 """Most rounds of edge subdivision (each may quadruple the triangles)."""
 MAX_WALK = 1024
 """Most edge crossings of an edges="neighbours" sample's walk across the mesh."""
+MAX_N_COLORS = 65536
+"""Most colours of a scene object's lookup table (``n_colors``)."""
 
 
 @dataclass

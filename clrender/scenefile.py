@@ -30,20 +30,24 @@ from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any, Callable, Optional
 
+from clrender import datacolors
 from clrender.camera import reset_camera
 from clrender.errors import MeshError, SceneError
 from clrender.mesh import Mesh
 from clrender.options import (
     CHOICES,
+    COLOR_DATA_KINDS,
     CULLING,
     LIGHT_TYPES,
     LIGHTING_MODELS,
+    MAX_N_COLORS,
     MAX_PIXELS,
     MAX_SAMPLES,
     MAX_SIDE,
     MAX_SUBDIVIDE_DEPTH,
     MAX_WALK,
     PROJECTIONS,
+    SCALAR_PREFERENCES,
 )
 from clrender.scene import (
     Camera,
@@ -68,7 +72,10 @@ _CAMERA_KEYS = ("position", "focal_point", "view_up", "view_angle", "projection"
 _AMBIENT_KEYS = ("intensity",)
 _LIGHT_KEYS = ("type", "direction", "position", "color", "intensity", "attenuation", "cone_angle",
                "spot_exponent", "camera_light")
-_OBJECT_KEYS = ("mesh", "params", "material", "name")
+_COLOR_KEYS = ("scalars", "preference", "cmap", "clim", "below_color", "above_color", "nan_color", "log_scale",
+               "n_colors", "interpolate_before_map", "rgb", "component", "categories", "color_data")
+"""An object's colour from its mesh file's data: add_mesh's keywords, and Scene.to_file's color_data."""
+_OBJECT_KEYS = ("mesh", "params", "material", "name") + _COLOR_KEYS
 _MATERIAL_KEYS = ("color", "ka", "kd", "ks", "n", "ambient_color", "specular_color", "lighting", "culling",
                   "backface")
 _BACKFACE_KEYS = ("color", "ka", "kd", "ks", "n", "ambient_color", "specular_color")
@@ -423,7 +430,89 @@ def _object(table: Any, where: _Where, folder: Path) -> SceneObject:
         raise where.key("params").error(f"expected a table, got {_show(params)}")
     material = _material(table.get("material", {}), where.key("material"))
     name = _string(table.get("name", ""), where.key("name"))
-    return SceneObject(_build_mesh(spec, params, where, folder), material, name)
+    return _with_colors(SceneObject(_build_mesh(spec, params, where, folder), material, name), table, where)
+
+
+# ---------------------------------------------------------------- colour from a mesh file's data
+
+
+def _color_value(value: Any, where: _Where):
+    """A colour: a name or hex string (checked against PyVista's names later), or 3 numbers in [0, 1]."""
+    if isinstance(value, str):
+        return value
+    colour = _vector(value, where, 3, nonneg=True) if isinstance(value, list) else None
+    if colour is None or max(colour) > 1.0:
+        raise where.error(f"expected a colour name, '#rrggbb' or 3 numbers in [0, 1], got {_show(value)}")
+    return colour
+
+
+def _clim(value: Any, where: _Where) -> tuple[float, float]:
+    """[lo, hi] with lo < hi: the scalar range the colour map spans."""
+    lo, hi = _vector(value, where, 2)
+    if not lo < hi:
+        raise where.error(f"expected [low, high] with low < high, got {_show(value)}")
+    return lo, hi
+
+
+def _scalars_name(value: Any, where: _Where) -> str:
+    name = _string(value, where)
+    if not name:
+        raise where.error("expected the name of a point or cell array of the mesh file, got ''")
+    return name
+
+
+_COLOR_READERS: dict[str, Callable[[Any, _Where], Any]] = {
+    "scalars": _scalars_name,
+    "preference": lambda v, w: _choice(v, w, SCALAR_PREFERENCES),
+    "cmap": _string,
+    "clim": _clim,
+    "below_color": _color_value,
+    "above_color": _color_value,
+    "nan_color": _color_value,
+    "log_scale": _boolean,
+    "n_colors": lambda v, w: _integer(v, w, 1, MAX_N_COLORS),
+    "interpolate_before_map": _boolean,
+    "rgb": _boolean,
+    "component": lambda v, w: _integer(v, w, 0, 2**31 - 1),
+    "categories": _boolean,
+    "color_data": lambda v, w: _choice(v, w, COLOR_DATA_KINDS),
+}
+
+
+def _color_options(table: dict, where: _Where) -> dict:
+    """The object's colour keys, read and checked for type and how they combine."""
+    options = _read(table, where, _COLOR_READERS)
+    if "color_data" in options:
+        other = next((k for k in _COLOR_KEYS if k in options and k != "color_data"), None)
+        if other:
+            raise where.key(other).error("not with color_data (colours Scene.to_file stored, already mapped)")
+    elif options and "scalars" not in options:
+        first = next(k for k in _COLOR_KEYS if k in options)
+        raise where.key(first).error("needs scalars = \"<array name>\": the mesh file's array to colour by")
+    return options
+
+
+def _with_colors(obj: SceneObject, table: dict, where: _Where) -> SceneObject:
+    """The object coloured by its mesh file's data, as PyVista's add_mesh with the same keys
+    (clrender.datacolors), or by the colours Scene.to_file stored (``color_data``)."""
+    options = _color_options(table, where)
+    if not options:
+        return obj
+    key = "color_data" if "color_data" in options else "scalars"
+    spec = obj.mesh.info["spec"]
+    if "path" not in spec:
+        raise where.key(key).error(f"{spec['mesh']!r} is a built-in generator; only mesh files carry data arrays")
+    label = Path(spec["path"]).name
+    try:
+        if key == "color_data":
+            mesh, colors = obj.mesh, datacolors.stored_colors(obj.mesh, spec["path"], options[key], label)
+        else:
+            mesh, colors = datacolors.file_colors(obj.mesh, spec["path"], options, label)
+    except datacolors.ColorKeyError as err:
+        raise where.key(err.key).error(str(err)) from None
+    raw = {k: copy.deepcopy(table[k]) for k in _COLOR_KEYS if k in table}
+    mesh.info = {**mesh.info, "spec": {**spec, "colors": raw}}  # written back by dump_scene
+    return replace(obj, mesh=mesh, colors=colors)
 
 
 def _objects(value: Any, where: _Where, folder: Path) -> list[SceneObject]:
@@ -610,7 +699,14 @@ def _object_dict(obj: SceneObject, index: int, base: Optional[Path]) -> dict:
     if obj.name:
         out["name"] = obj.name
     out["material"] = _material_dict(obj.material)
+    out.update(_color_spec(obj))
     return out
+
+
+def _color_spec(obj: SceneObject) -> dict:
+    """The object's colour keys as its scene file gave them (or as Scene.to_file stored them)."""
+    spec = obj.mesh.info.get("spec") if isinstance(obj.mesh.info, dict) else None
+    return copy.deepcopy(spec.get("colors", {})) if obj.colors is not None and isinstance(spec, dict) else {}
 
 
 def _material_dict(m: Material) -> dict:
@@ -764,15 +860,37 @@ def dump_scene(scene: Scene, path) -> None:
     path.write_text(text, encoding="utf-8")
 
 
-def _write_mesh(mesh: Mesh, path: Path) -> None:
-    """A mesh and its normals as a .vtp file (VTK's XML PolyData), which load_scene reads back."""
+def _write_mesh(mesh: Mesh, path: Path, colors=None) -> None:
+    """A mesh and its normals as a .vtp file (VTK's XML PolyData), which load_scene reads back;
+    ``colors`` (ColorData) as its arrays (datacolors.color_arrays), read back by ``color_data``."""
     import numpy as np
     import pyvista as pv  # deferred: only scenes built from arrays need it
 
     faces = np.hstack([np.full((mesh.n_faces, 1), 3, np.int64), np.asarray(mesh.faces, np.int64)])
     poly = pv.PolyData(np.asarray(mesh.vertices, float), faces.ravel())
     poly.point_data["Normals"] = np.asarray(mesh.normals, float)
+    _add_color_arrays(poly, colors)
     poly.save(str(path), binary=True)
+
+
+def _add_color_arrays(poly, colors) -> None:
+    """An object's ColorData as point and field arrays of its .vtp (none without colours)."""
+    if colors is None:
+        return
+    point, field = datacolors.color_arrays(colors)
+    for name, array in point.items():
+        poly.point_data[name] = array
+    for name, array in field.items():
+        poly.field_data[name] = array
+
+
+def _needs_mesh_file(obj: SceneObject) -> bool:
+    """Whether to_file must write the object's mesh: it came from neither a generator nor a file, or
+    its colours did not come from its scene-file keys (a PyVista scene's scalars)."""
+    spec = obj.mesh.info.get("spec") if isinstance(obj.mesh.info, dict) else None
+    if not isinstance(spec, dict) or not isinstance(spec.get("mesh"), str):
+        return True
+    return obj.colors is not None and not spec.get("colors")
 
 
 def to_file(scene: Scene, path) -> Path:
@@ -780,32 +898,33 @@ def to_file(scene: Scene, path) -> Path:
     a generator or a file (a scene taken from a PyVista plotter, a mesh built in Python), the mesh
     as ``<stem>.<k>.vtp`` beside it, so that ``clrender render path`` renders the same scene.
 
+    An object's colour from data (ColorData, a PyVista scene's scalars) is stored in its .vtp, as
+    the point array ``clrender_rgb`` (kind "rgb") or ``clrender_table_uv`` with the colour texture
+    in the field arrays ``clrender_table`` and ``clrender_table_shape`` (kind "table"), and its
+    object gets ``color_data = "rgb"`` or ``"table"``: the colours come back as they were, already
+    mapped, so the render is the same.
+
     Raises
     ------
     SceneError
-        A path that is not .toml, or an object with colour from data (scalars, textures), which a
-        scene file cannot hold yet; nothing is written then.
+        A path that is not .toml; nothing is written then.
     """
     path = Path(path)
     if path.suffix.lower() != ".toml":
         raise SceneError(f"{path}: a scene file must end in .toml")
-    for k, obj in enumerate(scene.objects, 1):
-        if obj.colors is not None:
-            raise SceneError(f"{path}: object #{k} ({obj.name or obj.mesh.name}) has colour from data "
-                             "(scalars or a texture), which scene files cannot hold yet")
     objects, written = [], []
     for k, obj in enumerate(scene.objects, 1):
-        spec = obj.mesh.info.get("spec") if isinstance(obj.mesh.info, dict) else None
-        if not isinstance(spec, dict) or not isinstance(spec.get("mesh"), str):
+        if _needs_mesh_file(obj):
             mesh_path = path.with_name(f"{path.stem}.{k}.vtp")
-            written.append((obj.mesh, mesh_path))
+            written.append((obj.mesh, mesh_path, obj.colors))
             spec = {"mesh": mesh_path.name, "path": str(mesh_path.resolve())}
-            obj = SceneObject(replace(obj.mesh, info={**obj.mesh.info, "spec": spec}), obj.material, obj.name,
-                              obj.colors)
+            if obj.colors is not None:
+                spec["colors"] = {"color_data": obj.colors.kind}
+            obj = replace(obj, mesh=replace(obj.mesh, info={**obj.mesh.info, "spec": spec}))
         objects.append(obj)
     text = scene_toml(scene_to_dict(replace(scene, objects=objects), base=path.parent.resolve()))
-    for mesh, mesh_path in written:
-        _write_mesh(mesh, mesh_path)
+    for mesh, mesh_path, colors in written:
+        _write_mesh(mesh, mesh_path, colors)
     path.write_text(text, encoding="utf-8")
     return path
 
