@@ -440,10 +440,9 @@ def _color_value(value: Any, where: _Where):
     """A colour: a name or hex string (checked against PyVista's names later), or 3 numbers in [0, 1]."""
     if isinstance(value, str):
         return value
-    colour = _vector(value, where, 3, nonneg=True) if isinstance(value, list) else None
-    if colour is None or max(colour) > 1.0:
+    if not (isinstance(value, list) and len(value) == 3 and all(_is_number(x) and 0.0 <= x <= 1.0 for x in value)):
         raise where.error(f"expected a colour name, '#rrggbb' or 3 numbers in [0, 1], got {_show(value)}")
-    return colour
+    return tuple(float(x) for x in value)
 
 
 def _clim(value: Any, where: _Where) -> tuple[float, float]:

@@ -2,6 +2,7 @@
 to_plotter, Scene.to_file, and scene files without [camera] framed as VTK's ResetCamera."""
 from __future__ import annotations
 
+import warnings
 from dataclasses import replace
 
 import numpy as np
@@ -86,14 +87,12 @@ def test_to_file_runs_from_the_cli(default_renderer, tmp_path, capsys):
     direct = default_renderer.render(scene).rgb
     assert_finite(direct)
     assert np.abs(np.load(out) - direct).max() <= 1.0 / 255.0
-    # what a scene file cannot hold is refused in one line, nothing written
+    # a path that is not a scene file is refused in one line, nothing written
     from clrender.errors import SceneError
-    from clrender.scene import ColorData
 
-    coloured = replace(scene, objects=[replace(scene.objects[0], colors=ColorData("rgb", np.zeros((3, 3))))])
-    with pytest.raises(SceneError, match=r"object #1 \(ball\) has colour from data"):
-        coloured.to_file(tmp_path / "no.toml")
-    assert not (tmp_path / "no.toml").exists()
+    with pytest.raises(SceneError, match=r"no\.vtp: a scene file must end in \.toml"):
+        scene.to_file(tmp_path / "no.vtp")
+    assert not (tmp_path / "no.vtp").exists()
 
 
 def test_toml_plotter_scene_keeps_specular_colours_and_names(tmp_path):
@@ -172,3 +171,76 @@ def _near(mask, r=2):
     from test_vtk_crosscheck import dilate
 
     return dilate(mask, r) & dilate(~mask, r)
+
+
+# ---------------------------------------------------------------- colour from data through to_file
+
+COLOUR_CASES = {"point-interp": "table", "point-vertex": "rgb", "cell-log": "rgb", "cell-vertex-mode": "rgb",
+                "rgb-vectors": "rgb", "categories-component": "table"}
+"""test_vtk_scalars' plotters: point scalars mapped per sample (a colour texture) and per vertex, cell
+scalars in both interpolation modes, rgb=True beside a vector's magnitude, categories beside a component."""
+
+
+@pytest.fixture(scope="module")
+def coloured_scenes():
+    import test_vtk_scalars as cases
+
+    out = {}
+    for name in COLOUR_CASES:
+        p = cases.CASES[name]()
+        p.render()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the cases' own warnings are test_vtk_scalars' business
+            out[name] = from_plotter(p).with_size(80, 60)
+        p.close()
+    return out
+
+
+@pytest.mark.parametrize("case", list(COLOUR_CASES))
+def test_to_file_keeps_colour_data(renderer, coloured_scenes, tmp_path, case):
+    """plotter -> Scene -> to_file -> from_file renders what the Scene renders, every colour kind:
+    the ColorData (colour texture and coordinates, or colours per point or per cell) is stored in the
+    .vtp and comes back bit for bit; without it the render would be far off."""
+    scene = coloured_scenes[case]
+    kinds = [o.colors.kind for o in scene.objects]
+    assert COLOUR_CASES[case] in kinds
+    path = scene.to_file(tmp_path / "c.toml")
+    text = path.read_text()
+    assert text.count("color_data = ") == len(scene.objects), text
+    back = Scene.from_file(path)
+    for mine, theirs in zip(back.objects, scene.objects):
+        assert mine.colors.kind == theirs.colors.kind and mine.name == theirs.name
+        assert np.array_equal(mine.colors.values, theirs.colors.values)
+        if theirs.colors.table is not None:
+            assert np.array_equal(mine.colors.table, theirs.colors.table)
+    direct = renderer.render(scene, mode="phong").rgb
+    again = renderer.render(back, mode="phong").rgb
+    assert_finite(direct)
+    assert_finite(again)
+    assert np.abs(again - direct).max() <= 1e-5, np.abs(again - direct).max()
+    plain = replace(scene, objects=[replace(o, colors=None) for o in scene.objects])
+    assert np.abs(renderer.render(plain, mode="phong").rgb - direct).mean() > 10.0 / 255.0  # the colours matter
+
+
+def test_to_file_writes_back_the_scalars_keys(default_renderer, tmp_path):
+    """A scene file that colours by its mesh file's scalars is written back with the same keys (the
+    mesh file referenced, not copied) and renders the same."""
+    import test_vtk_scalars as cases
+
+    data = tmp_path / "data"
+    data.mkdir()
+    s = cases._nan_sphere()
+    s.save(str(data / "ball.vtp"))
+    src = data / "a.toml"
+    src.write_text('[[object]]\nmesh = "ball.vtp"\nscalars = "height"\ncmap = "coolwarm"\nclim = [-0.5, 0.6]\n'
+                   'nan_color = "magenta"\n[render]\nwidth = 48\nheight = 40\n')
+    scene = Scene.from_file(src)
+    path = scene.to_file(tmp_path / "b.toml")
+    text = path.read_text()
+    assert 'mesh = "data/ball.vtp"' in text and 'scalars = "height"' in text and 'nan_color = "magenta"' in text
+    assert not list(tmp_path.glob("b.*.vtp"))
+    back = Scene.from_file(path)
+    assert np.array_equal(back.objects[0].colors.values, scene.objects[0].colors.values)
+    direct, again = (default_renderer.render(x).rgb for x in (scene, back))
+    assert_finite(direct)
+    assert np.array_equal(direct, again)

@@ -454,3 +454,209 @@ def test_a_file_that_is_not_utf8(tmp_path):
 def test_a_syntax_error_at_the_end_of_the_file(tmp_path):
     message = scene_error(write(tmp_path, MINIMAL + "[camera"))
     assert "scene.toml" in message and "TOML syntax error" in message
+
+
+# ---------------------------------------------------------------- colour from a mesh file's data
+# An object's scalars, cmap, clim, ... keys are PyVista's add_mesh keywords, mapped by VTK's lookup
+# table (clrender/datacolors.py); the expected colours here follow vtkLookupTable's rule in numpy
+# (index floor((s - lo) / (hi - lo) n), below/above/NaN colours, uint8 by truncation) and
+# matplotlib's colormap, independently of VTK.
+
+def _vtk_uint8(rgb):
+    """VTK's double -> uint8 colour conversion (truncation), back in [0, 1]."""
+    return np.floor(np.asarray(rgb) * 255.0) / 255.0
+
+
+def _viridis(n):
+    from matplotlib import colormaps
+
+    return colormaps["viridis"].resampled(n)(np.arange(n))[:, :3]
+
+
+@pytest.fixture
+def data_mesh(tmp_path):
+    """A sphere .vtp with point arrays (height with NaNs, a vector, uint8 colours), a cell array and a
+    field array."""
+    pv = pytest.importorskip("pyvista")
+    s = pv.Sphere(radius=0.8, theta_resolution=16, phi_resolution=10)
+    s["height"] = s.points[:, 2].copy()
+    s["height"][::7] = np.nan
+    s["vec"] = s.points * np.array([1.0, 2.0, 0.5])
+    s["positive"] = 1.0 + s.points[:, 0] ** 2
+    s["colors"] = (np.abs(s.points) / 0.8 * 255).clip(0, 255).astype(np.uint8)
+    s.cell_data["size"] = np.linspace(1.0, 100.0, s.n_cells)
+    s.field_data["note"] = np.array([1.0, 2.0])
+    s.save(str(tmp_path / "data.vtp"))
+    return s
+
+
+def _object_file(folder, keys: str, mesh="data.vtp"):
+    return write(folder, f'[[object]]\nmesh = "{mesh}"\n{keys}\n')
+
+
+def test_scalars_keys_map_as_the_vtk_lookup_table(tmp_path, data_mesh):
+    """Point scalars per vertex: cmap, n_colors, clim, below/above/NaN colours as VTK's table."""
+    obj = load_scene(_object_file(tmp_path, 'scalars = "height"\ncmap = "viridis"\nn_colors = 16\n'
+                                  'clim = [-0.5, 0.5]\nbelow_color = "black"\nabove_color = [1.0, 1.0, 1.0]\n'
+                                  'nan_color = "red"\ninterpolate_before_map = false')).objects[0]
+    from clrender.datacolors import lookup_table_colors
+
+    h = data_mesh["height"]
+    expected = _vtk_uint8(lookup_table_colors(h, _viridis(16), (-0.5, 0.5), below=(0, 0, 0), above=(1, 1, 1),
+                                              nan=(1, 0, 0)))
+    assert obj.colors.kind == "rgb" and obj.mesh.info["colors"] == "point colours"
+    assert np.isnan(h).sum() > 5 and (h < -0.5).sum() > 5 and (h > 0.5).sum() > 5  # every rule is used
+    np.testing.assert_array_equal(obj.colors.values, expected)
+
+
+def test_interpolate_before_map_gives_the_colour_texture(tmp_path, data_mesh):
+    """PyVista's default: a texture coordinate per vertex into the padded table (row 1 the NaN colour)."""
+    obj = load_scene(_object_file(tmp_path, 'scalars = "height"\nclim = [-0.5, 0.5]\nnan_color = [0.0, 1.0, 0.0]\n'
+                                  'n_colors = 8')).objects[0]
+    c = obj.colors
+    assert c.kind == "table" and c.table.shape[0] == 2
+    np.testing.assert_array_equal(c.table[1, 0], [0.0, 1.0, 0.0])
+    h = data_mesh["height"]
+    ok = np.isfinite(h)
+    assert np.all(c.values[~ok, 1] == 1.0) and np.all(c.values[ok, 1] < 0.5)
+    u = c.values[ok, 0]  # increasing with the scalar, as VTK's texture coordinate
+    assert np.all(np.diff(u[np.argsort(h[ok])]) >= 0) and u.min() < u.max()
+
+
+def test_cell_scalars_follow_the_triangles_kept_by_the_loader(tmp_path):
+    """Quads triangulated and a zero-area triangle dropped: each triangle keeps its cell's colour,
+    on vertices of its own."""
+    pv = pytest.importorskip("pyvista")
+    n = 5
+    pts = np.array([[x, y, 0.0] for x in range(n + 1) for y in (0, 1)], float)
+    quads = [[4, 2 * k, 2 * k + 2, 2 * k + 3, 2 * k + 1] for k in range(n)]
+    degenerate = [[3, 0, 0, 1]]  # zero area: the loader drops it
+    cells = np.hstack(quads[:2] + degenerate + quads[2:])
+    poly = pv.PolyData(pts, cells)
+    poly.cell_data["k"] = np.array([0, 1, 99, 2, 3, 4], float)  # the quad's column; 99 on the dropped one
+    poly.save(str(tmp_path / "strip.vtp"))
+    obj = load_scene(_object_file(tmp_path, 'scalars = "k"\ncmap = "viridis"\nclim = [0.0, 5.0]\nn_colors = 5',
+                                  mesh="strip.vtp")).objects[0]
+    assert obj.mesh.n_faces == 2 * n and obj.mesh.n_vertices == 6 * n
+    assert obj.mesh.info["colors"] == "cell colours" and obj.mesh.info["dropped_faces"] == 1
+    column = np.floor(obj.mesh.vertices[obj.mesh.faces].mean(axis=1)[:, 0]).astype(int)
+    expected = _vtk_uint8(_viridis(5))[column]
+    np.testing.assert_array_equal(obj.colors.values.reshape(-1, 3, 3), np.repeat(expected[:, None], 3, axis=1))
+
+
+@pytest.mark.parametrize("ext", ["vtu", "vtm"])
+def test_point_data_follows_the_extracted_surface(tmp_path, ext):
+    """A volume's outer surface and a MultiBlock's blocks: the colours follow the vertices kept
+    (checked against the vertices' own z, which the array holds)."""
+    pv = pytest.importorskip("pyvista")
+    grid = pv.ImageData(dimensions=(4, 3, 5), spacing=(0.5, 0.5, 0.25)).cast_to_unstructured_grid()
+    grid["z"] = grid.points[:, 2].copy()
+    data = grid if ext == "vtu" else pv.MultiBlock([grid, grid.translate((3.0, 0, 0), inplace=False)])
+    data.save(str(tmp_path / f"vol.{ext}"))
+    obj = load_scene(_object_file(tmp_path, 'scalars = "z"\ncmap = "viridis"\nclim = [0.0, 1.0]\n'
+                                  'interpolate_before_map = false', mesh=f"vol.{ext}")).objects[0]
+    from clrender.datacolors import lookup_table_colors
+
+    assert obj.mesh.n_vertices < grid.n_points * (1 if ext == "vtu" else 2)  # inner points dropped
+    expected = _vtk_uint8(lookup_table_colors(obj.mesh.vertices[:, 2], _viridis(256), (0.0, 1.0)))
+    np.testing.assert_array_equal(obj.colors.values, expected)
+
+
+def test_ply_colours_with_rgb(tmp_path, data_mesh):
+    """A PLY's vertex colours (VTK reads them as 'RGB'), direct with rgb = true."""
+    data_mesh.save(str(tmp_path / "c.ply"), texture="colors")
+    obj = load_scene(_object_file(tmp_path, 'scalars = "RGB"\nrgb = true', mesh="c.ply")).objects[0]
+    np.testing.assert_array_equal(obj.colors.values, data_mesh["colors"] / 255.0)
+
+
+COLOUR_ERRORS = [
+    ('scalars = "nope"', "scalars: data.vtp has no point or cell array 'nope' (it has: Normals (point), height"),
+    ('scalars = "note"', "scalars: data.vtp has no point or cell array 'note'"),  # field data is not drawn
+    ('scalars = ""', "scalars: expected the name"),
+    ("scalars = 3", "scalars: expected a string"),
+    ('scalars = "size"\npreference = "point"', "scalars: data.vtp has no point array 'size'"),
+    ('scalars = "height"\npreference = "edge"', "preference: expected one of 'point', 'cell'"),
+    ('scalars = "height"\ncmap = "nope"', "cmap: unknown colormap 'nope'"),
+    ('scalars = "height"\ncmap = 3', "cmap: expected a string"),
+    ('scalars = "height"\nclim = [1.0, 0.0]', "clim: expected [low, high] with low < high"),
+    ('scalars = "height"\nclim = [0.0, nan]', "clim: expected 2 finite numbers"),
+    ('scalars = "height"\nclim = "x"', "clim: expected 2 numbers"),
+    ('scalars = "height"\nnan_color = "blurple"', "nan_color: unknown colour 'blurple'"),
+    ('scalars = "height"\nnan_color = [2.0, 0.0, 0.0]', "nan_color: expected a colour name"),
+    ('scalars = "height"\nbelow_color = [1.0, 0.0]', "below_color: expected a colour name"),
+    ('scalars = "height"\nabove_color = true', "above_color: expected a colour name"),
+    ('scalars = "height"\nn_colors = 0', "n_colors: expected an integer in [1, 65536]"),
+    ('scalars = "height"\nn_colors = 1.5', "n_colors: expected an integer"),
+    ('scalars = "vec"\ncomponent = 3', "component: array 'vec' has 3 component(s), so component 3 does not exist"),
+    ('scalars = "vec"\ncomponent = -1', "component: expected an integer in [0, "),
+    ('scalars = "height"\nlog_scale = "yes"', "log_scale: expected true or false"),
+    ('scalars = "height"\nlog_scale = true\nclim = [0.0, 1.0]', "clim: log_scale = true needs clim above 0"),
+    ('scalars = "height"\nlog_scale = true', "log_scale: array 'height' reaches"),
+    ('scalars = "height"\nrgb = true', "rgb: array 'height' has 1 components"),
+    ('scalars = "height"\ninterpolate_before_map = 1', "interpolate_before_map: expected true or false"),
+    ('scalars = "height"\ncategories = "x"', "categories: expected true or false"),
+    ('cmap = "viridis"', 'cmap: needs scalars = "<array name>"'),
+    ('nan_color = "red"', 'nan_color: needs scalars'),
+    ('color_data = "rgb"', "color_data: data.vtp has no array 'clrender_rgb' (Scene.to_file writes it)"),
+    ('color_data = "table"', "color_data: data.vtp has no array 'clrender_table_uv'"),
+    ('color_data = "hsv"', "color_data: expected one of 'rgb', 'table'"),
+    ('color_data = "rgb"\nscalars = "height"', "scalars: not with color_data"),
+]
+
+
+@pytest.mark.parametrize("keys, message", COLOUR_ERRORS, ids=[f"{i:02d}" for i in range(len(COLOUR_ERRORS))])
+def test_each_bad_colour_key_names_the_file_object_and_key(tmp_path, data_mesh, keys, message):
+    text = scene_error(_object_file(tmp_path, keys))
+    assert text.startswith(str(tmp_path / "scene.toml") + ": [[object]] #1 " + message.split(":")[0] + ":"), text
+    assert message in text, text
+
+
+def test_colour_keys_need_a_mesh_file(tmp_path):
+    text = scene_error(_object_file(tmp_path, 'scalars = "height"', mesh="uv_sphere"))
+    assert "[[object]] #1 scalars: 'uv_sphere' is a built-in generator; only mesh files carry data arrays" in text
+
+
+def test_colour_keys_on_a_format_without_the_array(tmp_path):
+    """An OBJ carries no scalars: the message lists what VTK reads from it."""
+    (tmp_path / "t.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    text = scene_error(_object_file(tmp_path, 'scalars = "h"', mesh="t.obj"))
+    assert "[[object]] #1 scalars: t.obj has no point or cell array 'h'" in text
+
+
+def test_stored_colour_data_that_is_damaged(tmp_path):
+    """color_data's arrays of the wrong shape or range are refused, naming color_data."""
+    pv = pytest.importorskip("pyvista")
+    s = pv.Sphere(theta_resolution=8, phi_resolution=6)
+    s["clrender_rgb"] = np.full((s.n_points, 3), 2.0)
+    s["clrender_table_uv"] = np.zeros((s.n_points, 3))
+    s.field_data["clrender_table"] = np.zeros((5, 3))
+    s.field_data["clrender_table_shape"] = np.array([2, 3])
+    s.save(str(tmp_path / "d.vtp"))
+    assert "color_data: array 'clrender_rgb' of d.vtp leaves [0, 1]" in scene_error(
+        _object_file(tmp_path, 'color_data = "rgb"', mesh="d.vtp"))
+    assert "color_data: array 'clrender_table' of d.vtp has shape (5, 3)" in scene_error(
+        _object_file(tmp_path, 'color_data = "table"', mesh="d.vtp"))
+
+
+def test_a_bad_colour_key_exits_2_with_one_line(tmp_path, data_mesh, capsys):
+    from clrender.cli.main import main
+
+    path = _object_file(tmp_path, 'scalars = "height"\ncmap = "nope"')
+    try:
+        rc = main(["render", str(path), "--size", "8x8", "-o", str(tmp_path / "o.npy")])
+    except SystemExit as stop:
+        rc = stop.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "[[object]] #1 cmap: unknown colormap" in err[0], err
+    assert "Traceback" not in "\n".join(err) and not (tmp_path / "o.npy").exists()
+
+
+def test_dump_scene_writes_the_colour_keys_back(tmp_path, data_mesh):
+    src = _object_file(tmp_path, 'scalars = "vec"\ncomponent = 1\ncmap = "viridis"\ninterpolate_before_map = false')
+    scene = load_scene(src)
+    (tmp_path / "sub").mkdir()
+    dump_scene(scene, tmp_path / "sub" / "copy.toml")
+    text = (tmp_path / "sub" / "copy.toml").read_text()
+    assert 'mesh = "../data.vtp"' in text and 'scalars = "vec"' in text and "component = 1" in text
+    np.testing.assert_array_equal(load_scene(tmp_path / "sub" / "copy.toml").objects[0].colors.values,
+                                  scene.objects[0].colors.values)
