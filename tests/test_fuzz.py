@@ -310,6 +310,13 @@ BASE_VALUES = {
 MATERIAL_VALUES = {"color": "[0.9, 0.6, 0.3]", "ka": "0.2", "kd": "0.7", "ks": "0.5", "n": "40.0",
                    "ambient_color": "[0.9, 0.6, 0.3]", "specular_color": "[1.0, 1.0, 1.0]", "lighting": "true",
                    "culling": "\"none\"", "backface": "{ color = [0.2, 0.4, 0.8] }"}
+COLOR_VALUES = {"scalars": '"vec"', "preference": '"point"', "cmap": '"viridis"', "clim": "[-0.5, 0.5]",
+                "below_color": '"black"', "above_color": "[1.0, 1.0, 1.0]", "nan_color": '"red"', "log_scale": "false",
+                "n_colors": "16", "interpolate_before_map": "true", "rgb": "false", "component": "0",
+                "categories": "false", "color_data": '"rgb"'}
+"""The [[object]] colour keys (on a mesh file with data, data.vtp): the base uses all but color_data,
+which excludes the others (a wrong type in it is still named)."""
+COLOR_BASE = {k: v for k, v in COLOR_VALUES.items() if k != "color_data"}
 SCHEMA_KEYS = {"[render]": scenefile._RENDER_KEYS, "[camera]": scenefile._CAMERA_KEYS,
                "[ambient]": scenefile._AMBIENT_KEYS, "[[light]]": scenefile._LIGHT_KEYS,
                "[[object]]": scenefile._OBJECT_KEYS, "[shading]": scenefile._SHADING_KEYS}
@@ -319,8 +326,20 @@ OPTIONAL = {("[shading]", "adaptive")}  # None by default: the base leaves it ou
 def test_the_corpus_base_covers_every_schema_key():
     for table, keys in SCHEMA_KEYS.items():
         missing = set(keys) - set(BASE_VALUES[table]) - {k for t, k in OPTIONAL if t == table}
+        if table == "[[object]]":
+            missing -= set(COLOR_VALUES)
         assert not missing, f"{table}: no base value for {sorted(missing)}"
     assert set(scenefile._MATERIAL_KEYS) == set(MATERIAL_VALUES)
+    assert set(scenefile._COLOR_KEYS) == set(COLOR_VALUES)
+
+
+def write_data_mesh(folder) -> None:
+    """data.vtp: a small sphere with a vector point array 'vec' (the colour keys' mesh file)."""
+    import pyvista as pv
+
+    sphere = pv.Sphere(radius=0.8, theta_resolution=8, phi_resolution=6)
+    sphere["vec"] = sphere.points * np.array([1.0, 2.0, 0.5])
+    sphere.save(str(folder / "data.vtp"))
 
 
 def corpus_toml(table_values) -> str:
@@ -374,6 +393,13 @@ def _keyed_cases():
         for name, value in WRONG_TYPES.items():
             if name not in RIGHT[kind]:
                 cases.append((f"type-material.{key}={name}", "material", key, value, True))
+    for key, raw in COLOR_VALUES.items():
+        kind = _kind(raw)
+        for value in HUGE.get(kind, []):
+            cases.append((f"huge-colour.{key}={value}", "colour", key, value, False))
+        for name, value in WRONG_TYPES.items():
+            if name not in RIGHT[kind] and not (key == "clim" and name == "array"):  # [1, 2]: a valid clim
+                cases.append((f"type-colour.{key}={name}", "colour", key, value, True))
     return cases
 
 
@@ -385,9 +411,17 @@ def _keyed_document(table, key, value) -> str:
     if table == "material":
         material = dict(MATERIAL_VALUES, **{key: value})
         values["[[object]]"]["material"] = "{ " + ", ".join(f"{k} = {v}" for k, v in material.items()) + " }"
+    elif table == "colour":
+        values["[[object]]"] = colour_object(**{key: value})
     else:
         values[table][key] = value
     return corpus_toml(values)
+
+
+def colour_object(**changes) -> dict:
+    """The base [[object]] on data.vtp (mesh files take no params) with every colour key but color_data."""
+    table = {k: v for k, v in BASE_VALUES["[[object]]"].items() if k != "params"}
+    return {**table, "mesh": '"data.vtp"', **COLOR_BASE, **changes}
 
 
 def run_cli(tmp_path, capsys, text: bytes | str, extra=()):
@@ -414,10 +448,18 @@ def test_the_corpus_base_renders(tmp_path, capsys):
     assert outcome == "rendered", err
 
 
+def test_the_colour_base_renders(tmp_path, capsys):
+    write_data_mesh(tmp_path)
+    rc, err, outcome = run_cli(tmp_path, capsys, corpus_toml({**BASE_VALUES, "[[object]]": colour_object()}))
+    assert outcome == "rendered", err
+
+
 @pytest.mark.parametrize("case, table, key, value, wrong_type", KEYED_CASES, ids=[c[0] for c in KEYED_CASES])
 def test_every_key_huge_or_of_the_wrong_type(tmp_path, capsys, case, table, key, value, wrong_type):
     """A wrong type in any key: refused, exit 2, one line naming the key, nothing written.  A huge
     number: a finite image or the same clean refusal (1e308 is a valid spot exponent)."""
+    if table == "colour":
+        write_data_mesh(tmp_path)
     rc, err, outcome = run_cli(tmp_path, capsys, _keyed_document(table, key, value))
     if wrong_type:
         assert outcome == "refused", f"{case}: a wrong type was accepted"

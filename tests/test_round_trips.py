@@ -217,7 +217,7 @@ def test_to_file_keeps_colour_data(renderer, coloured_scenes, tmp_path, case):
     again = renderer.render(back, mode="phong").rgb
     assert_finite(direct)
     assert_finite(again)
-    assert np.abs(again - direct).max() <= 1e-5, np.abs(again - direct).max()
+    assert np.array_equal(again, direct), np.abs(again - direct).max()  # the same inputs, bit for bit
     plain = replace(scene, objects=[replace(o, colors=None) for o in scene.objects])
     assert np.abs(renderer.render(plain, mode="phong").rgb - direct).mean() > 10.0 / 255.0  # the colours matter
 

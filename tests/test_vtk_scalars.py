@@ -471,3 +471,76 @@ def test_round_trip_keeps_colours_names_and_properties(vtk_renders):
     p.close()
     assert back.objects[0].name == "ball"
     assert back.objects[0].material == mat
+
+
+# ---------------------------------------------------------------- scene files that colour by data
+# A scene file's scalars/cmap/clim/nan_color... keys on a .vtp against VTK's screenshot of add_mesh
+# with the same keywords on the same file (lights, camera and material taken from that plotter).
+
+FILE_CASES = {
+    "file-point-interp": ('scalars = "height"\ncmap = "viridis"\nclim = [-0.6, 0.5]\nnan_color = "red"',
+                          dict(scalars="height", cmap="viridis", clim=(-0.6, 0.5), nan_color="red")),
+    "file-point-vertex": ('scalars = "wave"\ncmap = "coolwarm"\nclim = [-0.5, 0.5]\nn_colors = 16\n'
+                          'below_color = "black"\nabove_color = [1.0, 1.0, 1.0]\nnan_color = [0.1, 0.9, 0.1]\n'
+                          'interpolate_before_map = false',
+                          dict(scalars="wave", cmap="coolwarm", clim=(-0.5, 0.5), n_colors=16, below_color="black",
+                               above_color=(1.0, 1.0, 1.0), nan_color=(0.1, 0.9, 0.1), interpolate_before_map=False)),
+    "file-cell-log": ('scalars = "size"\ncmap = "plasma"\nlog_scale = true\nnan_color = "magenta"',
+                      dict(scalars="size", cmap="plasma", log_scale=True, nan_color="magenta")),
+    "file-rgb": ('scalars = "colors"\nrgb = true', dict(scalars="colors", rgb=True)),
+    "file-component": ('scalars = "vec"\ncomponent = 1\ncmap = "magma"\nclim = [-1.0, 1.2]',
+                       dict(scalars="vec", component=1, cmap="magma", clim=(-1.0, 1.2))),
+}
+
+
+def _data_sphere():
+    s = _nan_sphere()
+    s["vec"] = s.points * np.array([1.0, 2.0, 0.5])
+    s["colors"] = (np.abs(s.points) / 0.8 * 255).clip(0, 255).astype(np.uint8)
+    s.cell_data["size"] = 1.0 + 10.0 ** np.linspace(0, 2, s.n_cells)
+    s.cell_data["size"][::13] = np.nan
+    return s
+
+
+@pytest.mark.parametrize("case", list(FILE_CASES))
+def test_scene_file_scalars_equal_vtk(renderer, tmp_path, case):
+    from dataclasses import replace
+
+    from clrender import Scene
+    from clrender.scenefile import _material_dict, scene_to_dict, scene_toml
+
+    toml_keys, kwargs = FILE_CASES[case]
+    _data_sphere().save(str(tmp_path / "data.vtp"))
+    p = _plotter()
+    p.add_mesh(pv.read(str(tmp_path / "data.vtp")), smooth_shading=True, specular=0.4, specular_power=20,
+               show_scalar_bar=False, **kwargs)
+    p.camera_position = VIEW
+    p.render()
+    vtk_img = p.screenshot(return_img=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        shown = from_plotter(p)
+    p.close()
+    doc = scene_to_dict(replace(shown, objects=[]))
+    doc["object"] = [{"mesh": "data.vtp", "material": _material_dict(shown.objects[0].material)}]
+    path = tmp_path / "scene.toml"
+    path.write_text(scene_toml(doc) + toml_keys + "\n")
+    scene = Scene.from_file(path)
+    # the colours are those VTK drew: equal to what from_plotter reads from the drawn actor's mapper
+    mine_c, drawn = scene.objects[0].colors, shown.objects[0].colors
+    assert mine_c.kind == drawn.kind and np.array_equal(scene.objects[0].mesh.vertices, shown.objects[0].mesh.vertices)
+    assert np.array_equal(mine_c.values, drawn.values)
+    assert (mine_c.table is None) == (drawn.table is None)
+    assert mine_c.table is None or np.array_equal(mine_c.table, drawn.table)
+    result = renderer.render(scene, mode="phong")
+    assert_finite(result.rgb)
+    mine = to_uint8(result.rgb).astype(int)
+    ids = object_ids(renderer, scene)
+    mask = compared_pixels(ids, vtk_img, scene.render.background)
+    assert mask.sum() > 0.15 * W * H, "too few pixels compared"
+    diff = np.abs(mine - vtk_img.astype(int))[mask]
+    mean, within = diff.mean(), (diff.max(axis=1) <= 1).mean()
+    assert mean < 0.5, f"{case}: mean |diff| {mean:.3f}/255"
+    assert within >= 0.999, f"{case}: only {within:.4%} of pixels within 1/255"
+    plain = replace(scene, objects=[replace(scene.objects[0], colors=None)])
+    assert np.abs(to_uint8(renderer.render(plain, mode="phong").rgb).astype(int) - vtk_img)[mask].mean() > 10
