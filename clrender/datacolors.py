@@ -267,6 +267,9 @@ def add_mesh_colors(surface, options: dict, label: str) -> MappedColors:
         plotter.close()
     if mapped is None:
         raise ColorKeyError("scalars", f"VTK shows no colours from array {options['scalars']!r}")
+    if mapped.translucent:  # VTK would draw it in its translucent pass; clrender draws opaque surfaces
+        raise ColorKeyError("scalars", f"array {options['scalars']!r} gives colours with alpha below 1, "
+                                       "which clrender does not render (opacity); give 3 components")
     return mapped
 
 

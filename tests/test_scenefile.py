@@ -611,6 +611,16 @@ def test_each_bad_colour_key_names_the_file_object_and_key(tmp_path, data_mesh, 
     assert message in text, text
 
 
+def test_translucent_colours_are_refused(tmp_path):
+    """RGBA colours with alpha below 1: VTK draws them translucent, clrender cannot; said, not ignored."""
+    pv = pytest.importorskip("pyvista")
+    s = pv.Sphere(theta_resolution=8, phi_resolution=6)
+    s["rgba"] = np.tile(np.array([200, 100, 50, 128], np.uint8), (s.n_points, 1))
+    s.save(str(tmp_path / "t.vtp"))
+    text = scene_error(_object_file(tmp_path, 'scalars = "rgba"\nrgb = true', mesh="t.vtp"))
+    assert "[[object]] #1 scalars: array 'rgba' gives colours with alpha below 1" in text
+
+
 def test_colour_keys_need_a_mesh_file(tmp_path):
     text = scene_error(_object_file(tmp_path, 'scalars = "height"', mesh="uv_sphere"))
     assert "[[object]] #1 scalars: 'uv_sphere' is a built-in generator; only mesh files carry data arrays" in text
