@@ -244,3 +244,27 @@ def test_to_file_writes_back_the_scalars_keys(default_renderer, tmp_path):
     direct, again = (default_renderer.render(x).rgb for x in (scene, back))
     assert_finite(direct)
     assert np.array_equal(direct, again)
+
+
+@pytest.mark.parametrize("case", ["point-vertex", "cell-log"])
+def test_to_plotter_shows_rgb_colour_data(renderer, coloured_scenes, case):
+    """to_plotter gives VTK colours per point or per cell (kind "rgb") as uint8 RGB scalars: VTK's
+    screenshot of it equals clrender's render of the scene (mean < 0.5/255, 99.9% within 1/255)."""
+    scene = coloured_scenes[case]
+    p = to_plotter(scene, off_screen=True)
+    p.render()
+    img = p.screenshot(return_img=True)
+    p.close()
+    result = renderer.render(scene, mode="phong")
+    assert_finite(result.rgb)
+    mask = compared_pixels(object_ids(renderer, scene), img, scene.render.background)
+    assert mask.sum() > 0.15 * scene.render.width * scene.render.height
+    d = np.abs(to_uint8(result.rgb).astype(int) - img[..., :3].astype(int))[mask]
+    assert d.mean() < 0.5 and (d.max(axis=1) <= 1).mean() >= 0.999, (d.mean(), (d.max(axis=1) <= 1).mean())
+
+
+def test_to_plotter_warns_about_a_colour_texture(coloured_scenes):
+    from clrender.plotter.convert import PlotterWarning
+
+    with pytest.warns(PlotterWarning, match="colour texture .* which to_plotter does not give VTK"):
+        to_plotter(coloured_scenes["point-interp"], off_screen=True).close()

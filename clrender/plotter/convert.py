@@ -616,6 +616,26 @@ def _warn_specular_power(name: str, m) -> None:
                   f"{VTK_MAX_SPECULAR_POWER:g}; its image differs from clrender's there")
 
 
+DATA_RGB = "clrender colours"
+"""The point array to_plotter gives VTK an object's colours from data in (uint8 RGB)."""
+
+
+def data_color_kwargs(poly, obj: SceneObject, name: str) -> dict:
+    """add_mesh keywords that show ``obj``'s colour from data in VTK, its array added to ``poly``:
+    kind "rgb" as uint8 RGB point scalars (colours VTK mapped are uint8, so they come back exactly).
+    Kind "table" (a colour texture looked up per sample) has no such way back: warned about, VTK
+    then draws the property colour."""
+    colors = obj.colors
+    if colors is None:
+        return {}
+    if colors.kind != "rgb":
+        _warn(f"{name}: its colours from data are a colour texture (scalars mapped per sample), which "
+              "to_plotter does not give VTK; VTK draws it in the property colour")
+        return {}
+    poly.point_data[DATA_RGB] = np.round(np.clip(colors.values, 0.0, 1.0) * 255.0).astype(np.uint8)
+    return {"scalars": DATA_RGB, "rgb": True, "show_scalar_bar": False}
+
+
 def add_scene_objects(plotter, scene: Scene, **mesh_kwargs) -> list:
     """add_mesh for every object (Phong interpolation, the object's normals); returns the actors.
 
@@ -628,8 +648,10 @@ def add_scene_objects(plotter, scene: Scene, **mesh_kwargs) -> list:
         m = obj.material
         kwargs = dict(color=tuple(m.color), ambient=float(scene.ambient * m.ka), diffuse=float(m.kd),
                       specular=float(m.ks), smooth_shading=True, name=obj.name or f"object {k}")
+        poly = mesh_polydata(obj.mesh)
+        kwargs.update(data_color_kwargs(poly, obj, obj.name or f"object {k}"))
         kwargs.update(mesh_kwargs)
-        actor = plotter.add_mesh(mesh_polydata(obj.mesh), **kwargs)
+        actor = plotter.add_mesh(poly, **kwargs)
         actor.GetProperty().SetSpecularPower(float(m.n))  # PyVista's add_mesh refuses n > 128
         _warn_specular_power(obj.name or f"object {k}", m)
         prop = actor.GetProperty()
