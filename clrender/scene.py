@@ -58,7 +58,8 @@ class Material:
 
 @dataclass
 class ColorData:
-    """Colour from data per vertex of an object's mesh (clrender/plotter/colormap.py builds it).
+    """Colour from data per vertex of an object's mesh (clrender/datacolors.py builds it from VTK's
+    mapping, for a PyVista actor or a scene file's ``scalars`` keys).
 
     kind "rgb": ``values`` (n, 3) colours in [0, 1], interpolated over each triangle
     (VTK's colours mapped per vertex, cell colours on vertices of their own).

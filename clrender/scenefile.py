@@ -18,6 +18,10 @@ An object's ``mesh`` is a built-in generator when it is a bare name
 (``uv_sphere``: no ``.``, no path separator) and otherwise a mesh file,
 relative paths resolving against the scene file's folder.  The spec is kept
 in ``mesh.info["spec"]`` so that :func:`dump_scene` can write it back.
+
+An object on a mesh file may colour by one of its arrays with add_mesh's keywords (``scalars``,
+``cmap``, ``clim``, ...; :mod:`clrender.datacolors` maps them as VTK does), or by the colours
+:func:`to_file` stored (``color_data``); docs/design.md, "Colour from a mesh file's data".
 """
 from __future__ import annotations
 
