@@ -67,7 +67,7 @@ TRIANGLE = _record("TRI", 40, "triangles.h", [
 TRI_SPAN = TRIANGLE.NG + 3
 """The reals every mode reads, gathered as one span (kernels/triangles.h TRI_SPAN_MAX)."""
 
-MATERIAL = _record("MAT", 20, "lighting.h", [
+MATERIAL = _record("MAT", 22, "lighting.h", [
     ("COLOR", 3), ("KA", 1), ("KD", 1), ("KS", 1), ("N", 1),   # eq. (1)'s C, ka, kd, ks, n
     ("UNLIT", 1),                                            # 1: VTK's unlit actor (packed as ambient only)
     ("CA", 3), ("CS", 3),                                    # the ambient and specular colours
@@ -75,15 +75,19 @@ MATERIAL = _record("MAT", 20, "lighting.h", [
     ("TABLE_FIRST", 1), ("TABLE_WIDTH", 1), ("TABLE_ROWS", 1),  # the colour table's texels
     ("BACK", 1),                                             # the record seen from the back (itself: none)
     ("CULL", 1),                                             # CULL_CODES (kernels/raster.cl)
+    ("TEX_REPEAT", 1), ("TEX_INTERP", 1),                    # a texture's wrap (1 repeat, 0 clamp to edge)
+                                                             # and filter (1 bilinear, 0 nearest): kernels/texture.h
 ])
 """Per material, prepare.py's pack_materials: one record per object, then its back-face materials."""
-COLOR_KINDS = {None: 0, "rgb": 1, "table": 2}
-"""MATERIAL's COLOR_KIND: the material's colour, RGB per vertex, a colour table (kernels/colors.h)."""
+COLOR_KINDS = {None: 0, "rgb": 1, "table": 2, "texture": 3}
+"""MATERIAL's COLOR_KIND: the material's colour, RGB per vertex, a colour table, a texture image
+that multiplies the lit colour (kernels/colors.h, kernels/texture.h)."""
 CULL_CODES = {"none": 0, "front": 1, "back": 2}
 """MATERIAL's CULL and the raster pass's per-triangle culling codes (kernels/raster.cl setup_triangles)."""
 
 ATTRIBUTES = _record("ATTR", 9, "colors.h", [("XA", 3), ("XB", 3), ("XC", 3)])
-"""Per triangle, the colour data at its corners A, B, C (prepare.py's triangle_attributes)."""
+"""Per triangle, the colour data at its corners A, B, C (prepare.py's triangle_attributes): RGB, or
+texture coordinates (u, v, 0) for the kinds "table" and "texture"."""
 
 LIGHT = _record("LIGHT", 12, "lighting.h", [
     ("TYPE", 1),        # one of LIGHT_KINDS

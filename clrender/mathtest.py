@@ -193,6 +193,19 @@ class MathKernels:
         Pc, Jx, Jy, u1, k, Pcl = res
         return {"Pc": Pc, "Jx": Jx, "Jy": Jy, "u1": u1, "k": k[:, 0], "P_clamped": Pcl}
 
+    def texture(self, image, uv, repeat: bool, interpolate: bool):
+        """kernels/texture.h texture_sample: ``image`` (rows, width, 3) sampled at ``uv`` (k, 2)."""
+        image = np.asarray(image, float)
+        rows, width = image.shape[:2]
+        table = np.concatenate([np.zeros((1, 3)), image.reshape(-1, 3)])  # texel 0 unused, as prepare packs
+        uv = np.asarray(uv, float).reshape(-1, 2)
+        prm = np.tile([1.0, width, rows, float(repeat), float(interpolate)], (uv.shape[0], 1))
+        bufs = [self._in(table, 3), self._in(prm, 5), self._in(uv, 2)]
+        n = uv.shape[0]
+        out = self._out(n, 3)
+        (res,) = self._run("t_texture", n, [b for b, _ in bufs] + [np.int32(n), out[0]], [out])
+        return res
+
     def concentric_disk(self, offsets):
         """The concentric map to the disk of one pixel's area (radius 1/sqrt(pi))."""
         return self._vec_fn("t_concentric_disk", [np.asarray(offsets, float).reshape(-1, 2)], width_out=2,

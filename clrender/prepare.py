@@ -102,7 +102,7 @@ def color_tables(scene: Scene):
     texels, first, at = [np.zeros((1, 3))], [], 1  # texel 0: a black one, the non-table lanes' index
     for obj in scene.objects:
         c = getattr(obj, "colors", None)
-        if c is not None and c.kind == "table":
+        if c is not None and c.kind in ("table", "texture"):
             t = np.asarray(c.table, np.float64)
             first.append(at)
             texels.append(t.reshape(-1, 3))
@@ -156,9 +156,12 @@ def pack_materials(scene: Scene) -> np.ndarray:
         out[k, :MATERIAL.COLOR_KIND] = _material_row(obj.material, vtk_model, scene.ambient)
         c = getattr(obj, "colors", None)
         kind = COLOR_KINDS[None if c is None else c.kind]
-        rows, width = (np.asarray(c.table).shape[:2] if kind == COLOR_KINDS["table"] else (1, 1))
+        rows, width = (np.asarray(c.table).shape[:2] if first[k] >= 0 else (1, 1))
         out[k, MATERIAL.COLOR_KIND] = kind
         out[k, [MATERIAL.TABLE_FIRST, MATERIAL.TABLE_WIDTH, MATERIAL.TABLE_ROWS]] = max(first[k], 0), width, rows
+        textured = kind == COLOR_KINDS["texture"]
+        out[k, MATERIAL.TEX_REPEAT] = 1.0 if textured and c.repeat else 0.0
+        out[k, MATERIAL.TEX_INTERP] = 1.0 if textured and c.interpolate else 0.0
         out[k, MATERIAL.BACK] = k
         out[k, MATERIAL.CULL] = CULL_CODES[getattr(obj.material, "culling", "none")]
     for j, k in enumerate(backs):
@@ -166,6 +169,11 @@ def pack_materials(scene: Scene) -> np.ndarray:
         out[n + j, :MATERIAL.COLOR_KIND] = _material_row(scene.objects[k].material.backface, vtk_model, scene.ambient)
         out[k, MATERIAL.BACK] = n + j
     return out
+
+
+def has_texture(scene: Scene) -> bool:
+    """Some object has a texture (kernels/texture.h is built in: COLOR_TEXTURE)."""
+    return any(getattr(getattr(o, "colors", None), "kind", None) == "texture" for o in scene.objects)
 
 
 def has_back_materials(scene: Scene) -> bool:

@@ -66,11 +66,20 @@ class ColorData:
     and looked up in ``table`` (rows, width, 3) per shading sample, nearest texel,
     clamped at the edges (VTK's interpolate-before-map colour texture: row 0 the
     colour map with below and above range colours at its ends, row 1 the NaN colour).
-    The colour replaces the ambient and diffuse colour of eq. (1)."""
+    The colour replaces the ambient and diffuse colour of eq. (1).
+
+    kind "texture": ``values`` (n, 3) texture coordinates (u, v, unused), interpolated;
+    ``table`` (rows, width, 3) the image in [0, 1], row 0 at v = 0 (VTK's image order, the
+    bottom row of a picture), texel centres at (i + 0.5) / width.  The texel sampled per
+    shading sample (bilinear with ``interpolate``, else nearest; wrapped with ``repeat``,
+    else clamped to the edge texels) multiplies the whole lit colour, ambient, diffuse and
+    specular, as VTK's fragment shader does (docs/design.md "Matching VTK")."""
 
     kind: str
     values: np.ndarray
     table: Optional[np.ndarray] = None
+    repeat: bool = True          # kind "texture": GL_REPEAT, else GL_CLAMP_TO_EDGE
+    interpolate: bool = False    # kind "texture": GL_LINEAR, else GL_NEAREST (VTK's defaults)
 
 
 @dataclass

@@ -8,7 +8,7 @@ import numpy as np
 
 from clrender.errors import DeviceError
 from clrender.devices import default_lanes, work_group_shape
-from clrender.layout import CAMERA, LIGHT, LIGHT_KINDS, MATERIAL, TRIANGLE
+from clrender.layout import CAMERA, COLOR_KINDS, LIGHT, LIGHT_KINDS, MATERIAL, TRIANGLE
 from clrender.programs import get_kernel
 from clrender.options import ShadingOptions, check_region
 
@@ -76,9 +76,12 @@ def lighting_defines(scene) -> dict:
 
 
 def color_defines(prepared, materials=None) -> dict:
-    """COLOR_DATA where the scene has colour from data, BACK_MATERIAL where a material has a
+    """COLOR_DATA where the scene has colour from data (COLOR_TEXTURE too where it has a texture),
+    BACK_MATERIAL where a material has a
     back-face material (a record whose MAT_BACK slot names another; kernels/colors.h)."""
     d = {"COLOR_DATA": True} if getattr(prepared, "tri_attr", None) is not None else {}
+    if d and materials is not None and np.any(materials[:, MATERIAL.COLOR_KIND] == COLOR_KINDS["texture"]):
+        d["COLOR_TEXTURE"] = True  # the texture sampling (kernels/texture.h) only where a texture is shown
     if materials is not None and np.any(materials[:, MATERIAL.BACK] != np.arange(materials.shape[0])):
         d["BACK_MATERIAL"] = True
     return d

@@ -5,7 +5,11 @@
  * into a colour table of `crows` x `cw` RGB texels (VTK's colour texture for
  * interpolate-before-map: nearest texel, clamped at the edges).  The colour
  * replaces the ambient and diffuse colour of eq. (1) at every shading sample
- * (footprint samples included); the specular keeps its own colour. */
+ * (footprint samples included); the specular keeps its own colour.
+ * COLOR_TEXTURE (kind 3, a texture image, kernels/texture.h): the texel at (u, v)
+ * multiplies the material's ambient, diffuse and specular colours at the sample, so
+ * the whole lit colour, as VTK's fragment shader multiplies gl_FragData[0] by the
+ * texture colour after lighting (docs/design.md "Matching VTK"). */
 #ifndef CLR_COLORS_H
 #define CLR_COLORS_H
 #include "common.h"
@@ -16,11 +20,7 @@
 #define ATTR_XB 3
 #define ATTR_XC 6
 
-#if VW == 1
-#define TO_INT_V(x) ((int)(x))
-#else
-#define TO_INT_V(x) CLR_CAT(CLR_BI(convert_int), VW)(x)
-#endif
+#include "texture.h" /* TO_INT_V */
 
 #ifdef COLOR_DATA
 /* T with its colour data gathered (`attr`: per triangle, `table`: the texels). */
@@ -36,6 +36,10 @@ inline tri_v with_colour_data(tri_v T, global const real *attr, global const rea
     T.cfirst = gather_real(mats, mid, MAT_STRIDE, MAT_TABLE_FIRST);
     T.cw = gather_real(mats, mid, MAT_STRIDE, MAT_TABLE_WIDTH);
     T.crows = gather_real(mats, mid, MAT_STRIDE, MAT_TABLE_ROWS);
+#ifdef COLOR_TEXTURE
+    T.crepeat = gather_real(mats, mid, MAT_STRIDE, MAT_TEX_REPEAT);
+    T.cinterp = gather_real(mats, mid, MAT_STRIDE, MAT_TEX_INTERP);
+#endif
     T.table = table;
     return T;
 }
@@ -62,8 +66,22 @@ inline material_v sample_material(tri_v T, vec3 c)
     vec3 X = v3_madd(v3_madd(v3_scale(T.XA, c.x), c.y, T.XB), c.z, T.XC);
     vec3 C = v3_select(v3_clamp01(X), table_texel(T, X.x, X.y), T.ckind == (real_v)(R(2.0)));
     mask_v data = T.ckind != (real_v)(R(0.0));
+#ifdef COLOR_TEXTURE
+    mask_v textured = T.ckind == (real_v)(R(3.0));
+    data = data & (T.ckind != (real_v)(R(3.0))); /* a texture keeps the material's colours */
+#endif
     m.color = v3_select(m.color, C, data);
     m.ca = v3_select(m.ca, C, data);
+#ifdef COLOR_TEXTURE
+    if (ANY(textured)) {
+        vec3 t = texture_sample(T.table, T.cfirst, T.cw, T.crows, X.x, X.y, T.crepeat != (real_v)(R(0.0)),
+                                T.cinterp != (real_v)(R(0.0)));
+        t = v3_select(v3_splat(R(1.0), R(1.0), R(1.0)), t, textured);
+        m.color = v3_mul(m.color, t);
+        m.ca = v3_mul(m.ca, t);
+        m.cs = v3_mul(m.cs, t);
+    }
+#endif
     return m;
 }
 #define WITH_COLOUR_DATA(T, attr, table, tri_mat, mats, id) with_colour_data(T, attr, table, tri_mat, mats, id)

@@ -14,7 +14,7 @@
 /* A material record (clrender/layout.py MATERIAL; clrender/prepare.py pack_materials): colour C,
  * ka, kd, ks, n, unlit, ambient colour Ca, specular colour Cs, the colour data's kind and table
  * (kernels/colors.h), the back-face material's record, the culling code (kernels/raster.cl). */
-#define MAT_STRIDE 20
+#define MAT_STRIDE 22
 #define MAT_COLOR 0
 #define MAT_KA 3
 #define MAT_KD 4
@@ -23,12 +23,14 @@
 #define MAT_UNLIT 7
 #define MAT_CA 8
 #define MAT_CS 11
-#define MAT_COLOR_KIND 14 /* 0 the material colour, 1 RGB per vertex, 2 a colour table */
+#define MAT_COLOR_KIND 14 /* 0 the material colour, 1 RGB per vertex, 2 a colour table, 3 a texture */
 #define MAT_TABLE_FIRST 15
 #define MAT_TABLE_WIDTH 16
 #define MAT_TABLE_ROWS 17
 #define MAT_BACK 18
 #define MAT_CULL 19
+#define MAT_TEX_REPEAT 20 /* a texture's wrap: 1 repeat, 0 clamp to edge (kernels/texture.h) */
+#define MAT_TEX_INTERP 21 /* its filter: 1 bilinear, 0 nearest */
 #define LIGHT_STRIDE 12 /* the row layout: clrender/layout.py LIGHT */
 #define LIGHT_TYPE 0
 #define LIGHT_VEC 1
@@ -140,8 +142,9 @@ inline int light_type(int l, global const real *lp)
  * and material once per pixel (light_sums_colour).  Where the light count is fixed
  * at build time (N_LIGHTS) each light keeps its two sums, two scalars a lane;
  * the generic program sums the coloured terms. */
-/* COLOR_DATA (colour from data, kernels/colors.h): C and Ca vary from point
- * to point, so the sums carry them: D sums C Lc df, A sums Ca. */
+/* COLOR_DATA (colour from data, kernels/colors.h): C, Ca and Cs vary from point
+ * to point (a texture multiplies all three), so the sums carry them: D sums
+ * C Lc df, S sums Cs Lc sf, A sums Ca. */
 #if defined(CLR_FIXED_LIGHTS) && !defined(COLOR_DATA)
 #define CLR_PER_LIGHT_SUMS
 #endif
@@ -178,9 +181,9 @@ inline light_sums light_sums_zero(void)
 
 inline vec3 light_rgb(global const real *lp) { return v3_splat(lp[LIGHT_COLOR], lp[LIGHT_COLOR + 1], lp[LIGHT_COLOR + 2]); }
 
-/* Light l's factors added where `take` holds (C: the point's diffuse colour). */
+/* Light l's factors added where `take` holds (m: the point's material, its colours). */
 inline void light_sums_add(light_sums *a, int l, global const real *lp, real_v df, real_v sf, mask_v take,
-                           vec3 C)
+                           material_v m)
 {
     df = SEL((real_v)(R(0.0)), df, take);
     sf = SEL((real_v)(R(0.0)), sf, take);
@@ -190,11 +193,12 @@ inline void light_sums_add(light_sums *a, int l, global const real *lp, real_v d
 #else
     vec3 Lc = light_rgb(lp);
 #ifdef COLOR_DATA
-    a->D = v3_add(a->D, v3(df * Lc.x * C.x, df * Lc.y * C.y, df * Lc.z * C.z));
+    a->D = v3_add(a->D, v3(df * Lc.x * m.color.x, df * Lc.y * m.color.y, df * Lc.z * m.color.z));
+    a->S = v3_add(a->S, v3(sf * Lc.x * m.cs.x, sf * Lc.y * m.cs.y, sf * Lc.z * m.cs.z));
 #else
     a->D = v3_madd(a->D, df, Lc);
-#endif
     a->S = v3_madd(a->S, sf, Lc);
+#endif
 #endif
 }
 
@@ -265,7 +269,7 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
             vec3 Rv = v3_sub(v3_scale(N, R(2.0) * ndl), L);
             sf = SEL(zero, att * spec_pow(fmax(v3_dot(Rv, V), (real_v)(R(1e-5))), m.n), df > zero);
         }
-        light_sums_add(a, l, lp, df, sf, take, m.color);
+        light_sums_add(a, l, lp, df, sf, take, m);
     }
     light_sums_count(a, m, take);
 }
@@ -298,7 +302,7 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
 #ifndef NO_SPECULAR
         sf = SEL(zero, att * specular_term(N, L, V, m.n), ndl > zero);
 #endif
-        light_sums_add(a, l, lp, df, sf, take, m.color);
+        light_sums_add(a, l, lp, df, sf, take, m);
     }
     light_sums_count(a, m, take);
 }
@@ -325,18 +329,20 @@ inline vec3 light_sums_colour(light_sums a, material_v m, global const real *lig
 #endif
 #ifdef COLOR_DATA
     vec3 A = a.A;
-    vec3 Cd = v3_splat(R(1.0), R(1.0), R(1.0)); /* D carries the colours */
+    vec3 Cd = v3_splat(R(1.0), R(1.0), R(1.0)); /* D and S carry the colours */
+    vec3 Cs = Cd;
 #else
     vec3 A = v3_scale(m.ca, a.count);
     vec3 Cd = m.color;
+    vec3 Cs = m.cs;
 #endif
     real_v amb = (ambient + m.unlit * (R(1.0) - ambient)) * m.ka;
 #ifdef NO_AMBIENT
     amb = (real_v)(R(0.0));
 #endif
-    return v3(amb * A.x + m.kd * Cd.x * D.x + m.ks * m.cs.x * S.x,
-              amb * A.y + m.kd * Cd.y * D.y + m.ks * m.cs.y * S.y,
-              amb * A.z + m.kd * Cd.z * D.z + m.ks * m.cs.z * S.z);
+    return v3(amb * A.x + m.kd * Cd.x * D.x + m.ks * Cs.x * S.x,
+              amb * A.y + m.kd * Cd.y * D.y + m.ks * Cs.y * S.y,
+              amb * A.z + m.kd * Cd.z * D.z + m.ks * Cs.z * S.z);
 }
 
 /* Eq. (1) at surface point P with unit normal N and unit view vector V. */

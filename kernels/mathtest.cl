@@ -12,6 +12,7 @@
 #include "normals.h"
 #include "lighting.h"
 #include "footprint.h"
+#include "texture.h"
 
 #if VW != 1
 #error "mathtest.cl is built with VW=1"
@@ -172,6 +173,17 @@ __kernel void t_footprint(global const real *cam, global const real *xy, global 
 }
 
 /* concentric_disk(ox, oy): the disk of one pixel's area (radius 1/sqrt(pi)) */
+/* texture_sample(table, first, w, rows, u, v, repeat, interp): prm holds per row
+ * (first, w, rows, repeat, interp); uv holds (u, v) */
+__kernel void t_texture(global const real *table, global const real *prm, global const real *uv, int n,
+                        global real *out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    global const real *p = prm + 5 * i;
+    st3(out, i, texture_sample(table, p[0], p[1], p[2], uv[2 * i], uv[2 * i + 1], p[3] != R(0.0), p[4] != R(0.0)));
+}
+
 __kernel void t_concentric_disk(global const real *o, int n, global real *out)
 {
     int i = get_global_id(0);

@@ -41,6 +41,9 @@ typedef struct {
     vec3 XA, XB, XC;                /* the corners' colour attributes */
     real_v ckind, cfirst, cw, crows; /* the material's colour data */
     global const real *table;       /* every colour table's texels, RGB */
+#ifdef COLOR_TEXTURE
+    real_v crepeat, cinterp;        /* the texture's wrap and filter (kernels/texture.h) */
+#endif
 #endif
 } tri_v;
 

@@ -37,6 +37,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from clrender.errors import OptionError
+from clrender.oracle.texture import sample_texture
 from clrender.scene import Camera, Light, Scene, ShadingOptions, world_lights
 
 __all__ = [
@@ -774,7 +775,7 @@ def data_colors(geo: FlatGeometry, face, P):
     has = np.zeros(mat.shape, dtype=bool)
     for k, cd in enumerate(geo.colors):
         sel = mat == k
-        if cd is None or not sel.any():
+        if cd is None or cd.kind == "texture" or not sel.any():
             continue
         has |= sel
         if cd.kind == "rgb":
@@ -786,6 +787,26 @@ def data_colors(geo: FlatGeometry, face, P):
             row = np.clip(np.floor(X[sel][:, 1] * rows), 0, rows - 1).astype(np.int64)
             out[sel] = tab[row, col]
     return has, out
+
+
+def texture_factors(geo: FlatGeometry, face, P, bary=None) -> Optional[np.ndarray]:
+    """(..., 3) the texel that multiplies the lit colour at points P of faces ``face`` (ones off
+    textured objects; docs/design.md "Matching VTK": VTK multiplies its fragment's whole colour
+    by the texture's), or None without textures.  (u, v) are the corners' coordinates
+    interpolated with P's signed barycentrics, or with ``bary`` where given (a vertex's own
+    coordinates, exact: P's computed barycentrics may put a vertex on a texel edge a hair off)."""
+    if geo.colors is None or not any(cd is not None and cd.kind == "texture" for cd in geo.colors):
+        return None
+    c = signed_barycentrics(P, geo.A[face], geo.B[face], geo.C[face]) if bary is None else \
+        np.broadcast_to(bary, np.shape(P))
+    X = c[..., 0:1] * geo.XA[face] + c[..., 1:2] * geo.XB[face] + c[..., 2:3] * geo.XC[face]
+    mat = geo.material[face]
+    out = np.ones(X.shape)
+    for k, cd in enumerate(geo.colors):
+        sel = mat == k
+        if cd is not None and cd.kind == "texture" and sel.any():
+            out[sel] = sample_texture(cd.table, X[sel][:, 0], X[sel][:, 1], cd.repeat, cd.interpolate)
+    return out
 
 
 def _moller_trumbore(o, d, geo: FlatGeometry, faces, od, df, near):
@@ -974,7 +995,7 @@ def _facing(geo: FlatGeometry, face, V):
     return np.where(_dot(geo.Ng[face], V) < 0.0, -1.0, 1.0)[..., None]
 
 
-def _shade_faces(scene: Scene, geo: FlatGeometry, face, P, N, V, opts):
+def _shade_faces(scene: Scene, geo: FlatGeometry, face, P, N, V, opts, bary=None):
     m = geo.material[face]
     if geo.back is not None:  # the back-face material where the back is seen (Ng.V < 0)
         m = np.where(_dot(geo.Ng[face], V) < 0.0, geo.back[m], m)
@@ -990,7 +1011,8 @@ def _shade_faces(scene: Scene, geo: FlatGeometry, face, P, N, V, opts):
     unlit = ~geo.lit[m]
     if unlit.any():  # lighting off: ka Ca + kd C, no light and no ambient intensity
         rgb = np.where(unlit[..., None], ka[..., None] * Ca + kd[..., None] * col, rgb)
-    return rgb
+    tex = None if geo.colors is None else texture_factors(geo, face, np.broadcast_to(P, face.shape + (3,)), bary)
+    return rgb if tex is None else rgb * tex
 
 
 def _interp(kind: str, c, N1, N2, N3):
@@ -1047,7 +1069,7 @@ def render_gouraud(scene: Scene, options=None, meshes=None) -> dict:
     for k, (Pv, Nv) in enumerate(((geo.A, geo.NA), (geo.B, geo.NB), (geo.C, geo.NC))):
         Pi = Pv[fh]
         Vi = view_vectors(scene, Pi)
-        rgb += ch[:, k : k + 1] * _shade_faces(scene, geo, fh, Pi, s * Nv[fh], Vi, opts)
+        rgb += ch[:, k : k + 1] * _shade_faces(scene, geo, fh, Pi, s * Nv[fh], Vi, opts, np.eye(3)[k])
     return {"rgb": _image(scene, face, rgb), "face": face}
 
 
