@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from clrender.errors import OptionError
+from clrender.errors import OptionError, SceneError
 from clrender.layout import ATTRIBUTES, COLOR_KINDS, CULL_CODES, MATERIAL, TRIANGLE
 from clrender.scene import Scene
 from clrender.subdivide import extrapolate_normals, subdivide_for_enlarged
@@ -97,6 +97,11 @@ def has_color_data(scene: Scene) -> bool:
     return any(getattr(o, "colors", None) is not None for o in scene.objects)
 
 
+MAX_TEXELS = 2 ** 24
+"""Colour table and texture texels in all: the kernels index them through float32 material
+fields (kernels/texture.h), exact up to 2^24."""
+
+
 def color_tables(scene: Scene):
     """(every table texel (k, 3), each object's first texel index or -1)."""
     texels, first, at = [np.zeros((1, 3))], [], 1  # texel 0: a black one, the non-table lanes' index
@@ -107,6 +112,9 @@ def color_tables(scene: Scene):
             first.append(at)
             texels.append(t.reshape(-1, 3))
             at += t.shape[0] * t.shape[1]
+            if at > MAX_TEXELS:
+                raise SceneError(f"object {obj.name or len(first) - 1!r}: the scene's colour tables and textures "
+                                 f"hold {at} texels, more than {MAX_TEXELS} (a 4096 x 4096 image)")
         else:
             first.append(-1)
     return np.concatenate(texels), first

@@ -1,0 +1,228 @@
+"""Textures (kernels/texture.h, colour kind "texture") against the float64 oracle
+(clrender/oracle/texture.py), every device: the sampling function on hard cases (texel edges,
+u = 1, huge and negative u with repeat, a 1 x 1 image) in float32 (1e-5) and float64 (1e-9),
+the oracle itself against OpenGL's rules worked by hand, and whole renders in every mode
+(footprint and supersample included).  Against VTK's own screenshots:
+tests/test_vtk_crosscheck.py."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from clrender import meshes
+from clrender import oracle as ref
+from clrender.errors import OptionError
+from clrender.layout import COLOR_KINDS, MATERIAL
+from clrender.mathtest import MathKernels
+from clrender.oracle.texture import sample_texture
+from clrender.prepare import pack_materials, prepare_scene
+from clrender.scene import Camera, ColorData, Light, Material, RenderSettings, Scene, SceneObject, ShadingOptions
+from clrender.shade import color_defines
+
+from conftest import assert_finite
+from test_colors import away_from_edges
+
+FLAGS = [(r, i) for r in (True, False) for i in (True, False)]
+FLAG_IDS = [f"{'repeat' if r else 'clamp'}-{'linear' if i else 'nearest'}" for r, i in FLAGS]
+
+_kernels: dict = {}
+
+
+@pytest.fixture(params=["float32", "float64"])
+def mk(request, device_index):
+    key = (device_index, request.param)
+    if key not in _kernels:
+        from clrender.devices import cl_device
+
+        if request.param == "float64" and "cl_khr_fp64" not in cl_device(device_index).extensions:
+            pytest.skip("no fp64 on this device")
+        _kernels[key] = MathKernels(device_index, request.param)
+    return _kernels[key]
+
+
+def _image(rows, width, seed=0):
+    return np.random.default_rng(seed).uniform(0.0, 1.0, (rows, width, 3))
+
+
+def _hard_uv(rows, width):
+    """Texel edges and centres, 0 and 1, just inside and outside, negative, huge (all exact in
+    float32 for power-of-two sizes: the kernel and the oracle see the same numbers)."""
+    edges_u = np.arange(-width, 2 * width + 1) / width
+    centres_u = (np.arange(-width, 2 * width) + 0.5) / width
+    special = np.array([0.0, 1.0, -1.0, 2.0, 1.0 - 2.0 ** -20, 2.0 ** -20, -2.0 ** -20, 1.0 + 2.0 ** -20,
+                        1e6 + 0.25, -1e6 - 0.375, 4096.0 + 1.0 / 8, -3.75, 12345.5, -65536.0])
+    u = np.concatenate([edges_u, centres_u, special])
+    v = np.concatenate([np.arange(-rows, 2 * rows + 1) / rows, (np.arange(-rows, 2 * rows) + 0.5) / rows, special])
+    uu, vv = np.meshgrid(u, v)
+    return np.stack([uu.ravel(), vv.ravel()], axis=1)
+
+
+TOL = {"float32": 1e-5, "float64": 1e-9}
+
+
+@pytest.mark.parametrize("size", [(1, 1), (4, 8), (2, 1), (16, 4)])
+@pytest.mark.parametrize("repeat,interp", FLAGS, ids=FLAG_IDS)
+def test_sampling_hard_cases_match_the_oracle(mk, size, repeat, interp):
+    img = _image(*size)
+    uv = _hard_uv(*size)
+    got = mk.texture(img, uv, repeat, interp)
+    assert_finite(got, "texels")
+    u = uv.astype(mk.dtype).astype(np.float64)
+    want = sample_texture(img.astype(mk.dtype).astype(np.float64), u[:, 0], u[:, 1], repeat, interp)
+    err = np.abs(got - want).max()
+    assert err <= TOL[mk.precision], f"{size} {repeat} {interp}: {err:.3g}"
+
+
+@pytest.mark.parametrize("size", [(3, 5), (7, 1), (5, 13)])
+@pytest.mark.parametrize("repeat,interp", FLAGS, ids=FLAG_IDS)
+def test_sampling_random_uv_matches_the_oracle(mk, size, repeat, interp):
+    """Sizes that are not powers of two, u anywhere in [-4, 5] and up to 1e4 (repeat)."""
+    rng = np.random.default_rng(3)
+    uv = np.concatenate([rng.uniform(-4.0, 5.0, (400, 2)), rng.uniform(-1e4, 1e4, (100, 2))])
+    img = _image(*size, seed=1)
+    got = mk.texture(img, uv, repeat, interp)
+    assert_finite(got, "texels")
+    u = uv.astype(mk.dtype).astype(np.float64)
+    want = sample_texture(img.astype(mk.dtype).astype(np.float64), u[:, 0], u[:, 1], repeat, interp)
+    # float32: a u within an ulp of a texel edge may fall either side (nearest): at most a handful
+    bad = np.abs(got - want).max(axis=1) > TOL[mk.precision]
+    assert bad.sum() <= (0 if mk.precision == "float64" else 2), f"{bad.sum()} samples off"
+
+
+def test_the_oracle_follows_opengls_rules():
+    """Worked by hand from the GL spec (section 8.14), independent of both implementations."""
+    img = np.arange(2 * 4 * 3, dtype=float).reshape(2, 4, 3) / 24.0  # rows 0..1, columns 0..3
+    t = lambda u, v, r, i: sample_texture(img, np.array([u]), np.array([v]), r, i)[0]
+    # nearest: texel floor(u w), row floor(v h); u = 1 clamps to the last column, repeats to the first
+    np.testing.assert_array_equal(t(0.3, 0.2, False, False), img[0, 1])
+    np.testing.assert_array_equal(t(1.0, 1.0, False, False), img[1, 3])
+    np.testing.assert_array_equal(t(1.0, 1.0, True, False), img[0, 0])
+    np.testing.assert_array_equal(t(-0.1, 0.7, True, False), img[1, 3])
+    np.testing.assert_array_equal(t(-5.0, 7.0, False, False), img[1, 0])
+    np.testing.assert_array_equal(t(1e6 + 0.375, 0.0, True, False), img[0, 1])
+    # bilinear: texel centres give the texel; half way between two centres their mean
+    np.testing.assert_allclose(t(1.5 / 4, 0.25, False, True), img[0, 1], atol=1e-15)
+    np.testing.assert_allclose(t(2.0 / 4, 0.25, False, True), 0.5 * (img[0, 1] + img[0, 2]), atol=1e-15)
+    # at u = 0: clamp gives column 0 alone, repeat averages column 0 with the last one
+    np.testing.assert_allclose(t(0.0, 0.25, False, True), img[0, 0], atol=1e-15)
+    np.testing.assert_allclose(t(0.0, 0.25, True, True), 0.5 * (img[0, 0] + img[0, 3]), atol=1e-15)
+    np.testing.assert_allclose(t(0.0, 0.0, True, True), 0.25 * (img[0, 0] + img[0, 3] + img[1, 0] + img[1, 3]),
+                               atol=1e-15)
+    # a 1 x 1 image is constant
+    one = np.array([[[0.2, 0.4, 0.6]]])
+    for r, i in FLAGS:
+        np.testing.assert_allclose(sample_texture(one, np.array([-7.3, 0.0, 1.0, 55.5]), np.zeros(4), r, i),
+                                   np.tile(one[0, 0], (4, 1)), atol=1e-15)
+
+
+def _checker(n=8, rows=None):
+    rows = rows or n
+    j, i = np.mgrid[0:rows, 0:n]
+    img = np.where(((i + j) % 2 == 0)[..., None], [0.95, 0.9, 0.8], [0.15, 0.25, 0.5])
+    img[0, 0] = (1.0, 0.0, 0.0)  # the (0, 0) corner texel marks the image's orientation
+    return img
+
+
+def texture_scene(W=96, H=72, projection="perspective", repeat=(True, False), interp=(True, False)):
+    """A textured plane (uv beyond [0, 1]) and a textured sphere (dyadic uv, power-of-two image:
+    texel edges are exact in float32), plus an untextured object beside them."""
+    p = meshes.plane(2.4, 4)
+    s = meshes.uv_sphere(0.55, 16, 8, center=(0.3, 0.1, 0.6))
+    b = meshes.uv_sphere(0.3, 8, 4, center=(-0.8, 0.6, 0.35))
+    uv_p = np.c_[p.uv * 1.3 + 0.2, np.zeros(p.n_vertices)]
+    uv_s = np.c_[s.uv * [1.5, 1.0] - [0.25, 0.0], np.zeros(s.n_vertices)]  # dyadic: u = k / 16
+    objs = [SceneObject(p, Material((0.9, 0.8, 0.7), 0.2, 0.7, 0.5, 20.0), "plane",
+                        ColorData("texture", uv_p, _image(4, 8), repeat=repeat[0], interpolate=interp[0])),
+            SceneObject(s, Material((1.0, 1.0, 1.0), 0.2, 0.6, 0.6, 30.0, specular_color=(1.0, 0.9, 0.8)), "ball",
+                        ColorData("texture", uv_s, _checker(8, 4), repeat=repeat[1], interpolate=interp[1])),
+            SceneObject(b, Material((0.3, 0.6, 0.9), 0.3, 0.6, 0.4, 10.0), "plain")]
+    cam = Camera(position=(0.5, -2.6, 2.4), focal_point=(0.0, 0.0, 0.2), view_up=(0.0, 0.0, 1.0), view_angle=42.0,
+                 projection=projection, parallel_scale=1.0)
+    lights = [Light("directional", direction=(-0.3, 0.4, -1.0)),
+              Light("point", position=(1.5, -1.5, 2.0), intensity=0.6, color=(1.0, 0.9, 0.8))]
+    return Scene(objects=objs, lights=lights, camera=cam, ambient=0.3, render=RenderSettings(W, H, (0.1, 0.1, 0.1)))
+
+
+MODES = [("phong", {}), ("gouraud", {}), ("flat", {}), ("quadratic", {}), ("footprint", {"samples": 4}),
+         ("supersample", {"samples": 4})]
+_refs: dict = {}
+
+
+@pytest.mark.parametrize("mode,kw", MODES, ids=[m for m, _ in MODES])
+@pytest.mark.parametrize("projection", ["perspective", "parallel"])
+def test_textured_render_matches_the_reference(renderer, mode, kw, projection):
+    scene = texture_scene(projection=projection)
+    opts = ShadingOptions(mode=mode, **kw)
+    key = (mode, projection)
+    if key not in _refs:
+        _refs[key] = ref.render_reference(scene, opts)
+    want = _refs[key]
+    res = renderer.render(scene, mode=mode, **kw)
+    assert_finite(res.rgb)
+    interior = away_from_edges(want["face"])
+    assert interior.sum() > 600
+    err = np.abs(res.rgb - want["rgb"]).max(axis=-1)[interior]
+    # float32: a sample within rounding of a nearest texel's edge may take the neighbour texel
+    assert (err <= 1e-4).mean() >= 0.995, f"{mode}: {(err > 1e-4).mean():.3%} off, max {err.max():.2e}"
+    assert np.median(err) < 1e-5
+
+
+def test_textured_render_float64_matches_the_reference(default_renderer):
+    """float64 renders: within 2e-7, the bound of the untextured scene too (the frame's sample
+    offsets travel as float32: 6e-8 measured without textures); the sampling alone is within
+    1e-9 (test_sampling_*)."""
+    scene = texture_scene(64, 48)
+    want = ref.render_reference(scene, ShadingOptions(mode="footprint", samples=4))
+    res = default_renderer.render(scene, mode="footprint", samples=4, precision="float64")
+    assert_finite(res.rgb)
+    interior = away_from_edges(want["face"])
+    assert np.abs(res.rgb - want["rgb"]).max(axis=-1)[interior].max() < 2e-7
+
+
+def _with_texture(scene, image, k=0):
+    objs = list(scene.objects)
+    c = objs[k].colors
+    objs[k] = SceneObject(objs[k].mesh, objs[k].material, objs[k].name,
+                          ColorData("texture", c.values, image, c.repeat, c.interpolate))
+    return Scene(**{**scene.__dict__, "objects": objs})
+
+
+def test_the_texel_multiplies_the_whole_lit_colour(default_renderer):
+    """A white texture is no texture; a grey one g scales ambient, diffuse and specular alike
+    (VTK's gl_FragData[0] * tcolor), so the image is g times the untextured one, highlight included."""
+    base = texture_scene()
+    plain = Scene(**{**base.__dict__, "objects": [SceneObject(o.mesh, o.material, o.name) for o in base.objects]})
+    want = default_renderer.render(plain, mode="phong").rgb
+    white = _with_texture(_with_texture(base, np.ones((2, 2, 3))), np.ones((1, 1, 3)), 1)
+    np.testing.assert_allclose(default_renderer.render(white, mode="phong").rgb, want, atol=2e-6)
+    grey = _with_texture(_with_texture(base, np.full((3, 2, 3), 0.5)), np.full((1, 1, 3), 0.5), 1)
+    got = default_renderer.render(grey, mode="phong").rgb
+    face = np.asarray(ref.render_reference(plain.with_size(96, 72), ShadingOptions(mode="phong"))["face"])
+    on_textured = face >= 0
+    on_textured &= face < base.objects[0].mesh.n_faces + base.objects[1].mesh.n_faces
+    on_textured &= away_from_edges(face)
+    np.testing.assert_allclose(got[on_textured], 0.5 * want[on_textured], atol=2e-6)
+    assert want[on_textured].max() > 1.0  # the highlight is part of what is scaled (unclamped sums)
+    textured = default_renderer.render(base, mode="phong").rgb
+    assert np.abs(textured - want)[on_textured].max() > 0.3  # the test can fail: the texture shows
+
+
+def test_the_texture_program_is_built_only_for_textures():
+    scene = texture_scene()
+    opts = ShadingOptions()
+    prepared = prepare_scene(scene, opts)
+    mats = pack_materials(scene)
+    assert color_defines(prepared, mats).get("COLOR_TEXTURE")
+    assert list(mats[:3, MATERIAL.COLOR_KIND]) == [COLOR_KINDS["texture"]] * 2 + [0]
+    assert list(mats[:3, MATERIAL.TEX_REPEAT]) == [1.0, 0.0, 0.0]
+    assert list(mats[:3, MATERIAL.TEX_INTERP]) == [1.0, 0.0, 0.0]
+    table = Scene(**{**scene.__dict__, "objects": [
+        SceneObject(o.mesh, o.material, o.name, ColorData("rgb", np.full((o.mesh.n_vertices, 3), 0.5)))
+        for o in scene.objects]})
+    d = color_defines(prepare_scene(table, opts), pack_materials(table))
+    assert d.get("COLOR_DATA") and "COLOR_TEXTURE" not in d
+
+
+def test_the_90_degree_subdivision_refuses_textures():
+    with pytest.raises(OptionError, match="--field enlarged"):
+        prepare_scene(texture_scene(), ShadingOptions(mode="footprint", samples=4, field="enlarged"))
