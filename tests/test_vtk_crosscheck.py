@@ -6,7 +6,8 @@ pixels more than 2 px from a silhouette (coverage edges and object
 boundaries): mean |difference| below 0.5/255 and at least 99.9% of them within
 1/255, for perspective and parallel cameras, the light kit, a positional spot
 light, VTK's lone-headlight shader, back faces, quads, strips, an actor
-transform and flat interpolation.  Also: the genuine VTK Gouraud
+transform and flat interpolation, textures (a plane and a globe, repeat and clamp,
+nearest and linear).  Also: the genuine VTK Gouraud
 (clrender/plotter/gouraud.py) against clrender's gouraud mode, and the round trip
 scene -> plotter -> scene.
 """
@@ -187,6 +188,67 @@ def case_tall_window():
     return p
 
 
+def checker_image(n=8, m=8):
+    """A uint8 checkerboard (rows top first, as numpy images and pv.Texture take them), its
+    top-left texel red to show the orientation."""
+    j, i = np.mgrid[0:m, 0:n]
+    img = np.where(((i + j) % 2 == 0)[..., None], [235, 225, 200], [40, 60, 120]).astype(np.uint8)
+    img[0, 0] = (250, 30, 20)
+    return img
+
+
+def smooth_image(w=64, h=32):
+    """A smooth globe-like uint8 image (periodic in x)."""
+    y, x = np.mgrid[0:h, 0:w]
+    a, b = 2.0 * np.pi * x / w, np.pi * (y + 0.5) / h
+    img = np.stack([0.55 + 0.35 * np.sin(a) * np.sin(b), 0.5 + 0.3 * np.cos(2 * a + b), 0.45 + 0.35 * np.cos(3 * b)], -1)
+    return np.round(img * 255).astype(np.uint8)
+
+
+def _texture(img, repeat, interpolate):
+    tex = pv.Texture(img)
+    tex.repeat, tex.interpolate = repeat, interpolate
+    return tex
+
+
+def case_textured_plane(repeat, interpolate, img=None):
+    """A plane seen at a slant, texture coordinates in [-0.75, 1.75]: repeats or clamps to the edge."""
+    p = _plotter()
+    plane = pv.Plane(i_size=3, j_size=3, i_resolution=6, j_resolution=6).texture_map_to_plane()
+    plane.active_texture_coordinates = plane.active_texture_coordinates * 2.5 - 0.75
+    img = checker_image() if img is None else img
+    p.add_mesh(plane, texture=_texture(img, repeat, interpolate), smooth_shading=True, specular=0.4,
+               specular_power=15)
+    p.camera_position = [(0.6, -3.2, 1.6), (0, 0.2, 0), (0, 0, 1)]
+    return p
+
+
+def case_textured_globe(repeat, interpolate, img=None):
+    """A globe-like sphere (texture_map_to_sphere); clamped, its coordinates widened past [0, 1]."""
+    p = _plotter()
+    s = pv.Sphere(radius=0.8, theta_resolution=32, phi_resolution=24).texture_map_to_sphere(prevent_seam=False)
+    if not repeat:
+        s.active_texture_coordinates = s.active_texture_coordinates * 1.4 - 0.2
+    img = smooth_image() if img is None else img
+    p.add_mesh(s, texture=_texture(img, repeat, interpolate), smooth_shading=True, specular=0.5, specular_power=20)
+    p.camera_position = [(1.6, 1.1, 2.4), (0, 0, 0), (0, 1, 0)]
+    return p
+
+
+TEXTURE_CASES = {
+    "texture-plane-repeat-nearest": lambda: case_textured_plane(True, False),
+    "texture-plane-clamp-nearest": lambda: case_textured_plane(False, False),
+    "texture-plane-repeat-linear": lambda: case_textured_plane(True, True),
+    "texture-plane-clamp-linear": lambda: case_textured_plane(False, True, smooth_image(16, 16)),
+    "texture-globe-repeat-linear": lambda: case_textured_globe(True, True),
+    "texture-globe-clamp-nearest": lambda: case_textured_globe(False, False, smooth_image(16, 8)),
+    "texture-globe-repeat-nearest-checker": lambda: case_textured_globe(True, False, checker_image(16, 8)),
+}
+"""Textures (clrender/plotter/texture.py, kernels/texture.h): the texel multiplies VTK's whole lit
+colour.  llvmpipe filters GL_LINEAR in 8-bit fixed point (u snapped to 1/256 texel, each lerp
+rounded): measured to the bit in this session's probe, so linear cases differ by 1/255 here and
+there (mean 0.13 to 0.24/255); nearest ones are exact."""
+
 CASES = {
     "sphere-lightkit-perspective": lambda: case_sphere_kit(False),
     "sphere-lightkit-parallel": lambda: case_sphere_kit(True),
@@ -198,6 +260,7 @@ CASES = {
     "nonuniform-scale": case_nonuniform_scale,
     "horizontal-view-angle-wide": case_horizontal_view_angle,
     "tall-window": case_tall_window,
+    **TEXTURE_CASES,
 }
 
 
@@ -327,6 +390,55 @@ def test_round_trip_scene_plotter_scene(vtk_renders):
         assert (a.type, a.cone_angle, a.spot_exponent) == (b.type, b.cone_angle, b.spot_exponent)
         np.testing.assert_allclose(b.direction, a.direction, atol=1e-9)
         np.testing.assert_allclose(np.multiply(b.color, b.intensity), np.multiply(a.color, a.intensity), atol=1e-9)
+
+
+def test_the_textures_are_read_and_show(default_renderer, vtk_renders):
+    """The texture is read with its flags, and matters: the untextured render is far from VTK's
+    (so the cross-check above can fail), and the red corner texel lies where VTK shows it."""
+    for case in TEXTURE_CASES:
+        scene, img = vtk_renders[case]
+        c = scene.objects[0].colors
+        assert c is not None and c.kind == "texture", case
+        assert (c.repeat, c.interpolate) == ("repeat" in case, "linear" in case), case
+        assert not scene.ignored, (case, scene.ignored)
+    scene, img = vtk_renders["texture-plane-repeat-nearest"]
+    c = scene.objects[0].colors
+    np.testing.assert_allclose(c.table[-1, 0], np.array([250, 30, 20]) / 255.0)  # numpy's top row = v near 1
+    plain = replace(scene, objects=[SceneObject(o.mesh, o.material, o.name) for o in scene.objects])
+    mine = to_uint8(default_renderer.render(plain, mode="phong").rgb).astype(int)
+    mask = compared_pixels(object_ids(default_renderer, scene), img, scene.render.background)
+    assert np.abs(mine - img.astype(int))[mask].mean() > 40
+    red = (img[..., 0] > 150) & (img[..., 1] < 90) & mask
+    ours = to_uint8(default_renderer.render(scene, mode="phong").rgb)
+    assert red.sum() > 20 and (ours[red][:, 0] > 150).all()
+
+
+def test_texture_round_trip_scene_plotter_scene(vtk_renders):
+    scene, _ = vtk_renders["texture-globe-clamp-nearest"]
+    p = to_plotter(scene, off_screen=True)
+    back = from_plotter(p)
+    p.close()
+    a, b = scene.objects[0].colors, back.objects[0].colors
+    assert (b.kind, b.repeat, b.interpolate) == (a.kind, a.repeat, a.interpolate)
+    np.testing.assert_array_equal(b.table, a.table)
+    np.testing.assert_allclose(b.values, a.values, atol=1e-6)
+
+
+def test_a_texture_without_coordinates_is_not_drawn_by_vtk_either(default_renderer):
+    """VTK binds no texture without texture coordinates: the plain surface, in both."""
+    p = _plotter()
+    s = pv.Sphere(radius=0.8, theta_resolution=24, phi_resolution=16)
+    actor = p.add_mesh(s, color="white", smooth_shading=True)
+    actor.texture = _texture(checker_image(), True, False)
+    p.camera_position = [(1.6, 1.1, 2.4), (0, 0, 0), (0, 1, 0)]
+    p.render()
+    img = p.screenshot(return_img=True)
+    scene = from_plotter(p)
+    p.close()
+    assert scene.objects[0].colors is None and not scene.ignored
+    mine = to_uint8(default_renderer.render(scene, mode="phong").rgb).astype(int)
+    mask = compared_pixels(object_ids(default_renderer, scene), img, scene.render.background)
+    assert np.abs(mine - img.astype(int))[mask].mean() < 0.5
 
 
 def test_genuine_vtk_gouraud_matches_clrender_gouraud(default_renderer, vtk_renders):

@@ -259,8 +259,11 @@ IGNORED = {
     "opacity": dict(opacity=0.5),
     "pbr": dict(pbr=True),
     "edges": dict(show_edges=True),
-    "texture": dict(texture=True),
+    "texture wrap": dict(texture="mirrored"),
+    "texture alpha": dict(texture="alpha"),
+    "texture mipmaps": dict(texture="mipmap"),
 }
+"""The texture itself is rendered (tests/test_vtk_crosscheck.py); these of its settings are not."""
 
 
 @pytest.mark.parametrize("what", list(IGNORED) + ["shadows", "SSAO", "eye-dome lighting"])
@@ -269,7 +272,13 @@ def test_ignored_property_warns_and_is_listed(default_renderer, what):
     mesh = pv.Plane(i_resolution=2, j_resolution=2).texture_map_to_plane()
     kwargs = dict(IGNORED.get(what, {}))
     if kwargs.get("texture"):
-        kwargs["texture"] = pv.Texture(np.zeros((4, 4, 3), np.uint8))
+        how = kwargs["texture"]
+        tex = pv.Texture(np.full((4, 4, 4 if how == "alpha" else 3), 128, np.uint8))
+        if how == "mirrored":
+            tex.SetWrap(tex.MirroredRepeat)
+        elif how == "mipmap":
+            tex.interpolate, tex.mipmap = True, True
+        kwargs["texture"] = tex
     actor = p.add_mesh(mesh, name="plate", **kwargs)
     if what == "shadows":
         p.enable_shadows()

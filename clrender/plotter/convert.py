@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import warnings
 from contextlib import contextmanager
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Optional
 
 import numpy as np
@@ -49,6 +49,7 @@ from clrender.mesh import Mesh
 from clrender.meshio import angle_weighted_normals
 from clrender.options import ShadingOptions
 from clrender.plotter.colormap import map_scalars
+from clrender.plotter.texture import read_texture, vtk_texture
 from clrender.scene import Camera, ColorData, Light, Material, RenderSettings, Scene, SceneObject, register_scene_io
 
 VTK_FLAT = 0
@@ -257,15 +258,26 @@ def _unit_normals(normals: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     return np.where(ok, normals / np.where(ok, length, 1.0), fallback)
 
 
+@dataclass
+class _PointColors:
+    """Colour data per point of the surface (colormap.py's MappedColors, or a texture's)."""
+
+    data: ColorData
+    per_cell: bool
+
+
 class NoSurface(Exception):
     """An actor's dataset has no polygons or strips (points, lines, edges): skipped."""
 
 
-def actor_mesh(actor, label: str, data=None):
+def actor_mesh(actor, label: str, data=None, ignored: Optional[list] = None):
     """(the actor's surface as a clrender Mesh in world coordinates, its ColorData or None);
-    ``data`` one block of a composite input (default: the mapper's input)."""
+    ``data`` one block of a composite input (default: the mapper's input).  A texture
+    (clrender/plotter/texture.py) is its ColorData; what of it is not rendered is warned about
+    and listed in ``ignored``."""
     from vtk.util.numpy_support import vtk_to_numpy
 
+    ignored = [] if ignored is None else ignored
     mapper = actor.GetMapper()
     poly = _surface(_input_of(mapper) if data is None else data, label)
     faces, cells = _triangles(poly, with_cells=True)
@@ -276,6 +288,14 @@ def actor_mesh(actor, label: str, data=None):
     except ValueError as err:
         _warn(f"{label}: VTK colours it by {err}; clrender uses the property colour")
         mapped = None
+    texture = read_texture(actor, poly)
+    for what, why in texture.issues:
+        _ignore(label, what, why, ignored)
+    if texture.colors is not None:
+        if mapped is not None:  # PyVista's add_mesh turns scalars off with a texture; raw VTK may not
+            _ignore(label, "scalars", "VTK colours it by scalars under its texture: the texture alone is shown",
+                    ignored)
+        mapped = _PointColors(texture.colors, False)
     points = vtk_to_numpy(poly.GetPoints().GetData()).astype(np.float64)
     vtk_normals = poly.GetPointData().GetNormals()
     smooth = actor.GetProperty().GetInterpolation() != VTK_FLAT and vtk_normals is not None
@@ -311,9 +331,9 @@ def actor_mesh(actor, label: str, data=None):
         corner = faces.reshape(-1)
     if mapped is not None:
         values = mapped.data.values[np.repeat(cells, 3)] if per_cell else mapped.data.values[corner]
-        colors = ColorData(mapped.data.kind, values, mapped.data.table)
-        info["colors"] = "cell colours" if per_cell else (
-            "scalars interpolated, then mapped" if mapped.data.kind == "table" else "point colours")
+        colors = replace(mapped.data, values=values)
+        info["colors"] = "cell colours" if per_cell else {
+            "table": "scalars interpolated, then mapped", "texture": "texture"}.get(mapped.data.kind, "point colours")
     return Mesh(v, f.astype(np.int32), n, name=label, info=info), colors
 
 
@@ -341,8 +361,9 @@ def actor_material(actor, label: str, lit: bool = True, ignored: Optional[list] 
         _ignore(label, "opacity", f"opacity {prop.GetOpacity():g}: rendered opaque", ignored)
     if prop.GetInterpolation() == VTK_PBR:
         _ignore(label, "pbr", "physically based rendering (pbr=True): shaded by Blinn-Phong", ignored)
-    if actor.GetTexture() is not None or prop.GetNumberOfTextures() > 0:
-        _ignore(label, "texture", "VTK maps a texture on it: the property colour is used", ignored)
+    if prop.GetNumberOfTextures() > 0:
+        _ignore(label, "property textures", "VTK maps the property's textures (albedo, normal, ...) on it",
+                ignored)
     back = actor.GetBackfaceProperty()
     lighting = bool(prop.GetLighting()) and lit
     backface = None if back is None else _property_material(back, lighting)
@@ -506,7 +527,7 @@ def from_plotter(plotter, renderer=None, shading: Optional[ShadingOptions] = Non
         material = actor_material(actor, label, lit, ignored)
         for suffix, block, block_color in actor_blocks(actor):
             try:
-                mesh, colors = actor_mesh(actor, label + suffix, block)
+                mesh, colors = actor_mesh(actor, label + suffix, block, ignored)
             except NoSurface:
                 skipped.append(f"{label + suffix} (points or lines)")
                 continue
@@ -620,7 +641,12 @@ def add_scene_objects(plotter, scene: Scene, **mesh_kwargs) -> list:
         kwargs = dict(color=tuple(m.color), ambient=float(scene.ambient * m.ka), diffuse=float(m.kd),
                       specular=float(m.ks), smooth_shading=True, name=obj.name or f"object {k}")
         kwargs.update(mesh_kwargs)
-        actor = plotter.add_mesh(mesh_polydata(obj.mesh), **kwargs)
+        poly = mesh_polydata(obj.mesh)
+        colors = getattr(obj, "colors", None)
+        if colors is not None and colors.kind == "texture":
+            poly.active_texture_coordinates = np.asarray(colors.values, float)[:, :2]
+            kwargs.setdefault("texture", vtk_texture(colors))
+        actor = plotter.add_mesh(poly, **kwargs)
         actor.GetProperty().SetSpecularPower(float(m.n))  # PyVista's add_mesh refuses n > 128
         _warn_specular_power(obj.name or f"object {k}", m)
         prop = actor.GetProperty()
