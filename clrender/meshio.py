@@ -278,13 +278,7 @@ def _outer_surface(ds):
 def _read_vtk_parts(path: Path) -> list:
     """VTK's formats through pyvista.read: blocks combined, the surface extracted and
     triangulated, its point normals if it has them."""
-    import pyvista as pv
-
-    ds = pv.read(str(path))
-    if isinstance(ds, pv.MultiBlock):
-        ds = ds.combine()
-    # the outer surface of a volume mesh (.vtu), as VTK's own geometry filter gives it
-    surface = (ds if isinstance(ds, pv.PolyData) else _outer_surface(ds)).triangulate()
+    surface = _vtk_surface(path)
     if surface.GetNumberOfPolys() == 0:
         return []
     faces = surface.regular_faces
@@ -324,10 +318,53 @@ def obj_absolute_indices(data: bytes, label: str) -> bytes:
     return b"\n".join(out)
 
 
+def _vtk_surface(path: Path):
+    """The triangulated surface pyvista.read gives for VTK's formats (blocks combined)."""
+    import pyvista as pv
+
+    ds = pv.read(str(path))
+    if isinstance(ds, pv.MultiBlock):
+        ds = ds.combine()
+    # the outer surface of a volume mesh (.vtu), as VTK's own geometry filter gives it
+    return (ds if isinstance(ds, pv.PolyData) else _outer_surface(ds)).triangulate()
+
+
 def _read_parts(path: Path, fmt: str, label: str = "") -> list:
     """(vertices, faces, normals or None) of every triangle mesh instance in the file."""
     if fmt in VTK_FORMATS:
         return _read_vtk_parts(path)
+    parts = []
+    for geometry, matrix in _trimesh_geometries(path, fmt, label):
+        normals = _file_normals(geometry)
+        vertices = np.asarray(geometry.vertices, dtype=np.float64)
+        faces = np.asarray(geometry.faces, dtype=np.int64).reshape(-1, 3)
+        parts.append(_transformed(vertices, faces, normals, matrix))
+    return parts
+
+
+def texture_coordinates(path, where: str = "") -> np.ndarray | None:
+    """The file's texture coordinates (n, 2), one per vertex of :func:`load_mesh`'s mesh (the same
+    reading, the same order), or None where the file has none (or some part lacks them): VTK's
+    formats' active texture coordinates, OBJ ``vt`` and glTF ``TEXCOORD_0`` through trimesh."""
+    path = Path(path)
+    fmt = FORMATS.get(path.suffix.lower())
+    label = f"{where}: {path}" if where else str(path)
+    if fmt in VTK_FORMATS:
+        t = _vtk_surface(path).active_texture_coordinates
+        return None if t is None else np.asarray(t, np.float64).reshape(-1, 2)
+    if fmt is None:
+        return None
+    out = []
+    for geometry, _ in _trimesh_geometries(path, fmt, label):
+        uv = getattr(getattr(geometry, "visual", None), "uv", None)
+        if uv is None or len(uv) != len(geometry.vertices):
+            return None
+        out.append(np.asarray(uv, np.float64)[:, :2])
+    return np.concatenate(out) if out else None
+
+
+def _trimesh_geometries(path: Path, fmt: str, label: str) -> list:
+    """(geometry, node matrix) of every triangle mesh instance trimesh reads, in order."""
     import io
 
     import trimesh
@@ -344,17 +381,13 @@ def _read_parts(path: Path, fmt: str, label: str = "") -> list:
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore", RuntimeWarning)
         scene = trimesh.load_scene(source, file_type=fmt, **options)
-    parts = []
+    out = []
     for node in scene.graph.nodes_geometry:
         matrix, name = scene.graph[node]
         geometry = scene.geometry[name]
-        if not hasattr(geometry, "faces"):  # point clouds and paths have no triangles
-            continue
-        normals = _file_normals(geometry)
-        vertices = np.asarray(geometry.vertices, dtype=np.float64)
-        faces = np.asarray(geometry.faces, dtype=np.int64).reshape(-1, 3)
-        parts.append(_transformed(vertices, faces, normals, matrix))
-    return parts
+        if hasattr(geometry, "faces"):  # point clouds and paths have no triangles
+            out.append((geometry, matrix))
+    return out
 
 
 def _concatenate(parts: list):

@@ -30,6 +30,8 @@ from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any, Callable, Optional
 
+import numpy as np
+
 from clrender.camera import reset_camera
 from clrender.errors import MeshError, SceneError
 from clrender.mesh import Mesh
@@ -47,6 +49,7 @@ from clrender.options import (
 )
 from clrender.scene import (
     Camera,
+    ColorData,
     Light,
     Material,
     RenderSettings,
@@ -55,7 +58,7 @@ from clrender.scene import (
     ShadingOptions,
     register_scene_io,
 )
-from clrender import meshes, meshio
+from clrender import meshes, meshio, textureio
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf", ".vtk", ".vtp", ".vtu", ".vtm")
 """Mesh files: given where a scene file belongs, they get a hint instead of a TOML syntax error."""
@@ -68,7 +71,8 @@ _CAMERA_KEYS = ("position", "focal_point", "view_up", "view_angle", "projection"
 _AMBIENT_KEYS = ("intensity",)
 _LIGHT_KEYS = ("type", "direction", "position", "color", "intensity", "attenuation", "cone_angle",
                "spot_exponent", "camera_light")
-_OBJECT_KEYS = ("mesh", "params", "material", "name")
+_OBJECT_KEYS = ("mesh", "params", "material", "name", "texture")
+_TEXTURE_KEYS = ("image", "repeat", "interpolate", "scale", "offset")
 _MATERIAL_KEYS = ("color", "ka", "kd", "ks", "n", "ambient_color", "specular_color", "lighting", "culling",
                   "backface")
 _BACKFACE_KEYS = ("color", "ka", "kd", "ks", "n", "ambient_color", "specular_color")
@@ -410,6 +414,59 @@ def _build_mesh(spec: str, params: dict, where: _Where, folder: Path) -> Mesh:
     return mesh
 
 
+PARAMETER_TEXTURES = {"uv_sphere": "its (u, v) parameters: u = longitude / 360 degrees from +x towards +y, "
+                                    "v from the -z pole (0) to the +z pole (1)",
+                      "torus": "its (u, v) parameters: u around the z axis, v around the tube, each 0 to 1",
+                      "plane": "(x, y) across the square, each 0 to 1 from its -x, -y edge",
+                      "wavy_plane": "(x, y) across the square, each 0 to 1 from its -x, -y edge"}
+"""The generators' texture coordinates (``texture`` key of an [[object]]); a mesh file's are its own."""
+
+
+def _generator_tcoords(spec: str, mesh: Mesh) -> Optional[np.ndarray]:
+    if spec not in PARAMETER_TEXTURES or mesh.uv is None:
+        return None
+    uv = np.asarray(mesh.uv, np.float64)[:, :2]
+    if spec in ("plane", "wavy_plane"):
+        lo, hi = uv.min(axis=0), uv.max(axis=0)
+        uv = (uv - lo) / np.where(hi > lo, hi - lo, 1.0)
+    return uv
+
+
+def _texture(table: Any, where: _Where, folder: Path, spec: str, mesh: Mesh) -> ColorData:
+    """An object's ``texture = { image = "file.png", repeat, interpolate, scale, offset }``: the
+    image through VTK's readers, the mesh's texture coordinates (a file's own, a generator's
+    PARAMETER_TEXTURES), u' = scale u + offset."""
+    _table(table, where, _TEXTURE_KEYS)
+    if "image" not in table:
+        raise where.key("image").error("missing: an image file (PNG, JPEG, BMP, TIFF)")
+    image = _string(table["image"], where.key("image"))
+    path = (folder / os.path.expanduser(image)).resolve()
+    texels = textureio.read_image(path, str(where.key("image")))
+    repeat = _boolean(table.get("repeat", True), where.key("repeat"))
+    interpolate = _boolean(table.get("interpolate", False), where.key("interpolate"))
+    scale = _vector(table.get("scale", [1.0, 1.0]), where.key("scale"), 2)
+    offset = _vector(table.get("offset", [0.0, 0.0]), where.key("offset"), 2)
+    if _is_generator(spec):
+        uv = _generator_tcoords(spec, mesh)
+        if uv is None:
+            raise where.error(f"the generator {spec!r} has no texture coordinates "
+                              f"(those that have: {', '.join(PARAMETER_TEXTURES)})")
+    else:
+        uv = meshio.texture_coordinates(mesh.info["spec"]["path"], str(where))
+        if uv is None:
+            raise where.error(f"the mesh file {spec!r} has no texture coordinates")
+        if len(uv) != mesh.n_vertices:
+            raise where.error(f"the mesh file {spec!r} has {len(uv)} texture coordinates for "
+                              f"{mesh.n_vertices} vertices")
+    uv = uv * np.asarray(scale) + np.asarray(offset)
+    if not np.isfinite(uv).all():
+        raise where.error(f"texture coordinates of {spec!r} times scale {list(scale)} are not finite")
+    record = {"image": image, "path": str(path), "repeat": repeat, "interpolate": interpolate}
+    record.update({k: list(v) for k, v in (("scale", scale), ("offset", offset)) if k in table})
+    mesh.info["spec"]["texture"] = record
+    return ColorData("texture", np.column_stack([uv, np.zeros(len(uv))]), texels, repeat, interpolate)
+
+
 def _object(table: Any, where: _Where, folder: Path) -> SceneObject:
     """One [[object]]: its mesh (generator or file), material and name."""
     _table(table, where, _OBJECT_KEYS)
@@ -423,7 +480,11 @@ def _object(table: Any, where: _Where, folder: Path) -> SceneObject:
         raise where.key("params").error(f"expected a table, got {_show(params)}")
     material = _material(table.get("material", {}), where.key("material"))
     name = _string(table.get("name", ""), where.key("name"))
-    return SceneObject(_build_mesh(spec, params, where, folder), material, name)
+    mesh = _build_mesh(spec, params, where, folder)
+    colors = None
+    if "texture" in table:
+        colors = _texture(table["texture"], where.key("texture"), folder, spec, mesh)
+    return SceneObject(mesh, material, name, colors)
 
 
 def _objects(value: Any, where: _Where, folder: Path) -> list[SceneObject]:
@@ -610,6 +671,11 @@ def _object_dict(obj: SceneObject, index: int, base: Optional[Path]) -> dict:
     if obj.name:
         out["name"] = obj.name
     out["material"] = _material_dict(obj.material)
+    texture = obj.mesh.info.get("spec", {}).get("texture") if isinstance(obj.mesh.info, dict) else None
+    if texture is not None and getattr(obj.colors, "kind", None) == "texture":
+        out["texture"] = {k: copy.deepcopy(v) for k, v in texture.items() if k != "path"}
+        if not os.path.isabs(texture["image"]) and base is not None:
+            out["texture"]["image"] = Path(os.path.relpath(texture["path"], base)).as_posix()
     return out
 
 
@@ -764,15 +830,22 @@ def dump_scene(scene: Scene, path) -> None:
     path.write_text(text, encoding="utf-8")
 
 
-def _write_mesh(mesh: Mesh, path: Path) -> None:
-    """A mesh and its normals as a .vtp file (VTK's XML PolyData), which load_scene reads back."""
-    import numpy as np
+def _write_mesh(mesh: Mesh, path: Path, tcoords=None) -> None:
+    """A mesh, its normals and texture coordinates as a .vtp file (VTK's XML PolyData), which
+    load_scene reads back."""
     import pyvista as pv  # deferred: only scenes built from arrays need it
 
     faces = np.hstack([np.full((mesh.n_faces, 1), 3, np.int64), np.asarray(mesh.faces, np.int64)])
     poly = pv.PolyData(np.asarray(mesh.vertices, float), faces.ravel())
     poly.point_data["Normals"] = np.asarray(mesh.normals, float)
+    if tcoords is not None:
+        poly.active_texture_coordinates = np.asarray(tcoords, float)[:, :2]
     poly.save(str(path), binary=True)
+
+
+def _texture_record(obj: SceneObject) -> Optional[dict]:
+    spec = obj.mesh.info.get("spec") if isinstance(obj.mesh.info, dict) else None
+    return spec.get("texture") if isinstance(spec, dict) else None
 
 
 def to_file(scene: Scene, path) -> Path:
@@ -783,29 +856,39 @@ def to_file(scene: Scene, path) -> Path:
     Raises
     ------
     SceneError
-        A path that is not .toml, or an object with colour from data (scalars, textures), which a
-        scene file cannot hold yet; nothing is written then.
+        A path that is not .toml, or an object with colour from scalars (a colour table or RGB),
+        which a scene file cannot hold yet; nothing is written then.  A texture is written: its
+        image as ``<stem>.<k>.png``, its coordinates in the object's ``.vtp`` (an object from a
+        scene file keeps its own image and mesh).
     """
     path = Path(path)
     if path.suffix.lower() != ".toml":
         raise SceneError(f"{path}: a scene file must end in .toml")
     for k, obj in enumerate(scene.objects, 1):
-        if obj.colors is not None:
-            raise SceneError(f"{path}: object #{k} ({obj.name or obj.mesh.name}) has colour from data "
-                             "(scalars or a texture), which scene files cannot hold yet")
-    objects, written = [], []
+        if obj.colors is not None and obj.colors.kind != "texture":
+            raise SceneError(f"{path}: object #{k} ({obj.name or obj.mesh.name}) has colour from scalars "
+                             "(a colour table or RGB colours), which scene files cannot hold yet")
+    objects, written, images = [], [], []
     for k, obj in enumerate(scene.objects, 1):
         spec = obj.mesh.info.get("spec") if isinstance(obj.mesh.info, dict) else None
-        if not isinstance(spec, dict) or not isinstance(spec.get("mesh"), str):
+        textured = obj.colors is not None and _texture_record(obj) is None
+        if textured or not isinstance(spec, dict) or not isinstance(spec.get("mesh"), str):
             mesh_path = path.with_name(f"{path.stem}.{k}.vtp")
-            written.append((obj.mesh, mesh_path))
+            written.append((obj.mesh, mesh_path, obj.colors.values if textured else None))
             spec = {"mesh": mesh_path.name, "path": str(mesh_path.resolve())}
+            if textured:
+                image = path.with_name(f"{path.stem}.{k}.png")
+                images.append((obj.colors.table, image))
+                spec["texture"] = {"image": image.name, "path": str(image.resolve()),
+                                   "repeat": bool(obj.colors.repeat), "interpolate": bool(obj.colors.interpolate)}
             obj = SceneObject(replace(obj.mesh, info={**obj.mesh.info, "spec": spec}), obj.material, obj.name,
                               obj.colors)
         objects.append(obj)
     text = scene_toml(scene_to_dict(replace(scene, objects=objects), base=path.parent.resolve()))
-    for mesh, mesh_path in written:
-        _write_mesh(mesh, mesh_path)
+    for mesh, mesh_path, tcoords in written:
+        _write_mesh(mesh, mesh_path, tcoords)
+    for texels, image in images:
+        textureio.write_png(texels, image)
     path.write_text(text, encoding="utf-8")
     return path
 

@@ -313,7 +313,8 @@ MATERIAL_VALUES = {"color": "[0.9, 0.6, 0.3]", "ka": "0.2", "kd": "0.7", "ks": "
 SCHEMA_KEYS = {"[render]": scenefile._RENDER_KEYS, "[camera]": scenefile._CAMERA_KEYS,
                "[ambient]": scenefile._AMBIENT_KEYS, "[[light]]": scenefile._LIGHT_KEYS,
                "[[object]]": scenefile._OBJECT_KEYS, "[shading]": scenefile._SHADING_KEYS}
-OPTIONAL = {("[shading]", "adaptive")}  # None by default: the base leaves it out (mode footprint takes it)
+OPTIONAL = {("[shading]", "adaptive"),  # None by default: the base leaves it out (mode footprint takes it)
+            ("[[object]]", "texture")}  # needs an image file beside the scene: tests/test_texture.py's errors
 
 
 def test_the_corpus_base_covers_every_schema_key():

@@ -226,3 +226,115 @@ def test_the_texture_program_is_built_only_for_textures():
 def test_the_90_degree_subdivision_refuses_textures():
     with pytest.raises(OptionError, match="--field enlarged"):
         prepare_scene(texture_scene(), ShadingOptions(mode="footprint", samples=4, field="enlarged"))
+
+
+# ---------------------------------------------------------------- scene files
+
+from pathlib import Path  # noqa: E402
+
+from clrender.errors import SceneError  # noqa: E402
+from clrender.scenefile import load_scene, to_file  # noqa: E402
+from clrender.textureio import read_image, write_png  # noqa: E402
+
+SCENE = """[render]
+width = 48
+height = 36
+[camera]
+position = [0.0, -3.0, 2.0]
+view_up = [0.0, 0.0, 1.0]
+[[object]]
+mesh = "{mesh}"
+{params}
+texture = {texture}
+"""
+
+
+def _scene_file(folder: Path, texture='{ image = "checker.png" }', mesh="plane", params="") -> Path:
+    write_png(_checker(8, 4), folder / "checker.png")
+    path = folder / "scene.toml"
+    path.write_text(SCENE.format(mesh=mesh, params=params, texture=texture))
+    return path
+
+
+def test_scene_file_texture_reads_the_image_and_the_coordinates(tmp_path):
+    scene = load_scene(_scene_file(tmp_path, '{ image = "checker.png", repeat = false, interpolate = true, '
+                                             'scale = [4.0, 2.0], offset = [-0.5, 0.25] }',
+                                   params="params = { size = 2.0, resolution = 2 }"))
+    c = scene.objects[0].colors
+    assert (c.kind, c.repeat, c.interpolate) == ("texture", False, True)
+    np.testing.assert_array_equal(c.table, np.round(_checker(8, 4) * 255) / 255)  # row 0 stays row 0
+    m = scene.objects[0].mesh
+    corner = np.argmin(m.vertices[:, 0] + m.vertices[:, 1])  # the -x, -y corner: (0, 0) before scale, offset
+    np.testing.assert_allclose(c.values[corner], [-0.5, 0.25, 0.0])
+    far = np.argmax(m.vertices[:, 0] + m.vertices[:, 1])
+    np.testing.assert_allclose(c.values[far], [3.5, 2.25, 0.0])
+
+
+def test_scene_file_texture_from_a_mesh_file_and_to_file_round_trip(tmp_path, default_renderer):
+    pv = pytest.importorskip("pyvista")
+    pv.Sphere(theta_resolution=12, phi_resolution=8).texture_map_to_sphere(prevent_seam=False).save(
+        str(tmp_path / "ball.vtp"))
+    scene = load_scene(_scene_file(tmp_path, mesh="ball.vtp"))
+    assert scene.objects[0].colors.values[:, :2].max() > 0.9
+    want = default_renderer.render(scene, mode="phong").rgb
+    out = tmp_path / "copy" / "again.toml"
+    out.parent.mkdir()
+    to_file(scene, out)
+    assert 'image = "../checker.png"' in out.read_text()
+    np.testing.assert_array_equal(default_renderer.render(load_scene(out), mode="phong").rgb, want)
+    # a texture without a file behind it (built in Python): image and coordinates written beside
+    obj = scene.objects[0]
+    bare = Scene(**{**scene.__dict__, "objects": [SceneObject(
+        type(obj.mesh)(obj.mesh.vertices, obj.mesh.faces, obj.mesh.normals), obj.material, "ball", obj.colors)]})
+    to_file(bare, tmp_path / "bare.toml")
+    assert (tmp_path / "bare.1.png").is_file() and (tmp_path / "bare.1.vtp").is_file()
+    again = load_scene(tmp_path / "bare.toml")
+    np.testing.assert_allclose(again.objects[0].colors.values, obj.colors.values, atol=1e-6)
+    np.testing.assert_allclose(default_renderer.render(again, mode="phong").rgb, want, atol=1e-6)
+
+
+BAD = [
+    ('{ image = "missing.png" }', "", "plane", r"texture\.image: no such image file 'missing.png'"),
+    ('{ image = "bad.png" }', "", "plane", r"texture\.image: 'bad.png' is not a readable PNG image"),
+    ('{ image = "checker.gif" }', "", "plane", r"texture\.image: unsupported image format '.gif'"),
+    ('{ repeat = true }', "", "plane", r"texture\.image: missing"),
+    ('{ image = "checker.png", repeat = 1 }', "", "plane", r"texture\.repeat: expected true or false"),
+    ('{ image = "checker.png", scale = [1.0] }', "", "plane", r"texture\.scale"),
+    ('{ image = "checker.png", wrap = "mirror" }', "", "plane", r"texture\.wrap: unknown key"),
+    ('{ image = "checker.png" }', "", "icosphere", r"texture: the generator 'icosphere' has no texture coordinates"),
+    ('{ image = "checker.png" }', "", "flat.stl", r"texture: the mesh file 'flat.stl' has no texture coordinates"),
+    ('"checker.png"', "", "plane", r"texture: expected a table"),
+]
+
+
+@pytest.mark.parametrize("texture,params,mesh,message", BAD, ids=[b[3][:40] for b in BAD])
+def test_scene_file_texture_errors_name_the_file_and_key(tmp_path, texture, params, mesh, message):
+    (tmp_path / "bad.png").write_bytes(b"not a png at all")
+    (tmp_path / "flat.stl").write_text("solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
+                                       "vertex 0 1 0\nendloop\nendfacet\nendsolid t\n")
+    path = _scene_file(tmp_path, texture, mesh, params)
+    with pytest.raises(SceneError, match=r"scene\.toml: \[\[object\]\] #1 " + message) as err:
+        load_scene(path)
+    assert "\n" not in str(err.value)
+
+
+def test_a_bad_texture_image_is_exit_2_without_a_traceback(tmp_path, capsys):
+    from conftest import run_cli
+
+    path = _scene_file(tmp_path, '{ image = "missing.png" }')
+    rc, err, _ = run_cli(capsys, "render", str(path), "-o", str(tmp_path / "x.png"))
+    assert rc == 2 and len(err) == 1 and "texture.image: no such image file 'missing.png'" in err[0], err
+
+
+def test_read_image_keeps_vtks_row_order(tmp_path):
+    """A PNG's top row is the image's last row (v near 1), as VTK's readers and pv.Texture put it."""
+    pv = pytest.importorskip("pyvista")
+    top_red = np.zeros((2, 3, 3), np.uint8)
+    top_red[0, 0] = (255, 0, 0)  # numpy image: row 0 is the picture's top
+    pv.ImageData(dimensions=(3, 2, 1))  # VTK is importable
+    from PIL import Image
+
+    Image.fromarray(top_red).save(tmp_path / "t.png")
+    t = read_image(tmp_path / "t.png", "x")
+    np.testing.assert_array_equal(t[1, 0], [1.0, 0.0, 0.0])
+    np.testing.assert_array_equal(t[0, 0], [0.0, 0.0, 0.0])

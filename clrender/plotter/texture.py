@@ -25,8 +25,8 @@ from typing import Optional
 import numpy as np
 
 from clrender.scene import ColorData
+from clrender.textureio import image_texels, srgb_to_linear
 
-VTK_UNSIGNED_CHAR = 3
 WRAP_NAMES = {0: "clamp to edge", 1: "repeat", 2: "mirrored repeat", 3: "clamp to border"}
 
 
@@ -47,35 +47,10 @@ def _image_of(texture):
     return texture.GetInput()
 
 
-def srgb_to_linear(c: np.ndarray) -> np.ndarray:
-    """The sRGB decoding OpenGL applies to an sRGB texture's texels (EXT_texture_sRGB)."""
-    c = np.asarray(c, np.float64)
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
-
-
 def texture_image(texture) -> tuple[Optional[np.ndarray], list]:
     """(the texels (rows, width, 3) in [0, 1], row 0 at t = 0, or None; issues)."""
-    from vtk.util.numpy_support import vtk_to_numpy
-
-    image = _image_of(texture)
-    if image is None or image.GetNumberOfPoints() == 0:
-        return None, [("texture", "the texture has no image")]
-    scalars = image.GetPointData().GetScalars()
-    if scalars is None:
-        return None, [("texture", "the texture image has no scalars")]
-    nx, ny, nz = image.GetDimensions()
-    if nz != 1:
-        return None, [("texture", f"a {nx}x{ny}x{nz} texture (3D)")]
-    if scalars.GetDataType() != VTK_UNSIGNED_CHAR:
-        return None, [("texture", f"texels of type {scalars.GetDataTypeAsString()} (VTK maps them through a "
-                                  "lookup table)")]
-    comps = scalars.GetNumberOfComponents()
-    raw = vtk_to_numpy(scalars).reshape(ny, nx, comps).astype(np.float64) / 255.0
-    rgb = np.repeat(raw[..., :1], 3, axis=2) if comps < 3 else raw[..., :3]
-    issues = []
-    if comps in (2, 4) and raw[..., -1].min() < 1.0:
-        issues.append(("texture alpha", "the texture has transparent texels: rendered opaque"))
-    if texture.GetUseSRGBColorSpace():
+    rgb, issues = image_texels(_image_of(texture))
+    if rgb is not None and texture.GetUseSRGBColorSpace():
         rgb = srgb_to_linear(rgb)
     return rgb, issues
 
