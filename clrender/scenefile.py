@@ -866,8 +866,8 @@ def to_file(scene: Scene, path) -> Path:
         raise SceneError(f"{path}: a scene file must end in .toml")
     for k, obj in enumerate(scene.objects, 1):
         if obj.colors is not None and obj.colors.kind != "texture":
-            raise SceneError(f"{path}: object #{k} ({obj.name or obj.mesh.name}) has colour from scalars "
-                             "(a colour table or RGB colours), which scene files cannot hold yet")
+            raise SceneError(f"{path}: object #{k} ({obj.name or obj.mesh.name}) has colour from data "
+                             "(scalars: a colour table or RGB colours), which scene files cannot hold yet")
     objects, written, images = [], [], []
     for k, obj in enumerate(scene.objects, 1):
         spec = obj.mesh.info.get("spec") if isinstance(obj.mesh.info, dict) else None

@@ -113,6 +113,16 @@ def _mesh_digest(h, mesh) -> None:
     h.update(repr(getattr(mesh, "surface", None)).encode())
 
 
+def _colors_digest(h, colors) -> None:
+    """Colour data (a texture's image and coordinates): the files named in the document may change."""
+    if colors is None:
+        return
+    h.update(f"{colors.kind}{getattr(colors, 'repeat', '')}{getattr(colors, 'interpolate', '')}".encode())
+    for a in (colors.values, colors.table):
+        if a is not None:
+            h.update(np.ascontiguousarray(a, np.float64).tobytes())
+
+
 def _kernel_digest() -> str:
     """The kernel sources: a change to them (a fix) must not reuse an old reference."""
 
@@ -130,6 +140,7 @@ def reference_key(scene: Scene, settings: dict) -> str:
     h.update(json.dumps(_scene_document(scene), sort_keys=True, default=repr).encode())
     for obj in scene.objects:
         _mesh_digest(h, obj.mesh)
+        _colors_digest(h, getattr(obj, "colors", None))
     h.update(json.dumps(settings, sort_keys=True, default=repr).encode())
     h.update(str(REFERENCE_VERSION).encode())
     h.update(_kernel_digest().encode())
@@ -264,9 +275,10 @@ def model_reference(renderer, scene: Scene, normals: str = "quadratic", cache: O
 def has_surface(scene: Scene) -> bool:
     """Every object's mesh keeps its analytic surface and parameters, and the scene uses eq. (1) as
     docs/design.md states it (the host shading of :func:`clrender.oracle.shade`; VTK's lighting model
-    is the kernels' alone)."""
+    is the kernels' alone) with material colours only (colour data and textures: the model reference alone)."""
     return (getattr(scene, "lighting_model", "clrender") == "clrender"
             and all(getattr(o.mesh, "surface", None) is not None and getattr(o.mesh, "uv", None) is not None
+                    and getattr(o, "colors", None) is None  # the host shading takes the material colour only
                     for o in scene.objects))
 
 
