@@ -274,7 +274,7 @@ def scene_summary(name: str, records, has_surface: bool) -> str:
     out = [f"### {name}: footprint against phong, Toksvig and supersampling", "",
            "RMSE over interior pixels against the model reference of each method's normal model"
            + ("; the surface column against the analytic surface." if has_surface else
-              " (a mesh file: no analytic surface)."), ""]
+              " (no surface reference: a mesh file, or colour data such as a texture)."), ""]
     if phong is None:
         return "\n".join(out + ["(phong was not run)", ""])
     out += ["| method | samples | device ms | RMSE | RMSE / phong | time / phong | RMSE removed per extra ms | "
