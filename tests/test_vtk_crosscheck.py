@@ -235,7 +235,18 @@ def case_textured_globe(repeat, interpolate, img=None):
     return p
 
 
+def case_earth_globe():
+    """PyVista's bundled globe and its 2048 x 1024 earth texture (the issue's textured globe)."""
+    from pyvista import examples
+
+    p = _plotter()
+    p.add_mesh(examples.load_globe(), texture=pv.read_texture(examples.mapfile), smooth_shading=True)
+    p.camera_position = [(2.6e10, -1.9e10, 1.1e10), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)]
+    return p
+
+
 TEXTURE_CASES = {
+    "texture-earth-globe-repeat-nearest": case_earth_globe,
     "texture-plane-repeat-nearest": lambda: case_textured_plane(True, False),
     "texture-plane-clamp-nearest": lambda: case_textured_plane(False, False),
     "texture-plane-repeat-linear": lambda: case_textured_plane(True, True),
