@@ -279,6 +279,8 @@ def _job_math(out_dir: Path) -> dict:
         got = mk.footprint(ray_camera(scene, W, H), rng.uniform(0, W, (k, 2)), A, N, P)
         outs += list(got.values())
         outs.append(mk.concentric_disk(rng.uniform(0, 1, (k, 2))))
+        uv = np.concatenate([rng.uniform(-3, 4, (k, 2)), [[0.0, 1.0], [1.0, 0.0], [-1e6 - 0.25, 1e6 + 0.5]]])
+        outs += [mk.texture(rng.uniform(0, 1, (3, 5, 3)), uv, r, i) for r in (True, False) for i in (True, False)]
         ab = rng.uniform(-4, 4, (3, 8))  # t_builtins: finite inputs, one lane group each way
         outs += [v for name, v in mk.builtins(*ab).items() if name not in ("isfinite", "any", "all")]
         finite[precision] = bool(all(np.isfinite(np.asarray(o, float)).all() for o in outs))
