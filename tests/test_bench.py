@@ -37,10 +37,16 @@ def test_every_method_on_every_scene(quick):
     assert len(scenes) >= 4
     assert doc["sections"]["accuracy"]["skipped"] == []
     seen = {(r["scene"], r["method"], r["samples"]) for r in doc["records"]}
+    # methods whose options refuse colour data (a texture): only on the scenes that have it, and said so
+    refused = {(s["scene"], s["method"], s["samples"]) for s in doc["sections"]["accuracy"]["not_applicable"]}
+    assert {k[0] for k in refused} <= {"checker_plane"}, refused
+    assert all(("field=" in k[1] or "edges=neighbours" in k[1]) for k in refused), refused
+    assert "Not applicable" in (out / "results.md").read_text() or not refused
     for scene in scenes:
         for m in accuracy.methods():
             for S in (context.QUICK_COUNTS if m.multi else (1,)):
-                assert (scene, m.label, S) in seen, (scene, m.label, S)
+                assert (scene, m.label, S) in seen | refused, (scene, m.label, S)
+                assert not ((scene, m.label, S) in seen and (scene, m.label, S) in refused)
         assert (scene, accuracy.REFERENCE_LABEL, 256) in seen
     assert len(doc["records"]) == len(seen)
 

@@ -87,15 +87,21 @@ class AccuracySection:
         return len(ctx.scenes) * (per_scene * (ctx.runs + 1) + 2)
 
     def run(self, ctx) -> SectionReport:
-        records, skipped, scenes = [], [], {}
+        records, skipped, refused, scenes = [], [], [], {}
         chosen = self.selected(ctx.args)
         for bs in ctx.scenes:
             rec, skip, shown, refs = self._scene(ctx, bs, chosen)
             records += rec
-            skipped += skip
+            skipped += [s for s in skip if not s["refused"]]
+            refused += [s for s in skip if s["refused"]]
             scenes[bs.name] = (rec, shown, refs)
         report = bench_report.accuracy_report(ctx, records, skipped, scenes)
-        report.data = {"skipped": skipped, "methods": [m.label for m in chosen], "counts": list(ctx.counts)}
+        if refused:  # a method's option refusing the scene's colour data (a texture, scalars): by design
+            report.markdown += "\n".join(["", "Not applicable (the method refuses the scene's colour data):", ""]
+                                         + [f"- {s['scene']}: {s['method']} x{s['samples']}: {s['error']}"
+                                            for s in refused] + [""])
+        report.data = {"skipped": skipped, "not_applicable": refused, "methods": [m.label for m in chosen],
+                       "counts": list(ctx.counts)}
         return report
 
     def _scene(self, ctx, bs: BenchScene, chosen):
@@ -110,7 +116,9 @@ class AccuracySection:
         for key, m in measured.items():
             records.append(self._record(ctx, bs, scene, key[1], key[2], m, refs, masks))
             shown[key[1]] = m.result.rgb  # counts ascend: the largest stays
-        skipped = [{"scene": k[0], "method": k[1], "samples": k[2], "error": str(e)} for k, e in failed.items()]
+        data = any(getattr(o, "colors", None) is not None for o in scene.objects)
+        skipped = [{"scene": k[0], "method": k[1], "samples": k[2], "error": str(e),
+                    "refused": data and isinstance(e, OptionError)} for k, e in failed.items()]
         ctx.step(f"{bs.name}: reference")
         records.append(self._reference_record(ctx, bs, scene, refs, masks))
         return records, skipped, shown, refs
