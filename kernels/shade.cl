@@ -13,7 +13,8 @@
  *   NORMALS_QUADRATIC, FIELD_{EXTEND,ENLARGED,HYBRID}, EDGES_CLIP,
  *   BARY_{SIDES,KAHAN}, FOOTPRINT_ELLIPSE, SPECULAR_PHONG, PARALLEL,
  *   SPEC_EXPONENT_INT, N_LIGHTS, LIGHT<k>_TYPE, NO_{AMBIENT,DIFFUSE,SPECULAR},
- *   COLOR_DATA (colour from data per sample, kernels/colors.h),
+ *   COLOR_DATA (colour from data per sample, kernels/colors.h), COLOR_TEXTURE
+ *   (a texture image multiplying the lit colour, kernels/texture.h),
  *   ONE_SIDED (scene specialisation, clrender/effects.py), VW, REAL_DOUBLE;
  *   CLR_NO_TRANSPOSE and CLR_GENERAL_LOOP turn the exact shortcuts off (the
  *   transposed triangle gather, the footprint loop without ray tests and
