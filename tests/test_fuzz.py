@@ -320,7 +320,8 @@ COLOR_BASE = {k: v for k, v in COLOR_VALUES.items() if k != "color_data"}
 SCHEMA_KEYS = {"[render]": scenefile._RENDER_KEYS, "[camera]": scenefile._CAMERA_KEYS,
                "[ambient]": scenefile._AMBIENT_KEYS, "[[light]]": scenefile._LIGHT_KEYS,
                "[[object]]": scenefile._OBJECT_KEYS, "[shading]": scenefile._SHADING_KEYS}
-OPTIONAL = {("[shading]", "adaptive")}  # None by default: the base leaves it out (mode footprint takes it)
+OPTIONAL = {("[shading]", "adaptive"),  # None by default: the base leaves it out (mode footprint takes it)
+            ("[[object]]", "texture")}  # needs an image file beside the scene: tests/test_texture.py's errors
 
 
 def test_the_corpus_base_covers_every_schema_key():
