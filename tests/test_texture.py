@@ -6,21 +6,27 @@ the oracle itself against OpenGL's rules worked by hand, and whole renders in ev
 tests/test_vtk_crosscheck.py."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from clrender import meshes
 from clrender import oracle as ref
-from clrender.errors import OptionError
+from clrender.errors import SceneError
 from clrender.layout import COLOR_KINDS, MATERIAL
 from clrender.mathtest import MathKernels
 from clrender.oracle.texture import sample_texture
 from clrender.prepare import pack_materials, prepare_scene
 from clrender.scene import Camera, ColorData, Light, Material, RenderSettings, Scene, SceneObject, ShadingOptions
+from clrender.scenefile import load_scene, to_file
 from clrender.shade import color_defines
+from clrender.textureio import read_image, write_png
 
 from conftest import assert_finite
 from test_colors import away_from_edges
+from test_footprint import centre_faces
+from test_subdivide_colors import object_meshes
 
 FLAGS = [(r, i) for r in (True, False) for i in (True, False)]
 FLAG_IDS = [f"{'repeat' if r else 'clamp'}-{'linear' if i else 'nearest'}" for r, i in FLAGS]
@@ -223,18 +229,28 @@ def test_the_texture_program_is_built_only_for_textures():
     assert d.get("COLOR_DATA") and "COLOR_TEXTURE" not in d
 
 
-def test_the_90_degree_subdivision_refuses_textures():
-    with pytest.raises(OptionError, match="--field enlarged"):
-        prepare_scene(texture_scene(), ShadingOptions(mode="footprint", samples=4, field="enlarged"))
+@pytest.mark.parametrize("field", ["enlarged", "hybrid"])
+def test_textures_through_the_90_degree_subdivision_match_the_oracle(renderer, field):
+    """The subdivision carries the (u, v) corners (clrender/subdivide.py): the image matches the
+    oracle rendering the same subdivided triangles with the texture coordinates it carries itself
+    (clrender/oracle: found on the original faces by geometry)."""
+    scene = texture_scene()
+    opts = ShadingOptions(mode="footprint", samples=4, field=field)
+    res = renderer.render(scene, mode="footprint", samples=4, field=field)
+    assert_finite(res.rgb)
+    assert res.info["triangles_added"] > 0
+    prepared = renderer.prepare(scene, opts)
+    want = ref.render_reference(scene, opts, meshes=object_meshes(prepared, len(scene.objects)))
+    interior = (centre_faces(renderer, scene, opts) == want["face"]) & (want["face"] >= 0)
+    assert interior.sum() > 2000
+    err = np.abs(res.rgb - want["rgb"]).max(axis=-1)[interior]
+    assert (err <= 1e-4).mean() >= 0.995, f"{(err > 1e-4).mean():.3%} off, max {err.max():.2e}"
+    plain = Scene(**{**scene.__dict__, "objects": [SceneObject(o.mesh, o.material, o.name) for o in scene.objects]})
+    assert np.abs(renderer.render(plain, mode="footprint", samples=4, field=field).rgb - res.rgb).max() > 0.3
 
 
 # ---------------------------------------------------------------- scene files
 
-from pathlib import Path  # noqa: E402
-
-from clrender.errors import SceneError  # noqa: E402
-from clrender.scenefile import load_scene, to_file  # noqa: E402
-from clrender.textureio import read_image, write_png  # noqa: E402
 
 SCENE = """[render]
 width = 48
