@@ -38,19 +38,20 @@ from __future__ import annotations
 
 import warnings
 from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Optional
 
 import numpy as np
 
 from clrender.camera import clipping_range
+from clrender.datacolors import MappedColors
 from clrender.errors import SceneError
 from clrender.mesh import Mesh
 from clrender.meshio import angle_weighted_normals
 from clrender.options import ShadingOptions
 from clrender.plotter.colormap import map_scalars
 from clrender.plotter.texture import read_texture, vtk_texture
-from clrender.scene import Camera, ColorData, Light, Material, RenderSettings, Scene, SceneObject, register_scene_io
+from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, register_scene_io
 
 VTK_FLAT = 0
 VTK_SURFACE = 2
@@ -262,14 +263,6 @@ def _unit_normals(normals: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     return np.where(ok, normals / np.where(ok, length, 1.0), fallback)
 
 
-@dataclass
-class _PointColors:
-    """Colour data per point of the surface (colormap.py's MappedColors, or a texture's)."""
-
-    data: ColorData
-    per_cell: bool
-
-
 class NoSurface(Exception):
     """An actor's dataset has no polygons or strips (points, lines, edges): skipped."""
 
@@ -299,7 +292,7 @@ def actor_mesh(actor, label: str, data=None, ignored: Optional[list] = None):
         if mapped is not None:  # PyVista's add_mesh turns scalars off with a texture; raw VTK may not
             _ignore(label, "scalars", "VTK colours it by scalars under its texture: the texture alone is shown",
                     ignored)
-        mapped = _PointColors(texture.colors, False)
+        mapped = MappedColors(texture.colors, False)  # its alpha is one of texture.issues
     points = vtk_to_numpy(poly.GetPoints().GetData()).astype(np.float64)
     vtk_normals = poly.GetPointData().GetNormals()
     smooth = actor.GetProperty().GetInterpolation() != VTK_FLAT and vtk_normals is not None
