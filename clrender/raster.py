@@ -298,12 +298,14 @@ class Rasterizer:
         return events
 
     # -- the pass -----------------------------------------------------------------
-    def visibility(self, prepared, raycam, W, H, offsets, count_coverage=False, region=None):
+    def visibility(self, prepared, raycam, W, H, offsets, count_coverage=False, region=None, wait=True):
         """Triangle id per (pixel, sample), image rows downwards: (h*w*S,) int32 device buffer.
 
         W, H is the full image; ``region`` (col0, row0, w, h) a part of it (default: all),
         computed exactly as in the whole image.  Returns (vis_buf, coverage or None, timings dict).
-        The buffer is the rasterizer's own, valid until its next call.
+        The buffer is the rasterizer's own, valid until its next call.  ``wait`` False returns as
+        soon as the kernels are enqueued (the caller enqueues shading behind them on the same
+        in-order queue); its timings then hold the events until :func:`resolve_timings`.
         """
         import pyopencl as cl
 
@@ -312,22 +314,34 @@ class Rasterizer:
         self._upload_geometry(prepared)
         n_tx, n_ty = -(-W // TILE), -(-H // TILE)
         M, near = window_matrix(raycam, prepared.center, prepared.bounds)
-        setup_events = self._setup(M, near, wx0, wy0, W, H)
-        tile_first, tile_tris, n_pairs, bin_events = self._bin(n_tx, n_tx * n_ty, wx0, wy0)
         S = int(offsets.shape[0])
-        self._upload_offsets(offsets)
+        # host work before the first kernel: none is left between them but the pair count's readback
         front = np.float32(front_orientation(prepared, raycam, M))
+        self._upload_offsets(offsets)
         vis_buf = self._exact("vis", 4 * W * H * S)
         cov_buf = self._exact("coverage", 4 * W * H * S) if count_coverage else None
+        setup_events = self._setup(M, near, wx0, wy0, W, H)
+        tile_first, tile_tris, n_pairs, bin_events = self._bin(n_tx, n_tx * n_ty, wx0, wy0)
         raster_events = self._rasterize((tile_first, tile_tris), n_tx, n_ty, S, near, front, wx0, wy0, W, H,
                                         vis_buf, cov_buf)
-        names = ("transform", "setup", "count_bins", "bin_totals", "scan_bins", "bin_offsets", "scatter_bins")
-        stages = {n: _event_ms([e]) for n, e in zip(names, setup_events + bin_events)}
-        timings = {"raster_setup_ms": sum(stages.values()), "raster_ms": _event_ms(raster_events),
-                   "tile_pairs": n_pairs, "raster_stages_ms": stages}
+        timings = {"tile_pairs": n_pairs, "events": (setup_events + bin_events, raster_events)}
         coverage = None
         if count_coverage:
             coverage = np.empty(W * H * S, np.int32)
             cl.enqueue_copy(self.queue, coverage, cov_buf)
             coverage = coverage.reshape(H, W, S)
-        return vis_buf, coverage, timings
+        return vis_buf, coverage, resolve_timings(timings) if wait else timings
+
+
+STAGE_NAMES = ("transform", "setup", "count_bins", "bin_totals", "scan_bins", "bin_offsets", "scatter_bins")
+
+
+def resolve_timings(timings: dict) -> dict:
+    """A visibility pass's timings from its events (waits for them): raster_setup_ms (every kernel
+    before the tile kernel), raster_ms (the tile kernel), raster_stages_ms per kernel, tile_pairs."""
+    if "events" not in timings:
+        return timings
+    setup_events, raster_events = timings["events"]
+    stages = {n: _event_ms([e]) for n, e in zip(STAGE_NAMES, setup_events)}
+    return {"raster_setup_ms": sum(stages.values()), "raster_ms": _event_ms(raster_events),
+            "tile_pairs": timings["tile_pairs"], "raster_stages_ms": stages}

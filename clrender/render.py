@@ -6,7 +6,6 @@ the one-call API.
 """
 from __future__ import annotations
 
-import hashlib
 import threading
 import time
 from dataclasses import dataclass, field
@@ -14,12 +13,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from clrender.camera import ray_camera
+from clrender.digests import DigestCache, object_fingerprint
 from clrender.devices import cl_device, context_and_queue, list_devices, select_device_index
 from clrender.errors import SceneError
 from clrender.lights import pack_lights
 from clrender.patterns import sample_offsets
 from clrender.prepare import pack_materials, prepare_scene, needs_subdivision
-from clrender.raster import Rasterizer
+from clrender.raster import Rasterizer, resolve_timings
 from clrender.adaptive import check_adaptive, shade_adaptive
 from clrender.effects import derive_effects
 from clrender.neighbours import check_neighbours, check_neighbours_scene, halo_region, shade_neighbours
@@ -127,33 +127,6 @@ def check_value_range(scene: Scene, precision: str, center, bounds=None) -> None
                              f"shading resolves ({coord_limit:g}){hint}")
 
 
-def mesh_fingerprint(mesh) -> bytes:
-    """A digest of what a prepared mesh is made of: vertices, faces and normals (bytes, dtype,
-    shape).  The cache keys by it, so a mesh changed in place (``vertices *= 0.5``), given new
-    arrays or fewer faces is prepared again; SHA-1 hashes about 1.7 GB/s here."""
-    h = hashlib.sha1()
-    for a in (mesh.vertices, mesh.faces, mesh.normals):
-        a = np.ascontiguousarray(a)
-        h.update(f"{a.dtype.str}{a.shape}".encode())
-        h.update(memoryview(a).cast("B") if a.size else b"")
-    return h.digest()
-
-
-def object_fingerprint(obj) -> bytes:
-    """What an object contributes to its prepared mesh: the mesh, its colour data, its culling."""
-    h = hashlib.sha1(mesh_fingerprint(obj.mesh))
-    colors = getattr(obj, "colors", None)
-    if colors is not None:
-        h.update(colors.kind.encode())
-        for a in (colors.values, colors.table):
-            if a is not None:
-                a = np.ascontiguousarray(a, np.float64)
-                h.update(f"{a.shape}".encode())
-                h.update(memoryview(a).cast("B") if a.size else b"")
-    h.update(str(getattr(obj.material, "culling", "none")).encode())
-    return h.digest()
-
-
 _locks_lock = threading.Lock()
 _device_locks: dict = {}
 
@@ -186,6 +159,7 @@ class Renderer:
         self.rasterizer = Rasterizer(self.ctx, self.queue, self.device)
         self.shader = Shader(self.ctx, self.queue, self.device)
         self._prepared: dict = {}
+        self._digests = DigestCache()  # the meshes' digests: a camera move compares bytes, hashes none
         self.prepare_count = 0  # real preparations (tests: an unchanged mesh adds none)
         self._lock = device_lock(self.device_index)
 
@@ -193,10 +167,10 @@ class Renderer:
         """The prepared mesh, cached per object content (:func:`object_fingerprint`) and subdivision settings."""
         sub = (opts.subdivide_angle, opts.subdivide_depth) if needs_subdivision(opts) else None
         # colour data and culling are per-triangle data of the prepared mesh too: part of the key
-        if fingerprints is None:
-            fingerprints = tuple(object_fingerprint(o) for o in scene.objects)
-        key = (fingerprints, sub)
         with self._lock:
+            if fingerprints is None:
+                fingerprints = tuple(object_fingerprint(o, self._digests.digest) for o in scene.objects)
+            key = (fingerprints, sub)
             hit = self._prepared.get(key)
             if hit is None:
                 hit = prepare_scene(scene, opts)
@@ -206,14 +180,14 @@ class Renderer:
                 self._prepared[key] = hit
             return hit
 
-    @staticmethod
-    def _fingerprints(scene):
+    def _fingerprints(self, scene):
         """The meshes' digests, or None where an object is no well-formed mesh (validate says why)."""
         try:
             if not all(isinstance(a, np.ndarray) for o in scene.objects
                        for a in (o.mesh.vertices, o.mesh.faces, o.mesh.normals)):
                 return None
-            return tuple(object_fingerprint(o) for o in scene.objects)
+            with self._lock:
+                return tuple(object_fingerprint(o, self._digests.digest) for o in scene.objects)
         except (AttributeError, TypeError, ValueError):
             return None
 
@@ -254,9 +228,13 @@ class Renderer:
         # edges "neighbours" (clrender/neighbours.py) reads the 3 x 3 neighbourhood: a one-pixel halo
         halo = halo_region(region, W, H) if frame.neighbours else None
         for vis_off, shade_off in frame.chunks:
-            vis_buf = self._raster(prepared, frame.raycam, W, H, vis_off, halo[0] if halo else region, timings)
+            # shading is enqueued behind the raster pass on the in-order queue, no wait between them;
+            # its inputs are written first (Shader.stage: a write would wait for the raster kernels)
+            self.shader.stage(prepared, frame.materials, frame.lights, frame.raycam, shade_off, opts.precision)
+            vis_buf, pending = self._raster(prepared, frame.raycam, W, H, vis_off, halo[0] if halo else region)
             img, adaptive_info = self._shade(vis_buf, prepared, scene, frame, shade_off, opts, W, H,
                                              lanes, region, halo, timings)
+            self._raster_timings(pending, timings)
             acc = accumulate(acc, img, shade_off.shape[0] / frame.S, len(frame.chunks))
         timings["prepare_ms"] = (t_prep - t0) * 1e3
         timings["total_ms"] = (time.perf_counter() - t0) * 1e3
@@ -288,15 +266,20 @@ class Renderer:
         return _Frame(raycam, pack_lights(scene, raycam.f), pack_materials(scene), effects, defines, S, offsets,
                       visibility_chunks(opts.mode, offsets, S, W, H), neighbours)
 
-    def _raster(self, prepared, raycam, W, H, vis_off, region, timings):
-        """The visibility pass for one chunk of samples."""
-        vis_buf, _, rt = self.rasterizer.visibility(prepared, raycam, W, H, vis_off, region=region)
+    def _raster(self, prepared, raycam, W, H, vis_off, region):
+        """The visibility pass for one chunk of samples, enqueued: (its buffer, its pending timings)."""
+        vis_buf, _, pending = self.rasterizer.visibility(prepared, raycam, W, H, vis_off, region=region, wait=False)
+        return vis_buf, pending
+
+    @staticmethod
+    def _raster_timings(pending, timings) -> None:
+        """A visibility pass's kernel times (its events, done by now) added to the frame's."""
+        rt = resolve_timings(pending)
         timings["raster_setup_ms"] += rt["raster_setup_ms"]
         timings["raster_ms"] += rt["raster_ms"]
         for name, ms in {**rt["raster_stages_ms"], "rasterize": rt["raster_ms"]}.items():  # per kernel, summed
             key = f"raster_stage_{name}_ms"
             timings[key] = timings.get(key, 0.0) + ms
-        return vis_buf
 
     def _shade(self, vis_buf, prepared, scene, frame, shade_off, opts, W, H, lanes, region, halo, timings):
         """The shading pass for one chunk of samples: adaptive where asked (clrender/adaptive.py),

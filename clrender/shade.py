@@ -120,6 +120,9 @@ def shading_defines(opts: ShadingOptions, parallel: bool, lanes: int) -> dict:
     return d
 
 
+CONSTANT_BUFFERS = ("lights", "camera", "offsets")  # per-frame inputs no kernel writes
+
+
 @dataclass
 class _Output:
     buf: object
@@ -135,6 +138,8 @@ class Shader:
         self.uploads = 0
         self.allocations = 0  # per-frame buffers are kept and grown, never reallocated for a camera move
         self._frame_bufs: dict = {}
+        self._written: dict = {}  # CONSTANT_BUFFERS: (buffer, the bytes last written to it)
+        self.constant_writes = 0  # writes to CONSTANT_BUFFERS (tests: an unchanged input is not written again)
 
     def _frame_buffer(self, name, host=None, nbytes=0):
         """The kept buffer ``name`` (at least ``nbytes`` or host's size), ``host`` copied in."""
@@ -146,7 +151,14 @@ class Shader:
             buf = self._frame_bufs[name] = cl.Buffer(self.ctx, cl.mem_flags.READ_WRITE, nbytes)
             self.allocations += 1
         if host is not None:
-            cl.enqueue_copy(self.queue, buf, np.ascontiguousarray(host))
+            host = np.ascontiguousarray(host)
+            if name in CONSTANT_BUFFERS:  # the kernels only read these: unchanged bytes are not written again
+                data, last = host.tobytes(), self._written.get(name)
+                if last is not None and last[0] is buf and last[1] == data:
+                    return buf
+                self._written[name] = (buf, data)
+                self.constant_writes += 1
+            cl.enqueue_copy(self.queue, buf, host)
         return buf
 
     def _output_buffer(self, rgb):
@@ -200,6 +212,21 @@ class Shader:
         self._prepared = prepared  # keeps id(prepared) unique while it is the key
         self.uploads += 1
 
+    def _constants(self, prepared, lights, raycam, offsets, rt):
+        """The frame's lights, camera and sample offsets in their kept buffers: (3 buffers, lights)."""
+        lights, cam = centred_frame(prepared, lights, raycam)
+        return (self._frame_buffer("lights", in_range(lights, rt)), self._frame_buffer("camera", cam.astype(rt)),
+                self._frame_buffer("offsets", np.ascontiguousarray(offsets, np.float32)), lights.shape[0])
+
+    def stage(self, prepared, materials, lights, raycam, offsets, precision) -> None:
+        """Upload what a shading pass of these inputs reads, ahead of it: before the raster pass is
+        enqueued.  PoCL's host-to-device writes wait for every running kernel, even not blocking
+        and on another queue (3 s for a 3 s kernel, both PoCL builds), so a write between the passes
+        would hold the host until rasterising ends; the pass then finds its bytes written."""
+        rt = np.float64 if precision == "float64" else np.float32
+        self._upload(prepared, materials, precision)
+        self._constants(prepared, lights, raycam, offsets, rt)
+
     def shade(self, vis_buf, prepared, materials, lights, ambient, raycam, offsets, background, opts,
               W, H, lanes=None, extra_defines=None, region=None):
         """Run the kernel; returns ((h, w, 3) array in the precision's dtype, device ms).
@@ -220,17 +247,14 @@ class Shader:
         defines.update(extra_defines or {})
         kernel = get_kernel(self.ctx, self.device, "shade.cl", "shade", defines)
         self._upload(prepared, materials, precision)
-        lights, cam = centred_frame(prepared, lights, raycam)
-        lights_buf = self._frame_buffer("lights", in_range(lights, rt))
-        cam_buf = self._frame_buffer("camera", cam.astype(rt))
-        off_buf = self._frame_buffer("offsets", np.asarray(offsets, np.float32))
+        lights_buf, cam_buf, off_buf, n_lights = self._constants(prepared, lights, raycam, offsets, rt)
         rgb = np.empty((H, W, 3), rt)  # the kernel writes it interleaved
         out_buf = self._output_buffer(rgb)
         bg = [rt(v) for v in background]
         local = work_group_shape(self.device)
         groups_x = -(-(-(-W // lanes)) // local[0])
         ev = kernel(self.queue, (groups_x * local[0], H), local, vis_buf, self.tris_buf, self.mat_buf,
-                       self.mats_buf, self.attr_buf, self.table_buf, lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf,
+                       self.mats_buf, self.attr_buf, self.table_buf, lights_buf, np.int32(n_lights), rt(ambient), cam_buf, off_buf,
                        np.int32(offsets.shape[0]), bg[0], bg[1], bg[2], rt(opts.max_anisotropy),
                        np.int32(W), np.int32(H), np.int32(col0), np.int32(row0), np.int32(H_full), out_buf.buf)
         self._read_output(out_buf, rgb, [ev])

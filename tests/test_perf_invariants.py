@@ -88,3 +88,26 @@ def test_the_perf_report_runs_and_is_complete(default_renderer):
     assert all(r["device_ms"]["median"] > 0 for r in doc["visibility"]["rows"])
     assert doc["memory"]["camera_move_allocations"] == 0 and doc["memory"]["camera_move_geometry_uploads"] == 0
     assert doc["memory"]["device_bytes"] > 0 and doc["memory"]["host_peak_bytes"] > 0
+
+
+def test_camera_moves_hash_no_mesh_and_write_only_the_camera(device_index):
+    """A camera move compares the meshes' bytes with the copies the digest cache keeps (no SHA-1)
+    and writes the shading constants once, ahead of the raster pass (Shader.stage); the same scene
+    again writes none.  A change of light is written: the cached bytes never go stale."""
+    renderer = Renderer(device_index)
+    scene = orbit_scene(0.0)
+    renderer.render(scene, mode="phong")
+    hashed, writes = renderer._digests.hashed, renderer.shader.constant_writes
+    renderer.render(scene, mode="phong")
+    assert renderer._digests.hashed == hashed and renderer.shader.constant_writes == writes
+    moved = orbit_scene(30.0)
+    moved.objects[0] = scene.objects[0]
+    renderer.render(moved, mode="phong")
+    assert renderer._digests.hashed == hashed
+    assert renderer.shader.constant_writes == writes + 1  # the camera record only
+    moved.lights = [Light(direction=(0.3, -1.0, -0.2), color=(1.0, 0.5, 0.2))]
+    lit = renderer.render(moved, mode="phong").rgb
+    assert np.array_equal(lit, Renderer(device_index).render(moved, mode="phong").rgb)
+    scene.objects[0].mesh.vertices *= 0.9  # in place: hashed again, prepared again
+    renderer.render(scene, mode="phong")
+    assert renderer._digests.hashed == hashed + 1
