@@ -225,12 +225,12 @@ class Rasterizer:
             kern = self._kernels[key] = get_kernel(self.ctx, self.device, "raster.cl", name, defines)
         return kern
 
-    def _chunks(self, n_tiles: int) -> tuple:
+    def _chunks(self, n_bins: int) -> tuple:
         """(triangles per chunk, chunks) of the binning kernels; the lists do not depend on it."""
         cpu = is_cpu(self.device)
         per = CPU_TRIANGLES_PER_CHUNK if cpu else GPU_TRIANGLES_PER_CHUNK
         most = CPU_MAX_CHUNKS_PER_UNIT * self.device.max_compute_units if cpu else MAX_BIN_ENTRIES
-        n_chunks = max(1, min(-(-self.n_tri // per), most, MAX_BIN_ENTRIES // max(n_tiles, 1)))
+        n_chunks = max(1, min(-(-self.n_tri // per), most, MAX_BIN_ENTRIES // max(n_bins, 1)))
         return -(-max(self.n_tri, 1) // n_chunks), n_chunks
 
     # -- the stages -----------------------------------------------------------------
@@ -252,26 +252,29 @@ class Rasterizer:
         return ev
 
     def _bin(self, n_tx, n_tiles, wx0, wy0) -> tuple:
-        """Per tile, its triangles in id order: (tile_first, tile_tris, pairs, events)."""
+        """Per tile, its triangles in id order, in two bins by orientation (kernels/raster.cl
+        count_bins; bin 2 tile + 0 holds orientation +1, 2 tile + 1 the others): (tile_first, tile_tris,
+        pairs, events), tile_first with 2 n_tiles + 1 entries."""
         import pyopencl as cl
 
-        q, rect = self.queue, self._bufs["rect"]
-        chunk, n_chunks = self._chunks(n_tiles)
-        n16 = -(-n_tiles // 16) * 16  # the kernels read and write 16 tiles at a time
+        q, rect, aux = self.queue, self._bufs["rect"], self._bufs["aux"]
+        n_bins = 2 * n_tiles
+        chunk, n_chunks = self._chunks(n_bins)
+        n16 = -(-n_bins // 16) * 16  # the kernels read and write 16 bins at a time
         cnt = self._buffer("bin_counts", 4 * n16 * n_chunks)
         tile_first = self._buffer("tile_first", 4 * (n16 + 1))
         per_chunk = _ints(self.n_tri, chunk, n_tx, n16, n_chunks, wx0, wy0)
-        ev = [self._kernel("count_bins")(q, (n_chunks,), (1,), rect, *per_chunk, cnt)]
-        ev.append(self._kernel("bin_totals")(q, _padded(n16 // 16), (LOCAL,), cnt, *_ints(n_tiles, n16, n_chunks),
+        ev = [self._kernel("count_bins")(q, (n_chunks,), (1,), rect, aux, *per_chunk, cnt)]
+        ev.append(self._kernel("bin_totals")(q, _padded(n16 // 16), (LOCAL,), cnt, *_ints(n_bins, n16, n_chunks),
                                              tile_first))
-        ev.append(self._kernel("scan_bins")(q, (1,), (1,), tile_first, np.int32(n_tiles)))
+        ev.append(self._kernel("scan_bins")(q, (1,), (1,), tile_first, np.int32(n_bins)))
         ev.append(self._kernel("bin_offsets")(q, _padded(n16 // 16), (LOCAL,), cnt, tile_first,
-                                              *_ints(n_tiles, n16, n_chunks)))
+                                              *_ints(n_bins, n16, n_chunks)))
         total = np.zeros(1, np.int32)
-        cl.enqueue_copy(q, total, tile_first, src_offset=4 * n_tiles, wait_for=ev[-1:])
+        cl.enqueue_copy(q, total, tile_first, src_offset=4 * n_bins, wait_for=ev[-1:])
         n_pairs = int(total[0])
         tile_tris = self._buffer("tile_tris", 4 * n_pairs, spare=0.5)  # another view bins other counts
-        ev.append(self._kernel("scatter_bins")(q, (n_chunks,), (1,), rect, *per_chunk, cnt, tile_tris))
+        ev.append(self._kernel("scatter_bins")(q, (n_chunks,), (1,), rect, aux, *per_chunk, cnt, tile_tris))
         return tile_first, tile_tris, n_pairs, ev
 
     def _rasterize(self, bins, n_tx, n_ty, S, near, front, wx0, wy0, W, H, vis, cov) -> list:

@@ -431,25 +431,35 @@ inline int4 tile_rect(int4 r, int wx0, int wy0)
     return (int4)((r.x - wx0) / TILE, (r.y - wy0) / TILE, (r.z - wx0) / TILE, (r.w - wy0) / TILE);
 }
 
+/* A triangle's bin in its tile: 0 for orientation +1, 1 for -1 (aux's sign), so that the tile
+ * kernel reads the tile's front faces as one list and its back faces as another (issue 17: one
+ * pass over each, no per-pair orientation branch; the per-pixel kernel reads both as one). */
+inline int orientation_bin(global const float4 *aux, int t)
+{
+    return aux[2 * t + 1].z < 0.0f;
+}
+
 /* Binning, a counting sort without atomics: chunk c (one work-item) counts its
- * triangles [c chunk, (c + 1) chunk) per tile into cnt[c][tile]. */
-__kernel void count_bins(global const int4 *rect, int n_tri, int chunk, int n_tx, int n_tiles16, int n_chunks,
-                         int wx0, int wy0, global int *cnt)
+ * triangles [c chunk, (c + 1) chunk) per bin (2 tile + orientation_bin) into cnt[c][bin]. */
+__kernel void count_bins(global const int4 *rect, global const float4 *aux, int n_tri, int chunk, int n_tx,
+                         int n_bins16, int n_chunks, int wx0, int wy0, global int *cnt)
 {
     int c = get_global_id(0);
     if (c >= n_chunks) return;
-    global int *mine = cnt + (size_t)c * n_tiles16;
-    for (int k = 0; k < n_tiles16; ++k) mine[k] = 0;
+    global int *mine = cnt + (size_t)c * n_bins16;
+    for (int k = 0; k < n_bins16; ++k) mine[k] = 0;
     int end = min(n_tri, (c + 1) * chunk);
     for (int t = c * chunk; t < end; ++t) {
         int4 tr = tile_rect(rect[t], wx0, wy0);
+        int o = orientation_bin(aux, t);
         for (int ty = tr.y; ty <= tr.w; ++ty)
-            for (int tx = tr.x; tx <= tr.z; ++tx) mine[ty * n_tx + tx] += 1;
+            for (int tx = tr.x; tx <= tr.z; ++tx) mine[2 * (ty * n_tx + tx) + o] += 1;
     }
 }
 
-/* Tile totals and offsets, 16 tiles per work-item along rows of cnt (whose rows
- * are n_tiles16 = n_tiles rounded up to 16 long): cache lines, not strides.
+/* Bin totals and offsets, 16 bins per work-item along rows of cnt (whose rows
+ * are n_tiles16 = the bins rounded up to 16 long): cache lines, not strides.  Here
+ * and in scan_bins a "tile" is a bin: the host passes 2 n_tiles of them.
  * Plain arrays, not int16: PoCL 3.0's LLVM cannot lower int16 here. */
 __kernel void bin_totals(global const int *cnt, int n_tiles, int n_tiles16, int n_chunks, global int *tile_first)
 {
@@ -493,19 +503,20 @@ __kernel void bin_offsets(global int *cnt, global const int *tile_first, int n_t
     }
 }
 
-/* Each chunk writes its triangles, in id order, into the tiles' lists: per tile,
- * chunk by chunk, so a tile's list ascends in triangle id. */
-__kernel void scatter_bins(global const int4 *rect, int n_tri, int chunk, int n_tx, int n_tiles16, int n_chunks,
-                           int wx0, int wy0, global int *cnt, global int *tile_tris)
+/* Each chunk writes its triangles, in id order, into the bins' lists: per bin,
+ * chunk by chunk, so a bin's list ascends in triangle id. */
+__kernel void scatter_bins(global const int4 *rect, global const float4 *aux, int n_tri, int chunk, int n_tx,
+                           int n_bins16, int n_chunks, int wx0, int wy0, global int *cnt, global int *tile_tris)
 {
     int c = get_global_id(0);
     if (c >= n_chunks) return;
-    global int *next = cnt + (size_t)c * n_tiles16;
+    global int *next = cnt + (size_t)c * n_bins16;
     int end = min(n_tri, (c + 1) * chunk);
     for (int t = c * chunk; t < end; ++t) {
         int4 tr = tile_rect(rect[t], wx0, wy0);
+        int o = orientation_bin(aux, t);
         for (int ty = tr.y; ty <= tr.w; ++ty)
-            for (int tx = tr.x; tx <= tr.z; ++tx) tile_tris[next[ty * n_tx + tx]++] = t;
+            for (int tx = tr.x; tx <= tr.z; ++tx) tile_tris[next[2 * (ty * n_tx + tx) + o]++] = t;
     }
 }
 
@@ -566,6 +577,28 @@ inline float lanes_max(floatv v)
 #endif
 }
 
+/* some lane's sign bit set: an OR tree and one branch.  PoCL 3.1's any() of an int8 tests the
+ * lanes one by one, four extracts and four branches (perf annotate), in the hottest loop. */
+inline int lanes_any(intv m)
+{
+#if RVW == 16
+    int8 a8 = m.lo | m.hi;
+    int4 a = a8.lo | a8.hi;
+#elif RVW == 8
+    int4 a = m.lo | m.hi;
+#elif RVW == 4
+    int4 a = m;
+#endif
+#if RVW >= 4
+    int2 b = a.lo | a.hi;
+    return (b.x | b.y) < 0;
+#elif RVW == 2
+    return (m.x | m.y) < 0;
+#else
+    return m < 0;
+#endif
+}
+
 __kernel void rasterize_tiles(global const int *tile_first, global const int *tile_tris,
                               global const float4 *edges, global const float4 *aux, global const int4 *rect,
                               global const float *offsets, int sample_base, int n_samples_total,
@@ -593,8 +626,9 @@ __kernel void rasterize_tiles(global const int *tile_first, global const int *ti
         int lx0 = (tile % n_tx) * TILE, ly0 = (tile / n_tx) * TILE;
         int tw = min(TILE, W - lx0), th = min(TILE, H - ly0);
         int ax0 = wx0 + lx0, ay0 = wy0 + ly0; /* full-image pixel of the tile's corner */
-        int first = tile_first[tile], end = tile_first[tile + 1];
-        if (first == end) { /* no triangle: background, without the scratch planes' set-up and scans */
+        /* the tile's two bins (count_bins): orientation +1, then -1; front_sign's first */
+        int b0 = tile_first[2 * tile], b1 = tile_first[2 * tile + 1], b2 = tile_first[2 * tile + 2];
+        if (b0 == b2) { /* no triangle: background, without the scratch planes' set-up and scans */
             for (int ly = 0; ly < th; ++ly) {
                 size_t out = ((size_t)(H - 1 - (ly0 + ly)) * W + lx0) * n_samples_total + sample_base;
                 for (int lx = 0; lx < tw; ++lx, out += n_samples_total)
@@ -616,10 +650,11 @@ __kernel void rasterize_tiles(global const int *tile_first, global const int *ti
         }
         float zfar = INFINITY; /* the farthest depth in the tile after pass 0 */
         for (int pass = 0; pass < 2; ++pass) {
+            int first_bin = (pass == 0) == (front_sign > 0.0f); /* 1: the +1 bin [b0, b1) */
+            int first = first_bin ? b0 : b1, end = first_bin ? b1 : b2;
             for (int k = first; k < end; ++k) {
                 int t = tile_tris[k];
                 float4 a0 = aux[2 * t], a1 = aux[2 * t + 1];
-                if ((a1.z == front_sign) != (pass == 0)) continue;
 #ifndef COUNT_COVERAGE
                 if (a1.w > zfar) continue; /* every sample of it lies behind the tile's */
 #endif
@@ -646,7 +681,7 @@ __kernel void rasterize_tiles(global const int *tile_first, global const int *ti
                             intv m = in_box & ((s0 > 0.0f) | ((s0 == 0.0f) & tie0))
                                             & ((s1 > 0.0f) | ((s1 == 0.0f) & tie1))
                                             & ((s2 > 0.0f) | ((s2 == 0.0f) & tie2));
-                            if (!any(m)) continue;
+                            if (!lanes_any(m)) continue;
                             floatv sum = s0 + s1 + s2;
                             floatv d = (s0 * e0.w + s1 * e1.w + s2 * e2.w) / sum;
                             m = m & (sum > 0.0f) & (d > near_depth);
@@ -719,8 +754,8 @@ __kernel void rasterize_pixels(global const int *tile_first, global const int *t
         hits[s] = 0;
 #endif
     }
-    int end = tile_first[tile + 1];
-    for (int k = tile_first[tile]; k < end; ++k) {
+    int end = tile_first[2 * tile + 2]; /* both orientation bins (count_bins), as one list */
+    for (int k = tile_first[2 * tile]; k < end; ++k) {
         int t = tile_tris[k];
         int4 r = rect[t];
         if (px < r.x || px > r.z || py < r.y || py > r.w) continue;
@@ -741,7 +776,8 @@ __kernel void rasterize_pixels(global const int *tile_first, global const int *t
 #ifdef COUNT_COVERAGE
             hits[s] += 1;
 #endif
-            if (d < best[s]) { best[s] = d; id[s] = t; }
+            /* (depth, id) order: the two bins together are not in id order */
+            if (d < best[s] || (d == best[s] && t < id[s])) { best[s] = d; id[s] = t; }
         }
     }
     if (lx >= W || ly >= H) return;
