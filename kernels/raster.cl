@@ -549,6 +549,9 @@ inline int edge_tie(float4 e)
 #if TILE % RVW
 #error "TILE must be a multiple of RVW"
 #endif
+#ifndef PREFETCH_AHEAD
+#define PREFETCH_AHEAD 6
+#endif
 constant int LANE_INDEX[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
 typedef CLR_CAT(float, RVW) floatv;
 typedef CLR_CAT(int, RVW) intv;
@@ -654,6 +657,15 @@ __kernel void rasterize_tiles(global const int *tile_first, global const int *ti
             int first = first_bin ? b0 : b1, end = first_bin ? b1 : b2;
             for (int k = first; k < end; ++k) {
                 int t = tile_tris[k];
+#ifdef __OPTIMIZE__
+                /* a later pair's records, ahead of their use: the loads of a pair's 96 bytes (three
+                 * arrays, ids ascending but not adjacent) stalled its first compare (perf: 14 %) */
+                int tn = tile_tris[min(k + PREFETCH_AHEAD, end - 1)];
+                __builtin_prefetch(aux + 2 * tn);
+                __builtin_prefetch(edges + 3 * tn);
+                __builtin_prefetch(edges + 3 * tn + 2);
+                __builtin_prefetch(rect + tn);
+#endif
                 float4 a0 = aux[2 * t], a1 = aux[2 * t + 1];
 #ifndef COUNT_COVERAGE
                 if (a1.w > zfar) continue; /* every sample of it lies behind the tile's */

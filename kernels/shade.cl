@@ -614,12 +614,21 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
     vec3 rgb = footprint_average(T, F, cam, px, pyv, offsets, n_samples, lights, n_lights, ambient, covered);
     rgb = v3_select(background, rgb, covered);
 #else
+    /* Samples grouped by triangle: the lanes' triangles are gathered again only where some lane's id
+     * differs from the previous sample's (inside a triangle, once for all the pixel's samples).  The
+     * records are the same bytes, so every sample is computed exactly as with a gather of its own. */
+    int_v last = (int_v)(-2); /* no id: the first sample gathers */
+    tri_v Tid;
     for (int s = 0; s < n_samples; ++s) {
         real ox = offsets[2 * s], oy = offsets[2 * s + 1];
         int_v id = gather_int(vis, pix * n_samples + s, 1, 0);
         mask_v covered = TO_MASK_V(id >= (int_v)(0));
-        tri_v T = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));
-        T = WITH_COLOUR_DATA(T, attr, table, tri_mat, mats, id);
+        if (!ALL(id == last)) {
+            Tid = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));
+            Tid = WITH_COLOUR_DATA(Tid, attr, table, tri_mat, mats, id);
+            last = id;
+        }
+        tri_v T = Tid;
         real_v x = px + ox, y = (real_v)(py + oy);
         mask_v hit; real_v t;
         vec3 D = ray_direction(cam, x, y);
