@@ -97,13 +97,21 @@ def device_defines(device) -> dict:
     """Switches a device's kernels build with unless the caller sets them: CLR_INLINE_BUILTINS
     (kernels/builtins.h) where the builtins are calls (the wheel's PoCL); CLR_NO_TRANSPOSE off
     PoCL (Oclgrind): the 8-lane in-register transpose of kernels/triangles.h was measured on
-    PoCL only, and Oclgrind's uninitialised-value tracking flags its shuffles."""
+    PoCL only, and Oclgrind's uninitialised-value tracking flags its shuffles.  PoCL is told by
+    its platform's vendor and version ("The pocl project", "OpenCL 3.0 PoCL 3.1..."): its name is
+    "Portable Computing Language", and testing the name turned the transpose off on PoCL too."""
     d = {}
     if device_inlines_builtins(device):
         d["CLR_INLINE_BUILTINS"] = True
-    if "pocl" not in device.platform.name.lower():
+    if not is_pocl(device):
         d["CLR_NO_TRANSPOSE"] = True
     return d
+
+
+def is_pocl(device) -> bool:
+    """Whether a pyopencl device is PoCL's (Debian's, the wheel's), by its platform's vendor and version."""
+    p = device.platform
+    return "pocl" in f"{p.vendor} {p.version}".lower()
 
 
 def get_program(ctx, device, name: str, defines: dict | None = None, extra_options=()):

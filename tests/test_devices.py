@@ -107,3 +107,17 @@ def test_no_device_says_how_to_get_one(monkeypatch):
         select_device_index()
     with pytest.raises(DeviceError):
         default_device_index()
+
+
+def test_pocl_devices_build_the_transposed_gather():
+    """kernels/triangles.h's 8-lane transpose is on for every PoCL device: PoCL's platform is named
+    "Portable Computing Language", and a test of the name for "pocl" had turned it off on both
+    PoCL builds."""
+    from clrender.devices import cl_device
+    from clrender.programs import device_defines
+
+    pocl = [d for d in list_devices() if "PoCL" in d.platform_version]
+    if not pocl:
+        pytest.skip("no PoCL device")
+    for d in pocl:
+        assert "CLR_NO_TRANSPOSE" not in device_defines(cl_device(d.index)), d.label
