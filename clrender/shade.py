@@ -220,9 +220,10 @@ class Shader:
 
     def stage(self, prepared, materials, lights, raycam, offsets, precision) -> None:
         """Upload what a shading pass of these inputs reads, ahead of it: before the raster pass is
-        enqueued.  PoCL's host-to-device writes wait for every running kernel, even not blocking
-        and on another queue (3 s for a 3 s kernel, both PoCL builds), so a write between the passes
-        would hold the host until rasterising ends; the pass then finds its bytes written."""
+        enqueued.  A host-to-device write returns only when the queue's running kernel ends, even
+        one not blocking (both PoCL builds: after 1.2 s of a 1.2 s kernel, docs/profile.md), so a
+        write between the passes would hold the host until rasterising ends; the pass then finds
+        its bytes written."""
         rt = np.float64 if precision == "float64" else np.float32
         self._upload(prepared, materials, precision)
         self._constants(prepared, lights, raycam, offsets, rt)
