@@ -6,8 +6,9 @@
  *
  *   transform_vertices -> setup_triangles (edge functions, a depth bound, the
  *   pixel box of every sample the edge test can accept) -> count_bins ->
- *   bin_totals -> scan_bins -> bin_offsets -> scatter_bins (per tile, its
- *   triangles in id order: a counting sort by (tile, chunk of triangle ids))
+ *   bin_totals -> scan_bins -> bin_offsets -> scatter_bins (per tile and
+ *   orientation, its triangles in id order: a counting sort by (bin, chunk of
+ *   triangle ids))
  *   -> rasterize_tiles (CPUs: one work-item walks a tile's list and, per
  *   triangle, only the rows of its box, RVW pixels at a time; front faces
  *   first, then the others unless hidden behind the tile's farthest depth)
@@ -537,11 +538,11 @@ inline int edge_tie(float4 e)
  * sample (no other work-item touches it), written out when the tile is done.
  * Lane for lane the arithmetic is the per-pixel kernel's, in the same order.
  *
- * Two passes over the list: first the triangles whose orientation is
- * front_sign (the side facing the eye on closed meshes), then the others,
- * skipping a triangle whose depth bound zlo exceeds the tile's farthest
- * depth so far (a hidden back face, usually).  The result is the order-free
- * minimum of (depth, id), so it equals the per-pixel kernel's id-order scan;
+ * Two passes, one per orientation bin of the tile (count_bins): first the
+ * triangles whose orientation is front_sign (the side facing the eye on
+ * closed meshes), then the others, skipping a triangle whose depth bound zlo
+ * exceeds the tile's farthest depth so far (a hidden back face, usually).  The
+ * result is the order-free minimum of (depth, id), as the per-pixel kernel's;
  * the coverage count visits every triangle. */
 #ifndef RVW
 #define RVW 8
