@@ -87,6 +87,35 @@ def default_renderer():
     return get_renderer()
 
 
+_math_kernels: dict = {}
+
+
+def math_kernels(device_index, precision):
+    """MathKernels (kernels/mathtest.cl: the device-math functions one by one) on one device in
+    one precision, built once per session; float64 skips where the device has no fp64."""
+    from clrender.devices import cl_device
+    from clrender.mathtest import MathKernels
+
+    if precision == "float64" and "cl_khr_fp64" not in cl_device(device_index).extensions:
+        pytest.skip("no fp64 on this device")
+    key = (device_index, precision)
+    if key not in _math_kernels:
+        _math_kernels[key] = MathKernels(device_index, precision)
+    return _math_kernels[key]
+
+
+@pytest.fixture(params=["float32", "float64"])
+def mk(request, device_index):
+    """MathKernels on each device, in each precision."""
+    return math_kernels(device_index, request.param)
+
+
+@pytest.fixture
+def mk32(device_index):
+    """MathKernels on each device, float32."""
+    return math_kernels(device_index, "float32")
+
+
 def assert_finite(a, what="image"):
     """Never trust a kernel result without a NaN/Inf check."""
     a = np.asarray(a)

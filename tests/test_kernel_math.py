@@ -31,30 +31,6 @@ SETTINGS = settings(max_examples=12, deadline=None, derandomize=True,
 ROWS = 48
 EPS32 = 2.0 ** -24
 
-_kernels: dict = {}
-
-
-@pytest.fixture(params=["float32", "float64"])
-def mk(request, device_index):
-    """MathKernels on each device, in each precision."""
-    key = (device_index, request.param)
-    if key not in _kernels:
-        from clrender.devices import cl_device
-
-        if request.param == "float64" and "cl_khr_fp64" not in cl_device(device_index).extensions:
-            pytest.skip("no fp64 on this device")
-        _kernels[key] = MathKernels(device_index, request.param)
-    return _kernels[key]
-
-
-@pytest.fixture
-def mk32(device_index):
-    key = (device_index, "float32")
-    if key not in _kernels:
-        _kernels[key] = MathKernels(device_index, "float32")
-    return _kernels[key]
-
-
 def rounded(mk, *xs):
     """The inputs as the kernel sees them (rounded to its precision), in float64."""
     out = tuple(np.asarray(x, np.float64).astype(mk.dtype).astype(np.float64) for x in xs)

@@ -31,41 +31,16 @@ from hypothesis import strategies as st
 
 from clrender import oracle as ref
 from clrender.camera import ray_camera
-from clrender.mathtest import MathKernels
 from clrender.mesh import Mesh
 from clrender.prepare import enlarge_triangles
 from clrender.scene import Camera, Scene, SceneObject
-from conftest import assert_finite
+from conftest import assert_finite, math_kernels
 
 SETTINGS = settings(max_examples=15, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 EPS32 = 2.0 ** -24
 ROWS = 32
 W, H = 48, 32
-
-_kernels: dict = {}
-
-
-def kernels(device_index, precision):
-    from clrender.devices import cl_device
-
-    if precision == "float64" and "cl_khr_fp64" not in cl_device(device_index).extensions:
-        pytest.skip("no fp64 on this device")
-    key = (device_index, precision)
-    if key not in _kernels:
-        _kernels[key] = MathKernels(device_index, precision)
-    return _kernels[key]
-
-
-@pytest.fixture(params=["float32", "float64"])
-def mk(request, device_index):
-    return kernels(device_index, request.param)
-
-
-@pytest.fixture
-def mk32(device_index):
-    return kernels(device_index, "float32")
-
 
 def rounded(mk, x):
     return np.asarray(x, np.float64).astype(mk.dtype).astype(np.float64)
@@ -261,7 +236,7 @@ def test_side_length_rejection_test_misjudges_points_near_edges_in_float32(devic
     """Eq. (3) with side lengths (the paper's form, naive and Kahan's): float64 decides right from
     1e-4 of the height on (inside, and outside past its 1e-5 tolerance); float32 rejects a third of
     the points 0.1% of the height inside an edge, and still some at 2% (measured: 27-35% and 1-3%)."""
-    mk64, mk32_ = kernels(device_index, "float64"), kernels(device_index, "float32")
+    mk64, mk32_ = math_kernels(device_index, "float64"), math_kernels(device_index, "float32")
     rng = np.random.default_rng(11)
     for delta in (1e-4, 1e-3, 1e-2, 1e-1):
         for inside in (True, False):
@@ -314,7 +289,7 @@ def test_side_length_barycentrics_lose_precision_where_signed_do_not(device_inde
     triangles within 1e-3 (signed: 1e-6); from aspect 1e-2 on 100x worse, and by 1e-3
     they have lost the coordinates (error > 0.05) where the signed form is still within 1e-4.
     The float64 reference of the same form is fine: the loss is float32's."""
-    mk32_ = kernels(device_index, "float32")
+    mk32_ = math_kernels(device_index, "float32")
     rng = np.random.default_rng(5)
     for aspect in (1.0, 1e-2, 1e-3, 1e-4, 1e-6):
         A, B, C = (rounded(mk32_, x) for x in thin_triangles(rng, 200, aspect, shape))

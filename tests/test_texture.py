@@ -15,7 +15,6 @@ from clrender import meshes
 from clrender import oracle as ref
 from clrender.errors import SceneError
 from clrender.layout import COLOR_KINDS, MATERIAL
-from clrender.mathtest import MathKernels
 from clrender.oracle.texture import sample_texture
 from clrender.prepare import pack_materials, prepare_scene
 from clrender.scene import Camera, ColorData, Light, Material, RenderSettings, Scene, SceneObject, ShadingOptions
@@ -30,21 +29,6 @@ from test_subdivide_colors import object_meshes
 
 FLAGS = [(r, i) for r in (True, False) for i in (True, False)]
 FLAG_IDS = [f"{'repeat' if r else 'clamp'}-{'linear' if i else 'nearest'}" for r, i in FLAGS]
-
-_kernels: dict = {}
-
-
-@pytest.fixture(params=["float32", "float64"])
-def mk(request, device_index):
-    key = (device_index, request.param)
-    if key not in _kernels:
-        from clrender.devices import cl_device
-
-        if request.param == "float64" and "cl_khr_fp64" not in cl_device(device_index).extensions:
-            pytest.skip("no fp64 on this device")
-        _kernels[key] = MathKernels(device_index, request.param)
-    return _kernels[key]
-
 
 def _image(rows, width, seed=0):
     return np.random.default_rng(seed).uniform(0.0, 1.0, (rows, width, 3))
