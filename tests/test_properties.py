@@ -222,13 +222,21 @@ def wrong_decisions(mk, A, B, C, P, kind):
 
 
 @SETTINGS
-@given(seed=st.integers(0, 2 ** 32 - 1), log_delta=st.floats(-7.0, -1.0))
+@given(seed=st.integers(0, 2 ** 32 - 1), log_delta=st.floats(-6.7, -1.0))
 def test_signed_rejection_test_is_right_at_any_distance_from_an_edge(mk, seed, log_delta):
-    """The default form: every point 1e-7 .. 1e-1 of the height off an edge is decided as
-    float64 decides it, in float32 too."""
+    """The default form: every point 2e-7 .. 1e-1 of the height off an edge (unit-sized
+    triangles: from about 3 float32 ulps on) is decided as float64 decides it, in float32 too."""
     for inside in (True, False):
         A, B, C, P = points_off_an_edge(np.random.default_rng(seed), 64, 10.0 ** log_delta, inside)
         assert wrong_decisions(mk, A, B, C, P, "signed") == 0.0
+
+
+def test_signed_rejection_test_below_3_ulps_misjudges_only_a_few_points(mk32):
+    """At 1e-7 of the height (under 2 float32 ulps) float32's own rounding decides some points
+    (measured: 7 of 25,600 over seeds 0..399); the share stays below 1e-3, and none at 2e-7."""
+    wrong = {d: np.mean([wrong_decisions(mk32, *points_off_an_edge(np.random.default_rng(s), 64, d, True), "signed")
+                         for s in range(100)]) for d in (1e-7, 2e-7)}
+    assert wrong[1e-7] < 1e-3 and wrong[2e-7] == 0.0, wrong
 
 
 @pytest.mark.parametrize("kind", ["sides", "kahan"])
