@@ -1,13 +1,18 @@
 """The ``edges = "neighbours"`` policy: footprint samples shaded on the triangle they land on
-(host side of kernels/shade.cl's shade with EDGES_NEIGHBOURS and shade_neighbours).
+(host side of kernels/shade.cl's shade with EDGES_NEIGHBOURS, shade_neighbours and
+shade_neighbours_hard).
 
 Pass 1 (``shade``, the SIMD kernel) shades every pixel as today's footprint loop does and lists
 the pixels that need the rule: those whose 3 x 3 neighbourhood in the one-sample visibility
 buffer holds more than one id (background counts as one), or whose footprint a bound cannot
-keep inside the original triangle.  Pass 2 (``shade_neighbours``, one pixel per work-item,
-built with VW = 1) shades the listed pixels by the rule of kernels/neighbours.h and overwrites
-them.  The visibility buffer has a one-pixel halo around the region, computed as in the whole
-image, so region= tiles are bit-identical to the whole.  clrender.reference.render_neighbours
+keep inside the original triangle.  Pass 2a (``shade_neighbours``, in pass 1's SIMD lanes, one
+listed pixel per work-item, its samples in the lanes) shades the samples a projection test
+resolves (today's sample where the pixel is alone; else the ray's point on the one candidate
+whose projection holds the sample's window point while every other's provably does not) and
+marks the rest; pass 2b (``shade_neighbours_hard``, scalar, VW = 1) resolves those by the rule
+of kernels/neighbours.h (ray tests, the walk) and finishes their pixels.  The visibility buffer
+has a one-pixel halo around the region, computed as in the whole image, so region= tiles are
+bit-identical to the whole.  clrender.reference.render_neighbours
 is the float64 reference.
 """
 from __future__ import annotations
@@ -112,7 +117,7 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
     defines.update(extra_defines or {})
     scalar = {**defines, "VW": 1}
     pass1 = get_kernel(shader.ctx, shader.device, "shade.cl", "shade", defines)
-    pass2 = get_kernel(shader.ctx, shader.device, "shade.cl", "shade_neighbours", scalar)
+    pass2 = pass2_kernels(shader, defines, scalar)
     shader._upload(prepared, materials, opts.precision)
     adj_buf = _AdjacencyBuffer.get(shader, prepared)
     q = shader.queue
@@ -144,29 +149,51 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
     return rgb, ms + ms2, info
 
 
+def pass2_kernels(shader, defines, scalar) -> tuple:
+    """Pass 2's kernels: shade_neighbours in the lanes of ``defines``, shade_neighbours_hard scalar."""
+    return (get_kernel(shader.ctx, shader.device, "shade.cl", "shade_neighbours", defines),
+            get_kernel(shader.ctx, shader.device, "shade.cl", "shade_neighbours_hard", scalar))
+
+
 def run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, n_lights, ambient, cam_buf, off_buf, S, background,
                opts, frame, halo_args, list_buf, n_list, out_buf, proj_buf):
-    """shade_neighbours over the n_list pixels of list_buf: (device ms, info)."""
+    """Pass 2 over the n_list pixels of list_buf (``pass2``: pass2_kernels' pair): 2a shades
+    every listed pixel's samples that a projection test resolves, in SIMD lanes, and lists the
+    pixels with samples left; 2b, scalar, adds those by ray tests and walks.  (device ms, info)."""
     import pyopencl as cl
 
     rt = np.float64 if opts.precision == "float64" else np.float32
     stats = np.zeros((max(n_list, 1), len(STAT_NAMES)), np.int32)
-    ms = 0.0
+    ms, ms_hard, n_hard = 0.0, 0.0, 0
     if n_list:
+        q = shader.queue
+        words = -(-S // 32)
         stats_buf = shader._frame_buffer("nb_stats", nbytes=stats.nbytes)
+        acc_buf = shader._frame_buffer("nb_acc", nbytes=4 * np.dtype(rt).itemsize * n_list)
+        bits_buf = shader._frame_buffer("nb_hard_bits", nbytes=4 * words * n_list)
+        hard_buf = shader._frame_buffer("nb_hard_list", nbytes=4 * n_list)
+        hard_count = np.zeros(1, np.int32)
+        hard_count_buf = shader._frame_buffer("nb_hard_count", hard_count)
         # one work-item per group on a CPU: the listed pixels diverge (candidates, walks), and PoCL's
-        # loops over a group's work-items only add overhead (Debian's PoCL 3.1, 1024 x 1024 sphere:
-        # pass 2 1403 ms at 1, 1856 ms at 8)
+        # loops over a group's work-items only add overhead (Debian's PoCL 3.1, 1024 x 1024 sphere,
+        # the scalar pass: 1403 ms at 1, 1856 ms at 8)
         lx = 64 if not (shader.device.type & cl.device_type.CPU) else 1
-        ev2 = pass2(shader.queue, (-(-n_list // lx) * lx,), (lx,), vis_buf, shader.tris_buf, shader.mat_buf,
-                    shader.mats_buf, adj_buf, lights_buf, np.int32(n_lights), rt(ambient), cam_buf, off_buf,
-                    np.int32(S), *(rt(v) for v in background), rt(opts.max_anisotropy), np.int32(opts.max_walk),
-                    *frame, *halo_args, list_buf, np.int32(n_list), out_buf, stats_buf, proj_buf)
-        ev2.wait()
-        ms = (ev2.profile.end - ev2.profile.start) * 1e-6
-        cl.enqueue_copy(shader.queue, stats, stats_buf)
+        common = (vis_buf, shader.tris_buf, shader.mat_buf, shader.mats_buf, adj_buf, lights_buf, np.int32(n_lights),
+                  rt(ambient), cam_buf, off_buf, np.int32(S), *(rt(v) for v in background), rt(opts.max_anisotropy))
+        ev = pass2[0](q, (-(-n_list // lx) * lx,), (lx,), *common, *frame, *halo_args, list_buf, np.int32(n_list),
+                      out_buf, stats_buf, proj_buf, acc_buf, bits_buf, hard_buf, hard_count_buf)
+        cl.enqueue_copy(q, hard_count, hard_count_buf, wait_for=[ev])
+        ms = (ev.profile.end - ev.profile.start) * 1e-6
+        n_hard = int(hard_count[0])
+        if n_hard:
+            ev = pass2[1](q, (-(-n_hard // lx) * lx,), (lx,), *common, np.int32(opts.max_walk), *frame, *halo_args,
+                          list_buf, out_buf, stats_buf, proj_buf, acc_buf, bits_buf, hard_buf, np.int32(n_hard))
+            ev.wait()
+            ms_hard = (ev.profile.end - ev.profile.start) * 1e-6
+        cl.enqueue_copy(q, stats, stats_buf)
     totals = stats[:n_list].sum(axis=0, dtype=np.int64)
-    return ms, {"neighbour_pixels": n_list,
+    return ms + ms_hard, {"neighbour_pixels": n_list, "neighbour_hard_pixels": n_hard,
+                          "neighbour_pass2_ms": (ms, ms_hard),
                 "neighbour_samples": {name: int(v) for name, v in zip(STAT_NAMES, totals)}}
 
 
@@ -184,7 +211,7 @@ def adaptive_extras(shader, vis_buf, halo, prepared, opts, defines, w, h, cam_bu
     cl.enqueue_copy(shader.queue, full, vis_buf)
     inner = np.ascontiguousarray(full.reshape(hH, hW)[h_row:h_row + h, h_col:h_col + w])
     inner_buf = shader._frame_buffer("nb_inner_vis", inner)
-    pass2 = get_kernel(shader.ctx, shader.device, "shade.cl", "shade_neighbours", {**defines, "VW": 1})
+    pass2 = pass2_kernels(shader, defines, {**defines, "VW": 1})
     proj_buf = projections(shader, prepared, cam_buf, opts.precision, {**defines, "VW": 1})
     adj_buf = _AdjacencyBuffer.get(shader, prepared)
 

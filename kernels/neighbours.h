@@ -5,8 +5,9 @@
  * triangle a walk across the edge adjacency reaches (from the candidate nearest to holding
  * the ray, never straight back across the edge it came over), else background where the
  * neighbourhood holds background, else today's rule (the centre triangle's field, eq. (3)
- * against the enlarged triangle).  Scalar code (VW == 1): the listed pixels' candidate
- * sets differ pixel by pixel.  clrender/reference.py's render_neighbours is its float64
+ * against the enlarged triangle).  The projection tests (*_lanes) run in SIMD lanes over a
+ * pixel's samples (its candidate set is the lanes' common one); the ray tests and the walk
+ * are scalar code (VW == 1), for the few samples the projections do not decide.  clrender/reference.py's render_neighbours is its float64
  * twin. */
 #ifndef CLR_NEIGHBOURS_H
 #define CLR_NEIGHBOURS_H
@@ -127,6 +128,118 @@ inline bool nb_alone(global const int *vis, global const int *adj, global const 
     return true;
 }
 
+inline int add_candidate(int *cand, int n, int id)
+{
+    for (int i = 0; i < n; ++i)
+        if (cand[i] == id) return n;
+    cand[n] = id;
+    return n + 1;
+}
+
+/* The candidate set of halo pixel (vrow, vcol): the distinct ids of its 3 x 3
+ * neighbourhood inside the image (in row-major order), then their edge neighbours
+ * (in the same order, edges 0 1 2).  *bg_near where the neighbourhood holds background
+ * or leaves the image (unknown there: a silhouette may lie beyond the image's edge);
+ * *uniform where every pixel of it inside the image sees one triangle. */
+inline int neighbourhood_candidates(global const int *vis, global const int *adj, int vrow, int vcol,
+                                    int hW, int hH, int *cand, int *bg_near, int *uniform)
+{
+    int n = 0, bg = 0;
+    *bg_near = 0;
+    for (int dr = -1; dr <= 1; ++dr)
+        for (int dc = -1; dc <= 1; ++dc) {
+            int r = vrow + dr, c = vcol + dc;
+            if (r < 0 || r >= hH || c < 0 || c >= hW) { *bg_near = 1; continue; } /* outside the image */
+            int id = vis[r * hW + c];
+            if (id < 0) bg = 1;
+            else n = add_candidate(cand, n, id);
+        }
+    *bg_near |= bg;
+    *uniform = n == 1 && !bg;
+    int n9 = n;
+    for (int i = 0; i < n9; ++i)
+        for (int e = 0; e < 3; ++e) {
+            int nb = adj[3 * cand[i] + e];
+            if (nb >= 0) n = add_candidate(cand, n, nb);
+        }
+    return n;
+}
+
+/* The candidates whose projection may meet the pixel's footprint box (proj_may_cover),
+ * into cover (their order kept); returns how many.  Exact: every other candidate's rays
+ * all miss, so the nearest hit among them is the nearest among all (the walk's start
+ * still weighs every candidate). */
+inline int covering(global const real *proj, const int *cand, int n, real px, real py, real reach, int *cover)
+{
+    int nk = 0;
+    for (int i = 0; i < n; ++i)
+        if (proj_may_cover(proj, cand[i], px + R(0.5), py + R(0.5), reach))
+            cover[nk++] = cand[i];
+    return nk;
+}
+
+
+/* The mask as ints (0 / -1), whatever the mask's width. */
+#if VW == 1
+#define MASK_INT(m) ((int)((m) != 0))
+#else
+#define MASK_INT(m) CLR_CAT(CLR_BI(convert_int), VW)(m)
+#endif
+#define MASK_FALSE ((real_v)(R(0.0)) != (real_v)(R(0.0)))
+
+/* b where m, else a: int lanes under a real mask. */
+inline int_v sel_int(int_v a, int_v b, mask_v m)
+{
+#if VW == 1
+    return m ? b : a;
+#else
+    return select(a, b, MASK_INT(m));
+#endif
+}
+
+/* proj_inside for the window points (x, y) of the lanes. */
+inline mask_v proj_inside_lanes(global const real *proj, int id, real_v x, real_v y, real_v m)
+{
+    global const real *p = proj + NBP_STRIDE * id;
+    if (p[NBP_VALID] == R(0.0)) return MASK_FALSE;
+    mask_v in = MASK_TRUE;
+    for (int k = 0; k < 3; ++k) {
+        real nx = p[NBP_EDGES + 3 * k], ny = p[NBP_EDGES + 3 * k + 1], d = p[NBP_EDGES + 3 * k + 2];
+        if (d == -INFINITY) return MASK_FALSE;
+        in = in && (nx * x + ny * y - d > m);
+    }
+    return in;
+}
+
+/* proj_outside for the window points (x, y) of the lanes. */
+inline mask_v proj_outside_lanes(global const real *proj, int id, real_v x, real_v y, real_v m)
+{
+    global const real *p = proj + NBP_STRIDE * id;
+    if (p[NBP_VALID] == R(0.0)) return MASK_FALSE;
+    mask_v out = (p[NBP_BOX + 1] < x - m) || (p[NBP_BOX] > x + m) || (p[NBP_BOX + 3] < y - m) || (p[NBP_BOX + 2] > y + m);
+    for (int k = 0; k < 3; ++k) {
+        real nx = p[NBP_EDGES + 3 * k], ny = p[NBP_EDGES + 3 * k + 1], d = p[NBP_EDGES + 3 * k + 2];
+        out = out || (nx * x + ny * y - d < -m);
+    }
+    return out;
+}
+
+/* only_cover for the window points (x, y) of the lanes: per lane the one covering candidate
+ * its ray provably meets, -1 none known (the same tests, in the same order). */
+inline int_v only_cover_lanes(global const real *proj, const int *cover, int n, real_v x, real_v y)
+{
+    real_v m0 = NB_MARGIN * (R(1.0) + fabs(x) + fabs(y));
+    int_v found = (int_v)(-1);
+    mask_v failed = MASK_FALSE;
+    for (int i = 0; i < n; ++i) {
+        real_v m = m0 + NB_MARGIN * proj[NBP_STRIDE * cover[i] + NBP_MAG];
+        mask_v take = TO_MASK_V(found < (int_v)(0)) && proj_inside_lanes(proj, cover[i], x, y, m);
+        found = sel_int(found, (int_v)(cover[i]), take);
+        failed = failed || (!take && !proj_outside_lanes(proj, cover[i], x, y, m));
+    }
+    return sel_int(found, (int_v)(-1), failed);
+}
+
 #if VW == 1
 inline real v3_comp(vec3 v, int k) { return k == 0 ? v.x : (k == 1 ? v.y : v.z); }
 
@@ -168,43 +281,6 @@ inline void triangle_plane(global const real *tris, int id, vec3 *A, vec3 *B, ve
     *Ng = gather_vec3(tris, id, TRI_STRIDE, TRI_NG);
 }
 
-inline int add_candidate(int *cand, int n, int id)
-{
-    for (int i = 0; i < n; ++i)
-        if (cand[i] == id) return n;
-    cand[n] = id;
-    return n + 1;
-}
-
-/* The candidate set of halo pixel (vrow, vcol): the distinct ids of its 3 x 3
- * neighbourhood inside the image (in row-major order), then their edge neighbours
- * (in the same order, edges 0 1 2).  *bg_near where the neighbourhood holds background
- * or leaves the image (unknown there: a silhouette may lie beyond the image's edge);
- * *uniform where every pixel of it inside the image sees one triangle. */
-inline int neighbourhood_candidates(global const int *vis, global const int *adj, int vrow, int vcol,
-                                    int hW, int hH, int *cand, int *bg_near, int *uniform)
-{
-    int n = 0, bg = 0;
-    *bg_near = 0;
-    for (int dr = -1; dr <= 1; ++dr)
-        for (int dc = -1; dc <= 1; ++dc) {
-            int r = vrow + dr, c = vcol + dc;
-            if (r < 0 || r >= hH || c < 0 || c >= hW) { *bg_near = 1; continue; } /* outside the image */
-            int id = vis[r * hW + c];
-            if (id < 0) bg = 1;
-            else n = add_candidate(cand, n, id);
-        }
-    *bg_near |= bg;
-    *uniform = n == 1 && !bg;
-    int n9 = n;
-    for (int i = 0; i < n9; ++i)
-        for (int e = 0; e < 3; ++e) {
-            int nb = adj[3 * cand[i] + e];
-            if (nb >= 0) n = add_candidate(cand, n, nb);
-        }
-    return n;
-}
-
 /* Window coordinates (x, y) of point P, the inverse of ray_origin / ray_direction;
  * false where P is not in front of the eye (perspective), where no bound holds. */
 inline bool window_of(global const real *cam, vec3 P, real *x, real *y)
@@ -226,19 +302,6 @@ inline bool window_of(global const real *cam, vec3 P, real *x, real *y)
     *y = v3_dot(v, v3_cross(D0, DX)) / w;
     return isfinite(*x) && isfinite(*y);
 #endif
-}
-
-/* The candidates whose projection may meet the pixel's footprint box (proj_may_cover),
- * into cover (their order kept); returns how many.  Exact: every other candidate's rays
- * all miss, so the nearest hit among them is the nearest among all (the walk's start
- * still weighs every candidate). */
-inline int covering(global const real *proj, const int *cand, int n, real px, real py, real reach, int *cover)
-{
-    int nk = 0;
-    for (int i = 0; i < n; ++i)
-        if (proj_may_cover(proj, cand[i], px + R(0.5), py + R(0.5), reach))
-            cover[nk++] = cand[i];
-    return nk;
 }
 
 /* The nearest watertight hit of ray (O, D) among the candidates: its id (-1 none),

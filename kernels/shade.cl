@@ -825,115 +825,283 @@ __kernel void nb_project(global const real *tris, global const real *cam, int n,
     }
 }
 
+#endif /* EDGES_NEIGHBOURS && VW == 1 */
+
+#ifdef EDGES_NEIGHBOURS
 /* The neighbours rule runs without colour data or back materials (clrender/neighbours.py refuses
  * them), so its triangles take none. */
 #define NO_ATTR ((global const real *)0)
 #define NO_TABLE ((global const real *)0)
 
-/* The listed pixels (shade's nb_list) under the neighbours rule, one per work-item;
- * stats[NB_STATS * k + j] counts pixel k's samples (neighbours.h NB_STAT_*). */
+/* What both halves of pass 2 know of listed pixel k: where it is, its candidates (the 3 x 3
+ * ids and their edge neighbours), those whose projection may meet its footprint (cover), and
+ * whether it is alone (contained samples are then today's, no other triangle may occlude them). */
+typedef struct {
+    int pix, vrow, vcol, id0, n_cand, n_cover, bg_near, alone;
+    real px, py;
+    int cand[NB_MAX_CANDIDATES], cover[NB_MAX_CANDIDATES];
+} nb_pixel;
+
+inline void nb_pixel_at(nb_pixel *q, int pix, global const int *vis, global const int *adj,
+                        global const real *proj, int W, int col_base, int row_base, int H_full, int hW, int hH,
+                        int h_col, int h_row)
+{
+    int row = pix / W, col = pix - (pix / W) * W;
+    q->pix = pix;
+    q->px = (real)(col + col_base);
+    q->py = (real)(H_full - 1 - (row + row_base));
+    q->vrow = row + h_row;
+    q->vcol = col + h_col;
+    int uniform;
+    q->n_cand = neighbourhood_candidates(vis, adj, q->vrow, q->vcol, hW, hH, q->cand, &q->bg_near, &uniform);
+    q->id0 = vis[q->vrow * hW + q->vcol];
+    q->n_cover = covering(proj, q->cand, q->n_cand, q->px, q->py, FOOTPRINT_HALF, q->cover);
+    q->alone = uniform || (q->n_cover == 1 && q->cover[0] == q->id0);
+}
+
+/* Lanes s0 .. s0 + VW - 1's pattern points about the pixel (lanes past n repeat the last):
+ * the square's offsets from its corner, or the disk's from its centre (the ellipse's offsets
+ * before J). */
+inline void pattern_lanes(global const float *offsets, int s0, int n, real_v *ax, real_v *ay)
+{
+    real tx[VW], ty[VW];
+    for (int l = 0; l < VW; ++l) {
+        int s = min(s0 + l, n - 1);
+        real ox = offsets[2 * s], oy = offsets[2 * s + 1];
+#ifdef FOOTPRINT_ELLIPSE
+        concentric_disk(ox, oy, &tx[l], &ty[l]);
+#else
+        tx[l] = ox;
+        ty[l] = oy;
+#endif
+    }
+    *ax = VLOAD(tx);
+    *ay = VLOAD(ty);
+}
+
+/* footprint_point (clamped, rays checked) at the lanes' pattern points. */
+inline vec3 footprint_point_lanes(footprint_v F, tri_v T, global const real *cam, real px, real py, real_v ax,
+                                  real_v ay, mask_v *hit)
+{
+#ifdef FOOTPRINT_ELLIPSE
+    vec3 P = v3_madd(v3_madd(F.Pc, ax, F.Jx), ay, F.Jy);
+    *hit = F.centre_ok;
+#else
+    real_v x = px + ax, y = py + ay, t;
+    vec3 P = ray_plane(ray_origin(cam, x, y), ray_direction(cam, x, y), T.A, T.Ng, hit, &t);
+#endif
+    return apply_clamp(F.clamp, P, F.Pc);
+}
+
+/* How many lanes of m are set. */
+inline int lane_count(mask_v m)
+{
+    int r[VW];
+    mask_lanes(m, r);
+    int n = 0;
+    for (int l = 0; l < VW; ++l) n += r[l] != 0;
+    return n;
+}
+
+/* Lane l of v, summed over the lanes in lane order (a fixed order: repeatable). */
+inline real lane_sum(real_v v)
+{
+    real t[VW];
+    VSTORE(v, t);
+    real s = t[0];
+    for (int l = 1; l < VW; ++l) s += t[l];
+    return s;
+}
+
+/* Pass 2a, the listed pixels (shade's nb_list) in SIMD lanes, one pixel per work-item, its
+ * samples VW at a time: the samples its triangle holds while it is alone (today's sample),
+ * and those whose window point only_cover places inside one covering candidate's projection
+ * (shaded at the ray's point on that triangle's plane with its own field, facing and view
+ * vector: eq. (1)).  The rest (near a projected edge, where projections overlap, off every
+ * candidate: the ray tests and the walk) are marked in hard_bits and their pixel, its partial
+ * sum in acc, appended to hard_list for pass 2b (shade_neighbours_hard).  stats[NB_STATS k + j]
+ * counts pixel k's samples (neighbours.h NB_STAT_*). */
 __kernel void shade_neighbours(global const int *vis, global const real *tris, global const int *tri_mat,
                                global const real *mats, global const int *adj, global const real *lights,
                                int n_lights, real ambient, global const real *cam, global const float *offsets,
-                               int n_samples, real bg_r, real bg_g, real bg_b, real max_aniso, int max_walk,
+                               int n_samples, real bg_r, real bg_g, real bg_b, real max_aniso,
                                int W, int H, int col_base, int row_base, int H_full,
                                int hW, int hH, int h_col, int h_row,
                                global const int *nb_list, int n_list, global real *out, global int *stats,
-                               global const real *proj)
+                               global const real *proj, global real *acc, global uint *hard_bits,
+                               global int *hard_list, volatile global int *hard_count)
 {
     int k = get_global_id(0);
     if (k >= n_list) return;
-    int pix = nb_list[k];
-    int row = pix / W, col = pix - (pix / W) * W;
-    real px = (real)(col + col_base), py = (real)(H_full - 1 - (row + row_base));
-    int vrow = row + h_row, vcol = col + h_col;
-    int cand[NB_MAX_CANDIDATES], bg_near, uniform;
-    int n_cand = neighbourhood_candidates(vis, adj, vrow, vcol, hW, hH, cand, &bg_near, &uniform);
-    int id0 = vis[vrow * hW + vcol];
-    int cover[NB_MAX_CANDIDATES];
-    int n_cover = covering(proj, cand, n_cand, px, py, FOOTPRINT_HALF, cover);
-    int alone = uniform || (n_cover == 1 && cover[0] == id0);
-    vec3 background = v3_splat(bg_r, bg_g, bg_b);
-    int st[NB_STATS] = {0, 0, 0, 0, 0};
-    if (id0 < 0 && n_cover == 0) { /* background no candidate may reach (pass 1 lists none such) */
+    nb_pixel q;
+    nb_pixel_at(&q, nb_list[k], vis, adj, proj, W, col_base, row_base, H_full, hW, hH, h_col, h_row);
+    int pix = q.pix, id0 = q.id0;
+    for (int j = 0; j < NB_STATS; ++j)
+        stats[NB_STATS * k + j] = 0;
+    if (id0 < 0 && q.n_cover == 0) { /* background no candidate may reach (pass 1 lists none such) */
         out[3 * pix] = bg_r;
         out[3 * pix + 1] = bg_g;
         out[3 * pix + 2] = bg_b;
-        for (int j = 0; j < NB_STATS; ++j)
-            stats[NB_STATS * k + j] = 0;
         return;
     }
-    tri_v T = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, max(id0, 0), cam);
-    footprint_v F = pixel_footprint(T, cam, px, py, MAX_ANISOTROPY);
+    tri_v T = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, (int_v)(max(id0, 0)), cam);
+    footprint_v F = pixel_footprint(T, cam, (real_v)(q.px), (real_v)(q.py), MAX_ANISOTROPY);
     vec3 sum = v3_splat(R(0.0), R(0.0), R(0.0));
-    int count = 0, other_id = max(id0, 0);
-    tri_v Tother = T; /* the hit's triangle: its own field, facing and view vector (eq. (1)) */
-    for (int s = 0; s < n_samples; ++s) {
-        real ox = offsets[2 * s], oy = offsets[2 * s + 1];
-        mask_v hit = 0;
-        vec3 P = v3_splat(R(0.0), R(0.0), R(0.0));
-        vec3 c = v3_splat(R(-1.0), R(0.0), R(0.0));
+    real_v count = (real_v)(R(0.0));
+    int tested = 0, off_centre = 0, n_hard = 0;
+    int words = (n_samples + 31) / 32;
+    for (int w = 0; w < words; ++w)
+        hard_bits[words * k + w] = 0u;
+    for (int s0 = 0; s0 < n_samples; s0 += VW) {
+        mask_v live = TO_MASK_V(lane_columns(s0) < (int_v)(n_samples));
+        real_v ax, ay;
+        pattern_lanes(offsets, s0, n_samples, &ax, &ay);
+        mask_v hit = MASK_FALSE, contained = MASK_FALSE;
+        vec3 P = v3_splat(R(0.0), R(0.0), R(0.0)), c = v3_splat(R(-1.0), R(0.0), R(0.0));
         if (id0 >= 0) { /* today's sample point on the centre triangle's plane */
-            P = footprint_point(F, T, cam, px, py, ox, oy, &hit, true, true);
+            P = footprint_point_lanes(F, T, cam, q.px, q.py, ax, ay, &hit);
             c = bary_eval(F.bary, P);
-            /* contained, and no other triangle around (or none whose projection may meet the
-             * footprint) to occlude it: today's sample */
-            if (alone && hit && inside_signed(c)) {
-                sum = v3_add(sum, shade_point(P, footprint_field(T, c), view_vector(cam, P), T.m, lights, n_lights,
-                                              ambient));
-                ++count;
-                continue;
+            if (q.alone) contained = live && hit && inside_signed(c);
+        }
+        mask_v rest = live && !contained;
+        vec3 Q = P, cq = c;
+        tri_v Th = T;
+        mask_v easy = contained;
+        if (ANY(rest)) {
+            tested += lane_count(rest);
+            /* the sample's own window ray, as supersampling traces it (see neighbours_sample) */
+#ifdef FOOTPRINT_ELLIPSE
+            real_v x = q.px + R(0.5) + ax, y = q.py + R(0.5) + ay;
+#else
+            real_v x = q.px + ax, y = q.py + ay;
+#endif
+            vec3 O = ray_origin(cam, x, y), D = ray_direction(cam, x, y);
+            int_v one = only_cover_lanes(proj, q.cover, q.n_cover, x, y);
+            mask_v has_one = rest && TO_MASK_V(one >= (int_v)(0));
+            mask_v other = has_one && TO_MASK_V(one != (int_v)(id0));
+            if (ANY(other)) /* lanes of the centre triangle gather it again: the same values as T */
+                Th = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, sel_int((int_v)(max(id0, 0)), one, other),
+                                        cam);
+            if (ANY(has_one)) {
+                mask_v ok;
+                real_v t;
+                vec3 Ph = ray_plane(O, D, Th.A, Th.Ng, &ok, &t);
+                mask_v on = has_one && ok;
+                Q = v3_select(Q, Ph, on);
+                cq = v3_select(cq, bary_signed(Ph, Th.A, Th.B, Th.C, Th.Ng), on);
+                easy = easy || on;
+                off_centre += lane_count(on && other);
+            }
+            mask_v hard = rest && !easy;
+            if (ANY(hard)) {
+                int hb[VW];
+                mask_lanes(hard, hb);
+                for (int l = 0; l < VW && s0 + l < n_samples; ++l)
+                    if (hb[l]) hard_bits[words * k + (s0 + l) / 32] |= 1u << ((s0 + l) % 32);
+                ++n_hard;
             }
         }
-        ++st[NB_STAT_TESTED];
-        /* the sample's own window ray, as supersampling traces it: not the ray through
-         * the plane point, which the anisotropy clamp pulls towards the centre (at a
-         * silhouette onto the surface, where the sample's ray sees the background) */
-        real x, y;
-        sample_window(px, py, ox, oy, &x, &y);
-        vec3 O = ray_origin(cam, x, y), D = ray_direction(cam, x, y);
-        int hit_id, walked = 0, r = NB_NOTHING;
-        vec3 Ph;
-        int one = only_cover(proj, cover, n_cover, x, y);
-        if (one >= 0) { /* the hit is one's: no ray tests */
-            if (one != other_id) {
-                other_id = one;
-                Tother = one == id0 ? T : footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, one, cam);
-            }
-            mask_v ok;
-            real t;
-            Ph = ray_plane(O, D, Tother.A, Tother.Ng, &ok, &t);
-            if (ok) {
-                hit_id = one;
-                r = NB_HIT;
-            }
-        }
-        if (r != NB_HIT)
-            r = resolve_sample(tris, adj, cand, n_cand, cover, n_cover, O, D, max_walk, &hit_id, &Ph, &walked);
-        if (r == NB_HIT) {
-            if (hit_id != other_id) { /* the last other triangle hit, kept: runs of samples land on one */
-                other_id = hit_id;
-                Tother = hit_id == id0 ? T : footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, hit_id, cam);
-            }
-            vec3 ch = bary_signed(Ph, Tother.A, Tother.B, Tother.C, Tother.Ng);
-            sum = v3_add(sum, shade_point(Ph, footprint_field(Tother, ch), view_vector(cam, Ph), Tother.m, lights,
-                                          n_lights, ambient));
-            ++count;
-            st[NB_STAT_OFF_CENTRE] += hit_id != id0;
-            st[NB_STAT_WALKED] += walked;
-        } else if (r == NB_BACKGROUND || bg_near) { /* a silhouette: the sample sees the background */
-            sum = v3_add(sum, background);
-            ++count;
-            ++st[NB_STAT_BACKGROUND];
-        } else { /* today's rule: the centre triangle's field, eq. (3) against the enlarged triangle */
-            ++st[NB_STAT_FALLBACK];
-            if (hit && footprint_accepts(T, P, c)) {
-                sum = v3_add(sum, shade_point(P, footprint_field(T, c), view_vector(cam, P), T.m, lights, n_lights,
-                                              ambient));
-                ++count;
-            }
+        if (ANY(easy)) {
+            vec3 I = shade_point(Q, footprint_field(Th, cq), view_vector(cam, Q), Th.m, lights, n_lights, ambient);
+            sum = v3_add(sum, v3_select(v3_splat(R(0.0), R(0.0), R(0.0)), I, easy));
+            count += SEL((real_v)(R(0.0)), (real_v)(R(1.0)), easy);
         }
     }
+    real sr = lane_sum(sum.x), sg = lane_sum(sum.y), sb = lane_sum(sum.z), n = lane_sum(count);
+    stats[NB_STATS * k + NB_STAT_TESTED] = tested;
+    stats[NB_STATS * k + NB_STAT_OFF_CENTRE] = off_centre;
+    if (n_hard) { /* pass 2b adds the hard samples */
+        acc[4 * k] = sr;
+        acc[4 * k + 1] = sg;
+        acc[4 * k + 2] = sb;
+        acc[4 * k + 3] = n;
+        hard_list[atomic_add(&hard_count[0], 1)] = k;
+        return;
+    }
+    real inv = R(1.0) / n; /* every sample counted: n = n_samples */
+    out[3 * pix] = sr * inv;
+    out[3 * pix + 1] = sg * inv;
+    out[3 * pix + 2] = sb * inv;
+}
+#endif /* EDGES_NEIGHBOURS */
+
+#if defined(EDGES_NEIGHBOURS) && VW == 1
+/* One hard sample (ox, oy) of pixel q, whose triangle T and footprint F (no triangle: id0 < 0)
+ * pass 2a could not resolve: the nearest watertight hit among the covering candidates, else
+ * the walk, else background where the neighbourhood holds background, else today's rule.
+ * Adds its colour to *sum and one to *count where it counts; st: the pixel's counters. */
+inline void neighbours_sample(const nb_pixel *q, tri_v T, footprint_v F, real ox, real oy, global const real *tris,
+                              global const int *tri_mat, global const real *mats, global const int *adj,
+                              global const real *lights, int n_lights, real ambient, global const real *cam,
+                              vec3 background, int max_walk, vec3 *sum, int *count, int *st)
+{
+    mask_v hit = 0;
+    vec3 P = v3_splat(R(0.0), R(0.0), R(0.0));
+    vec3 c = v3_splat(R(-1.0), R(0.0), R(0.0));
+    if (q->id0 >= 0) { /* today's sample point on the centre triangle's plane, for the fallback */
+        P = footprint_point(F, T, cam, q->px, q->py, ox, oy, &hit, true, true);
+        c = bary_eval(F.bary, P);
+    }
+    /* the sample's own window ray, as supersampling traces it: not the ray through
+     * the plane point, which the anisotropy clamp pulls towards the centre (at a
+     * silhouette onto the surface, where the sample's ray sees the background) */
+    real x, y;
+    sample_window(q->px, q->py, ox, oy, &x, &y);
+    vec3 O = ray_origin(cam, x, y), D = ray_direction(cam, x, y);
+    int hit_id, walked = 0;
+    vec3 Ph;
+    int r = resolve_sample(tris, adj, q->cand, q->n_cand, q->cover, q->n_cover, O, D, max_walk, &hit_id, &Ph,
+                           &walked);
+    if (r == NB_HIT) { /* shaded with the hit triangle's own field, facing and view vector (eq. (1)) */
+        tri_v Th = hit_id == q->id0 ? T : footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, hit_id, cam);
+        vec3 ch = bary_signed(Ph, Th.A, Th.B, Th.C, Th.Ng);
+        *sum = v3_add(*sum, shade_point(Ph, footprint_field(Th, ch), view_vector(cam, Ph), Th.m, lights, n_lights,
+                                        ambient));
+        ++*count;
+        st[NB_STAT_OFF_CENTRE] += hit_id != q->id0;
+        st[NB_STAT_WALKED] += walked;
+    } else if (r == NB_BACKGROUND || q->bg_near) { /* a silhouette: the sample sees the background */
+        *sum = v3_add(*sum, background);
+        ++*count;
+        ++st[NB_STAT_BACKGROUND];
+    } else { /* today's rule: the centre triangle's field, eq. (3) against the enlarged triangle */
+        ++st[NB_STAT_FALLBACK];
+        if (hit && footprint_accepts(T, P, c)) {
+            *sum = v3_add(*sum, shade_point(P, footprint_field(T, c), view_vector(cam, P), T.m, lights, n_lights,
+                                            ambient));
+            ++*count;
+        }
+    }
+}
+
+/* Pass 2b, one pixel of pass 2a's hard_list per work-item (scalar: the ray tests and walks
+ * diverge sample by sample): its hard samples (hard_bits) added to 2a's partial sum (acc),
+ * and the pixel's colour; no sample counted: the centre sample's shading, as today. */
+__kernel void shade_neighbours_hard(global const int *vis, global const real *tris, global const int *tri_mat,
+                                    global const real *mats, global const int *adj, global const real *lights,
+                                    int n_lights, real ambient, global const real *cam, global const float *offsets,
+                                    int n_samples, real bg_r, real bg_g, real bg_b, real max_aniso, int max_walk,
+                                    int W, int H, int col_base, int row_base, int H_full,
+                                    int hW, int hH, int h_col, int h_row,
+                                    global const int *nb_list, global real *out, global int *stats,
+                                    global const real *proj, global const real *acc,
+                                    global const uint *hard_bits, global const int *hard_list, int n_hard)
+{
+    int j = get_global_id(0);
+    if (j >= n_hard) return;
+    int k = hard_list[j];
+    nb_pixel q;
+    nb_pixel_at(&q, nb_list[k], vis, adj, proj, W, col_base, row_base, H_full, hW, hH, h_col, h_row);
+    tri_v T = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, max(q.id0, 0), cam);
+    footprint_v F = pixel_footprint(T, cam, q.px, q.py, MAX_ANISOTROPY);
+    vec3 sum = v3(acc[4 * k], acc[4 * k + 1], acc[4 * k + 2]);
+    int count = (int)acc[4 * k + 3];
+    int st[NB_STATS] = {0, 0, 0, 0, 0};
+    int words = (n_samples + 31) / 32;
+    for (int s = 0; s < n_samples; ++s)
+        if (hard_bits[words * k + s / 32] & (1u << (s % 32)))
+            neighbours_sample(&q, T, F, offsets[2 * s], offsets[2 * s + 1], tris, tri_mat, mats, adj, lights,
+                              n_lights, ambient, cam, v3_splat(bg_r, bg_g, bg_b), max_walk, &sum, &count, st);
     vec3 rgb;
     if (count > 0) {
         rgb = v3_scale(sum, R(1.0) / (real)count);
@@ -941,10 +1109,11 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
         mask_v unused;
         rgb = footprint_sample(T, F, F.Pc, cam, lights, n_lights, ambient, &unused);
     }
+    int pix = q.pix;
     out[3 * pix] = rgb.x;
     out[3 * pix + 1] = rgb.y;
     out[3 * pix + 2] = rgb.z;
-    for (int j = 0; j < NB_STATS; ++j)
-        stats[NB_STATS * k + j] = st[j];
+    for (int i = 1; i < NB_STATS; ++i)
+        stats[NB_STATS * k + i] += st[i];
 }
 #endif

@@ -253,8 +253,8 @@ def test_scene_file_and_cli(tmp_path):
 
 
 def test_oclgrind_clean(tmp_path):
-    """The two passes (SIMD lanes and one pixel per work-item) behind the real raster pass, under
-    Oclgrind's access and race checks (its uninitialised-value plugin crashes on raster.cl, so
+    """The passes (pass 1 and 2a in SIMD lanes, 2b one pixel per work-item) behind the real
+    raster pass, under Oclgrind's access and race checks (its uninitialised-value plugin crashes on raster.cl, so
     that check runs in tests/test_oclgrind.py's shade-only job, which includes this policy)."""
     from test_oclgrind import OCLGRIND, RACES, assert_no_reports, run_under_oclgrind
 
@@ -262,5 +262,5 @@ def test_oclgrind_clean(tmp_path):
         pytest.skip("oclgrind is not installed")
     result, report = run_under_oclgrind("neighbours", tmp_path, RACES)
     assert_no_reports(report, "edges neighbours under --data-races")
-    assert {"shade", "shade_neighbours"} <= set(result["ran"]), result["ran"]
+    assert {"shade", "shade_neighbours", "shade_neighbours_hard"} <= set(result["ran"]), result["ran"]
     assert len(result["finite"]) == 8 and all(result["finite"].values()), result["finite"]
