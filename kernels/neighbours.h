@@ -179,6 +179,43 @@ inline int covering(global const real *proj, const int *cand, int n, real px, re
 }
 
 
+inline bool holds_id(const int *ids, int n, int id)
+{
+    for (int i = 0; i < n; ++i)
+        if (ids[i] == id) return true;
+    return false;
+}
+
+/* covering(neighbourhood_candidates(...)) without the whole candidate set, which pass 2a does
+ * not need: the same ids in the same order (a neighbour that does not cover is dropped at its
+ * first appearance and at every later one).  *uniform as neighbourhood_candidates. */
+inline int neighbourhood_cover(global const int *vis, global const int *adj, global const real *proj, int vrow,
+                               int vcol, int hW, int hH, real px, real py, real reach, int *cover, int *uniform)
+{
+    int ids[9], n9 = 0, bg = 0;
+    for (int dr = -1; dr <= 1; ++dr)
+        for (int dc = -1; dc <= 1; ++dc) {
+            int r = vrow + dr, c = vcol + dc;
+            if (r < 0 || r >= hH || c < 0 || c >= hW) continue;
+            int id = vis[r * hW + c];
+            if (id < 0) bg = 1;
+            else n9 = add_candidate(ids, n9, id);
+        }
+    *uniform = n9 == 1 && !bg;
+    real xc = px + R(0.5), yc = py + R(0.5);
+    int nk = 0;
+    for (int i = 0; i < n9; ++i)
+        if (proj_may_cover(proj, ids[i], xc, yc, reach)) cover[nk++] = ids[i];
+    for (int i = 0; i < n9; ++i)
+        for (int e = 0; e < 3; ++e) {
+            int nb = adj[3 * ids[i] + e];
+            if (nb >= 0 && !holds_id(ids, n9, nb) && !holds_id(cover, nk, nb)
+                && proj_may_cover(proj, nb, xc, yc, reach))
+                cover[nk++] = nb;
+        }
+    return nk;
+}
+
 /* The mask as ints (0 / -1), whatever the mask's width. */
 #if VW == 1
 #define MASK_INT(m) ((int)((m) != 0))
@@ -390,21 +427,37 @@ inline int walk_adjacency(global const real *tris, global const int *adj, int id
     return NB_NOTHING; /* a non-manifold edge */
 }
 
-/* One sample's ray resolved (hits tested on the candidates that may cover it, `cover`): NB_HIT (*hit_id, the point *P on it), NB_BACKGROUND or
- * NB_NOTHING; *walked where the walk found it. */
-inline int resolve_sample(global const real *tris, global const int *adj, const int *cand, int n,
-                          const int *cover, int n_cover, vec3 O, vec3 D, int max_walk, int *hit_id, vec3 *P,
-                          int *walked)
+/* What pass 2b knows of a listed pixel: where it is (halo row, column), the candidates whose
+ * projection may meet its footprint (cover), and, gathered only for a walk, the whole candidate
+ * set (the 3 x 3 ids and their edge neighbours; n_cand < 0 until then) and bg_near. */
+typedef struct {
+    int vrow, vcol, hW, hH, id0, n_cand, n_cover, bg_near;
+    int cand[NB_MAX_CANDIDATES], cover[NB_MAX_CANDIDATES];
+} nb_pixel;
+
+inline void nb_candidates(nb_pixel *q, global const int *vis, global const int *adj)
+{
+    if (q->n_cand >= 0) return;
+    int uniform;
+    q->n_cand = neighbourhood_candidates(vis, adj, q->vrow, q->vcol, q->hW, q->hH, q->cand, &q->bg_near, &uniform);
+}
+
+/* One sample's ray resolved: the nearest watertight hit among the candidates that may cover
+ * it, else the walk from the whole set's best start.  NB_HIT (*hit_id, the point *P on it),
+ * NB_BACKGROUND or NB_NOTHING (then q's candidates are gathered); *walked where the walk found it. */
+inline int resolve_sample(global const real *tris, global const int *vis, global const int *adj, nb_pixel *q,
+                          vec3 O, vec3 D, int max_walk, int *hit_id, vec3 *P, int *walked)
 {
     real t;
     *walked = 0;
-    int best = nearest_candidate(tris, cover, n_cover, O, D, &t);
+    int best = nearest_candidate(tris, q->cover, q->n_cover, O, D, &t);
     if (best >= 0) {
         *hit_id = best;
         *P = v3_madd(O, t, D);
         return NB_HIT;
     }
-    int start = walk_start(tris, cand, n, O, D);
+    nb_candidates(q, vis, adj);
+    int start = walk_start(tris, q->cand, q->n_cand, O, D);
     if (start < 0) return NB_NOTHING;
     int r = walk_adjacency(tris, adj, start, O, D, max_walk, hit_id, P);
     *walked = r == NB_HIT;

@@ -833,32 +833,6 @@ __kernel void nb_project(global const real *tris, global const real *cam, int n,
 #define NO_ATTR ((global const real *)0)
 #define NO_TABLE ((global const real *)0)
 
-/* What both halves of pass 2 know of listed pixel k: where it is, its candidates (the 3 x 3
- * ids and their edge neighbours), those whose projection may meet its footprint (cover), and
- * whether it is alone (contained samples are then today's, no other triangle may occlude them). */
-typedef struct {
-    int pix, vrow, vcol, id0, n_cand, n_cover, bg_near, alone;
-    real px, py;
-    int cand[NB_MAX_CANDIDATES], cover[NB_MAX_CANDIDATES];
-} nb_pixel;
-
-inline void nb_pixel_at(nb_pixel *q, int pix, global const int *vis, global const int *adj,
-                        global const real *proj, int W, int col_base, int row_base, int H_full, int hW, int hH,
-                        int h_col, int h_row)
-{
-    int row = pix / W, col = pix - (pix / W) * W;
-    q->pix = pix;
-    q->px = (real)(col + col_base);
-    q->py = (real)(H_full - 1 - (row + row_base));
-    q->vrow = row + h_row;
-    q->vcol = col + h_col;
-    int uniform;
-    q->n_cand = neighbourhood_candidates(vis, adj, q->vrow, q->vcol, hW, hH, q->cand, &q->bg_near, &uniform);
-    q->id0 = vis[q->vrow * hW + q->vcol];
-    q->n_cover = covering(proj, q->cand, q->n_cand, q->px, q->py, FOOTPRINT_HALF, q->cover);
-    q->alone = uniform || (q->n_cover == 1 && q->cover[0] == q->id0);
-}
-
 /* Lanes s0 .. s0 + VW - 1's pattern points about the pixel (lanes past n repeat the last):
  * the square's offsets from its corner, or the disk's from its centre (the ellipse's offsets
  * before J). */
@@ -933,19 +907,27 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
 {
     int k = get_global_id(0);
     if (k >= n_list) return;
-    nb_pixel q;
-    nb_pixel_at(&q, nb_list[k], vis, adj, proj, W, col_base, row_base, H_full, hW, hH, h_col, h_row);
-    int pix = q.pix, id0 = q.id0;
+    int pix = nb_list[k], row = pix / W, col = pix - (pix / W) * W;
+    real px = (real)(col + col_base), py = (real)(H_full - 1 - (row + row_base));
+    int vrow = row + h_row, vcol = col + h_col, id0 = vis[vrow * hW + vcol];
+    int cover[NB_MAX_CANDIDATES], uniform;
+    int n_cover = neighbourhood_cover(vis, adj, proj, vrow, vcol, hW, hH, px, py, FOOTPRINT_HALF, cover, &uniform);
     for (int j = 0; j < NB_STATS; ++j)
         stats[NB_STATS * k + j] = 0;
-    if (id0 < 0 && q.n_cover == 0) { /* background no candidate may reach (pass 1 lists none such) */
+    if (id0 < 0 && n_cover == 0) { /* background no candidate may reach (pass 1 lists none such) */
         out[3 * pix] = bg_r;
         out[3 * pix + 1] = bg_g;
         out[3 * pix + 2] = bg_b;
         return;
     }
-    tri_v T = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, (int_v)(max(id0, 0)), cam);
-    footprint_v F = pixel_footprint(T, cam, (real_v)(q.px), (real_v)(q.py), MAX_ANISOTROPY);
+    /* alone on its triangle: the samples it holds are today's, on its footprint */
+    int centre = id0 >= 0 && (uniform || (n_cover == 1 && cover[0] == id0));
+    tri_v T;
+    footprint_v F;
+    if (centre) {
+        T = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, (int_v)(id0), cam);
+        F = pixel_footprint(T, cam, (real_v)(px), (real_v)(py), MAX_ANISOTROPY);
+    }
     vec3 sum = v3_splat(R(0.0), R(0.0), R(0.0));
     real_v count = (real_v)(R(0.0));
     int tested = 0, off_centre = 0, n_hard = 0;
@@ -956,32 +938,33 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
         mask_v live = TO_MASK_V(lane_columns(s0) < (int_v)(n_samples));
         real_v ax, ay;
         pattern_lanes(offsets, s0, n_samples, &ax, &ay);
-        mask_v hit = MASK_FALSE, contained = MASK_FALSE;
-        vec3 P = v3_splat(R(0.0), R(0.0), R(0.0)), c = v3_splat(R(-1.0), R(0.0), R(0.0));
-        if (id0 >= 0) { /* today's sample point on the centre triangle's plane */
-            P = footprint_point_lanes(F, T, cam, q.px, q.py, ax, ay, &hit);
-            c = bary_eval(F.bary, P);
-            if (q.alone) contained = live && hit && inside_signed(c);
+        mask_v contained = MASK_FALSE;
+        vec3 Q = v3_splat(R(0.0), R(0.0), R(0.0)), cq = v3_splat(R(-1.0), R(0.0), R(0.0));
+        tri_v Th;
+        if (centre) { /* today's sample point on the centre triangle's plane */
+            mask_v hit;
+            Q = footprint_point_lanes(F, T, cam, px, py, ax, ay, &hit);
+            cq = bary_eval(F.bary, Q);
+            contained = live && hit && inside_signed(cq);
+            Th = T;
         }
-        mask_v rest = live && !contained;
-        vec3 Q = P, cq = c;
-        tri_v Th = T;
-        mask_v easy = contained;
+        mask_v rest = live && !contained, easy = contained;
         if (ANY(rest)) {
             tested += lane_count(rest);
             /* the sample's own window ray, as supersampling traces it (see neighbours_sample) */
 #ifdef FOOTPRINT_ELLIPSE
-            real_v x = q.px + R(0.5) + ax, y = q.py + R(0.5) + ay;
+            real_v x = px + R(0.5) + ax, y = py + R(0.5) + ay;
 #else
-            real_v x = q.px + ax, y = q.py + ay;
+            real_v x = px + ax, y = py + ay;
 #endif
             vec3 O = ray_origin(cam, x, y), D = ray_direction(cam, x, y);
-            int_v one = only_cover_lanes(proj, q.cover, q.n_cover, x, y);
+            int_v one = only_cover_lanes(proj, cover, n_cover, x, y);
             mask_v has_one = rest && TO_MASK_V(one >= (int_v)(0));
             mask_v other = has_one && TO_MASK_V(one != (int_v)(id0));
-            if (ANY(other)) /* lanes of the centre triangle gather it again: the same values as T */
-                Th = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, sel_int((int_v)(max(id0, 0)), one, other),
-                                        cam);
+            /* the lanes' triangles (those of the centre triangle gather it again: T's values) */
+            if (centre ? ANY(other) : ANY(has_one))
+                Th = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, sel_int((int_v)(max(id0, 0)), one,
+                                                                                       has_one), cam);
             if (ANY(has_one)) {
                 mask_v ok;
                 real_v t;
@@ -1026,34 +1009,40 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
 #endif /* EDGES_NEIGHBOURS */
 
 #if defined(EDGES_NEIGHBOURS) && VW == 1
-/* One hard sample (ox, oy) of pixel q, whose triangle T and footprint F (no triangle: id0 < 0)
- * pass 2a could not resolve: the nearest watertight hit among the covering candidates, else
- * the walk, else background where the neighbourhood holds background, else today's rule.
- * Adds its colour to *sum and one to *count where it counts; st: the pixel's counters. */
-inline void neighbours_sample(const nb_pixel *q, tri_v T, footprint_v F, real ox, real oy, global const real *tris,
-                              global const int *tri_mat, global const real *mats, global const int *adj,
-                              global const real *lights, int n_lights, real ambient, global const real *cam,
-                              vec3 background, int max_walk, vec3 *sum, int *count, int *st)
+/* The centre triangle (id0 >= 0; else triangle 0, for a finite centre sample) facing the
+ * observer and its footprint, computed on first use (*have): only the fallback and a pixel
+ * with no sample counted need them. */
+inline void centre_footprint(int id0, global const real *tris, global const int *tri_mat, global const real *mats,
+                             global const real *cam, real px, real py, real max_aniso, tri_v *T, footprint_v *F,
+                             int *have)
 {
-    mask_v hit = 0;
-    vec3 P = v3_splat(R(0.0), R(0.0), R(0.0));
-    vec3 c = v3_splat(R(-1.0), R(0.0), R(0.0));
-    if (q->id0 >= 0) { /* today's sample point on the centre triangle's plane, for the fallback */
-        P = footprint_point(F, T, cam, q->px, q->py, ox, oy, &hit, true, true);
-        c = bary_eval(F.bary, P);
-    }
+    if (*have) return;
+    *T = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, max(id0, 0), cam);
+    *F = pixel_footprint(*T, cam, px, py, MAX_ANISOTROPY);
+    *have = 1;
+}
+
+/* One hard sample (ox, oy) of pixel q at (px, py), which pass 2a could not resolve: the
+ * nearest watertight hit among the covering candidates, else the walk, else background where
+ * the neighbourhood holds background, else today's rule.  Adds its colour to *sum and one to
+ * *count where it counts; st: the pixel's counters. */
+inline void neighbours_sample(nb_pixel *q, real px, real py, real ox, real oy, global const int *vis,
+                              global const real *tris, global const int *tri_mat, global const real *mats,
+                              global const int *adj, global const real *lights, int n_lights, real ambient,
+                              global const real *cam, vec3 background, int max_walk, real max_aniso, tri_v *T,
+                              footprint_v *F, int *have_T, vec3 *sum, int *count, int *st)
+{
     /* the sample's own window ray, as supersampling traces it: not the ray through
      * the plane point, which the anisotropy clamp pulls towards the centre (at a
      * silhouette onto the surface, where the sample's ray sees the background) */
     real x, y;
-    sample_window(q->px, q->py, ox, oy, &x, &y);
+    sample_window(px, py, ox, oy, &x, &y);
     vec3 O = ray_origin(cam, x, y), D = ray_direction(cam, x, y);
     int hit_id, walked = 0;
     vec3 Ph;
-    int r = resolve_sample(tris, adj, q->cand, q->n_cand, q->cover, q->n_cover, O, D, max_walk, &hit_id, &Ph,
-                           &walked);
+    int r = resolve_sample(tris, vis, adj, q, O, D, max_walk, &hit_id, &Ph, &walked);
     if (r == NB_HIT) { /* shaded with the hit triangle's own field, facing and view vector (eq. (1)) */
-        tri_v Th = hit_id == q->id0 ? T : footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, hit_id, cam);
+        tri_v Th = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, hit_id, cam);
         vec3 ch = bary_signed(Ph, Th.A, Th.B, Th.C, Th.Ng);
         *sum = v3_add(*sum, shade_point(Ph, footprint_field(Th, ch), view_vector(cam, Ph), Th.m, lights, n_lights,
                                         ambient));
@@ -1066,10 +1055,16 @@ inline void neighbours_sample(const nb_pixel *q, tri_v T, footprint_v F, real ox
         ++st[NB_STAT_BACKGROUND];
     } else { /* today's rule: the centre triangle's field, eq. (3) against the enlarged triangle */
         ++st[NB_STAT_FALLBACK];
-        if (hit && footprint_accepts(T, P, c)) {
-            *sum = v3_add(*sum, shade_point(P, footprint_field(T, c), view_vector(cam, P), T.m, lights, n_lights,
-                                            ambient));
-            ++*count;
+        if (q->id0 >= 0) { /* today's sample point on the centre triangle's plane */
+            centre_footprint(q->id0, tris, tri_mat, mats, cam, px, py, max_aniso, T, F, have_T);
+            mask_v hit;
+            vec3 P = footprint_point(*F, *T, cam, px, py, ox, oy, &hit, true, true);
+            vec3 c = bary_eval(F->bary, P);
+            if (hit && footprint_accepts(*T, P, c)) {
+                *sum = v3_add(*sum, shade_point(P, footprint_field(*T, c), view_vector(cam, P), T->m, lights,
+                                                n_lights, ambient));
+                ++*count;
+            }
         }
     }
 }
@@ -1090,26 +1085,38 @@ __kernel void shade_neighbours_hard(global const int *vis, global const real *tr
     int j = get_global_id(0);
     if (j >= n_hard) return;
     int k = hard_list[j];
+    int pix = nb_list[k], row = pix / W, col = pix - (pix / W) * W;
+    real px = (real)(col + col_base), py = (real)(H_full - 1 - (row + row_base));
     nb_pixel q;
-    nb_pixel_at(&q, nb_list[k], vis, adj, proj, W, col_base, row_base, H_full, hW, hH, h_col, h_row);
-    tri_v T = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, max(q.id0, 0), cam);
-    footprint_v F = pixel_footprint(T, cam, q.px, q.py, MAX_ANISOTROPY);
+    q.vrow = row + h_row;
+    q.vcol = col + h_col;
+    q.hW = hW;
+    q.hH = hH;
+    q.id0 = vis[q.vrow * hW + q.vcol];
+    q.n_cand = -1;
+    q.bg_near = 0;
+    int uniform;
+    q.n_cover = neighbourhood_cover(vis, adj, proj, q.vrow, q.vcol, hW, hH, px, py, FOOTPRINT_HALF, q.cover, &uniform);
+    tri_v T;
+    footprint_v F;
+    int have_T = 0;
     vec3 sum = v3(acc[4 * k], acc[4 * k + 1], acc[4 * k + 2]);
     int count = (int)acc[4 * k + 3];
     int st[NB_STATS] = {0, 0, 0, 0, 0};
     int words = (n_samples + 31) / 32;
     for (int s = 0; s < n_samples; ++s)
         if (hard_bits[words * k + s / 32] & (1u << (s % 32)))
-            neighbours_sample(&q, T, F, offsets[2 * s], offsets[2 * s + 1], tris, tri_mat, mats, adj, lights,
-                              n_lights, ambient, cam, v3_splat(bg_r, bg_g, bg_b), max_walk, &sum, &count, st);
+            neighbours_sample(&q, px, py, offsets[2 * s], offsets[2 * s + 1], vis, tris, tri_mat, mats, adj, lights,
+                              n_lights, ambient, cam, v3_splat(bg_r, bg_g, bg_b), max_walk, max_aniso, &T, &F,
+                              &have_T, &sum, &count, st);
     vec3 rgb;
     if (count > 0) {
         rgb = v3_scale(sum, R(1.0) / (real)count);
     } else { /* no sample counted: the centre sample's shading, as today */
+        centre_footprint(q.id0, tris, tri_mat, mats, cam, px, py, max_aniso, &T, &F, &have_T);
         mask_v unused;
         rgb = footprint_sample(T, F, F.Pc, cam, lights, n_lights, ambient, &unused);
     }
-    int pix = q.pix;
     out[3 * pix] = rgb.x;
     out[3 * pix + 1] = rgb.y;
     out[3 * pix + 2] = rgb.z;
