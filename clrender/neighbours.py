@@ -25,7 +25,7 @@ from clrender.errors import OptionError
 from clrender.layout import PROJECTION
 from clrender.options import MAX_WALK, check_region
 from clrender.programs import get_kernel
-from clrender.shade import centred_frame, in_range, shading_defines
+from clrender.shade import centred_frame, color_defines, in_range, shading_defines
 
 STAT_NAMES = ("tested", "off_centre", "walked", "background", "fallback")  # kernels/neighbours.h NB_STAT_*
 
@@ -39,19 +39,6 @@ def check_neighbours(opts) -> None:
     steps = opts.max_walk
     if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 0 <= steps <= MAX_WALK:
         raise OptionError(f"--max-walk {steps!r}: must be an integer between 0 and {MAX_WALK}")
-
-
-def check_neighbours_scene(scene, opts) -> None:
-    """The rule's second pass shades hits with their triangle's material colour: colour from data
-    and back-face materials are not carried there yet, so such scenes are refused, not misdrawn."""
-    if opts.mode != "footprint" or opts.edges != "neighbours":
-        return
-    for k, obj in enumerate(scene.objects):
-        what = "colour from data (scalars, RGB)" if getattr(obj, "colors", None) is not None else (
-            "a back-face material" if getattr(obj.material, "backface", None) is not None else None)
-        if what:
-            raise OptionError(f"--edges neighbours: object {k} ({obj.name or 'unnamed'}) has {what}, which "
-                              "the neighbours rule does not shade yet; use --edges enlarged")
 
 
 def prepared_adjacency(prepared) -> np.ndarray:
@@ -114,17 +101,24 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
     rt = np.float64 if opts.precision == "float64" else np.float32
     lanes = lanes or default_lanes(shader.device, opts.precision)
     defines = shading_defines(opts, raycam.parallel, lanes)
+    defines.update(color_defines(prepared, materials))
     defines.update(extra_defines or {})
+    S = int(offsets.shape[0])
+    centre_only = centre_sample_only(offsets)
+    if centre_only:
+        defines["NB_CENTRE_ONLY"] = True
     scalar = {**defines, "VW": 1}
     pass1 = get_kernel(shader.ctx, shader.device, "shade.cl", "shade", defines)
-    pass2 = pass2_kernels(shader, defines, scalar)
     shader._upload(prepared, materials, opts.precision)
-    adj_buf = _AdjacencyBuffer.get(shader, prepared)
     q = shader.queue
     lights, cam = centred_frame(prepared, lights, raycam)
     lights_buf = shader._frame_buffer("lights", in_range(lights, rt))
     cam_buf = shader._frame_buffer("camera", cam.astype(rt))
-    proj_buf = projections(shader, prepared, cam_buf, opts.precision, scalar)
+    if centre_only:  # pass 1 lists nothing: no adjacency, projections or pass 2
+        adj_buf = proj_buf = shader._frame_buffer("nb_unused", nbytes=4)
+    else:
+        adj_buf = _AdjacencyBuffer.get(shader, prepared)
+        proj_buf = projections(shader, prepared, cam_buf, opts.precision, scalar)
     off_buf = shader._frame_buffer("offsets", np.ascontiguousarray(offsets, np.float32))
     rgb = np.empty((h, w, 3), rt)
     out = shader._output_buffer(rgb)
@@ -136,17 +130,25 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
     groups_x = -(-(-(-w // lanes)) // local[0])
     frame = (np.int32(w), np.int32(h), np.int32(col0), np.int32(row0), np.int32(H_full))
     halo_args = (np.int32(hW), np.int32(hH), np.int32(h_col), np.int32(h_row))
-    S = int(offsets.shape[0])
     ev1 = pass1(q, (groups_x * local[0], h), local, vis_buf, shader.tris_buf, shader.mat_buf, shader.mats_buf,
                 shader.attr_buf, shader.table_buf, lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf, np.int32(S), *bg,
                 rt(opts.max_anisotropy), *frame, out.buf, *halo_args, list_buf, count_buf, adj_buf, proj_buf)
     cl.enqueue_copy(q, counter, count_buf, wait_for=[ev1])
     ms = (ev1.profile.end - ev1.profile.start) * 1e-6
+    pass2 = None if centre_only else pass2_kernels(shader, defines, scalar)
     ms2, info = run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, lights.shape[0], ambient, cam_buf, off_buf,
                            S, background, opts, frame, halo_args, list_buf, int(counter[0]), out.buf, proj_buf)
     shader._read_output(out, rgb)
     info["neighbour_pass_ms"] = (ms, ms2)
     return rgb, ms + ms2, info
+
+
+def centre_sample_only(offsets) -> bool:
+    """One sample, at the pixel's centre (both patterns at one sample): its ray is the one-sample
+    visibility's, so the triangle it lands on is the pixel's own (or none) by definition, and the
+    rule is today's footprint x1; pass 1 then lists nothing (kernels/shade.cl NB_CENTRE_ONLY)."""
+    off = np.asarray(offsets, np.float64)
+    return off.shape[0] == 1 and bool(np.all(off == 0.5))
 
 
 def pass2_kernels(shader, defines, scalar) -> tuple:
@@ -178,7 +180,8 @@ def run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, n_lights, ambient, c
         # loops over a group's work-items only add overhead (Debian's PoCL 3.1, 1024 x 1024 sphere,
         # the scalar pass: 1403 ms at 1, 1856 ms at 8)
         lx = 64 if not (shader.device.type & cl.device_type.CPU) else 1
-        common = (vis_buf, shader.tris_buf, shader.mat_buf, shader.mats_buf, adj_buf, lights_buf, np.int32(n_lights),
+        common = (vis_buf, shader.tris_buf, shader.mat_buf, shader.mats_buf, shader.attr_buf, shader.table_buf,
+                  adj_buf, lights_buf, np.int32(n_lights),
                   rt(ambient), cam_buf, off_buf, np.int32(S), *(rt(v) for v in background), rt(opts.max_anisotropy))
         ev = pass2[0](q, (-(-n_list // lx) * lx,), (lx,), *common, *frame, *halo_args, list_buf, np.int32(n_list),
                       out_buf, stats_buf, proj_buf, acc_buf, bits_buf, hard_buf, hard_count_buf)

@@ -22,7 +22,7 @@ from clrender.prepare import pack_materials, prepare_scene, needs_subdivision
 from clrender.raster import Rasterizer
 from clrender.adaptive import check_adaptive, shade_adaptive
 from clrender.effects import derive_effects
-from clrender.neighbours import check_neighbours, check_neighbours_scene, halo_region, shade_neighbours
+from clrender.neighbours import check_neighbours, halo_region, shade_neighbours
 from clrender.options import CLASSIC_MODES, ShadingOptions, check_options, check_size, effective_samples
 from clrender.output import check_finite_image, png_bytes, write_image
 from clrender.scene import Scene, world_lights
@@ -345,7 +345,6 @@ def frame_options(scene: Scene, mode, samples, options: dict) -> ShadingOptions:
     check_options(opts)
     check_adaptive(opts)
     check_neighbours(opts)
-    check_neighbours_scene(scene, opts)
     check_size(scene.render.width, scene.render.height)
     return opts
 

@@ -586,13 +586,20 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
 #ifdef MODE_FOOTPRINT
 #ifdef EDGES_NEIGHBOURS
     int_v id = load_row_ints(vis, (row + h_row) * hW + col0 + h_col, W - col0); /* = vis[pix] */
+#ifdef NB_CENTRE_ONLY
+    /* one sample, at the pixel's centre (clrender/neighbours.py): its ray is the one-sample
+     * visibility's, whose nearest triangle is id by definition, so today's loop is the rule */
+#define NB_LISTING 0
+#else
+#define NB_LISTING 1
     mask_v uniform = neighbourhood_uniform(vis, id, row + h_row, col + (int_v)(h_col), hW, hH);
+#endif
 #else
     int_v id = load_row_ints(vis, row * W + col0, W - col0); /* = vis[pix] */
 #endif
     mask_v covered = TO_MASK_V(id >= (int_v)(0));
     if (!ANY(covered)) { /* background only: no footprint to shade */
-#ifdef EDGES_NEIGHBOURS /* background whose footprint may meet a triangle around */
+#if defined(EDGES_NEIGHBOURS) && NB_LISTING /* background whose footprint may meet a triangle around */
         list_lanes(nb_reached(!uniform, id, vis, adj, proj, row + h_row, col + (int_v)(h_col), hW, hH, px, py),
                    pix, col0, W, nb_list, nb_count);
 #endif
@@ -602,7 +609,7 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
     tri_v T = footprint_triangle(tris, tri_mat, mats, attr, table, id, cam);
     real_v pyv = (real_v)(py);
     footprint_v F = pixel_footprint(T, cam, px, pyv, MAX_ANISOTROPY);
-#ifdef EDGES_NEIGHBOURS
+#if defined(EDGES_NEIGHBOURS) && NB_LISTING
     /* the fast path: one id around the pixel and the footprint provably inside its
      * triangle, where the rule shades every sample as today's loop does */
     mask_v inside = footprint_within(F, pilot_frame_at(F, T, cam, px, pyv, true), FOOTPRINT_HALF, false);
@@ -828,11 +835,6 @@ __kernel void nb_project(global const real *tris, global const real *cam, int n,
 #endif /* EDGES_NEIGHBOURS && VW == 1 */
 
 #ifdef EDGES_NEIGHBOURS
-/* The neighbours rule runs without colour data or back materials (clrender/neighbours.py refuses
- * them), so its triangles take none. */
-#define NO_ATTR ((global const real *)0)
-#define NO_TABLE ((global const real *)0)
-
 /* Lanes s0 .. s0 + VW - 1's pattern points about the pixel (lanes past n repeat the last):
  * the square's offsets from its corner, or the disk's from its centre (the ellipse's offsets
  * before J). */
@@ -896,7 +898,8 @@ inline real lane_sum(real_v v)
  * sum in acc, appended to hard_list for pass 2b (shade_neighbours_hard).  stats[NB_STATS k + j]
  * counts pixel k's samples (neighbours.h NB_STAT_*). */
 __kernel void shade_neighbours(global const int *vis, global const real *tris, global const int *tri_mat,
-                               global const real *mats, global const int *adj, global const real *lights,
+                               global const real *mats, global const real *attr, global const real *table,
+                               global const int *adj, global const real *lights,
                                int n_lights, real ambient, global const real *cam, global const float *offsets,
                                int n_samples, real bg_r, real bg_g, real bg_b, real max_aniso,
                                int W, int H, int col_base, int row_base, int H_full,
@@ -925,7 +928,7 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
     tri_v T;
     footprint_v F;
     if (centre) {
-        T = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, (int_v)(id0), cam);
+        T = footprint_triangle(tris, tri_mat, mats, attr, table, (int_v)(id0), cam);
         F = pixel_footprint(T, cam, (real_v)(px), (real_v)(py), MAX_ANISOTROPY);
     }
     vec3 sum = v3_splat(R(0.0), R(0.0), R(0.0));
@@ -963,7 +966,7 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
             mask_v other = has_one && TO_MASK_V(one != (int_v)(id0));
             /* the lanes' triangles (those of the centre triangle gather it again: T's values) */
             if (centre ? ANY(other) : ANY(has_one))
-                Th = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, sel_int((int_v)(max(id0, 0)), one,
+                Th = footprint_triangle(tris, tri_mat, mats, attr, table, sel_int((int_v)(max(id0, 0)), one,
                                                                                        has_one), cam);
             if (ANY(has_one)) {
                 mask_v ok;
@@ -985,7 +988,8 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
             }
         }
         if (ANY(easy)) {
-            vec3 I = shade_point(Q, footprint_field(Th, cq), view_vector(cam, Q), Th.m, lights, n_lights, ambient);
+            vec3 I = shade_point(Q, footprint_field(Th, cq), view_vector(cam, Q), SAMPLE_MATERIAL(Th, cq), lights,
+                                 n_lights, ambient);
             sum = v3_add(sum, v3_select(v3_splat(R(0.0), R(0.0), R(0.0)), I, easy));
             count += SEL((real_v)(R(0.0)), (real_v)(R(1.0)), easy);
         }
@@ -1013,11 +1017,11 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
  * observer and its footprint, computed on first use (*have): only the fallback and a pixel
  * with no sample counted need them. */
 inline void centre_footprint(int id0, global const real *tris, global const int *tri_mat, global const real *mats,
-                             global const real *cam, real px, real py, real max_aniso, tri_v *T, footprint_v *F,
+                             global const real *attr, global const real *table, global const real *cam, real px, real py, real max_aniso, tri_v *T, footprint_v *F,
                              int *have)
 {
     if (*have) return;
-    *T = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, max(id0, 0), cam);
+    *T = footprint_triangle(tris, tri_mat, mats, attr, table, max(id0, 0), cam);
     *F = pixel_footprint(*T, cam, px, py, MAX_ANISOTROPY);
     *have = 1;
 }
@@ -1028,7 +1032,7 @@ inline void centre_footprint(int id0, global const real *tris, global const int 
  * *count where it counts; st: the pixel's counters. */
 inline void neighbours_sample(nb_pixel *q, real px, real py, real ox, real oy, global const int *vis,
                               global const real *tris, global const int *tri_mat, global const real *mats,
-                              global const int *adj, global const real *lights, int n_lights, real ambient,
+                              global const real *attr, global const real *table, global const int *adj, global const real *lights, int n_lights, real ambient,
                               global const real *cam, vec3 background, int max_walk, real max_aniso, tri_v *T,
                               footprint_v *F, int *have_T, vec3 *sum, int *count, int *st)
 {
@@ -1042,10 +1046,10 @@ inline void neighbours_sample(nb_pixel *q, real px, real py, real ox, real oy, g
     vec3 Ph;
     int r = resolve_sample(tris, vis, adj, q, O, D, max_walk, &hit_id, &Ph, &walked);
     if (r == NB_HIT) { /* shaded with the hit triangle's own field, facing and view vector (eq. (1)) */
-        tri_v Th = footprint_triangle(tris, tri_mat, mats, NO_ATTR, NO_TABLE, hit_id, cam);
+        tri_v Th = footprint_triangle(tris, tri_mat, mats, attr, table, hit_id, cam);
         vec3 ch = bary_signed(Ph, Th.A, Th.B, Th.C, Th.Ng);
-        *sum = v3_add(*sum, shade_point(Ph, footprint_field(Th, ch), view_vector(cam, Ph), Th.m, lights, n_lights,
-                                        ambient));
+        *sum = v3_add(*sum, shade_point(Ph, footprint_field(Th, ch), view_vector(cam, Ph), SAMPLE_MATERIAL(Th, ch),
+                                        lights, n_lights, ambient));
         ++*count;
         st[NB_STAT_OFF_CENTRE] += hit_id != q->id0;
         st[NB_STAT_WALKED] += walked;
@@ -1056,13 +1060,13 @@ inline void neighbours_sample(nb_pixel *q, real px, real py, real ox, real oy, g
     } else { /* today's rule: the centre triangle's field, eq. (3) against the enlarged triangle */
         ++st[NB_STAT_FALLBACK];
         if (q->id0 >= 0) { /* today's sample point on the centre triangle's plane */
-            centre_footprint(q->id0, tris, tri_mat, mats, cam, px, py, max_aniso, T, F, have_T);
+            centre_footprint(q->id0, tris, tri_mat, mats, attr, table, cam, px, py, max_aniso, T, F, have_T);
             mask_v hit;
             vec3 P = footprint_point(*F, *T, cam, px, py, ox, oy, &hit, true, true);
             vec3 c = bary_eval(F->bary, P);
             if (hit && footprint_accepts(*T, P, c)) {
-                *sum = v3_add(*sum, shade_point(P, footprint_field(*T, c), view_vector(cam, P), T->m, lights,
-                                                n_lights, ambient));
+                *sum = v3_add(*sum, shade_point(P, footprint_field(*T, c), view_vector(cam, P), SAMPLE_MATERIAL(*T, c),
+                                                lights, n_lights, ambient));
                 ++*count;
             }
         }
@@ -1073,7 +1077,8 @@ inline void neighbours_sample(nb_pixel *q, real px, real py, real ox, real oy, g
  * diverge sample by sample): its hard samples (hard_bits) added to 2a's partial sum (acc),
  * and the pixel's colour; no sample counted: the centre sample's shading, as today. */
 __kernel void shade_neighbours_hard(global const int *vis, global const real *tris, global const int *tri_mat,
-                                    global const real *mats, global const int *adj, global const real *lights,
+                                    global const real *mats, global const real *attr, global const real *table,
+                                    global const int *adj, global const real *lights,
                                     int n_lights, real ambient, global const real *cam, global const float *offsets,
                                     int n_samples, real bg_r, real bg_g, real bg_b, real max_aniso, int max_walk,
                                     int W, int H, int col_base, int row_base, int H_full,
@@ -1106,14 +1111,15 @@ __kernel void shade_neighbours_hard(global const int *vis, global const real *tr
     int words = (n_samples + 31) / 32;
     for (int s = 0; s < n_samples; ++s)
         if (hard_bits[words * k + s / 32] & (1u << (s % 32)))
-            neighbours_sample(&q, px, py, offsets[2 * s], offsets[2 * s + 1], vis, tris, tri_mat, mats, adj, lights,
+            neighbours_sample(&q, px, py, offsets[2 * s], offsets[2 * s + 1], vis, tris, tri_mat, mats, attr, table,
+                              adj, lights,
                               n_lights, ambient, cam, v3_splat(bg_r, bg_g, bg_b), max_walk, max_aniso, &T, &F,
                               &have_T, &sum, &count, st);
     vec3 rgb;
     if (count > 0) {
         rgb = v3_scale(sum, R(1.0) / (real)count);
     } else { /* no sample counted: the centre sample's shading, as today */
-        centre_footprint(q.id0, tris, tri_mat, mats, cam, px, py, max_aniso, &T, &F, &have_T);
+        centre_footprint(q.id0, tris, tri_mat, mats, attr, table, cam, px, py, max_aniso, &T, &F, &have_T);
         mask_v unused;
         rgb = footprint_sample(T, F, F.Pc, cam, lights, n_lights, ambient, &unused);
     }

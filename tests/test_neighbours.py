@@ -8,6 +8,7 @@
   projections, the anisotropy clamp, and a wavy plane whose samples need the walk;
 * on a coarse sphere, interior pixels (every pixel of the 3 x 3 neighbourhood covered) equal
   supersampling with the same pattern and count (an independent truth: per-sample raster);
+* colour from data (RGB, colour tables) and back-face materials match the reference too;
 * hard cases stay finite and repeat bit for bit; region tiles are bit-identical to the whole
   image; the new kernel runs clean under Oclgrind; bad options are one-line errors.
 """
@@ -23,7 +24,7 @@ from clrender import oracle as ref
 from clrender.adjacency import edge_adjacency
 from clrender.errors import ClrenderError, OptionError
 from clrender.mesh import Mesh
-from clrender.scene import Camera, Light, Material, Scene, SceneObject
+from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject
 from clrender.scenefile import load_scene
 from conftest import assert_finite
 from test_footprint import CAMERA, LIGHT, centre_faces, prepared_mesh, sphere_scene
@@ -147,6 +148,76 @@ def test_teapot_walks_past_folds(default_renderer):
     scene = load_scene(BENCH / "teapot.toml").with_size(40, 40)
     stats = _check_against_reference(default_renderer, scene, {}, "float32", 1e-5)
     assert stats["walked"] > 0
+
+
+# ---------------------------------------------------------------- colour data, back-face materials
+def _check_colours(renderer, scene, precision, atol, step=0.0):
+    """The kernel against the reference on every pixel, the kernel's visibility given: within
+    atol, except where a colour table's texel boundary falls either side of a sample in the
+    kernel's precision (one texel step, at most 1% of the pixels; step 0: none allowed)."""
+    opts = scene.shading.with_(**NB)
+    assert renderer.prepare(scene, opts).info.get("triangles_added", 0) == 0  # the reference's triangles
+    want = ref.render_neighbours(scene, opts, face=centre_faces(renderer, scene, opts))
+    res = renderer.render(scene, precision=precision, **NB)
+    img = res.rgb_native if precision == "float64" else res.rgb
+    assert_finite(img)
+    err = np.abs(img - want["rgb"]).max(axis=-1)
+    if step:
+        assert (err <= atol).mean() >= 0.99, f"{(err > atol).mean():.3%} off, max {err.max():.2e}"
+        assert err.max() <= step + 1e-4, f"max error {err.max():.3f}"
+    else:
+        assert err.max() < atol, f"max error {err.max():.2e}"
+    assert res.info["neighbour_samples"] == want["stats"]
+    assert want["stats"]["off_centre"] > 0
+    return img
+
+
+@pytest.mark.parametrize("precision, atol", [("float32", 1e-5), ("float64", 1e-9)])
+def test_colour_data_matches_the_reference(renderer, precision, atol):
+    """Per-vertex RGB, a colour table (nearest texel, clamped, a NaN row), an unlit object and
+    separate ambient and specular colours (tests/test_colors.py's scene): the samples shaded on
+    another triangle take that triangle's colour data at their own barycentrics."""
+    from test_colors import _table, color_scene
+
+    scene = color_scene(W=56, H=42)
+    img = _check_colours(renderer, scene, precision, atol, step=np.abs(np.diff(_table()[0], axis=0)).max())
+    plain = Scene(**{**scene.__dict__, "objects": [SceneObject(o.mesh, o.material, o.name) for o in scene.objects]})
+    assert np.abs(renderer.render(plain, precision=precision, **NB).rgb - img).max() > 0.3  # the data shows
+
+
+@pytest.mark.parametrize("precision, atol", [("float32", 1e-5), ("float64", 1e-9)])
+def test_back_face_material_matches_the_reference(renderer, precision, atol):
+    """A wavy plane seen from below (tests/test_colors.py's): hits seen from the back take the
+    back-face material (VTK's backface property), the walk's included."""
+    from test_colors import BACKGROUND
+
+    back = Material((0.9, 0.2, 0.1), 0.3, 0.5, 0.8, 6.0, specular_color=(0.2, 0.9, 0.2))
+    obj = SceneObject(meshes.wavy_plane(size=3.0, resolution=12, amplitude=0.1),
+                      Material((0.2, 0.5, 0.9), 0.2, 0.7, 0.3, 30.0, backface=back), "plate")
+    scene = Scene(objects=[obj], lights=[Light("directional", direction=(0.3, -0.2, 1.0))],
+                  camera=Camera(position=(0.4, -1.2, -4.0), focal_point=(0, 0, 0), view_up=(0, 1, 0)),
+                  ambient=0.3, render=RenderSettings(48, 36, BACKGROUND))
+    img = _check_colours(renderer, scene, precision, atol)
+    front = Scene(**{**scene.__dict__, "objects": [SceneObject(obj.mesh, Material((0.2, 0.5, 0.9), 0.2, 0.7, 0.3,
+                                                                                  30.0))]})
+    assert np.abs(renderer.render(front, precision=precision, **NB).rgb - img).max() > 0.2  # the back shows
+
+
+def test_one_centre_sample_is_todays_footprint(renderer):
+    """At one sample (the pixel's centre, both patterns) the sample's ray is the one-sample
+    visibility's own, so the rule is today's footprint x1: nothing listed, the same image as
+    edges = "enlarged", and the reference agrees."""
+    scene = sphere_scene(size=32)
+    opts = scene.shading.with_(mode="footprint", samples=1, edges="neighbours")
+    for pattern in ("stratified", "r2"):
+        nb = renderer.render(scene, mode="footprint", samples=1, edges="neighbours", pattern=pattern)
+        fp = renderer.render(scene, mode="footprint", samples=1, edges="enlarged", pattern=pattern)
+        assert_finite(nb.rgb)
+        assert nb.info["neighbour_pixels"] == 0
+        assert np.abs(nb.rgb - fp.rgb).max() < 1e-6
+    want = ref.render_neighbours(scene, opts, face=centre_faces(renderer, scene, opts))
+    assert np.abs(nb.rgb - want["rgb"]).max() < 1e-5
+    assert not np.array_equal(nb.rgb, renderer.render(scene, **NB).rgb)  # more samples: the rule
 
 
 # ---------------------------------------------------------------- the independent truth

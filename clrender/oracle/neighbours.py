@@ -234,7 +234,9 @@ def render_neighbours(scene: Scene, options=None, meshes=None, face=None) -> dic
     holds background, else today's rule (the centre face's field, eq. (3) against the enlarged
     triangle).  Background samples count in the mean.  Background pixels beside a face resolve
     their samples (window rays) the same way where some candidate's projection may meet their
-    footprint; the others stay background.
+    footprint; the others stay background.  With one sample at the pixel's centre (both
+    patterns at one sample) the sample's ray is the one-sample visibility's own: the rule is
+    today's footprint x1 there, no ray tests.
 
     Returns
     -------
@@ -276,6 +278,14 @@ def render_neighbours(scene: Scene, options=None, meshes=None, face=None) -> dic
         colr = _shade_faces(scene, geo, f[:, None], Pp, N, view_vectors(scene, Pp), opts)[:, 0]
         return (j, i, s), colr, acc[:, 0] & valid[j, i, s]
 
+    if S == 1 and np.all(fp["offsets"] == 0.5):
+        # one sample, at the pixel's centre: its ray is the one-sample visibility's, which lands
+        # on `face` by definition (or on nothing): today's footprint x1, the centre's shading
+        where, colr, _ = today(hit[..., None])
+        rgb = np.empty((H, W, 3))
+        rgb[...] = bgc
+        rgb[where[0], where[1]] = colr
+        return {"rgb": rgb, "face": face, "stats": stats}
     where, colr, _ = today(contained)
     col[where], counted[where] = colr, True
     # the rest: rays resolved against the candidates
