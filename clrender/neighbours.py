@@ -135,7 +135,7 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
                 rt(opts.max_anisotropy), *frame, out.buf, *halo_args, list_buf, count_buf, adj_buf, proj_buf)
     cl.enqueue_copy(q, counter, count_buf, wait_for=[ev1])
     ms = (ev1.profile.end - ev1.profile.start) * 1e-6
-    pass2 = None if centre_only else pass2_kernels(shader, defines, scalar)
+    pass2 = None if centre_only else pass2_kernels(shader, {**defines, "VW": sample_lanes(lanes, S)}, scalar)
     ms2, info = run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, lights.shape[0], ambient, cam_buf, off_buf,
                            S, background, opts, frame, halo_args, list_buf, int(counter[0]), out.buf, proj_buf)
     shader._read_output(out, rgb)
@@ -149,6 +149,14 @@ def centre_sample_only(offsets) -> bool:
     rule is today's footprint x1; pass 1 then lists nothing (kernels/shade.cl NB_CENTRE_ONLY)."""
     off = np.asarray(offsets, np.float64)
     return off.shape[0] == 1 and bool(np.all(off == 0.5))
+
+
+def sample_lanes(lanes: int, S: int) -> int:
+    """Pass 2a's lanes for S samples a pixel: the device's, halved while S fills half of them (at
+    least 4): the lanes hold one pixel's samples, and each lane's gathers cost whether it is live."""
+    while lanes > 4 and lanes // 2 >= S:
+        lanes //= 2
+    return lanes
 
 
 def pass2_kernels(shader, defines, scalar) -> tuple:
