@@ -233,6 +233,21 @@ def test_textures_through_the_90_degree_subdivision_match_the_oracle(renderer, f
     assert np.abs(renderer.render(plain, mode="footprint", samples=4, field=field).rgb - res.rgb).max() > 0.3
 
 
+def test_textures_under_the_neighbours_rule_match_the_oracle(renderer):
+    """edges = "neighbours": a sample resolved on another triangle takes that triangle's texture
+    coordinates at its hit point (kernels/colors.h through the neighbours passes), as in the
+    float64 oracle's rule (clrender/oracle/neighbours.py)."""
+    scene = texture_scene()
+    opts = ShadingOptions(mode="footprint", samples=4, edges="neighbours")
+    res = renderer.render(scene, mode="footprint", samples=4, edges="neighbours")
+    assert_finite(res.rgb)
+    assert res.info["neighbour_samples"]["off_centre"] > 500  # the rule really resolves samples
+    want = ref.render_neighbours(scene, opts, face=centre_faces(renderer, scene, opts))
+    covered = want["face"] >= 0
+    err = np.abs(res.rgb - want["rgb"]).max(axis=-1)[covered]
+    assert (err <= 1e-4).mean() >= 0.995, f"{(err > 1e-4).mean():.3%} off, max {err.max():.2e}"
+
+
 # ---------------------------------------------------------------- scene files
 
 
