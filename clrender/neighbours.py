@@ -1,13 +1,18 @@
 """The ``edges = "neighbours"`` policy: footprint samples shaded on the triangle they land on
-(host side of kernels/shade.cl's shade with EDGES_NEIGHBOURS and shade_neighbours).
+(host side of kernels/shade.cl's shade with EDGES_NEIGHBOURS, shade_neighbours and
+shade_neighbours_hard).
 
 Pass 1 (``shade``, the SIMD kernel) shades every pixel as today's footprint loop does and lists
 the pixels that need the rule: those whose 3 x 3 neighbourhood in the one-sample visibility
 buffer holds more than one id (background counts as one), or whose footprint a bound cannot
-keep inside the original triangle.  Pass 2 (``shade_neighbours``, one pixel per work-item,
-built with VW = 1) shades the listed pixels by the rule of kernels/neighbours.h and overwrites
-them.  The visibility buffer has a one-pixel halo around the region, computed as in the whole
-image, so region= tiles are bit-identical to the whole.  clrender.reference.render_neighbours
+keep inside the original triangle.  Pass 2a (``shade_neighbours``, in pass 1's SIMD lanes, one
+listed pixel per work-item, its samples in the lanes) shades the samples a projection test
+resolves (today's sample where the pixel is alone; else the ray's point on the one candidate
+whose projection holds the sample's window point while every other's provably does not) and
+marks the rest; pass 2b (``shade_neighbours_hard``, scalar, VW = 1) resolves those by the rule
+of kernels/neighbours.h (ray tests, the walk) and finishes their pixels.  The visibility buffer
+has a one-pixel halo around the region, computed as in the whole image, so region= tiles are
+bit-identical to the whole.  clrender.reference.render_neighbours
 is the float64 reference.
 """
 from __future__ import annotations
@@ -20,7 +25,7 @@ from clrender.errors import OptionError
 from clrender.layout import PROJECTION
 from clrender.options import MAX_WALK, check_region
 from clrender.programs import get_kernel
-from clrender.shade import centred_frame, in_range, shading_defines
+from clrender.shade import centred_frame, color_defines, in_range, shading_defines
 
 STAT_NAMES = ("tested", "off_centre", "walked", "background", "fallback")  # kernels/neighbours.h NB_STAT_*
 
@@ -34,19 +39,6 @@ def check_neighbours(opts) -> None:
     steps = opts.max_walk
     if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 0 <= steps <= MAX_WALK:
         raise OptionError(f"--max-walk {steps!r}: must be an integer between 0 and {MAX_WALK}")
-
-
-def check_neighbours_scene(scene, opts) -> None:
-    """The rule's second pass shades hits with their triangle's material colour: colour from data
-    and back-face materials are not carried there yet, so such scenes are refused, not misdrawn."""
-    if opts.mode != "footprint" or opts.edges != "neighbours":
-        return
-    for k, obj in enumerate(scene.objects):
-        what = "colour from data (scalars, RGB)" if getattr(obj, "colors", None) is not None else (
-            "a back-face material" if getattr(obj.material, "backface", None) is not None else None)
-        if what:
-            raise OptionError(f"--edges neighbours: object {k} ({obj.name or 'unnamed'}) has {what}, which "
-                              "the neighbours rule does not shade yet; use --edges enlarged")
 
 
 def prepared_adjacency(prepared) -> np.ndarray:
@@ -109,17 +101,24 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
     rt = np.float64 if opts.precision == "float64" else np.float32
     lanes = lanes or default_lanes(shader.device, opts.precision)
     defines = shading_defines(opts, raycam.parallel, lanes)
+    defines.update(color_defines(prepared, materials))
     defines.update(extra_defines or {})
+    S = int(offsets.shape[0])
+    centre_only = centre_sample_only(offsets)
+    if centre_only:
+        defines["NB_CENTRE_ONLY"] = True
     scalar = {**defines, "VW": 1}
     pass1 = get_kernel(shader.ctx, shader.device, "shade.cl", "shade", defines)
-    pass2 = get_kernel(shader.ctx, shader.device, "shade.cl", "shade_neighbours", scalar)
     shader._upload(prepared, materials, opts.precision)
-    adj_buf = _AdjacencyBuffer.get(shader, prepared)
     q = shader.queue
     lights, cam = centred_frame(prepared, lights, raycam)
     lights_buf = shader._frame_buffer("lights", in_range(lights, rt))
     cam_buf = shader._frame_buffer("camera", cam.astype(rt))
-    proj_buf = projections(shader, prepared, cam_buf, opts.precision, scalar)
+    if centre_only:  # pass 1 lists nothing: no adjacency, projections or pass 2
+        adj_buf = proj_buf = shader._frame_buffer("nb_unused", nbytes=4)
+    else:
+        adj_buf = _AdjacencyBuffer.get(shader, prepared)
+        proj_buf = projections(shader, prepared, cam_buf, opts.precision, scalar)
     off_buf = shader._frame_buffer("offsets", np.ascontiguousarray(offsets, np.float32))
     rgb = np.empty((h, w, 3), rt)
     out = shader._output_buffer(rgb)
@@ -131,12 +130,12 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
     groups_x = -(-(-(-w // lanes)) // local[0])
     frame = (np.int32(w), np.int32(h), np.int32(col0), np.int32(row0), np.int32(H_full))
     halo_args = (np.int32(hW), np.int32(hH), np.int32(h_col), np.int32(h_row))
-    S = int(offsets.shape[0])
     ev1 = pass1(q, (groups_x * local[0], h), local, vis_buf, shader.tris_buf, shader.mat_buf, shader.mats_buf,
                 shader.attr_buf, shader.table_buf, lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf, np.int32(S), *bg,
                 rt(opts.max_anisotropy), *frame, out.buf, *halo_args, list_buf, count_buf, adj_buf, proj_buf)
     cl.enqueue_copy(q, counter, count_buf, wait_for=[ev1])
     ms = (ev1.profile.end - ev1.profile.start) * 1e-6
+    pass2 = None if centre_only else pass2_kernels(shader, {**defines, "VW": sample_lanes(lanes, S)}, scalar)
     ms2, info = run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, lights.shape[0], ambient, cam_buf, off_buf,
                            S, background, opts, frame, halo_args, list_buf, int(counter[0]), out.buf, proj_buf)
     shader._read_output(out, rgb)
@@ -144,29 +143,68 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
     return rgb, ms + ms2, info
 
 
+def centre_sample_only(offsets) -> bool:
+    """One sample, at the pixel's centre (both patterns at one sample): its ray is the one-sample
+    visibility's, so the triangle it lands on is the pixel's own (or none) by definition, and the
+    rule is today's footprint x1; pass 1 then lists nothing (kernels/shade.cl NB_CENTRE_ONLY)."""
+    off = np.asarray(offsets, np.float64)
+    return off.shape[0] == 1 and bool(np.all(off == 0.5))
+
+
+def sample_lanes(lanes: int, S: int) -> int:
+    """Pass 2a's lanes for S samples a pixel: the device's, halved while S fills half of them (at
+    least 4): the lanes hold one pixel's samples, and each lane's gathers cost whether it is live."""
+    while lanes > 4 and lanes // 2 >= S:
+        lanes //= 2
+    return lanes
+
+
+def pass2_kernels(shader, defines, scalar) -> tuple:
+    """Pass 2's kernels: shade_neighbours in the lanes of ``defines``, shade_neighbours_hard scalar."""
+    return (get_kernel(shader.ctx, shader.device, "shade.cl", "shade_neighbours", defines),
+            get_kernel(shader.ctx, shader.device, "shade.cl", "shade_neighbours_hard", scalar))
+
+
 def run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, n_lights, ambient, cam_buf, off_buf, S, background,
                opts, frame, halo_args, list_buf, n_list, out_buf, proj_buf):
-    """shade_neighbours over the n_list pixels of list_buf: (device ms, info)."""
+    """Pass 2 over the n_list pixels of list_buf (``pass2``: pass2_kernels' pair): 2a shades
+    every listed pixel's samples that a projection test resolves, in SIMD lanes, and lists the
+    pixels with samples left; 2b, scalar, adds those by ray tests and walks.  (device ms, info)."""
     import pyopencl as cl
 
     rt = np.float64 if opts.precision == "float64" else np.float32
     stats = np.zeros((max(n_list, 1), len(STAT_NAMES)), np.int32)
-    ms = 0.0
+    ms, ms_hard, n_hard = 0.0, 0.0, 0
     if n_list:
+        q = shader.queue
+        words = -(-S // 32)
         stats_buf = shader._frame_buffer("nb_stats", nbytes=stats.nbytes)
+        acc_buf = shader._frame_buffer("nb_acc", nbytes=4 * np.dtype(rt).itemsize * n_list)
+        bits_buf = shader._frame_buffer("nb_hard_bits", nbytes=4 * words * n_list)
+        hard_buf = shader._frame_buffer("nb_hard_list", nbytes=4 * n_list)
+        hard_count = np.zeros(1, np.int32)
+        hard_count_buf = shader._frame_buffer("nb_hard_count", hard_count)
         # one work-item per group on a CPU: the listed pixels diverge (candidates, walks), and PoCL's
-        # loops over a group's work-items only add overhead (Debian's PoCL 3.1, 1024 x 1024 sphere:
-        # pass 2 1403 ms at 1, 1856 ms at 8)
+        # loops over a group's work-items only add overhead (Debian's PoCL 3.1, 1024 x 1024 sphere,
+        # the scalar pass: 1403 ms at 1, 1856 ms at 8)
         lx = 64 if not (shader.device.type & cl.device_type.CPU) else 1
-        ev2 = pass2(shader.queue, (-(-n_list // lx) * lx,), (lx,), vis_buf, shader.tris_buf, shader.mat_buf,
-                    shader.mats_buf, adj_buf, lights_buf, np.int32(n_lights), rt(ambient), cam_buf, off_buf,
-                    np.int32(S), *(rt(v) for v in background), rt(opts.max_anisotropy), np.int32(opts.max_walk),
-                    *frame, *halo_args, list_buf, np.int32(n_list), out_buf, stats_buf, proj_buf)
-        ev2.wait()
-        ms = (ev2.profile.end - ev2.profile.start) * 1e-6
-        cl.enqueue_copy(shader.queue, stats, stats_buf)
+        common = (vis_buf, shader.tris_buf, shader.mat_buf, shader.mats_buf, shader.attr_buf, shader.table_buf,
+                  adj_buf, lights_buf, np.int32(n_lights),
+                  rt(ambient), cam_buf, off_buf, np.int32(S), *(rt(v) for v in background), rt(opts.max_anisotropy))
+        ev = pass2[0](q, (-(-n_list // lx) * lx,), (lx,), *common, *frame, *halo_args, list_buf, np.int32(n_list),
+                      out_buf, stats_buf, proj_buf, acc_buf, bits_buf, hard_buf, hard_count_buf)
+        cl.enqueue_copy(q, hard_count, hard_count_buf, wait_for=[ev])
+        ms = (ev.profile.end - ev.profile.start) * 1e-6
+        n_hard = int(hard_count[0])
+        if n_hard:
+            ev = pass2[1](q, (-(-n_hard // lx) * lx,), (lx,), *common, np.int32(opts.max_walk), *frame, *halo_args,
+                          list_buf, out_buf, stats_buf, proj_buf, acc_buf, bits_buf, hard_buf, np.int32(n_hard))
+            ev.wait()
+            ms_hard = (ev.profile.end - ev.profile.start) * 1e-6
+        cl.enqueue_copy(q, stats, stats_buf)
     totals = stats[:n_list].sum(axis=0, dtype=np.int64)
-    return ms, {"neighbour_pixels": n_list,
+    return ms + ms_hard, {"neighbour_pixels": n_list, "neighbour_hard_pixels": n_hard,
+                          "neighbour_pass2_ms": (ms, ms_hard),
                 "neighbour_samples": {name: int(v) for name, v in zip(STAT_NAMES, totals)}}
 
 
@@ -184,7 +222,7 @@ def adaptive_extras(shader, vis_buf, halo, prepared, opts, defines, w, h, cam_bu
     cl.enqueue_copy(shader.queue, full, vis_buf)
     inner = np.ascontiguousarray(full.reshape(hH, hW)[h_row:h_row + h, h_col:h_col + w])
     inner_buf = shader._frame_buffer("nb_inner_vis", inner)
-    pass2 = get_kernel(shader.ctx, shader.device, "shade.cl", "shade_neighbours", {**defines, "VW": 1})
+    pass2 = pass2_kernels(shader, defines, {**defines, "VW": 1})
     proj_buf = projections(shader, prepared, cam_buf, opts.precision, {**defines, "VW": 1})
     adj_buf = _AdjacencyBuffer.get(shader, prepared)
 
