@@ -199,6 +199,38 @@ def _material_effect(scene: Scene) -> Effect:
                   f"{len(rows)} different materials: each pixel gathers its triangle's")
 
 
+def colour_defines(scene: Scene) -> dict:
+    """The colour switches of kernels/colors.h the scene's data needs, from the scene alone (what
+    clrender/shade.py color_defines reads from the prepared buffers): COLOR_DATA where an object
+    has colour from data, COLOR_TEXTURE where one is a texture, BACK_MATERIAL where a material has
+    a back-face material.  Both builds take them: without them the data would not show."""
+    kinds = {o.colors.kind for o in scene.objects if getattr(o, "colors", None) is not None}
+    d = {"COLOR_DATA": True} if kinds else {}
+    if "texture" in kinds:
+        d["COLOR_TEXTURE"] = True
+    if any(m.backface is not None for m in (o.material for o in scene.objects)):
+        d["BACK_MATERIAL"] = True
+    return d
+
+
+def _colour_effects(scene: Scene) -> tuple[Effect, Effect]:
+    """The colour's source and the back-face material, each built in only where the scene has it."""
+    d = colour_defines(scene)
+    data = [object_name(scene, k) for k, o in enumerate(scene.objects) if getattr(o, "colors", None) is not None]
+    kinds = sorted({o.colors.kind for o in scene.objects if getattr(o, "colors", None) is not None})
+    if data:
+        colour = Effect("colour", "from data (" + ", ".join(kinds) + ")",
+                        tuple((k, True) for k in ("COLOR_DATA", "COLOR_TEXTURE") if k in d),
+                        f"{_listing(data)} takes its colour from data, looked up at every shading sample"
+                        + ("; the texture sampling (kernels/texture.h) is built in" if "COLOR_TEXTURE" in d else ""))
+    else:
+        colour = Effect("colour", "material", (), "every object has its material's colour: no per-sample lookup")
+    backs = [object_name(scene, k) for k, o in enumerate(scene.objects) if o.material.backface is not None]
+    back = (Effect("back material", "on", (("BACK_MATERIAL", True),), f"{_listing(backs)} has a back-face material")
+            if backs else Effect("back material", "off", (), "no material has a back-face material"))
+    return colour, back
+
+
 def _normals_name(opts: ShadingOptions) -> str:
     if opts.mode == "flat":
         return "flat (geometric normal)"
@@ -255,7 +287,7 @@ def derive_effects(scene: Scene, opts: ShadingOptions | None = None, back_faces:
                    "and camera moves must never rebuild (the flip costs a dot product and a select per "
                    "sample)" + (f"; from this camera: {back_faces}" if back_faces else ""))
     effects = (e_light, _material_effect(scene), e_amb, e_dif, e_spe, e_model, e_exp, e_proj, e_norm, e_fp,
-               e_two)
+               e_two, *_colour_effects(scene))
     n_materials = int(effects[1].state)
     return EffectSet(tuple(light.type for light in scene.lights), n_materials, ambient, diffuse, specular,
                      opts.specular, exponent, parallel, normals, footprint, True, effects)
@@ -281,6 +313,7 @@ def build_defines(scene: Scene, opts: ShadingOptions, lanes: int, specialize: bo
     """Every -D switch of the shading program for ``scene`` (specialised or generic)."""
     d = shading_defines(opts, scene.camera.projection == "parallel", lanes)
     d.update(lighting_defines(scene))
+    d.update(colour_defines(scene))
     if specialize:
         d.update(derive_effects(scene, opts).defines)
     return d

@@ -255,7 +255,7 @@ def test_effect_change_rebuilds_specialised_only(default_renderer):
 # ---- explain ----
 
 EFFECT_NAMES = ("lights", "materials", "ambient", "diffuse", "specular", "specular model", "exponent", "view vectors",
-                "normals", "footprint", "two-sided")
+                "normals", "footprint", "two-sided", "colour", "back material")
 
 
 def test_explain_text_names_every_effect_and_reason():
@@ -274,6 +274,38 @@ def test_explain_reasons_follow_the_scene():
     text = explain_text(small(Scene([sphere(ks=0.0, kd=0.0)], [])))
     assert "NO_SPECULAR" in text and "the scene has no lights" in text and "-DN_LIGHTS=0" in text
     assert "not an integer" in explain_text(Scene([sphere(n=12.5)]))
+
+
+def test_explain_names_the_colour_switches_the_renderer_builds(default_renderer):
+    """explain's colour effects (clrender/effects.py colour_defines, from the scene) are the switches
+    the renderer builds from the prepared buffers (clrender/shade.py color_defines), in both builds:
+    a plain scene, per-vertex RGB, a texture, a back-face material."""
+    from dataclasses import replace
+
+    from clrender.effects import build_defines, colour_defines
+    from clrender.prepare import pack_materials
+    from clrender.scene import ColorData, Material
+    from clrender.shade import color_defines
+
+    base = small(Scene([sphere()]))
+    obj = base.objects[0]
+    n = obj.mesh.n_vertices
+    uv = np.c_[np.linspace(0.0, 1.0, n), np.linspace(1.0, 0.0, n), np.zeros(n)]
+    scenes = {
+        "plain": (base, set()),
+        "rgb": (replace(base, objects=[replace(obj, colors=ColorData("rgb", np.full((n, 3), 0.5)))]), {"COLOR_DATA"}),
+        "texture": (replace(base, objects=[replace(obj, colors=ColorData("texture", uv, np.full((2, 2, 3), 0.5)))]),
+                    {"COLOR_DATA", "COLOR_TEXTURE"}),
+        "back": (replace(base, objects=[replace(obj, material=replace(obj.material, backface=Material((0.2, 0.9, 0.2))))]),
+                 {"BACK_MATERIAL"}),
+    }
+    for name, (scene, want) in scenes.items():
+        built = color_defines(default_renderer.prepare(scene, scene.shading), pack_materials(scene))
+        assert set(built) == want == set(colour_defines(scene)), name
+        for specialize in (True, False):
+            assert want <= set(build_defines(scene, scene.shading, 8, specialize)), (name, specialize)
+        text = explain_text(scene)
+        assert all(f"-D{k}" in text for k in want) and (want or "-DCOLOR_DATA" not in text), name
 
 
 SCENE_TOML = """
