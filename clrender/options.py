@@ -67,6 +67,9 @@ MAX_WALK = 1024
 """Most edge crossings of an edges="neighbours" sample's walk across the mesh."""
 MAX_N_COLORS = 65536
 """Most colours of a scene object's lookup table (``n_colors``)."""
+MAX_TEXELS = 2 ** 24
+"""Colour table and texture texels of a scene in all: the kernels index them through float32
+material fields (kernels/texture.h), exact up to 2^24 (a 4096 x 4096 image)."""
 
 
 @dataclass

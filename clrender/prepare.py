@@ -14,6 +14,7 @@ import numpy as np
 
 from clrender.errors import SceneError
 from clrender.layout import ATTRIBUTES, COLOR_KINDS, CULL_CODES, MATERIAL, TRIANGLE
+from clrender.options import MAX_TEXELS
 from clrender.scene import Scene
 from clrender.subdivide import extrapolate_normals, subdivide_with_corners
 
@@ -95,11 +96,6 @@ def pack_triangles(vertices, faces, normals) -> np.ndarray:
 
 def has_color_data(scene: Scene) -> bool:
     return any(getattr(o, "colors", None) is not None for o in scene.objects)
-
-
-MAX_TEXELS = 2 ** 24
-"""Colour table and texture texels in all: the kernels index them through float32 material
-fields (kernels/texture.h), exact up to 2^24."""
 
 
 def color_tables(scene: Scene):
