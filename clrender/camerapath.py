@@ -28,7 +28,8 @@ from pathlib import Path
 
 from clrender.errors import SceneError
 from clrender.scene import Camera
-from clrender.scenefile import _camera, _check_view, _integer, _read_text, _show, _Where, parse_toml
+from clrender.scenefile import _camera, _check_view, _read_text, parse_toml
+from clrender.scenekeys import Where, as_integer, show
 
 MAX_FRAMES = 100_000
 _TOP_KEYS = ("scene", "frames", "key")
@@ -57,7 +58,7 @@ class CameraPath:
             A key with an invalid value, keys that change the projection, or an
             interpolated view that looks nowhere (names the file and the key).
         """
-        where = _Where(str(self.source))
+        where = Where(str(self.source))
         keyed, previous = [], _camera_table(base)
         for i, table in enumerate(self.keys, 1):
             key_where = where.table(f"[[key]] #{i}")
@@ -154,30 +155,30 @@ def load_camera_path(path) -> CameraPath:
     >>> cameras = cp.cameras(Scene.from_file(cp.scene).camera)  # doctest: +SKIP
     """
     path = Path(path)
-    where = _Where(str(path))
+    where = Where(str(path))
     data = _parse(path)
     if not isinstance(data, dict):
-        raise where.error(f"expected a table of scene, frames and key, got {_show(data)}")
+        raise where.error(f"expected a table of scene, frames and key, got {show(data)}")
     for name in data:
         if name not in _TOP_KEYS:
             raise where.error(f"unknown key {name!r}; allowed: scene, frames, [[key]]")
     scene = data.get("scene")
     if not isinstance(scene, str) or not scene.strip():
         raise where.key("scene").error("missing: the scene file the camera moves through"
-                                       if scene is None else f"expected a file name, got {_show(scene)}")
+                                       if scene is None else f"expected a file name, got {show(scene)}")
     if "\0" in scene:
-        raise where.key("scene").error(f"{_show(scene)}: a file name cannot hold a NUL byte")
+        raise where.key("scene").error(f"{show(scene)}: a file name cannot hold a NUL byte")
     try:
         scene_path = (path.parent / Path(scene).expanduser()).resolve()
         found = scene_path.is_file()
     except (OSError, RuntimeError, ValueError) as err:  # too long; a symlink loop (RuntimeError < 3.13)
-        raise where.key("scene").error(f"{_show(scene)}: {getattr(err, 'strerror', None) or err}") from None
+        raise where.key("scene").error(f"{show(scene)}: {getattr(err, 'strerror', None) or err}") from None
     if not found:
-        raise where.key("scene").error(f"no such scene file {_show(scene)} (looked for {scene_path})")
+        raise where.key("scene").error(f"no such scene file {show(scene)} (looked for {scene_path})")
     keys = data.get("key")
     if not isinstance(keys, list) or not keys or not all(isinstance(k, dict) for k in keys):
         raise where.table("[[key]]").error(
             "expected at least one [[key]] table of camera keys" if keys is None
-            else f"expected an array of tables [[key]], got {_show(keys)}")
-    frames = _integer(data.get("frames", len(keys)), where.key("frames"), 1, MAX_FRAMES)
+            else f"expected an array of tables [[key]], got {show(keys)}")
+    frames = as_integer(data.get("frames", len(keys)), where.key("frames"), 1, MAX_FRAMES)
     return CameraPath(path, scene_path, frames, keys)

@@ -288,7 +288,7 @@ def test_the_fuzz_exercises_both_outcomes(tmp_path, capsys):
 # own key lists (clrender/scenefile.py), so a key added there is fuzzed here without an edit; the
 # base document below gives each key a valid value, whose TOML type says which types are wrong.
 
-from clrender import scenefile  # noqa: E402
+from clrender import scenecolors, scenefile  # noqa: E402
 
 BASE_VALUES = {
     "[render]": {"width": "12", "height": "10", "background": "[0.1, 0.1, 0.2]", "lighting_model": '"clrender"'},
@@ -331,7 +331,7 @@ def test_the_corpus_base_covers_every_schema_key():
             missing -= set(COLOR_VALUES)
         assert not missing, f"{table}: no base value for {sorted(missing)}"
     assert set(scenefile._MATERIAL_KEYS) == set(MATERIAL_VALUES)
-    assert set(scenefile._COLOR_KEYS) == set(COLOR_VALUES)
+    assert set(scenecolors.COLOR_KEYS) == set(COLOR_VALUES)
 
 
 def write_data_mesh(folder) -> None:
