@@ -10,7 +10,9 @@ and tile kernel ms, shading ms, and the process's CPU ms (every PoCL thread).
     python docs/ab.py --rounds 11 --jobs phong,footprint,supersample,vis base=760e4f3 new=HEAD
     python docs/ab.py base=760e4f3 new=installed     # the working tree's editable install
 
-The scene is bench --perf's: the 100k-triangle sphere, one directional light, 1024x1024.
+The scene is bench --perf's: the 100k-triangle sphere, one directional light, 1024x1024;
+``--scene kit`` takes it from the PyVista plotter instead, with its light kit (5 lights, VTK's
+lighting: the whole-frame comparison's scene).
 """
 from __future__ import annotations
 
@@ -27,7 +29,7 @@ from pathlib import Path
 JOBS = ("phong", "footprint", "supersample", "vis")
 
 
-def worker(jobs, device: int, size: int, n_tri: int) -> None:
+def worker(jobs, device: int, size: int, n_tri: int, kit: bool = False) -> None:
     """Serve frames: one job name per stdin line, one JSON line of figures back."""
     import numpy as np
 
@@ -36,7 +38,16 @@ def worker(jobs, device: int, size: int, n_tri: int) -> None:
     from clrender.render import get_renderer
     from clrender.scene import ShadingOptions
 
-    scene = sphere_scene(sphere_mesh(n_tri), size)
+    if kit:
+        from clrender.bench.perf import vtk_plotter
+        from clrender.plotter.convert import from_plotter
+
+        plotter = vtk_plotter(sphere_mesh(n_tri), size)
+        plotter.render()
+        scene = from_plotter(plotter)
+        plotter.close()
+    else:
+        scene = sphere_scene(sphere_mesh(n_tri), size)
     r = get_renderer(device)
     opts = {"phong": PHONG_OPTIONS, "footprint": FRAME_OPTIONS, "supersample": SUPERSAMPLE_OPTIONS}
 
@@ -87,11 +98,12 @@ def main(argv=None) -> None:
     p.add_argument("--device", type=int, default=0)
     p.add_argument("--size", type=int, default=1024)
     p.add_argument("--triangles", type=int, default=100_000)
+    p.add_argument("--scene", choices=("sphere", "kit"), default="sphere")
     p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args(argv)
     jobs = a.jobs.split(",")
     if a.worker:
-        return worker(jobs, a.device, a.size, a.triangles)
+        return worker(jobs, a.device, a.size, a.triangles, a.scene == "kit")
     tmp = Path(tempfile.mkdtemp(prefix="clrender-ab-"))
     procs = {}
     for spec in a.builds:
@@ -101,7 +113,7 @@ def main(argv=None) -> None:
             env["PYTHONPATH"] = export(rev, tmp / name)
         procs[name] = subprocess.Popen(
             [sys.executable, __file__, "--worker", "--jobs", a.jobs, "--device", str(a.device), "--size",
-             str(a.size), "--triangles", str(a.triangles), "x=installed"],
+             str(a.size), "--triangles", str(a.triangles), "--scene", a.scene, "x=installed"],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env, cwd=tempfile.gettempdir())
     for proc in procs.values():
         assert proc.stdout.readline().strip() == "ready"
@@ -118,7 +130,7 @@ def main(argv=None) -> None:
         proc.stdin.write("\n")
         proc.stdin.flush()
         proc.wait()
-    print(f"device {a.device}, {a.size}x{a.size}, {a.triangles} triangles, medians of {a.rounds} interleaved rounds; "
+    print(f"device {a.device}, {a.scene}, {a.size}x{a.size}, {a.triangles} triangles, medians of {a.rounds} interleaved rounds; "
           f"load average before {load_before[0]:.2f}, after {os.getloadavg()[0]:.2f}")
     for (n, j), figs in res.items():
         print(f"{j:12s} {n:10s} " + "  ".join(f"{k} {statistics.median(v):7.2f}" for k, v in figs.items()))

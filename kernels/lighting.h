@@ -63,10 +63,18 @@ inline real_v spec_pow(real_v x, real_v n)
 #ifdef SPEC_EXPONENT_INT
     real_v y = R(1.0) - fmax(x, (real_v)(R(0.0))); /* exact for x in [0.5, 2] (Sterbenz) */
     real_v z = (real_v)(R(0.0));
-    for (int e = SPEC_EXPONENT_INT; e != 0;) {
+    /* bit k of the exponent, k counted up: a loop of constant trip count, so it unrolls
+     * and every branch folds (a `for (e = n; e; e >>= 1)` loop did not: LLVM cannot
+     * count its trips, and it ran per light and sample, a quarter of the footprint loop's
+     * time in perf annotate); the same operations in the same order */
+#if SPEC_EXPONENT_INT >= (1 << 16) || SPEC_EXPONENT_INT < 0
+#error "SPEC_EXPONENT_INT: 0 to 65535 (clrender/effects.py MAX_INT_EXPONENT)"
+#endif
+    _Pragma("unroll")
+    for (int k = 0; k < 16; ++k) {
+        const int e = SPEC_EXPONENT_INT >> k;
         if (e & 1) z = z + y * (R(1.0) - z);
-        e >>= 1;
-        if (e != 0) y = y * (R(2.0) - y);
+        if ((e >> 1) != 0) y = y * (R(2.0) - y);
     }
     return R(1.0) - z;
 #else
