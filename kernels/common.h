@@ -58,17 +58,50 @@ typedef int mask_v;
 #define ALL(m) (m)
 #else
 #define SEL(a, b, m) select((a), (b), (m))
-#define ANY(m) any(m)
-#define ALL(m) all(m)
+#define ANY(m) mask_any(m)
+#define ALL(m) mask_all(m)
 typedef CLR_CAT(REAL_NAME, VW) real_v;
 typedef CLR_CAT(int, VW) int_v;
 #ifdef REAL_DOUBLE
+#define CLR_MASK_ELT long
 typedef CLR_CAT(long, VW) mask_v;
 #define TO_MASK_V(x) CLR_CAT(CLR_BI(convert_long), VW)(x)
 #else
+#define CLR_MASK_ELT int
 typedef CLR_CAT(int, VW) mask_v;
 #define TO_MASK_V(x) (x)
 #endif
+/* any() / all() of a lane mask (the most significant bit of some / every lane, the builtins'
+ * definition) as an OR / AND tree and one sign test: PoCL 3.1's any() and all() of an int8
+ * test the lanes one by one, four extracts and four branches (perf annotate: the normal's
+ * ALL(ok) per footprint sample; kernels/raster.cl lanes_any for the tile loop). */
+#define CLR_MASK_TREE(name, OP) \
+inline int name(mask_v m) \
+{ \
+    CLR_MASK_HALVE16(OP) CLR_MASK_HALVE8(OP) CLR_MASK_HALVE4(OP) \
+    return (m2.x OP m2.y) < 0; \
+}
+#if VW == 16
+#define CLR_MASK_HALVE16(OP) CLR_CAT(CLR_MASK_ELT, 8) m8 = m.lo OP m.hi;
+#elif VW == 8
+#define CLR_MASK_HALVE16(OP) CLR_CAT(CLR_MASK_ELT, 8) m8 = m;
+#else
+#define CLR_MASK_HALVE16(OP)
+#endif
+#if VW >= 8
+#define CLR_MASK_HALVE8(OP) CLR_CAT(CLR_MASK_ELT, 4) m4 = m8.lo OP m8.hi;
+#elif VW == 4
+#define CLR_MASK_HALVE8(OP) CLR_CAT(CLR_MASK_ELT, 4) m4 = m;
+#else
+#define CLR_MASK_HALVE8(OP)
+#endif
+#if VW >= 4
+#define CLR_MASK_HALVE4(OP) CLR_CAT(CLR_MASK_ELT, 2) m2 = m4.lo OP m4.hi;
+#else
+#define CLR_MASK_HALVE4(OP) CLR_CAT(CLR_MASK_ELT, 2) m2 = m;
+#endif
+CLR_MASK_TREE(mask_any, |)
+CLR_MASK_TREE(mask_all, &)
 #define VLOAD(p) CLR_CAT(CLR_BI(vload), VW)(0, (p))
 #define VSTORE(v, p) CLR_CAT(CLR_BI(vstore), VW)((v), 0, (p))
 #define TO_REAL_V(x) CLR_CAT(CLR_CAT(CLR_BI(convert_), REAL_NAME), VW)(x)
@@ -79,6 +112,11 @@ typedef CLR_CAT(int, VW) mask_v;
 
 /* A lane-wide 3-vector: struct of arrays, so every operation is VW-wide. */
 typedef struct { real_v x, y, z; } vec3;
+
+/* max(x, k) for a constant k that is not NaN: fmax's value for every x (k where x is NaN) but
+ * for the sign of a zero, which no caller tells apart; one vmaxps where fmax is three (PoCL
+ * keeps fmax's NaN rule: a max, an ordered compare and a mask, per light and footprint sample). */
+inline real_v max_k(real_v x, real k) { return SEL((real_v)(k), x, x > (real_v)(k)); }
 
 inline vec3 v3(real_v x, real_v y, real_v z) { vec3 r; r.x = x; r.y = y; r.z = z; return r; }
 inline vec3 v3_splat(real x, real y, real z) { return v3((real_v)(x), (real_v)(y), (real_v)(z)); }

@@ -61,7 +61,7 @@ typedef struct {
 inline real_v spec_pow(real_v x, real_v n)
 {
 #ifdef SPEC_EXPONENT_INT
-    real_v y = R(1.0) - fmax(x, (real_v)(R(0.0))); /* exact for x in [0.5, 2] (Sterbenz) */
+    real_v y = R(1.0) - max_k(x, R(0.0)); /* exact for x in [0.5, 2] (Sterbenz) */
     real_v z = (real_v)(R(0.0));
     /* bit k of the exponent, k counted up: a loop of constant trip count, so it unrolls
      * and every branch folds (a `for (e = n; e; e >>= 1)` loop did not: LLVM cannot
@@ -94,7 +94,7 @@ inline real_v specular_term(vec3 N, vec3 L, vec3 V, real_v n)
     vec3 H = v3_normalize_or(v3_add(L, V), N);
     real_v s = v3_dot(N, H);
 #endif
-    return spec_pow(fmax(s, (real_v)(R(0.0))), n);
+    return spec_pow(max_k(s, R(0.0)), n);
 }
 
 /* Scene specialisation (clrender/effects.py derives these from the scene):
@@ -255,7 +255,7 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
         vec3 L = v3_splat(-lp[LIGHT_VEC], -lp[LIGHT_VEC + 1], -lp[LIGHT_VEC + 2]); /* towards the light */
         real_v df, sf;
         if (type == LIGHT_VTK_HEADLIGHT) {
-            df = fmax(v3_dot(N, L), (real_v)(R(1e-6)));
+            df = max_k(v3_dot(N, L), R(1e-6));
             sf = spec_pow(df, m.n);
         } else {
             real_v att = (real_v)(R(1.0));
@@ -273,9 +273,9 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
                 L = v3_neg(Ld);
             }
             real_v ndl = v3_dot(N, L);
-            df = fmax(zero, att * ndl);
+            df = max_k(att * ndl, R(0.0));
             vec3 Rv = v3_sub(v3_scale(N, R(2.0) * ndl), L);
-            sf = SEL(zero, att * spec_pow(fmax(v3_dot(Rv, V), (real_v)(R(1e-5))), m.n), df > zero);
+            sf = SEL(zero, att * spec_pow(max_k(v3_dot(Rv, V), R(1e-5)), m.n), df > zero);
         }
         light_sums_add(a, l, lp, df, sf, take, m);
     }
@@ -305,7 +305,7 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
         real_v ndl = v3_dot(N, L);
         real_v df = zero, sf = zero;
 #ifndef NO_DIFFUSE
-        df = att * fmax(ndl, zero);
+        df = att * max_k(ndl, R(0.0));
 #endif
 #ifndef NO_SPECULAR
         sf = SEL(zero, att * specular_term(N, L, V, m.n), ndl > zero);
