@@ -63,11 +63,9 @@ typedef int mask_v;
 typedef CLR_CAT(REAL_NAME, VW) real_v;
 typedef CLR_CAT(int, VW) int_v;
 #ifdef REAL_DOUBLE
-#define CLR_MASK_ELT long
 typedef CLR_CAT(long, VW) mask_v;
 #define TO_MASK_V(x) CLR_CAT(CLR_BI(convert_long), VW)(x)
 #else
-#define CLR_MASK_ELT int
 typedef CLR_CAT(int, VW) mask_v;
 #define TO_MASK_V(x) (x)
 #endif
@@ -75,33 +73,38 @@ typedef CLR_CAT(int, VW) mask_v;
  * definition) as an OR / AND tree and one sign test: PoCL 3.1's any() and all() of an int8
  * test the lanes one by one, four extracts and four branches (perf annotate: the normal's
  * ALL(ok) per footprint sample; kernels/raster.cl lanes_any for the tile loop). */
-#define CLR_MASK_TREE(name, OP) \
-inline int name(mask_v m) \
+#define CLR_MASK_TREE(name, OP, E) \
+__attribute__((overloadable)) inline int name(CLR_CAT(E, VW) m) \
 { \
-    CLR_MASK_HALVE16(OP) CLR_MASK_HALVE8(OP) CLR_MASK_HALVE4(OP) \
+    CLR_MASK_HALVE16(OP, E) CLR_MASK_HALVE8(OP, E) CLR_MASK_HALVE4(OP, E) \
     return (m2.x OP m2.y) < 0; \
 }
 #if VW == 16
-#define CLR_MASK_HALVE16(OP) CLR_CAT(CLR_MASK_ELT, 8) m8 = m.lo OP m.hi;
+#define CLR_MASK_HALVE16(OP, E) CLR_CAT(E, 8) m8 = m.lo OP m.hi;
 #elif VW == 8
-#define CLR_MASK_HALVE16(OP) CLR_CAT(CLR_MASK_ELT, 8) m8 = m;
+#define CLR_MASK_HALVE16(OP, E) CLR_CAT(E, 8) m8 = m;
 #else
-#define CLR_MASK_HALVE16(OP)
+#define CLR_MASK_HALVE16(OP, E)
 #endif
 #if VW >= 8
-#define CLR_MASK_HALVE8(OP) CLR_CAT(CLR_MASK_ELT, 4) m4 = m8.lo OP m8.hi;
+#define CLR_MASK_HALVE8(OP, E) CLR_CAT(E, 4) m4 = m8.lo OP m8.hi;
 #elif VW == 4
-#define CLR_MASK_HALVE8(OP) CLR_CAT(CLR_MASK_ELT, 4) m4 = m;
+#define CLR_MASK_HALVE8(OP, E) CLR_CAT(E, 4) m4 = m;
 #else
-#define CLR_MASK_HALVE8(OP)
+#define CLR_MASK_HALVE8(OP, E)
 #endif
 #if VW >= 4
-#define CLR_MASK_HALVE4(OP) CLR_CAT(CLR_MASK_ELT, 2) m2 = m4.lo OP m4.hi;
+#define CLR_MASK_HALVE4(OP, E) CLR_CAT(E, 2) m2 = m4.lo OP m4.hi;
 #else
-#define CLR_MASK_HALVE4(OP) CLR_CAT(CLR_MASK_ELT, 2) m2 = m;
+#define CLR_MASK_HALVE4(OP, E) CLR_CAT(E, 2) m2 = m;
 #endif
-CLR_MASK_TREE(mask_any, |)
-CLR_MASK_TREE(mask_all, &)
+/* masks of reals' comparisons (int or long lanes) and of ints' (int lanes) */
+CLR_MASK_TREE(mask_any, |, int)
+CLR_MASK_TREE(mask_all, &, int)
+#ifdef REAL_DOUBLE
+CLR_MASK_TREE(mask_any, |, long)
+CLR_MASK_TREE(mask_all, &, long)
+#endif
 #define VLOAD(p) CLR_CAT(CLR_BI(vload), VW)(0, (p))
 #define VSTORE(v, p) CLR_CAT(CLR_BI(vstore), VW)((v), 0, (p))
 #define TO_REAL_V(x) CLR_CAT(CLR_CAT(CLR_BI(convert_), REAL_NAME), VW)(x)

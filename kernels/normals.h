@@ -45,20 +45,47 @@ inline vec3 normal_linear(vec3 c, vec3 N1, vec3 N2, vec3 N3)
     return normalize_or_dominant(n, c, N1, N2, N3);
 }
 
-/* Eq. (2): the 6-node quadratic triangle through the vertex normals and the
- * spherical edge midpoints; its weights go negative, so normalise and guard. */
-inline vec3 normal_quadratic(vec3 c, vec3 N1, vec3 N2, vec3 N3)
+/* Eq. (2)'s spherical edge midpoints, which depend on the triangle only: a loop over
+ * samples whose triangle can change from one sample to the next (supersample) takes them
+ * once per change, not three normalisations per sample. */
+typedef struct { vec3 M12, M23, M31; } edge_midpoints;
+
+inline edge_midpoints spherical_midpoints(vec3 N1, vec3 N2, vec3 N3)
 {
-    vec3 M12 = spherical_midpoint(N1, N2);
-    vec3 M23 = spherical_midpoint(N2, N3);
-    vec3 M31 = spherical_midpoint(N3, N1);
+    edge_midpoints M;
+    M.M12 = spherical_midpoint(N1, N2);
+    M.M23 = spherical_midpoint(N2, N3);
+    M.M31 = spherical_midpoint(N3, N1);
+    return M;
+}
+
+/* Eq. (2): the 6-node quadratic triangle through the vertex normals and the
+ * spherical edge midpoints M; its weights go negative, so normalise and guard. */
+inline vec3 normal_quadratic_at(vec3 c, vec3 N1, vec3 N2, vec3 N3, edge_midpoints M)
+{
     vec3 n = v3_scale(N1, c.x * (R(2.0) * c.x - R(1.0)));
     n = v3_madd(n, c.y * (R(2.0) * c.y - R(1.0)), N2);
     n = v3_madd(n, c.z * (R(2.0) * c.z - R(1.0)), N3);
-    n = v3_madd(n, R(4.0) * c.x * c.y, M12);
-    n = v3_madd(n, R(4.0) * c.y * c.z, M23);
-    n = v3_madd(n, R(4.0) * c.z * c.x, M31);
+    n = v3_madd(n, R(4.0) * c.x * c.y, M.M12);
+    n = v3_madd(n, R(4.0) * c.y * c.z, M.M23);
+    n = v3_madd(n, R(4.0) * c.z * c.x, M.M31);
     return normalize_or_dominant(n, c, N1, N2, N3);
+}
+
+inline vec3 normal_quadratic(vec3 c, vec3 N1, vec3 N2, vec3 N3)
+{
+    return normal_quadratic_at(c, N1, N2, N3, spherical_midpoints(N1, N2, N3));
+}
+
+/* The build's normal interpolation (--normals), with the triangle's midpoints M
+ * (spherical_midpoints; unused by the linear field). */
+inline vec3 normal_field_at(vec3 c, vec3 N1, vec3 N2, vec3 N3, edge_midpoints M)
+{
+#ifdef NORMALS_QUADRATIC
+    return normal_quadratic_at(c, N1, N2, N3, M);
+#else
+    return normal_linear(c, N1, N2, N3);
+#endif
 }
 
 /* The build's normal interpolation (--normals). */

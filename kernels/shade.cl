@@ -378,9 +378,10 @@ inline vec3 footprint_pilot(tri_v T, footprint_v F, global const real *cam, real
 }
 #else
 /* One sample of the triangle seen through it, the classic modes' normals (inlined: the
- * triangle's lane struct stays in registers). */
+ * triangle's lane struct stays in registers); M: T's eq. (2) midpoints, taken where T was
+ * gathered. */
 CLR_INLINE_HOT
-inline vec3 visible_sample(tri_v T, vec3 P, global const real *cam, global const real *lights,
+inline vec3 visible_sample(tri_v T, edge_midpoints M, vec3 P, global const real *cam, global const real *lights,
                            int n_lights, real ambient)
 {
     vec3 V = view_vector(cam, P);
@@ -400,7 +401,7 @@ inline vec3 visible_sample(tri_v T, vec3 P, global const real *cam, global const
 #ifdef MODE_FLAT
     vec3 N = T.Ng;
 #else
-    vec3 N = normal_field(c, T.NA, T.NB, T.NC);
+    vec3 N = normal_field_at(c, T.NA, T.NB, T.NC, M);
 #endif
     return shade_point(P, face_viewer(N, T.Ng, V), V, SAMPLE_MATERIAL(T, c), lights, n_lights, ambient);
 #endif
@@ -620,6 +621,7 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
      * records are the same bytes, so every sample is computed exactly as with a gather of its own. */
     int_v last = (int_v)(-2); /* no id: the first sample gathers */
     tri_v Tid;
+    edge_midpoints Mid; /* Tid's, computed with it (the linear field does not read them) */
     for (int s = 0; s < n_samples; ++s) {
         real ox = offsets[2 * s], oy = offsets[2 * s + 1];
         int_v id = gather_int(vis, pix * n_samples + s, 1, 0);
@@ -627,6 +629,7 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
         if (!ALL(id == last)) {
             Tid = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));
             Tid = WITH_COLOUR_DATA(Tid, attr, table, tri_mat, mats, id);
+            Mid = spherical_midpoints(Tid.NA, Tid.NB, Tid.NC);
             last = id;
         }
         tri_v T = Tid;
@@ -638,7 +641,7 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
 #ifdef MODE_TOKSVIG
         vec3 I = toksvig_sample(T, P, D, t, cam, lights, n_lights, ambient, MAX_ANISOTROPY);
 #else
-        vec3 I = visible_sample(T, P, cam, lights, n_lights, ambient);
+        vec3 I = visible_sample(T, Mid, P, cam, lights, n_lights, ambient);
 #endif
         sum = v3_add(sum, v3_select(background, I, covered));
     }
