@@ -33,7 +33,8 @@ def render_all(out: str, size: int = 192) -> None:
     ss4 = {**SUPERSAMPLE_OPTIONS, "samples": 4}
     jobs = {"fp": FRAME_OPTIONS, "fp64": {**FRAME_OPTIONS, "precision": "float64"},
             "fplin": {**FRAME_OPTIONS, "normals": "linear", "edges": "clip"},
-            "gen": {**FRAME_OPTIONS, "specialize": False}, "ss": ss4, "ss64": {**ss4, "precision": "float64"},
+            "gen": {**FRAME_OPTIONS, "specialize": False}, "fpenl": {**FRAME_OPTIONS, "field": "enlarged"},
+            "fphyb": {**FRAME_OPTIONS, "field": "hybrid"}, "fpell": {**FRAME_OPTIONS, "footprint": "ellipse"}, "ss": ss4, "ss64": {**ss4, "precision": "float64"},
             "sslin": {**ss4, "normals": "linear"}, "ph": PHONG_OPTIONS, "flat": {"mode": "flat"},
             "gour": {"mode": "gouraud"}, "quad": {"mode": "quadratic"}, "tok": {"mode": "toksvig"}}
     images = {}

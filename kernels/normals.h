@@ -61,6 +61,7 @@ inline edge_midpoints spherical_midpoints(vec3 N1, vec3 N2, vec3 N3)
 
 /* Eq. (2): the 6-node quadratic triangle through the vertex normals and the
  * spherical edge midpoints M; its weights go negative, so normalise and guard. */
+CLR_INLINE_HOT /* per sample: the wheel's PoCL 3.0 left normal_quadratic out of line */
 inline vec3 normal_quadratic_at(vec3 c, vec3 N1, vec3 N2, vec3 N3, edge_midpoints M)
 {
     vec3 n = v3_scale(N1, c.x * (R(2.0) * c.x - R(1.0)));
@@ -79,6 +80,7 @@ inline vec3 normal_quadratic(vec3 c, vec3 N1, vec3 N2, vec3 N3)
 
 /* The build's normal interpolation (--normals), with the triangle's midpoints M
  * (spherical_midpoints; unused by the linear field). */
+CLR_INLINE_HOT
 inline vec3 normal_field_at(vec3 c, vec3 N1, vec3 N2, vec3 N3, edge_midpoints M)
 {
 #ifdef NORMALS_QUADRATIC

@@ -117,27 +117,62 @@ inline mask_v footprint_accepts(tri_v T, vec3 P, vec3 c)
 #endif
 }
 
+/* The nodes of the footprint's normal field that depend on the triangle only: eq. (2)'s
+ * spherical midpoints, of the original normals and (FIELD_ENLARGED, FIELD_HYBRID) of the
+ * enlarged ones.  footprint_sum takes them once per pixel: the wheel's PoCL 3.0 kept
+ * normal_quadratic out of line, so it normalised the three midpoints again per sample
+ * (22 % of a footprint frame's perf samples there, in normal_quadratic). */
+typedef struct {
+    edge_midpoints M;
+#if defined(FIELD_ENLARGED) || defined(FIELD_HYBRID)
+    edge_midpoints EM;
+#endif
+} field_nodes;
+
+inline field_nodes footprint_field_nodes(tri_v T)
+{
+    field_nodes Q;
+    Q.M = spherical_midpoints(T.NA, T.NB, T.NC);
+#if defined(FIELD_ENLARGED) || defined(FIELD_HYBRID)
+    Q.EM = spherical_midpoints(T.ENA, T.ENB, T.ENC);
+#endif
+    return Q;
+}
+
+/* The normal field at barycentrics c of the footprint's plane, T's nodes Q given. */
+CLR_INLINE_HOT
+inline vec3 footprint_field_at(tri_v T, vec3 c, field_nodes Q)
+{
+#if defined(FIELD_ENLARGED)
+    return normal_field_at(bary_enlarged(c), T.ENA, T.ENB, T.ENC, Q.EM);
+#elif defined(FIELD_HYBRID)
+    return v3_select(normal_field_at(bary_enlarged(c), T.ENA, T.ENB, T.ENC, Q.EM),
+                     normal_field_at(c, T.NA, T.NB, T.NC, Q.M), inside_signed(c));
+#else /* FIELD_EXTEND: the original field continued past the edges */
+    return normal_field_at(c, T.NA, T.NB, T.NC, Q.M);
+#endif
+}
+
 /* The normal field at barycentrics c of the footprint's plane. */
 CLR_INLINE_HOT
 inline vec3 footprint_field(tri_v T, vec3 c)
 {
-#if defined(FIELD_ENLARGED)
-    return normal_field(bary_enlarged(c), T.ENA, T.ENB, T.ENC);
-#elif defined(FIELD_HYBRID)
-    return v3_select(normal_field(bary_enlarged(c), T.ENA, T.ENB, T.ENC), normal_field(c, T.NA, T.NB, T.NC),
-                     inside_signed(c));
-#else /* FIELD_EXTEND: the original field continued past the edges */
-    return normal_field(c, T.NA, T.NB, T.NC);
-#endif
+    return footprint_field_at(T, c, footprint_field_nodes(T));
 }
 
 /* The normal field at footprint point P, and whether P counts (T faces the observer). */
 CLR_INLINE_HOT /* called per sample: inlined, the sample loop hoists the per-triangle work */
-inline vec3 footprint_normal(tri_v T, footprint_v F, vec3 P, mask_v *accepted)
+inline vec3 footprint_normal_at(tri_v T, footprint_v F, field_nodes Q, vec3 P, mask_v *accepted)
 {
     vec3 c = bary_eval(F.bary, P);
     *accepted = footprint_accepts(T, P, c);
-    return footprint_field(T, c);
+    return footprint_field_at(T, c, Q);
+}
+
+CLR_INLINE_HOT
+inline vec3 footprint_normal(tri_v T, footprint_v F, vec3 P, mask_v *accepted)
+{
+    return footprint_normal_at(T, F, footprint_field_nodes(T), P, accepted);
 }
 
 /* One footprint sample at plane point P: its colour, and whether it counts. */
@@ -181,10 +216,11 @@ inline light_sums footprint_sum(tri_v T, footprint_v F, global const real *cam, 
                                 int n_lights, const bool clamp, const bool checked)
 {
     light_sums sums = light_sums_zero();
+    field_nodes Q = footprint_field_nodes(T); /* once per pixel, whatever the compiler inlines */
     for (int s = 0; s < n_samples; ++s) {
         mask_v hit, accepted;
         vec3 P = footprint_point(F, T, cam, px, py, offsets[2 * s], offsets[2 * s + 1], &hit, clamp, checked);
-        vec3 N = footprint_normal(T, F, P, &accepted);
+        vec3 N = footprint_normal_at(T, F, Q, P, &accepted);
         if (checked)
             accepted = accepted && hit;
         light_sums_point(&sums, P, N, view_vector(cam, P), SAMPLE_MATERIAL(T, bary_eval(F.bary, P)), lights,
