@@ -2,7 +2,8 @@
 
 Renders the bench sphere (20k triangles, 192x192) as bench --perf's one-light scene and as the
 PyVista plotter's light-kit scene, in every mode family (footprint float32/float64/linear-clip/
-generic program, supersample x4 float32/float64/linear, phong, flat, gouraud, quadratic, toksvig),
+generic program, enlarged and hybrid fields, ellipse; supersample x4 float32/float64/linear; phong,
+flat, gouraud, quadratic, toksvig),
 on devices 0 and 1, and saves the images; --compare prints each pair's largest difference.
 
     python docs/same_images.py /tmp/new.npz                       # the installed build
