@@ -8,6 +8,20 @@ uint8 RGB point scalars and lets VTK interpolate them across each triangle
 (perspective-correct, linearly in RGB) with lighting off, ambient 0 and
 diffuse 1, so the fragment colour is the interpolated vertex colour.
 
+Gouraud means colour *and* light at the vertices, interpolated: an object's
+colour from data (:class:`~clrender.scene.ColorData`) is taken at each corner
+and enters the corner's lighting, and only the lit corner colours are
+interpolated.  Kind "rgb": the corner's colour (clamped to [0, 1]) is the
+ambient and diffuse colour of eq. (1), the specular keeps its own (as VTK's
+mapped scalars do).  Kind "table": the colour table's nearest texel at the
+corner's (u, v), clamped at the edges (kernels/colors.h's lookup), likewise.
+Kind "texture": the lit corner colour times the texel at the corner's (u, v)
+(repeat or clamp, nearest or bilinear, :func:`clrender.oracle.texture.sample_texture`),
+as VTK multiplies its whole fragment colour by the texture.  So a table or an
+image is sampled at the vertices only: detail inside a triangle (a colour
+map's band, a checker square) is lost, as it is in every per-vertex Gouraud,
+clrender's own ``gouraud`` mode included.
+
 Two-sided lighting is decided per triangle, as fixed-function OpenGL did: a
 triangle seen from its back gets the colours lit with the flipped normals.
 Each triangle therefore owns its three corners (the colours of a shared
@@ -22,6 +36,7 @@ import numpy as np
 
 from clrender.camera import camera_frame
 from clrender.lights import is_spot, vtk_single_headlight
+from clrender.oracle.texture import sample_texture
 from clrender.scene import Scene, world_lights
 
 RGB_NAME = "gouraud_rgb"
@@ -31,7 +46,8 @@ def _dot(a, b):
     return np.sum(a * b, axis=-1)
 
 
-def vtk_lighting(P, N, V, material, lights, ambient: float, view_direction, tint_specular: bool = True):
+def vtk_lighting(P, N, V, material, lights, ambient: float, view_direction, tint_specular: bool = True,
+                 color=None):
     """VTK's fragment lighting (kernels/lighting.h ``VTK_LIGHTING``) in float64 numpy.
 
     Parameters
@@ -47,6 +63,9 @@ def vtk_lighting(P, N, V, material, lights, ambient: float, view_direction, tint
     tint_specular : bool, default True
         For a material without its own specular colour: the material colour (VTK's SetColor);
         False: white.
+    color : (k, 3) float, optional
+        Colour from data per point: the ambient and diffuse colour there (the specular keeps
+        the material's, as VTK's mapped scalars leave it).
 
     Returns
     -------
@@ -92,6 +111,8 @@ def vtk_lighting(P, N, V, material, lights, ambient: float, view_direction, tint
     else:
         Cs = C if tint_specular else np.ones(3)
     Ca = C if material.ambient_color is None else np.asarray(material.ambient_color, float)
+    if color is not None:
+        C = Ca = np.asarray(color, float)
     return ambient * material.ka * Ca + material.kd * C * diffuse + material.ks * Cs * specular
 
 
@@ -103,8 +124,29 @@ def _corner_view(scene: Scene, points):
     return V, fr
 
 
+def corner_data(obj):
+    """Colour from data at each triangle's corners: (data colour (3m, 3) or None, texel (3m, 3) or None).
+
+    The data colour (kinds "rgb" and "table") replaces the ambient and diffuse colour; the texel
+    (kind "texture") multiplies the lit colour.  Both are taken at the corner itself (Gouraud)."""
+    cd = getattr(obj, "colors", None)
+    if cd is None:
+        return None, None
+    X = np.asarray(cd.values, float)[np.asarray(obj.mesh.faces, np.int64).reshape(-1)]
+    if cd.kind == "rgb":
+        return np.clip(X[:, :3], 0.0, 1.0), None
+    table = np.asarray(cd.table, float)
+    if cd.kind == "table":  # nearest texel, clamped (kernels/colors.h table_texel)
+        rows, width = table.shape[:2]
+        col = np.clip(np.floor(X[:, 0] * width), 0, width - 1).astype(np.int64)
+        row = np.clip(np.floor(X[:, 1] * rows), 0, rows - 1).astype(np.int64)
+        return table[row, col], None
+    return None, sample_texture(table, X[:, 0], X[:, 1], cd.repeat, cd.interpolate)
+
+
 def corner_colors(scene: Scene, obj) -> np.ndarray:
-    """(3m, 3) float64 colours of each triangle's corners, lit per vertex, two-sided per triangle."""
+    """(3m, 3) float64 colours of each triangle's corners, lit per vertex with the colour from data
+    at the vertex (:func:`corner_data`), two-sided per triangle."""
     mesh = obj.mesh
     faces = np.asarray(mesh.faces, np.int64)
     v = np.asarray(mesh.vertices, float)
@@ -119,8 +161,10 @@ def corner_colors(scene: Scene, obj) -> np.ndarray:
     N = np.asarray(mesh.normals, float)[faces.reshape(-1)]
     N = np.where(np.repeat(front, 3)[:, None], N, -N)
     V, _ = _corner_view(scene, P)
-    return vtk_lighting(P, N, V, obj.material, world_lights(scene), scene.ambient, fr.f,
-                        tint_specular=getattr(scene, "lighting_model", "clrender") == "vtk")
+    color, texel = corner_data(obj)
+    rgb = vtk_lighting(P, N, V, obj.material, world_lights(scene), scene.ambient, fr.f,
+                       tint_specular=getattr(scene, "lighting_model", "clrender") == "vtk", color=color)
+    return rgb if texel is None else rgb * texel
 
 
 def to_uint8(rgb: np.ndarray) -> np.ndarray:
