@@ -20,8 +20,8 @@ def _mesh():
     return meshes.uv_sphere(segments=10, rings=5)
 
 
-def _scene(colors, model="vtk"):
-    mat = Material(color=BASE, ka=KA, kd=KD, ks=KS, n=NEXP, specular_color=(1.0, 1.0, 1.0))
+def _scene(colors, model="vtk", ks=KS):
+    mat = Material(color=BASE, ka=KA, kd=KD, ks=ks, n=NEXP, specular_color=(1.0, 1.0, 1.0))
     return Scene(objects=[SceneObject(_mesh(), mat, colors=colors)], lights=[Light(direction=tuple(LIGHT))],
                  camera=Camera(position=tuple(EYE)), ambient=IA, render=RenderSettings(40, 40),
                  lighting_model=model)
@@ -120,3 +120,66 @@ def test_bilinear_texture_at_a_vertex():
     texel = 0.75 * (0.5 * image[0, 0] + 0.5 * image[0, 1]) + 0.25 * (0.5 * image[1, 0] + 0.5 * image[1, 1])
     got = corner_colors(scene, scene.objects[0])
     np.testing.assert_allclose(got, _expected(mesh, texel=np.tile(texel, (got.shape[0], 1))), atol=1e-12)
+
+
+# ---------------------------------------------------------------- the rendered panel
+
+
+def _vtk_works() -> bool:
+    try:
+        import pyvista as pv
+
+        p = pv.Plotter(off_screen=True, window_size=(16, 16))
+        p.add_mesh(pv.Sphere())
+        ok = p.screenshot(return_img=True) is not None
+        p.close()
+        return ok
+    except Exception:
+        return False
+
+
+def _interior(covered: np.ndarray, margin: int = 2) -> np.ndarray:
+    near = np.zeros_like(covered)
+    for dy in range(-margin, margin + 1):
+        for dx in range(-margin, margin + 1):
+            near |= np.roll(np.roll(covered, dy, 0), dx, 1) != covered
+    return covered & ~near
+
+
+def _coloured_scenes():
+    mesh = meshes.uv_sphere(segments=12, rings=6)
+    v = np.asarray(mesh.vertices, float)
+    rgb = ColorData("rgb", np.clip(0.5 + 0.6 * v, 0.0, 1.0))
+    checker = np.array([[[1.0, 1.0, 1.0], [0.1, 0.2, 0.9]], [[0.1, 0.2, 0.9], [1.0, 1.0, 1.0]]])
+    uv = np.stack([(v[:, 0] + 1.0) * 1.5 + 0.013, (v[:, 2] + 1.0) * 1.5 + 0.011, 0 * v[:, 0]], 1)  # off texel edges
+    tex = ColorData("texture", uv, checker, repeat=True, interpolate=False)
+    return {"rgb": rgb, "texture": tex}
+
+
+@pytest.mark.parametrize("kind", ["rgb", "texture"])
+def test_panel_shows_the_data_and_matches_clrender_gouraud(kind, default_renderer):
+    """The VTK Gouraud panel of a coloured sphere is coloured: it agrees with clrender's own gouraud
+    mode (which also takes the data per vertex) within rounding, and is far from the uncoloured
+    panel.  ks = 0.2 keeps every vertex colour below 1: the panel's uint8 vertex colours are clamped
+    before VTK interpolates them, clrender's gouraud interpolates unclamped colours and clamps the
+    pixel, so the two differ where a vertex is brighter than white (a highlight)."""
+    if not _vtk_works():
+        pytest.skip("VTK cannot render offscreen here")
+    from clrender.output import to_uint8
+    from clrender.plotter.compare import vtk_panels
+
+    cd = _coloured_scenes()[kind]
+    scene = _scene(cd, ks=0.2).with_size(64, 64)
+    scene.objects[0].mesh = meshes.uv_sphere(segments=12, rings=6)
+    assert corner_colors(scene, scene.objects[0]).max() < 1.0
+    plain = _scene(None, ks=0.2).with_size(64, 64)
+    plain.objects[0].mesh = scene.objects[0].mesh
+    vtk_g = vtk_panels(scene)[0].image.astype(int)
+    vtk_plain = vtk_panels(plain)[0].image.astype(int)
+    own = default_renderer.render(scene, mode="gouraud").rgb
+    assert np.isfinite(own).all()
+    own = to_uint8(own).astype(int)
+    inside = _interior(~np.all(own == 0, axis=2))
+    d = np.abs(vtk_g - own).max(axis=2)[inside]
+    assert inside.sum() > 1500 and d.mean() < 1.0 and (d <= 1).mean() >= 0.99, (d.mean(), (d <= 1).mean())
+    assert np.abs(vtk_g - vtk_plain).max(axis=2)[inside].mean() > 20.0  # fails if the data is ignored
