@@ -27,9 +27,10 @@ def _scene(colors, model="vtk", ks=KS):
                  lighting_model=model)
 
 
-def _expected(mesh, data_colour=None, texel=None):
+def _expected(mesh, data_colour=None, texel=None, back_base=None):
     """Each corner lit by hand: VTK's two-sided per-triangle normal, N.L diffuse, R.V specular in
-    white, the data colour as ambient and diffuse colour, times the texel."""
+    white, the data colour as ambient and diffuse colour (else BASE, or ``back_base`` on a triangle
+    seen from behind), times the texel."""
     f = np.asarray(mesh.faces).reshape(-1, 3)
     v = np.asarray(mesh.vertices, float)
     nrm = np.asarray(mesh.normals, float)
@@ -42,12 +43,13 @@ def _expected(mesh, data_colour=None, texel=None):
             i = 3 * t + k
             N = nrm[vid] if front else -nrm[vid]
             Vv = (EYE - v[vid]) / np.linalg.norm(EYE - v[vid])
-            C = np.array(BASE) if data_colour is None else data_colour[i]
+            base = BASE if front or back_base is None else back_base
+            C = np.array(base) if data_colour is None else data_colour[i]
             ndl = float(N @ L)
             df = max(0.0, ndl)
             R = 2.0 * ndl * N - L
             sf = max(float(R @ Vv), 1e-5) ** NEXP if df > 0 else 0.0
-            out[i] = IA * KA * C + KD * C * df + KS * np.ones(3) * sf
+            out[i] = IA * KA * C + KD * C * df + KS * np.ones(3) * sf  # specular white: not the data's
             if texel is not None:
                 out[i] *= texel[i]
     return out
@@ -120,6 +122,38 @@ def test_bilinear_texture_at_a_vertex():
     texel = 0.75 * (0.5 * image[0, 0] + 0.5 * image[0, 1]) + 0.25 * (0.5 * image[1, 0] + 0.5 * image[1, 1])
     got = corner_colors(scene, scene.objects[0])
     np.testing.assert_allclose(got, _expected(mesh, texel=np.tile(texel, (got.shape[0], 1))), atol=1e-12)
+
+
+def test_back_face_material_unlit_and_culling():
+    """A triangle seen from behind takes the back-face material's colour (none is seen from outside a
+    closed sphere, but its far triangles are lit too); lighting off gives ka C + kd C with the data
+    colour; the actor culls what the material culls."""
+    from dataclasses import replace
+
+    mesh = _mesh()
+    scene = _scene(None)
+    back = (0.1, 0.3, 0.9)
+    mat = scene.objects[0].material
+    scene.objects[0].material = replace(mat, backface=replace(mat, color=back))
+    got = corner_colors(scene, scene.objects[0])
+    np.testing.assert_allclose(got, _expected(mesh, back_base=back), rtol=1e-12, atol=1e-12)
+    assert np.abs(got - corner_colors(_scene(None), _scene(None).objects[0])).max() > 0.1
+
+    rgb = np.clip(0.5 + 0.7 * np.asarray(mesh.vertices, float), 0.0, 1.0)
+    unlit = _scene(ColorData("rgb", rgb))
+    unlit.objects[0].material = replace(mat, lighting=False)
+    np.testing.assert_allclose(corner_colors(unlit, unlit.objects[0]), (KA + KD) * _corner_values(mesh, rgb),
+                               rtol=1e-12, atol=1e-12)
+
+    pv = pytest.importorskip("pyvista")
+    from clrender.plotter.gouraud import add_gouraud_actors
+
+    culled = _scene(None)
+    culled.objects[0].material = replace(mat, culling="front")
+    pl = pv.Plotter(off_screen=True, window_size=(16, 16))
+    prop = add_gouraud_actors(pl, culled).actors[0].GetProperty()
+    assert prop.GetFrontfaceCulling() and not prop.GetBackfaceCulling()
+    pl.close()
 
 
 # ---------------------------------------------------------------- the rendered panel

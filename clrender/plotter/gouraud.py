@@ -25,7 +25,10 @@ clrender's own ``gouraud`` mode included.
 Two-sided lighting is decided per triangle, as fixed-function OpenGL did: a
 triangle seen from its back gets the colours lit with the flipped normals.
 Each triangle therefore owns its three corners (the colours of a shared
-vertex differ between a front and a back triangle).
+vertex differ between a front and a back triangle).  A back triangle is lit
+with the material's back-face material where it has one (VTK's backface
+property); a material with lighting off gives ka Ca + kd C at its corners;
+culled faces are culled by VTK (the actor's culling).
 """
 from __future__ import annotations
 
@@ -162,9 +165,27 @@ def corner_colors(scene: Scene, obj) -> np.ndarray:
     N = np.where(np.repeat(front, 3)[:, None], N, -N)
     V, _ = _corner_view(scene, P)
     color, texel = corner_data(obj)
-    rgb = vtk_lighting(P, N, V, obj.material, world_lights(scene), scene.ambient, fr.f,
-                       tint_specular=getattr(scene, "lighting_model", "clrender") == "vtk", color=color)
+    front3 = np.repeat(front, 3)
+    rgb = np.zeros_like(P)
+    back_material = obj.material.backface or obj.material  # VTK's backface property, seen from behind
+    for sel, material in ((front3, obj.material), (~front3, back_material)):
+        if sel.any():
+            rgb[sel] = _lit(scene, fr, P[sel], N[sel], V[sel], material, None if color is None else color[sel])
     return rgb if texel is None else rgb * texel
+
+
+def _lit(scene: Scene, fr, P, N, V, material, color):
+    """The corners lit with ``material`` (:func:`vtk_lighting`), or unlit ka Ca + kd C where its
+    lighting is off (VTK's lighting off), the data colour replacing C and Ca."""
+    if not material.lighting:
+        C = np.broadcast_to(np.asarray(material.color, float), P.shape)
+        Ca = C if material.ambient_color is None else np.broadcast_to(np.asarray(material.ambient_color, float),
+                                                                         P.shape)
+        if color is not None:
+            C = Ca = color
+        return material.ka * Ca + material.kd * C
+    return vtk_lighting(P, N, V, material, world_lights(scene), scene.ambient, fr.f,
+                        tint_specular=getattr(scene, "lighting_model", "clrender") == "vtk", color=color)
 
 
 def to_uint8(rgb: np.ndarray) -> np.ndarray:
@@ -210,8 +231,9 @@ def add_gouraud_actors(plotter, scene: Scene) -> GouraudActors:
     actors, polys = [], []
     for k, obj in enumerate(scene.objects):
         poly = gouraud_polydata(scene, obj)
+        culling = obj.material.culling if obj.material.culling in ("front", "back") else None
         actor = plotter.add_mesh(poly, scalars=RGB_NAME, rgb=True, lighting=False, ambient=0.0, diffuse=1.0,
-                                 name=f"gouraud {obj.name or k}", show_scalar_bar=False)
+                                 name=f"gouraud {obj.name or k}", show_scalar_bar=False, culling=culling)
         actors.append(actor)
         polys.append(poly)
     return GouraudActors(actors, polys, (time.perf_counter() - t0) * 1e3)
