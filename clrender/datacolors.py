@@ -185,6 +185,14 @@ def _array_names(surface) -> str:
     return ", ".join(names) or "none"
 
 
+def _chosen_array(surface, options: dict) -> tuple[np.ndarray, bool]:
+    """(the array add_mesh colours ``surface`` by for ``options``, True where it is point data)."""
+    name, where = options["scalars"], options.get("preference")
+    in_point, in_cell = name in surface.point_data.keys(), name in surface.cell_data.keys()
+    use_point = in_point and (where != "cell") and not (in_cell and where == "cell")
+    return np.asarray(surface.point_data[name] if use_point else surface.cell_data[name]), use_point
+
+
 def _check_options(surface, options: dict, label: str) -> None:
     """What PyVista would refuse or misread, named by key before add_mesh sees it."""
     import pyvista as pv
@@ -196,8 +204,7 @@ def _check_options(surface, options: dict, label: str) -> None:
     if not ((in_point and where != "cell") or (in_cell and where != "point")):
         kind = {"point": "point ", "cell": "cell "}.get(where, "point or cell ")
         raise ColorKeyError("scalars", f"{label} has no {kind}array {name!r} (it has: {_array_names(surface)})")
-    use_point = in_point and (where != "cell") and not (in_cell and where == "cell")
-    array = np.asarray(surface.point_data[name] if use_point else surface.cell_data[name])
+    array, use_point = _chosen_array(surface, options)
     if not np.issubdtype(array.dtype, np.number) and array.dtype != bool:
         raise ColorKeyError("scalars", f"array {name!r} of {label} holds {array.dtype} values, not numbers")
     n_comp = 1 if array.ndim == 1 else int(np.prod(array.shape[1:]))
@@ -294,6 +301,32 @@ def file_colors(mesh: Mesh, path, options: dict, label: str) -> tuple[Mesh, Colo
     cells = _triangle_cells(surface, mesh, "scalars")
     values = mapped.data.values[np.repeat(cells, 3)]
     return _unweld(mesh), ColorData(mapped.data.kind, values, mapped.data.table)
+
+
+def file_array(mesh: Mesh, path, options: dict) -> tuple[np.ndarray, bool]:
+    """(the mesh file's array that ``add_mesh(**options)`` colours by, True where it is per cell),
+    aligned with ``mesh`` as :func:`file_colors` returned it: per vertex (the loader keeps the
+    file's vertex order), or per face (the file's cells less the zero-area triangles the loader
+    dropped; cell-coloured meshes have vertices of their own per triangle).  So that VTK can be
+    given the same keywords and the same data (clrender/plotter/convert.py).  ColorKeyError
+    where the file no longer holds what ``mesh`` was read from."""
+    fmt = str(mesh.info.get("format") or Path(path).suffix.lstrip(".")).lower()
+    surface = _surface_of(path, fmt)
+    array, use_point = _chosen_array(surface, options)
+    points = np.asarray(surface.points, np.float64)
+    if use_point:
+        if points.shape != mesh.vertices.shape or not np.array_equal(points, mesh.vertices):
+            raise ColorKeyError("scalars", f"{Path(path).name} no longer holds the vertices the object was read from")
+        return array, False
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    tris = vtk_to_numpy(surface.GetPolys().GetConnectivityArray()).astype(np.int64).reshape(-1, 3)
+    kept = kept_faces(points, tris)
+    corners = np.asarray(mesh.faces, np.int64)
+    if tris[kept].shape != corners.shape or not np.array_equal(points[tris[kept]], mesh.vertices[corners]):
+        raise ColorKeyError("scalars", f"{Path(path).name} no longer holds the triangles the object was read from")
+    first = surface.GetNumberOfVerts() + surface.GetNumberOfLines()  # VTK numbers verts, lines, polys
+    return array[first + kept], True
 
 
 # ---------------------------------------------------------------- Scene.to_file's encoding

@@ -141,6 +141,14 @@ def _color_options(table: dict, where: Where) -> dict:
     return options
 
 
+def add_mesh_options(raw: dict, label: str) -> dict:
+    """add_mesh's keywords from the colour keys a scene file gave (``spec["colors"]``, as written),
+    read as :func:`with_colors` reads them; ``color_data`` is not one of them."""
+    options = _color_options(raw, Where(label))
+    options.pop("color_data", None)
+    return options
+
+
 def with_colors(obj: SceneObject, table: dict, where: Where) -> SceneObject:
     """The object coloured by its mesh file's data, as PyVista's add_mesh with the same keys
     (clrender.datacolors), or by the colours Scene.to_file stored (``color_data``)."""

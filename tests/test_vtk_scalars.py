@@ -511,8 +511,9 @@ def _data_sphere():
     return s
 
 
-@pytest.mark.parametrize("case", list(FILE_CASES))
-def test_scene_file_scalars_equal_vtk(renderer, tmp_path, case):
+def _file_scene(tmp_path, case):
+    """(the scene file of FILE_CASES[case] read back, VTK's screenshot of add_mesh with its keywords,
+    the plotter's scene as from_plotter reads it)."""
     from dataclasses import replace
 
     from clrender import Scene
@@ -534,22 +535,59 @@ def test_scene_file_scalars_equal_vtk(renderer, tmp_path, case):
     doc["object"] = [{"mesh": "data.vtp", "material": _material_dict(shown.objects[0].material)}]
     path = tmp_path / "scene.toml"
     path.write_text(scene_toml(doc) + toml_keys + "\n")
-    scene = Scene.from_file(path)
+    return Scene.from_file(path), vtk_img, shown
+
+
+def _equal_pixels(renderer, scene, vtk_img, case, what):
+    """clrender's phong render of ``scene`` against ``vtk_img`` by the module's criterion; the mask."""
+    result = renderer.render(scene, mode="phong")
+    assert_finite(result.rgb)
+    mine = to_uint8(result.rgb).astype(int)
+    mask = compared_pixels(object_ids(renderer, scene), vtk_img, scene.render.background)
+    assert mask.sum() > 0.15 * W * H, "too few pixels compared"
+    diff = np.abs(mine - vtk_img[..., :3].astype(int))[mask]
+    mean, within = diff.mean(), (diff.max(axis=1) <= 1).mean()
+    assert mean < 0.5, f"{case}, {what}: mean |diff| {mean:.3f}/255"
+    assert within >= 0.999, f"{case}, {what}: only {within:.4%} of pixels within 1/255"
+    return mask
+
+
+@pytest.mark.parametrize("case", list(FILE_CASES))
+def test_scene_file_scalars_equal_vtk(renderer, tmp_path, case):
+    from dataclasses import replace
+
+    scene, vtk_img, shown = _file_scene(tmp_path, case)
     # the colours are those VTK drew: equal to what from_plotter reads from the drawn actor's mapper
     mine_c, drawn = scene.objects[0].colors, shown.objects[0].colors
     assert mine_c.kind == drawn.kind and np.array_equal(scene.objects[0].mesh.vertices, shown.objects[0].mesh.vertices)
     assert np.array_equal(mine_c.values, drawn.values)
     assert (mine_c.table is None) == (drawn.table is None)
     assert mine_c.table is None or np.array_equal(mine_c.table, drawn.table)
-    result = renderer.render(scene, mode="phong")
-    assert_finite(result.rgb)
-    mine = to_uint8(result.rgb).astype(int)
-    ids = object_ids(renderer, scene)
-    mask = compared_pixels(ids, vtk_img, scene.render.background)
-    assert mask.sum() > 0.15 * W * H, "too few pixels compared"
-    diff = np.abs(mine - vtk_img.astype(int))[mask]
-    mean, within = diff.mean(), (diff.max(axis=1) <= 1).mean()
-    assert mean < 0.5, f"{case}: mean |diff| {mean:.3f}/255"
-    assert within >= 0.999, f"{case}: only {within:.4%} of pixels within 1/255"
+    mask = _equal_pixels(renderer, scene, vtk_img, case, "add_mesh")
     plain = replace(scene, objects=[replace(scene.objects[0], colors=None)])
     assert np.abs(to_uint8(renderer.render(plain, mode="phong").rgb).astype(int) - vtk_img)[mask].mean() > 10
+
+
+@pytest.mark.parametrize("case", ["file-point-interp", "file-cell-log", "file-point-vertex"])
+def test_to_plotter_gives_vtk_the_scene_file_keys(renderer, tmp_path, case):
+    """The VTK panel of a scene file coloured by its mesh file's data (clrender compare, the GUI):
+    to_plotter gives VTK the same add_mesh keys on the file's array, so its screenshot equals
+    clrender's render of the scene, point scalars interpolated before mapping (kind "table",
+    which an rgb round trip cannot give) and cell scalars alike; VTK drawing the property colour
+    instead would be far off."""
+    from dataclasses import replace
+
+    from clrender.plotter.convert import to_plotter
+
+    scene, _, _ = _file_scene(tmp_path, case)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PlotterWarning)
+        p = to_plotter(scene, off_screen=True)
+    mapper = p.renderer.actors[scene.objects[0].name or "object 0"].GetMapper()
+    assert mapper.GetArrayName() == scene.objects[0].mesh.info["spec"]["colors"]["scalars"]  # the keys, not rgb
+    p.render()
+    img = p.screenshot(return_img=True)
+    p.close()
+    mask = _equal_pixels(renderer, scene, img, case, "to_plotter")
+    plain = replace(scene, objects=[replace(scene.objects[0], colors=None)])
+    assert np.abs(to_uint8(renderer.render(plain, mode="phong").rgb).astype(int) - img[..., :3])[mask].mean() > 10

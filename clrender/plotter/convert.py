@@ -44,13 +44,14 @@ from typing import Optional
 import numpy as np
 
 from clrender.camera import clipping_range
-from clrender.datacolors import MappedColors
+from clrender.datacolors import ColorKeyError, MappedColors, file_array
 from clrender.errors import SceneError
 from clrender.mesh import Mesh
 from clrender.meshio import angle_weighted_normals
 from clrender.options import ShadingOptions
 from clrender.plotter.colormap import map_scalars
 from clrender.plotter.texture import read_texture, vtk_texture
+from clrender.scenecolors import add_mesh_options
 from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, register_scene_io
 
 VTK_FLAT = 0
@@ -634,14 +635,41 @@ DATA_RGB = "clrender colours"
 """The point array to_plotter gives VTK an object's colours from data in (uint8 RGB)."""
 
 
+def _file_key_kwargs(poly, obj: SceneObject, name: str) -> Optional[dict]:
+    """For an object a scene file coloured by its mesh file's data (``scalars``, ``cmap``,
+    ``clim``...): the same add_mesh keywords, the file's array added to ``poly`` as point or cell
+    data, so that VTK maps the same data as datacolors.file_colors did (either kind, "table"
+    included).  None where the colours did not come from such keys; warned about and None where
+    the file no longer holds what the object was read from."""
+    spec = obj.mesh.info.get("spec") or {}
+    raw = spec.get("colors")
+    if obj.colors is None or not isinstance(raw, dict) or "scalars" not in raw or "path" not in spec:
+        return None
+    try:
+        options = add_mesh_options(raw, spec["path"])
+        array, per_cell = file_array(obj.mesh, spec["path"], options)
+    except (ColorKeyError, SceneError, OSError) as err:
+        _warn(f"{name}: the colour keys cannot be given to VTK ({err})")
+        return None
+    if per_cell and array.shape[0] != poly.n_cells or not per_cell and array.shape[0] != poly.n_points:
+        _warn(f"{name}: the mesh no longer matches its file's array {options['scalars']!r}")
+        return None
+    (poly.cell_data if per_cell else poly.point_data)[options["scalars"]] = array
+    return {**options, "show_scalar_bar": False}
+
+
 def data_color_kwargs(poly, obj: SceneObject, name: str) -> dict:
     """add_mesh keywords that show ``obj``'s colour from data in VTK, its array added to ``poly``:
-    kind "rgb" as uint8 RGB point scalars (colours VTK mapped are uint8, so they come back exactly).
-    Kind "table" (a colour texture looked up per sample) has no such way back: warned about, VTK
-    then draws the property colour."""
+    a scene file's colour keys as themselves on the file's array (:func:`_file_key_kwargs`);
+    otherwise kind "rgb" as uint8 RGB point scalars (colours VTK mapped are uint8, so they come
+    back exactly).  Kind "table" (a colour texture looked up per sample) without such keys has no
+    way back: warned about, VTK then draws the property colour."""
     colors = obj.colors
     if colors is None or colors.kind == "texture":  # a texture goes back as one (add_scene_objects)
         return {}
+    keyed = _file_key_kwargs(poly, obj, name)
+    if keyed is not None:
+        return keyed
     if colors.kind != "rgb":
         _warn(f"{name}: its colours from data are a colour texture (scalars mapped per sample), which "
               "to_plotter does not give VTK; VTK draws it in the property colour")
