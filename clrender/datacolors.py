@@ -303,21 +303,42 @@ def file_colors(mesh: Mesh, path, options: dict, label: str) -> tuple[Mesh, Colo
     return _unweld(mesh), ColorData(mapped.data.kind, values, mapped.data.table)
 
 
-def file_array(mesh: Mesh, path, options: dict) -> tuple[np.ndarray, bool]:
-    """(the mesh file's array that ``add_mesh(**options)`` colours by, True where it is per cell),
-    aligned with ``mesh`` as :func:`file_colors` returned it: per vertex (the loader keeps the
-    file's vertex order), or per face (the file's cells less the zero-area triangles the loader
-    dropped; cell-coloured meshes have vertices of their own per triangle).  So that VTK can be
-    given the same keywords and the same data (clrender/plotter/convert.py).  ColorKeyError
-    where the file no longer holds what ``mesh`` was read from."""
+def _whole_file_table(surface, options: dict) -> dict:
+    """What add_mesh derives from the whole array (the scalar range without ``clim``, the number
+    of colours with ``categories = true``), as explicit keywords: where the loader dropped cells,
+    the array on the kept ones alone would give another range."""
+    if options.get("rgb") or ("clim" in options and options.get("categories") is not True):
+        return {}
+    plotter = _quiet_plotter()
+    try:
+        mapper = plotter.add_mesh(surface, show_scalar_bar=False, **options).GetMapper()
+        out = {} if "clim" in options else {"clim": tuple(float(x) for x in mapper.GetScalarRange())}
+        if options.get("categories") is True:
+            out["categories"] = int(mapper.GetLookupTable().GetNumberOfTableValues())
+    finally:
+        plotter.close()
+    return out
+
+
+def file_array(mesh: Mesh, path, options: dict) -> tuple[np.ndarray, bool, dict]:
+    """(the mesh file's array that ``add_mesh(**options)`` colours by, True where it is per cell,
+    keywords to add to ``options``), aligned with ``mesh`` as :func:`file_colors` returned it: per
+    vertex (the loader keeps the file's vertex order), or per face (the file's cells less the
+    zero-area triangles the loader dropped, whose values still count in the range: see
+    :func:`_whole_file_table`; cell-coloured meshes have vertices of their own per triangle).  So
+    that VTK can be given the same keywords and the same data (clrender/plotter/convert.py).
+    ColorKeyError where the file no longer holds what ``mesh`` was read from."""
     fmt = str(mesh.info.get("format") or Path(path).suffix.lstrip(".")).lower()
-    surface = _surface_of(path, fmt)
-    array, use_point = _chosen_array(surface, options)
+    try:
+        surface = _surface_of(path, fmt)
+        array, use_point = _chosen_array(surface, options)
+    except Exception as err:  # the file changed or went since the scene was read
+        raise ColorKeyError("scalars", f"{Path(path).name} cannot be read again ({type(err).__name__})") from None
     points = np.asarray(surface.points, np.float64)
     if use_point:
         if points.shape != mesh.vertices.shape or not np.array_equal(points, mesh.vertices):
             raise ColorKeyError("scalars", f"{Path(path).name} no longer holds the vertices the object was read from")
-        return array, False
+        return array, False, {}
     from vtk.util.numpy_support import vtk_to_numpy
 
     tris = vtk_to_numpy(surface.GetPolys().GetConnectivityArray()).astype(np.int64).reshape(-1, 3)
@@ -326,7 +347,8 @@ def file_array(mesh: Mesh, path, options: dict) -> tuple[np.ndarray, bool]:
     if tris[kept].shape != corners.shape or not np.array_equal(points[tris[kept]], mesh.vertices[corners]):
         raise ColorKeyError("scalars", f"{Path(path).name} no longer holds the triangles the object was read from")
     first = surface.GetNumberOfVerts() + surface.GetNumberOfLines()  # VTK numbers verts, lines, polys
-    return array[first + kept], True
+    extra = _whole_file_table(surface, options) if kept.size < tris.shape[0] else {}
+    return array[first + kept], True, extra
 
 
 # ---------------------------------------------------------------- Scene.to_file's encoding

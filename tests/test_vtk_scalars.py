@@ -591,3 +591,36 @@ def test_to_plotter_gives_vtk_the_scene_file_keys(renderer, tmp_path, case):
     mask = _equal_pixels(renderer, scene, img, case, "to_plotter")
     plain = replace(scene, objects=[replace(scene.objects[0], colors=None)])
     assert np.abs(to_uint8(renderer.render(plain, mode="phong").rgb).astype(int) - img[..., :3])[mask].mean() > 10
+
+
+DROPPED_KEYS = {"log-no-clim": 'scalars = "size"\ncmap = "plasma"\nlog_scale = true\nnan_color = "magenta"',
+                "categories": 'scalars = "k"\ncmap = "viridis"\ncategories = true'}
+
+
+@pytest.mark.parametrize("keys", list(DROPPED_KEYS))
+def test_to_plotter_keys_with_a_dropped_triangle(renderer, tmp_path, keys):
+    """A mesh file whose cells include a zero-area triangle (dropped by the loader) holding the
+    array's extreme value: the range and the number of categories add_mesh takes from the whole
+    array are given to VTK too, so its panel still equals clrender's render (without them: 17/255
+    and 49/255 mean off)."""
+    from clrender import Scene
+    from clrender.plotter.convert import to_plotter
+
+    _file_scene(tmp_path, "file-cell-log")
+    s = _data_sphere()
+    faces = np.vstack([s.faces.reshape(-1, 4), [[3, 0, 0, 1]]])
+    surface = pv.PolyData(s.points, faces.ravel())
+    surface.cell_data["size"] = np.append(np.asarray(s.cell_data["size"]), 1e4)
+    surface.cell_data["k"] = np.append(np.arange(s.n_cells) % 5, 40).astype(float)
+    surface.save(str(tmp_path / "data.vtp"))
+    path = tmp_path / "scene.toml"
+    path.write_text(path.read_text().replace(FILE_CASES["file-cell-log"][0], DROPPED_KEYS[keys]))
+    scene = Scene.from_file(path)
+    assert scene.objects[0].mesh.n_faces == s.n_cells  # the loader dropped the zero-area triangle
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PlotterWarning)
+        p = to_plotter(scene, off_screen=True)
+    p.render()
+    img = p.screenshot(return_img=True)
+    p.close()
+    _equal_pixels(renderer, scene, img, keys, "to_plotter, a dropped triangle")

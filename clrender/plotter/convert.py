@@ -647,7 +647,7 @@ def _file_key_kwargs(poly, obj: SceneObject, name: str) -> Optional[dict]:
         return None
     try:
         options = add_mesh_options(raw, spec["path"])
-        array, per_cell = file_array(obj.mesh, spec["path"], options)
+        array, per_cell, extra = file_array(obj.mesh, spec["path"], options)
     except (ColorKeyError, SceneError, OSError) as err:
         _warn(f"{name}: the colour keys cannot be given to VTK ({err})")
         return None
@@ -655,7 +655,7 @@ def _file_key_kwargs(poly, obj: SceneObject, name: str) -> Optional[dict]:
         _warn(f"{name}: the mesh no longer matches its file's array {options['scalars']!r}")
         return None
     (poly.cell_data if per_cell else poly.point_data)[options["scalars"]] = array
-    return {**options, "show_scalar_bar": False}
+    return {**options, **extra, "show_scalar_bar": False}
 
 
 def data_color_kwargs(poly, obj: SceneObject, name: str) -> dict:
