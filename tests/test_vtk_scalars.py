@@ -511,8 +511,9 @@ def _data_sphere():
     return s
 
 
-@pytest.mark.parametrize("case", list(FILE_CASES))
-def test_scene_file_scalars_equal_vtk(renderer, tmp_path, case):
+def _file_scene(tmp_path, case):
+    """(the scene file of FILE_CASES[case] read back, VTK's screenshot of add_mesh with its keywords,
+    the plotter's scene as from_plotter reads it)."""
     from dataclasses import replace
 
     from clrender import Scene
@@ -534,22 +535,92 @@ def test_scene_file_scalars_equal_vtk(renderer, tmp_path, case):
     doc["object"] = [{"mesh": "data.vtp", "material": _material_dict(shown.objects[0].material)}]
     path = tmp_path / "scene.toml"
     path.write_text(scene_toml(doc) + toml_keys + "\n")
-    scene = Scene.from_file(path)
+    return Scene.from_file(path), vtk_img, shown
+
+
+def _equal_pixels(renderer, scene, vtk_img, case, what):
+    """clrender's phong render of ``scene`` against ``vtk_img`` by the module's criterion; the mask."""
+    result = renderer.render(scene, mode="phong")
+    assert_finite(result.rgb)
+    mine = to_uint8(result.rgb).astype(int)
+    mask = compared_pixels(object_ids(renderer, scene), vtk_img, scene.render.background)
+    assert mask.sum() > 0.15 * W * H, "too few pixels compared"
+    diff = np.abs(mine - vtk_img[..., :3].astype(int))[mask]
+    mean, within = diff.mean(), (diff.max(axis=1) <= 1).mean()
+    assert mean < 0.5, f"{case}, {what}: mean |diff| {mean:.3f}/255"
+    assert within >= 0.999, f"{case}, {what}: only {within:.4%} of pixels within 1/255"
+    return mask
+
+
+@pytest.mark.parametrize("case", list(FILE_CASES))
+def test_scene_file_scalars_equal_vtk(renderer, tmp_path, case):
+    from dataclasses import replace
+
+    scene, vtk_img, shown = _file_scene(tmp_path, case)
     # the colours are those VTK drew: equal to what from_plotter reads from the drawn actor's mapper
     mine_c, drawn = scene.objects[0].colors, shown.objects[0].colors
     assert mine_c.kind == drawn.kind and np.array_equal(scene.objects[0].mesh.vertices, shown.objects[0].mesh.vertices)
     assert np.array_equal(mine_c.values, drawn.values)
     assert (mine_c.table is None) == (drawn.table is None)
     assert mine_c.table is None or np.array_equal(mine_c.table, drawn.table)
-    result = renderer.render(scene, mode="phong")
-    assert_finite(result.rgb)
-    mine = to_uint8(result.rgb).astype(int)
-    ids = object_ids(renderer, scene)
-    mask = compared_pixels(ids, vtk_img, scene.render.background)
-    assert mask.sum() > 0.15 * W * H, "too few pixels compared"
-    diff = np.abs(mine - vtk_img.astype(int))[mask]
-    mean, within = diff.mean(), (diff.max(axis=1) <= 1).mean()
-    assert mean < 0.5, f"{case}: mean |diff| {mean:.3f}/255"
-    assert within >= 0.999, f"{case}: only {within:.4%} of pixels within 1/255"
+    mask = _equal_pixels(renderer, scene, vtk_img, case, "add_mesh")
     plain = replace(scene, objects=[replace(scene.objects[0], colors=None)])
     assert np.abs(to_uint8(renderer.render(plain, mode="phong").rgb).astype(int) - vtk_img)[mask].mean() > 10
+
+
+@pytest.mark.parametrize("case", ["file-point-interp", "file-cell-log", "file-point-vertex"])
+def test_to_plotter_gives_vtk_the_scene_file_keys(renderer, tmp_path, case):
+    """The VTK panel of a scene file coloured by its mesh file's data (clrender compare, the GUI):
+    to_plotter gives VTK the same add_mesh keys on the file's array, so its screenshot equals
+    clrender's render of the scene, point scalars interpolated before mapping (kind "table",
+    which an rgb round trip cannot give) and cell scalars alike; VTK drawing the property colour
+    instead would be far off."""
+    from dataclasses import replace
+
+    from clrender.plotter.convert import to_plotter
+
+    scene, _, _ = _file_scene(tmp_path, case)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PlotterWarning)
+        p = to_plotter(scene, off_screen=True)
+    mapper = p.renderer.actors[scene.objects[0].name or "object 0"].GetMapper()
+    assert mapper.GetArrayName() == scene.objects[0].mesh.info["spec"]["colors"]["scalars"]  # the keys, not rgb
+    p.render()
+    img = p.screenshot(return_img=True)
+    p.close()
+    mask = _equal_pixels(renderer, scene, img, case, "to_plotter")
+    plain = replace(scene, objects=[replace(scene.objects[0], colors=None)])
+    assert np.abs(to_uint8(renderer.render(plain, mode="phong").rgb).astype(int) - img[..., :3])[mask].mean() > 10
+
+
+DROPPED_KEYS = {"log-no-clim": 'scalars = "size"\ncmap = "plasma"\nlog_scale = true\nnan_color = "magenta"',
+                "categories": 'scalars = "k"\ncmap = "viridis"\ncategories = true'}
+
+
+@pytest.mark.parametrize("keys", list(DROPPED_KEYS))
+def test_to_plotter_keys_with_a_dropped_triangle(renderer, tmp_path, keys):
+    """A mesh file whose cells include a zero-area triangle (dropped by the loader) holding the
+    array's extreme value: the range and the number of categories add_mesh takes from the whole
+    array are given to VTK too, so its panel still equals clrender's render (without them: 17/255
+    and 49/255 mean off)."""
+    from clrender import Scene
+    from clrender.plotter.convert import to_plotter
+
+    _file_scene(tmp_path, "file-cell-log")
+    s = _data_sphere()
+    faces = np.vstack([s.faces.reshape(-1, 4), [[3, 0, 0, 1]]])
+    surface = pv.PolyData(s.points, faces.ravel())
+    surface.cell_data["size"] = np.append(np.asarray(s.cell_data["size"]), 1e4)
+    surface.cell_data["k"] = np.append(np.arange(s.n_cells) % 5, 40).astype(float)
+    surface.save(str(tmp_path / "data.vtp"))
+    path = tmp_path / "scene.toml"
+    path.write_text(path.read_text().replace(FILE_CASES["file-cell-log"][0], DROPPED_KEYS[keys]))
+    scene = Scene.from_file(path)
+    assert scene.objects[0].mesh.n_faces == s.n_cells  # the loader dropped the zero-area triangle
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PlotterWarning)
+        p = to_plotter(scene, off_screen=True)
+    p.render()
+    img = p.screenshot(return_img=True)
+    p.close()
+    _equal_pixels(renderer, scene, img, keys, "to_plotter, a dropped triangle")
