@@ -95,9 +95,10 @@ _inline_builtins: dict = {}
 
 def device_defines(device) -> dict:
     """Switches a device's kernels build with unless the caller sets them: CLR_INLINE_BUILTINS
-    (kernels/builtins.h) where the builtins are calls (the wheel's PoCL); CLR_NO_TRANSPOSE off
-    PoCL (Oclgrind): the 8-lane in-register transpose of kernels/triangles.h was measured on
-    PoCL only, and Oclgrind's uninitialised-value tracking flags its shuffles.  PoCL is told by
+    (kernels/builtins.h) where the builtins are calls (the wheel's PoCL); CLR_NO_TRANSPOSE and
+    CLR_BUILTIN_ANY off PoCL (Oclgrind): the 8-lane in-register transpose of kernels/triangles.h
+    and the lane-mask OR/AND trees of kernels/common.h were measured on PoCL only, and
+    Oclgrind's uninitialised-value tracking flags their shuffles.  PoCL is told by
     its platform's vendor and version ("The pocl project", "OpenCL 3.0 PoCL 3.1..."): its name is
     "Portable Computing Language", and testing the name turned the transpose off on PoCL too."""
     d = {}
@@ -105,6 +106,7 @@ def device_defines(device) -> dict:
         d["CLR_INLINE_BUILTINS"] = True
     if not is_pocl(device):
         d["CLR_NO_TRANSPOSE"] = True
+        d["CLR_BUILTIN_ANY"] = True  # kernels/common.h: the lane-mask trees, measured on PoCL only
     return d
 
 

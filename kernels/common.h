@@ -58,8 +58,15 @@ typedef int mask_v;
 #define ALL(m) (m)
 #else
 #define SEL(a, b, m) select((a), (b), (m))
+#ifdef CLR_BUILTIN_ANY
+/* off PoCL (Oclgrind): the builtins, since Oclgrind's uninitialised-value tracking flags the
+ * tree's .lo/.hi shuffles below as it flags the transposed gather's (clrender/programs.py) */
+#define ANY(m) any(m)
+#define ALL(m) all(m)
+#else
 #define ANY(m) mask_any(m)
 #define ALL(m) mask_all(m)
+#endif
 typedef CLR_CAT(REAL_NAME, VW) real_v;
 typedef CLR_CAT(int, VW) int_v;
 #ifdef REAL_DOUBLE

@@ -120,4 +120,5 @@ def test_pocl_devices_build_the_transposed_gather():
     if not pocl:
         pytest.skip("no PoCL device")
     for d in pocl:
-        assert "CLR_NO_TRANSPOSE" not in device_defines(cl_device(d.index)), d.label
+        defines = device_defines(cl_device(d.index))
+        assert "CLR_NO_TRANSPOSE" not in defines and "CLR_BUILTIN_ANY" not in defines, d.label

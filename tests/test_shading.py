@@ -249,15 +249,17 @@ def test_one_lane_matches_simd_lanes(renderer, mode, samples):
                                                     ("footprint", 4, "ellipse"), ("supersample", 4, "quad")])
 def test_fast_paths_give_the_same_image(renderer, mode, samples, footprint):
     """The shortcuts are exact: the transposed triangle gather (16 lanes) against the span
-    copies, and the footprint loop without ray tests and clamp against the general loop,
-    on a torus seen at grazing angles (footprints of both kinds side by side)."""
+    copies, the lane-mask OR/AND trees against the any()/all() builtins, and the footprint loop
+    without ray tests and clamp against the general loop, on a torus seen at grazing angles
+    (footprints of both kinds side by side)."""
     cam = Camera(position=(0.0, -4.0, 0.6), focal_point=(0.0, 0.0, 0.0), view_up=(0.0, 0.0, 1.0), view_angle=45.0)
     scene = Scene(objects=[SceneObject(meshes.torus(1.0, 0.35, 24, 12), MATERIAL)],
                   lights=[Light("point", position=(0.0, -1.0, 0.0)), Light("headlight", intensity=0.5)],
                   camera=cam, render=RenderSettings(45, 30))
     kw = dict(mode=mode, samples=samples, footprint=footprint)
     fast = renderer.render(scene, **kw).rgb
-    slow = renderer.render(scene, extra_defines={"CLR_NO_TRANSPOSE": True, "CLR_GENERAL_LOOP": True}, **kw).rgb
+    slow = renderer.render(scene, extra_defines={"CLR_NO_TRANSPOSE": True, "CLR_BUILTIN_ANY": True,
+                                                 "CLR_GENERAL_LOOP": True}, **kw).rgb
     assert_finite(fast, mode)
     assert (fast != np.float32(0.0)).any()
     np.testing.assert_array_equal(fast, slow)
