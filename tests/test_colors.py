@@ -66,20 +66,25 @@ MODES = [("phong", {}), ("gouraud", {}), ("flat", {}), ("quadratic", {}),
          ("footprint", {"samples": 4}), ("supersample", {"samples": 4})]
 
 
+def interior_errors(renderer, scene, mode, kw, refs, key, min_interior):
+    """The kernel's render of ``scene`` (finite) against the oracle's, cached in ``refs`` under
+    ``key``: the per-pixel max error over more than ``min_interior`` interior pixels."""
+    opts = ShadingOptions(mode=mode, **kw)
+    if key not in refs:
+        refs[key] = ref.render_reference(scene, opts)
+    want = refs[key]
+    res = renderer.render(scene, mode=mode, **kw)
+    assert_finite(res.rgb)
+    interior = away_from_edges(want["face"])
+    assert interior.sum() > min_interior
+    return np.abs(res.rgb - want["rgb"]).max(axis=-1)[interior]
+
+
 @pytest.mark.parametrize("projection", ["perspective", "parallel"])
 @pytest.mark.parametrize("mode,kw", MODES, ids=[m for m, _ in MODES])
 def test_colour_data_matches_the_reference(renderer, mode, kw, projection):
     scene = color_scene(projection=projection)
-    opts = ShadingOptions(mode=mode, **kw)
-    key = (mode, projection)
-    if key not in _refs:
-        _refs[key] = ref.render_reference(scene, opts)
-    want = _refs[key]
-    res = renderer.render(scene, mode=mode, **kw)
-    assert_finite(res.rgb)
-    interior = away_from_edges(want["face"])
-    assert interior.sum() > 500
-    err = np.abs(res.rgb - want["rgb"]).max(axis=-1)[interior]
+    err = interior_errors(renderer, scene, mode, kw, _refs, (mode, projection), 500)
     # a table texel boundary may fall either side of a sample in float32: one texel step
     step = np.abs(np.diff(_table()[0], axis=0)).max()
     assert (err <= 1e-4).mean() >= 0.99, f"{mode}: {(err > 1e-4).mean():.3%} off, max {err.max():.2e}"

@@ -23,7 +23,7 @@ from clrender.shade import color_defines
 from clrender.textureio import read_image, write_png
 
 from conftest import assert_finite
-from test_colors import away_from_edges
+from test_colors import MODES, away_from_edges, interior_errors
 from test_footprint import centre_faces
 from test_subdivide_colors import object_meshes
 
@@ -133,8 +133,6 @@ def texture_scene(W=96, H=72, projection="perspective", repeat=(True, False), in
     return Scene(objects=objs, lights=lights, camera=cam, ambient=0.3, render=RenderSettings(W, H, (0.1, 0.1, 0.1)))
 
 
-MODES = [("phong", {}), ("gouraud", {}), ("flat", {}), ("quadratic", {}), ("footprint", {"samples": 4}),
-         ("supersample", {"samples": 4})]
 _refs: dict = {}
 
 
@@ -142,16 +140,7 @@ _refs: dict = {}
 @pytest.mark.parametrize("projection", ["perspective", "parallel"])
 def test_textured_render_matches_the_reference(renderer, mode, kw, projection):
     scene = texture_scene(projection=projection)
-    opts = ShadingOptions(mode=mode, **kw)
-    key = (mode, projection)
-    if key not in _refs:
-        _refs[key] = ref.render_reference(scene, opts)
-    want = _refs[key]
-    res = renderer.render(scene, mode=mode, **kw)
-    assert_finite(res.rgb)
-    interior = away_from_edges(want["face"])
-    assert interior.sum() > 600
-    err = np.abs(res.rgb - want["rgb"]).max(axis=-1)[interior]
+    err = interior_errors(renderer, scene, mode, kw, _refs, (mode, projection), 600)
     # float32: a sample within rounding of a nearest texel's edge may take the neighbour texel
     assert (err <= 1e-4).mean() >= 0.995, f"{mode}: {(err > 1e-4).mean():.3%} off, max {err.max():.2e}"
     assert np.median(err) < 1e-5
