@@ -31,6 +31,28 @@ def _require(report) -> None:
         report.longrepr = f"CLRENDER_REQUIRE_ALL=1: CI must run this, but a part is missing: {reason}"
 
 
+# `pytest -n auto` (the README's test command, pytest-xdist): one worker per core, at most
+# MAX_WORKERS, since each worker holds its own OpenCL contexts, VTK and compiled programs, and
+# PoCL already spreads every kernel over all cores.  Each test file goes to one worker whole, so a
+# module's fixtures (tests/test_bench.py's bench run) are built once, not once per worker.
+MAX_WORKERS = 4
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_auto_num_workers(config):
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(1, min(cores, MAX_WORKERS))
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_make_scheduler(config, log):
+    if config.getoption("dist") != "load":  # another --dist given (loadscope, worksteal, ...) wins
+        return None
+    from xdist.scheduler import LoadFileScheduling
+
+    return LoadFileScheduling(config, log)
+
+
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_makereport(item, call):
     outcome = yield
