@@ -253,8 +253,9 @@ class Rasterizer:
 
     def _bin(self, n_tx, n_tiles, wx0, wy0) -> tuple:
         """Per tile, its triangles in id order, in two bins by orientation (kernels/raster.cl
-        count_bins; bin 2 tile + 0 holds orientation +1, 2 tile + 1 the others): (tile_first, tile_tris,
-        pairs, events), tile_first with 2 n_tiles + 1 entries."""
+        count_bins; bin 2 tile + 0 holds orientation +1, 2 tile + 1 the others): (tile_first,
+        (tile_tris, tile_zlo), pairs, events), tile_first with 2 n_tiles + 1 entries, tile_zlo each
+        pair's depth bound."""
         import pyopencl as cl
 
         q, rect, aux = self.queue, self._bufs["rect"], self._bufs["aux"]
@@ -274,19 +275,22 @@ class Rasterizer:
         cl.enqueue_copy(q, total, tile_first, src_offset=4 * n_bins, wait_for=ev[-1:])
         n_pairs = int(total[0])
         tile_tris = self._buffer("tile_tris", 4 * n_pairs, spare=0.5)  # another view bins other counts
-        ev.append(self._kernel("scatter_bins")(q, (n_chunks,), (1,), rect, aux, *per_chunk, cnt, tile_tris))
-        return tile_first, tile_tris, n_pairs, ev
+        tile_zlo = self._buffer("tile_zlo", 4 * n_pairs, spare=0.5)    # each pair's depth bound
+        ev.append(self._kernel("scatter_bins")(q, (n_chunks,), (1,), rect, aux, *per_chunk, cnt, tile_tris,
+                                               tile_zlo))
+        return tile_first, (tile_tris, tile_zlo), n_pairs, ev
 
     def _rasterize(self, bins, n_tx, n_ty, S, near, front, wx0, wy0, W, H, vis, cov) -> list:
         """The tile (CPU) or pixel (GPU) kernel, MAX_SAMPLES_PER_PASS samples a pass: events."""
-        tile_first, tile_tris = bins
+        tile_first, (tile_tris, tile_zlo) = bins
         b, q, n_tiles = self._bufs, self.queue, n_tx * n_ty
         events = []
         for base in range(0, S, MAX_SAMPLES_PER_PASS):
             n = min(MAX_SAMPLES_PER_PASS, S - base)
             name = "rasterize_pixels" if self.per_pixel else "rasterize_tiles"
             kern = self._kernel(name, RASTER_SAMPLES=n, COUNT_COVERAGE=cov is not None)
-            args = [tile_first, tile_tris, b["edges"], b["aux"], b["rect"], b["offsets"], *_ints(base, S), near,
+            lists = [tile_tris] if self.per_pixel else [tile_tris, tile_zlo]
+            args = [tile_first, *lists, b["edges"], b["aux"], b["rect"], b["offsets"], *_ints(base, S), near,
                     *_ints(W, H, wx0, wy0, n_tx, n_tiles), front]
             if self.per_pixel:
                 args += [vis] + ([cov] if cov is not None else [])
@@ -324,8 +328,8 @@ class Rasterizer:
         vis_buf = self._exact("vis", 4 * W * H * S)
         cov_buf = self._exact("coverage", 4 * W * H * S) if count_coverage else None
         setup_events = self._setup(M, near, wx0, wy0, W, H)
-        tile_first, tile_tris, n_pairs, bin_events = self._bin(n_tx, n_tx * n_ty, wx0, wy0)
-        raster_events = self._rasterize((tile_first, tile_tris), n_tx, n_ty, S, near, front, wx0, wy0, W, H,
+        tile_first, lists, n_pairs, bin_events = self._bin(n_tx, n_tx * n_ty, wx0, wy0)
+        raster_events = self._rasterize((tile_first, lists), n_tx, n_ty, S, near, front, wx0, wy0, W, H,
                                         vis_buf, cov_buf)
         timings = {"tile_pairs": n_pairs, "events": (setup_events + bin_events, raster_events)}
         coverage = None

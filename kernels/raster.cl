@@ -505,9 +505,13 @@ __kernel void bin_offsets(global int *cnt, global const int *tile_first, int n_t
 }
 
 /* Each chunk writes its triangles, in id order, into the bins' lists: per bin,
- * chunk by chunk, so a bin's list ascends in triangle id. */
+ * chunk by chunk, so a bin's list ascends in triangle id.  tile_zlo[k] is the
+ * depth bound zlo of triangle tile_tris[k] (aux), so that the tile kernel skips a
+ * hidden triangle by reading its list in order, without the triangle's records
+ * (perf: a third of the skipped pairs' time was that random load). */
 __kernel void scatter_bins(global const int4 *rect, global const float4 *aux, int n_tri, int chunk, int n_tx,
-                           int n_bins16, int n_chunks, int wx0, int wy0, global int *cnt, global int *tile_tris)
+                           int n_bins16, int n_chunks, int wx0, int wy0, global int *cnt, global int *tile_tris,
+                           global float *tile_zlo)
 {
     int c = get_global_id(0);
     if (c >= n_chunks) return;
@@ -515,9 +519,14 @@ __kernel void scatter_bins(global const int4 *rect, global const float4 *aux, in
     int end = min(n_tri, (c + 1) * chunk);
     for (int t = c * chunk; t < end; ++t) {
         int4 tr = tile_rect(rect[t], wx0, wy0);
-        int o = orientation_bin(aux, t);
+        float4 a1 = aux[2 * t + 1];
+        int o = a1.z < 0.0f; /* orientation_bin */
         for (int ty = tr.y; ty <= tr.w; ++ty)
-            for (int tx = tr.x; tx <= tr.z; ++tx) tile_tris[next[2 * (ty * n_tx + tx) + o]++] = t;
+            for (int tx = tr.x; tx <= tr.z; ++tx) {
+                int k = next[2 * (ty * n_tx + tx) + o]++;
+                tile_tris[k] = t;
+                tile_zlo[k] = a1.w;
+            }
     }
 }
 
@@ -603,7 +612,7 @@ inline int lanes_any(intv m)
 #endif
 }
 
-__kernel void rasterize_tiles(global const int *tile_first, global const int *tile_tris,
+__kernel void rasterize_tiles(global const int *tile_first, global const int *tile_tris, global const float *tile_zlo,
                               global const float4 *edges, global const float4 *aux, global const int4 *rect,
                               global const float *offsets, int sample_base, int n_samples_total,
                               float near_depth, int W, int H, int wx0, int wy0, int n_tx, int n_tiles,
@@ -656,21 +665,28 @@ __kernel void rasterize_tiles(global const int *tile_first, global const int *ti
         for (int pass = 0; pass < 2; ++pass) {
             int first_bin = (pass == 0) == (front_sign > 0.0f); /* 1: the +1 bin [b0, b1) */
             int first = first_bin ? b0 : b1, end = first_bin ? b1 : b2;
+#ifdef EXP_SKIP_BACK
+            if (pass == 1) end = first;
+#endif
             for (int k = first; k < end; ++k) {
+#ifndef COUNT_COVERAGE
+                if (tile_zlo[k] > zfar) continue; /* every sample of it lies behind the tile's */
+#endif
                 int t = tile_tris[k];
 #ifdef __OPTIMIZE__
                 /* a later pair's records, ahead of their use: the loads of a pair's 96 bytes (three
-                 * arrays, ids ascending but not adjacent) stalled its first compare (perf: 14 %) */
-                int tn = tile_tris[min(k + PREFETCH_AHEAD, end - 1)];
-                __builtin_prefetch(aux + 2 * tn);
-                __builtin_prefetch(edges + 3 * tn);
-                __builtin_prefetch(edges + 3 * tn + 2);
-                __builtin_prefetch(rect + tn);
+                 * arrays, ids ascending but not adjacent) stalled its first compare (perf: 14 %);
+                 * not for a pair that will be skipped as hidden */
+                int kn = min(k + PREFETCH_AHEAD, end - 1);
+                if (tile_zlo[kn] <= zfar) {
+                    int tn = tile_tris[kn];
+                    __builtin_prefetch(aux + 2 * tn);
+                    __builtin_prefetch(edges + 3 * tn);
+                    __builtin_prefetch(edges + 3 * tn + 2);
+                    __builtin_prefetch(rect + tn);
+                }
 #endif
                 float4 a0 = aux[2 * t], a1 = aux[2 * t + 1];
-#ifndef COUNT_COVERAGE
-                if (a1.w > zfar) continue; /* every sample of it lies behind the tile's */
-#endif
                 int4 r = rect[t];
                 int x0 = max(r.x, ax0), x1 = min(r.z, ax0 + tw - 1);
                 int y0 = max(r.y, ay0), y1 = min(r.w, ay0 + th - 1);
@@ -694,7 +710,9 @@ __kernel void rasterize_tiles(global const int *tile_first, global const int *ti
                             intv m = in_box & ((s0 > 0.0f) | ((s0 == 0.0f) & tie0))
                                             & ((s1 > 0.0f) | ((s1 == 0.0f) & tie1))
                                             & ((s2 > 0.0f) | ((s2 == 0.0f) & tie2));
+#ifndef EXP_NO_SKIP
                             if (!lanes_any(m)) continue;
+#endif
                             floatv sum = s0 + s1 + s2;
                             floatv d = (s0 * e0.w + s1 * e1.w + s2 * e2.w) / sum;
                             m = m & (sum > 0.0f) & (d > near_depth);
