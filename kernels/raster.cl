@@ -278,13 +278,38 @@ inline sb3 sb3_cross(sb3 a, sb3 b)
 /* A vertex's h and vpos for the lanes (vertex indices v). */
 typedef struct { sfloatv hx, hy, hz, hw, px, py, rx, ry; } svert;
 
+#if RVW == 8 && !defined(CLR_NO_TRANSPOSE)
+/* 8 lanes: one 8 x 8 in-register transpose, three rounds of zipping row i with
+ * row i + 4 (as kernels/triangles.h's gather_block), instead of scalar loads and
+ * lane inserts (perf: the set-up's gathers and its lane-by-lane record stores
+ * were most of its instructions).  Data movement only: the same bits. */
+#define SETUP_TRANSPOSE
+#define S_ZIP(a, b, w, i) w[2 * (i)] = __builtin_shufflevector(a, b, 0, 8, 1, 9, 2, 10, 3, 11); \
+    w[2 * (i) + 1] = __builtin_shufflevector(a, b, 4, 12, 5, 13, 6, 14, 7, 15);
+#define S_ZIP_ROUND(v, w) S_ZIP(v[0], v[4], w, 0) S_ZIP(v[1], v[5], w, 1) S_ZIP(v[2], v[6], w, 2) \
+    S_ZIP(v[3], v[7], w, 3)
+/* w[j][l] = v[l][j] (three rounds: the result is in w) */
+#define S_TRANSPOSE(v, w) S_ZIP_ROUND(v, w) S_ZIP_ROUND(w, v) S_ZIP_ROUND(v, w)
+#define S_CAT8(a, b) __builtin_shufflevector(a, b, 0, 1, 2, 3, 4, 5, 6, 7) /* float4, float4 -> float8 */
+#endif
+
 LANES_INLINE inline svert lanes_vertex(global const float *hom, global const float *vpos, const int *v)
 {
     svert a;
+#ifdef SETUP_TRANSPOSE
+    float8 r[8], c[8]; /* r[l]: lane l's h and vpos; c[j]: component j of every lane */
+#pragma unroll
+    for (int l = 0; l < 8; ++l)
+        r[l] = S_CAT8(vload4(v[l], hom), vload4(v[l], vpos));
+    S_TRANSPOSE(r, c)
+    a.hx = c[0]; a.hy = c[1]; a.hz = c[2]; a.hw = c[3];
+    a.px = c[4]; a.py = c[5]; a.rx = c[6]; a.ry = c[7];
+#else
     a.hx = lanes_gather(hom, v, 4, 0); a.hy = lanes_gather(hom, v, 4, 1);
     a.hz = lanes_gather(hom, v, 4, 2); a.hw = lanes_gather(hom, v, 4, 3);
     a.px = lanes_gather(vpos, v, 4, 0); a.py = lanes_gather(vpos, v, 4, 1);
     a.rx = lanes_gather(vpos, v, 4, 2); a.ry = lanes_gather(vpos, v, 4, 3);
+#endif
     return a;
 }
 
@@ -403,6 +428,33 @@ __kernel void setup_triangles_lanes(global const float4 *hom4, global const floa
     ry = select(ry, (sintv)(0), none);
     rz = select(rz, (sintv)(-1), none);
     rw = select(rw, (sintv)(-1), none);
+    int n = min(RVW, n_tri - t0);
+#ifdef SETUP_TRANSPOSE
+    /* lane l's 24 words (edges 12, aux 8, rect 4) as three rows of 8 */
+    float8 v[8], w[8];
+    v[0] = e0.x; v[1] = e0.y; v[2] = e0.z; v[3] = a.hw; v[4] = e1.x; v[5] = e1.y; v[6] = e1.z; v[7] = b.hw;
+    S_TRANSPOSE(v, w)
+#pragma unroll
+    for (int l = 0; l < 8; ++l)
+        if (l < n) vstore8(w[l], 0, (global float *)(edges + 3 * (t0 + l)));
+    v[0] = e2.x; v[1] = e2.y; v[2] = e2.z; v[3] = c.hw; v[4] = o0x; v[5] = o0y; v[6] = o1x; v[7] = o1y;
+    S_TRANSPOSE(v, w)
+#pragma unroll
+    for (int l = 0; l < 8; ++l)
+        if (l < n) {
+            edges[3 * (t0 + l) + 2] = w[l].lo;
+            aux[2 * (t0 + l)] = w[l].hi;
+        }
+    v[0] = o2x; v[1] = o2y; v[2] = sgn; v[3] = zlo;
+    v[4] = as_float8(rx); v[5] = as_float8(ry); v[6] = as_float8(rz); v[7] = as_float8(rw);
+    S_TRANSPOSE(v, w)
+#pragma unroll
+    for (int l = 0; l < 8; ++l)
+        if (l < n) {
+            aux[2 * (t0 + l) + 1] = w[l].lo;
+            rect[t0 + l] = as_int4(w[l].hi);
+        }
+#else
     /* lane by lane into the records */
     float f[27][RVW];
     int r4[4][RVW];
@@ -412,7 +464,6 @@ __kernel void setup_triangles_lanes(global const float4 *hom4, global const floa
     SVSTORE(o0x, 0, f[12]); SVSTORE(o0y, 0, f[13]); SVSTORE(o1x, 0, f[14]); SVSTORE(o1y, 0, f[15]);
     SVSTORE(o2x, 0, f[16]); SVSTORE(o2y, 0, f[17]); SVSTORE(sgn, 0, f[18]); SVSTORE(zlo, 0, f[19]);
     SVSTORE(rx, 0, r4[0]); SVSTORE(ry, 0, r4[1]); SVSTORE(rz, 0, r4[2]); SVSTORE(rw, 0, r4[3]);
-    int n = min(RVW, n_tri - t0);
     for (int l = 0; l < n; ++l) {
         int t = t0 + l;
         edges[3 * t] = (float4)(f[0][l], f[1][l], f[2][l], f[3][l]);
@@ -422,6 +473,7 @@ __kernel void setup_triangles_lanes(global const float4 *hom4, global const floa
         aux[2 * t + 1] = (float4)(f[16][l], f[17][l], f[18][l], f[19][l]);
         rect[t] = (int4)(r4[0][l], r4[1][l], r4[2][l], r4[3][l]);
     }
+#endif
 }
 #endif
 
