@@ -22,7 +22,8 @@ from clrender.errors import SceneError
 from clrender.options import check_region
 from clrender.programs import get_kernel
 
-TILE = 16
+TILE = 16                     # GPUs: a TILE x TILE work-group per tile
+CPU_TILE = 32                 # CPUs: fewer tile pairs per triangle (1.5 against 1.8 at 16, the bench sphere)
 MAX_SAMPLES_PER_PASS = 16
 LOCAL = 64                    # work-group size of the per-vertex / per-triangle / per-tile kernels
 CPU_WORKERS_PER_UNIT = 16     # tile workers per compute unit: PoCL balances work-groups over its threads
@@ -58,7 +59,7 @@ def is_cpu(device) -> bool:
 def raster_lanes(device) -> int:
     """Pixels per SIMD step of the CPU tile kernel: the shading kernel's float32 lanes
     (16 on AVX-512, 8 on AVX2; kernels/raster.cl needs TILE to be a multiple)."""
-    return max(1, min(TILE, default_lanes(device, "float32"))) if is_cpu(device) else 1
+    return max(1, min(CPU_TILE, default_lanes(device, "float32"))) if is_cpu(device) else 1
 
 
 # |h| past which a triangle's edge functions (products of two h components) leave float32
@@ -136,6 +137,7 @@ class Rasterizer:
         self.ctx, self.queue, self.device = ctx, queue, device
         self.per_pixel = (not is_cpu(device)) if per_pixel is None else bool(per_pixel)
         self.lanes = raster_lanes(device)
+        self.tile = TILE if self.per_pixel else CPU_TILE
         # setup_triangles_lanes (CPUs): PoCL leaves the one-triangle kernel scalar; False runs that one
         self.lanes_setup = not self.per_pixel
         self._bufs: dict = {}
@@ -214,7 +216,7 @@ class Rasterizer:
     def _kernel(self, name, **defines):
         """The kernel, memoised here too: get_kernel re-reads and hashes the sources on every
         call (so that an edited header rebuilds), about 0.6 ms, eight times a frame."""
-        defines = {"TILE": TILE, **defines}
+        defines = {"TILE": self.tile, **defines}
         if self.per_pixel:
             defines["RASTER_PER_PIXEL"] = True
         else:
@@ -294,10 +296,10 @@ class Rasterizer:
                     *_ints(W, H, wx0, wy0, n_tx, n_tiles), front]
             if self.per_pixel:
                 args += [vis] + ([cov] if cov is not None else [])
-                events.append(kern(q, (n_tx * TILE, n_ty * TILE), (TILE, TILE), *args))
+                events.append(kern(q, (n_tx * self.tile, n_ty * self.tile), (self.tile, self.tile), *args))
             else:
                 workers = min(n_tiles, CPU_WORKERS_PER_UNIT * self.device.max_compute_units)
-                cell = 4 * TILE * TILE * n * workers  # each worker's depth / id / hit planes
+                cell = 4 * self.tile * self.tile * n * workers  # each worker's depth / id / hit planes
                 args += [self._buffer("zscratch", cell), self._buffer("iscratch", cell), vis]
                 if cov is not None:
                     args += [self._buffer("hscratch", cell), cov]
@@ -319,7 +321,7 @@ class Rasterizer:
         col0, row0, W, H, H_full = check_region(region, W, H)
         wx0, wy0 = col0, H_full - row0 - H  # the region's lower-left corner in window coordinates
         self._upload_geometry(prepared)
-        n_tx, n_ty = -(-W // TILE), -(-H // TILE)
+        n_tx, n_ty = -(-W // self.tile), -(-H // self.tile)
         M, near = window_matrix(raycam, prepared.center, prepared.bounds)
         S = int(offsets.shape[0])
         # host work before the first kernel: none is left between them but the pair count's readback
