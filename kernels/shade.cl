@@ -669,6 +669,10 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
         real ox = offsets[2 * s], oy = offsets[2 * s + 1];
         int_v id = gather_int(vis, pix * n_samples + s, 1, 0);
         mask_v covered = TO_MASK_V(id >= (int_v)(0));
+        if (!ANY(covered)) { /* background in every lane: the sum below, without shading */
+            sum = v3_add(sum, background);
+            continue;
+        }
         if (!ALL(id == last)) {
             Tid = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));
             Tid = WITH_COLOUR_DATA(Tid, attr, table, tri_mat, mats, id);
