@@ -7,7 +7,9 @@ its own): the bench sphere of clrender/bench/perf.py, footprint x16 unless the s
 samples, one warm-up frame then the median of ``--runs``.  Figures per configuration: the whole
 frame's wall ms, the visibility and shading kernels' device ms, the preparation of a new mesh
 (first frame) ms, the peak host memory of the process, the device buffers clrender holds and
-the peak of Python-visible allocations (tracemalloc) during one frame.  Writes scale.json and
+the peak of Python-visible allocations (tracemalloc) during one frame, and the process's CPU ms
+per frame (every thread; unlike the wall and device times, not inflated where other jobs take
+the cores).  Writes scale.json and
 scale.png (log-log, with the line of linear growth through the smallest point) to ``--out``.
 """
 from __future__ import annotations
@@ -47,11 +49,11 @@ def one(triangles: int, size: int, samples: int, device: int, runs: int) -> dict
     for k in range(runs):
         if k == runs - 1:
             tracemalloc.start()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = r.render(scene, **opts)
-        wall = (time.perf_counter() - t0) * 1e3
+        wall, cpu = (time.perf_counter() - t0) * 1e3, (time.process_time() - c0) * 1e3
         t = res.timings
-        rows.append((wall, t["raster_setup_ms"] + t["raster_ms"], t["shade_ms"]))
+        rows.append((wall, t["raster_setup_ms"] + t["raster_ms"], t["shade_ms"], cpu))
     _, traced = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     import numpy as np
@@ -59,7 +61,8 @@ def one(triangles: int, size: int, samples: int, device: int, runs: int) -> dict
     assert np.isfinite(res.rgb).all() and res.rgb.any()
     med = [statistics.median(c) for c in zip(*rows)]
     return {"triangles": int(first.info.get("triangles_in", mesh.faces.shape[0])), "size": size, "samples": samples,
-            "wall_ms": med[0], "visibility_ms": med[1], "shade_ms": med[2], "first_frame_ms": first_ms,
+            "wall_ms": med[0], "visibility_ms": med[1], "shade_ms": med[2], "cpu_ms": med[3],
+            "first_frame_ms": first_ms,
             "prepare_ms": first.timings["prepare_ms"],
             "host_peak_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
             "frame_traced_peak_bytes": int(traced),
@@ -94,8 +97,9 @@ def plot(doc: dict, path: str) -> None:
         rows = [r for r in doc["sweeps"][key] if "error" not in r]
         x = [r["size"] ** 2 if key == "size" else r[key] for r in rows]
         ax = axes[0, col]
-        for name, style in (("wall_ms", "o-"), ("visibility_ms", "s--"), ("shade_ms", "^--")):
-            ax.loglog(x, [max(r[name], 1e-3) for r in rows], style, label=name.replace("_ms", " ms"))
+        for name, style in (("wall_ms", "o-"), ("visibility_ms", "s--"), ("shade_ms", "^--"), ("cpu_ms", "x-.")):
+            if all(name in r for r in rows):
+                ax.loglog(x, [max(r[name], 1e-3) for r in rows], style, label=name.replace("_ms", " ms"))
         if x:
             ax.loglog(x, [rows[0]["wall_ms"] * xi / x[0] for xi in x], "k:", label="linear from the first")
         ax.set_xlabel(label)
