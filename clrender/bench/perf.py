@@ -340,7 +340,7 @@ STAGE_WORK = {
     "transform": ("vertex", 30, 12 + 32),
     "setup": ("triangle", 200, 12 + 3 * 32 + 96),
     "count_bins": ("triangle", 4, 16),
-    "scatter_bins": ("tile pair", 2, 16 + 4),
+    "scatter_bins": ("tile pair", 2, 16 + 4 + 4),  # rect, the id and its depth bound (tile_zlo)
     "rasterize": ("sample", 40, 4),
 }
 SHADE_WORK = {"phong": (150, 4 + 84 + 12), "footprint": (170, 0), "supersample": (150, 4 + 84)}
