@@ -5,8 +5,9 @@ edge, each triangle's pixel box and depth bound) -> tile binning on the
 device (a counting sort by tile and chunk of triangle ids: deterministic, no
 atomics, no host sort; the host reads back one int, the pair count) -> per
 tile, the front-most triangle id per sample.  CPUs run one work-item per tile
-that visits, per triangle, only the rows of its box, RVW pixels at a time in
-SIMD lanes, front faces first so hidden back faces are skipped; GPUs one
+(32 x 32 pixels) that visits, per triangle, only the rows of its box, RVW pixels
+at a time in SIMD lanes, front faces first so hidden back faces are skipped
+(each pair's depth bound is in the bin lists, tile_zlo); GPUs (16 x 16) one
 work-item per pixel (``RASTER_PER_PIXEL``), from the same source with the
 same per-sample test, so both give the same ids.
 
