@@ -24,7 +24,7 @@ from clrender.options import check_region
 from clrender.programs import get_kernel
 
 TILE = 16                     # GPUs: a TILE x TILE work-group per tile
-CPU_TILE = 32                 # CPUs: fewer tile pairs per triangle (1.5 against 1.8 at 16, the bench sphere)
+CPU_TILE = 32                 # CPUs: fewer tile pairs per triangle (1.4 against 1.8 at 16, the bench sphere)
 MAX_SAMPLES_PER_PASS = 16
 LOCAL = 64                    # work-group size of the per-vertex / per-triangle / per-tile kernels
 CPU_WORKERS_PER_UNIT = 16     # tile workers per compute unit: PoCL balances work-groups over its threads
