@@ -5,8 +5,9 @@ edge, each triangle's pixel box and depth bound) -> tile binning on the
 device (a counting sort by tile and chunk of triangle ids: deterministic, no
 atomics, no host sort; the host reads back one int, the pair count) -> per
 tile, the front-most triangle id per sample.  CPUs run one work-item per tile
-that visits, per triangle, only the rows of its box, RVW pixels at a time in
-SIMD lanes, front faces first so hidden back faces are skipped; GPUs one
+(32 x 32 pixels) that visits, per triangle, only the rows of its box, RVW pixels
+at a time in SIMD lanes, front faces first so hidden back faces are skipped
+(each pair's depth bound is in the bin lists, tile_zlo); GPUs (16 x 16) one
 work-item per pixel (``RASTER_PER_PIXEL``), from the same source with the
 same per-sample test, so both give the same ids.
 
@@ -22,7 +23,8 @@ from clrender.errors import SceneError
 from clrender.options import check_region
 from clrender.programs import get_kernel
 
-TILE = 16
+TILE = 16                     # GPUs: a TILE x TILE work-group per tile
+CPU_TILE = 32                 # CPUs: fewer tile pairs per triangle (1.4 against 1.8 at 16, the bench sphere)
 MAX_SAMPLES_PER_PASS = 16
 LOCAL = 64                    # work-group size of the per-vertex / per-triangle / per-tile kernels
 CPU_WORKERS_PER_UNIT = 16     # tile workers per compute unit: PoCL balances work-groups over its threads
@@ -58,7 +60,7 @@ def is_cpu(device) -> bool:
 def raster_lanes(device) -> int:
     """Pixels per SIMD step of the CPU tile kernel: the shading kernel's float32 lanes
     (16 on AVX-512, 8 on AVX2; kernels/raster.cl needs TILE to be a multiple)."""
-    return max(1, min(TILE, default_lanes(device, "float32"))) if is_cpu(device) else 1
+    return max(1, min(CPU_TILE, default_lanes(device, "float32"))) if is_cpu(device) else 1
 
 
 # |h| past which a triangle's edge functions (products of two h components) leave float32
@@ -136,6 +138,7 @@ class Rasterizer:
         self.ctx, self.queue, self.device = ctx, queue, device
         self.per_pixel = (not is_cpu(device)) if per_pixel is None else bool(per_pixel)
         self.lanes = raster_lanes(device)
+        self.tile = TILE if self.per_pixel else CPU_TILE
         # setup_triangles_lanes (CPUs): PoCL leaves the one-triangle kernel scalar; False runs that one
         self.lanes_setup = not self.per_pixel
         self._bufs: dict = {}
@@ -214,7 +217,7 @@ class Rasterizer:
     def _kernel(self, name, **defines):
         """The kernel, memoised here too: get_kernel re-reads and hashes the sources on every
         call (so that an edited header rebuilds), about 0.6 ms, eight times a frame."""
-        defines = {"TILE": TILE, **defines}
+        defines = {"TILE": self.tile, **defines}
         if self.per_pixel:
             defines["RASTER_PER_PIXEL"] = True
         else:
@@ -253,8 +256,9 @@ class Rasterizer:
 
     def _bin(self, n_tx, n_tiles, wx0, wy0) -> tuple:
         """Per tile, its triangles in id order, in two bins by orientation (kernels/raster.cl
-        count_bins; bin 2 tile + 0 holds orientation +1, 2 tile + 1 the others): (tile_first, tile_tris,
-        pairs, events), tile_first with 2 n_tiles + 1 entries."""
+        count_bins; bin 2 tile + 0 holds orientation +1, 2 tile + 1 the others): (tile_first,
+        (tile_tris, tile_zlo), pairs, events), tile_first with 2 n_tiles + 1 entries, tile_zlo each
+        pair's depth bound."""
         import pyopencl as cl
 
         q, rect, aux = self.queue, self._bufs["rect"], self._bufs["aux"]
@@ -274,26 +278,29 @@ class Rasterizer:
         cl.enqueue_copy(q, total, tile_first, src_offset=4 * n_bins, wait_for=ev[-1:])
         n_pairs = int(total[0])
         tile_tris = self._buffer("tile_tris", 4 * n_pairs, spare=0.5)  # another view bins other counts
-        ev.append(self._kernel("scatter_bins")(q, (n_chunks,), (1,), rect, aux, *per_chunk, cnt, tile_tris))
-        return tile_first, tile_tris, n_pairs, ev
+        tile_zlo = self._buffer("tile_zlo", 4 * n_pairs, spare=0.5)    # each pair's depth bound
+        ev.append(self._kernel("scatter_bins")(q, (n_chunks,), (1,), rect, aux, *per_chunk, cnt, tile_tris,
+                                               tile_zlo))
+        return tile_first, (tile_tris, tile_zlo), n_pairs, ev
 
     def _rasterize(self, bins, n_tx, n_ty, S, near, front, wx0, wy0, W, H, vis, cov) -> list:
         """The tile (CPU) or pixel (GPU) kernel, MAX_SAMPLES_PER_PASS samples a pass: events."""
-        tile_first, tile_tris = bins
+        tile_first, (tile_tris, tile_zlo) = bins
         b, q, n_tiles = self._bufs, self.queue, n_tx * n_ty
         events = []
         for base in range(0, S, MAX_SAMPLES_PER_PASS):
             n = min(MAX_SAMPLES_PER_PASS, S - base)
             name = "rasterize_pixels" if self.per_pixel else "rasterize_tiles"
             kern = self._kernel(name, RASTER_SAMPLES=n, COUNT_COVERAGE=cov is not None)
-            args = [tile_first, tile_tris, b["edges"], b["aux"], b["rect"], b["offsets"], *_ints(base, S), near,
+            lists = [tile_tris] if self.per_pixel else [tile_tris, tile_zlo]
+            args = [tile_first, *lists, b["edges"], b["aux"], b["rect"], b["offsets"], *_ints(base, S), near,
                     *_ints(W, H, wx0, wy0, n_tx, n_tiles), front]
             if self.per_pixel:
                 args += [vis] + ([cov] if cov is not None else [])
-                events.append(kern(q, (n_tx * TILE, n_ty * TILE), (TILE, TILE), *args))
+                events.append(kern(q, (n_tx * self.tile, n_ty * self.tile), (self.tile, self.tile), *args))
             else:
                 workers = min(n_tiles, CPU_WORKERS_PER_UNIT * self.device.max_compute_units)
-                cell = 4 * TILE * TILE * n * workers  # each worker's depth / id / hit planes
+                cell = 4 * self.tile * self.tile * n * workers  # each worker's depth / id / hit planes
                 args += [self._buffer("zscratch", cell), self._buffer("iscratch", cell), vis]
                 if cov is not None:
                     args += [self._buffer("hscratch", cell), cov]
@@ -315,7 +322,7 @@ class Rasterizer:
         col0, row0, W, H, H_full = check_region(region, W, H)
         wx0, wy0 = col0, H_full - row0 - H  # the region's lower-left corner in window coordinates
         self._upload_geometry(prepared)
-        n_tx, n_ty = -(-W // TILE), -(-H // TILE)
+        n_tx, n_ty = -(-W // self.tile), -(-H // self.tile)
         M, near = window_matrix(raycam, prepared.center, prepared.bounds)
         S = int(offsets.shape[0])
         # host work before the first kernel: none is left between them but the pair count's readback
@@ -324,8 +331,8 @@ class Rasterizer:
         vis_buf = self._exact("vis", 4 * W * H * S)
         cov_buf = self._exact("coverage", 4 * W * H * S) if count_coverage else None
         setup_events = self._setup(M, near, wx0, wy0, W, H)
-        tile_first, tile_tris, n_pairs, bin_events = self._bin(n_tx, n_tx * n_ty, wx0, wy0)
-        raster_events = self._rasterize((tile_first, tile_tris), n_tx, n_ty, S, near, front, wx0, wy0, W, H,
+        tile_first, lists, n_pairs, bin_events = self._bin(n_tx, n_tx * n_ty, wx0, wy0)
+        raster_events = self._rasterize((tile_first, lists), n_tx, n_ty, S, near, front, wx0, wy0, W, H,
                                         vis_buf, cov_buf)
         timings = {"tile_pairs": n_pairs, "events": (setup_events + bin_events, raster_events)}
         coverage = None

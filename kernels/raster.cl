@@ -278,13 +278,38 @@ inline sb3 sb3_cross(sb3 a, sb3 b)
 /* A vertex's h and vpos for the lanes (vertex indices v). */
 typedef struct { sfloatv hx, hy, hz, hw, px, py, rx, ry; } svert;
 
+#if RVW == 8 && !defined(CLR_NO_TRANSPOSE)
+/* 8 lanes: one 8 x 8 in-register transpose, three rounds of zipping row i with
+ * row i + 4 (as kernels/triangles.h's gather_block), instead of scalar loads and
+ * lane inserts (perf: the set-up's gathers and its lane-by-lane record stores
+ * were most of its instructions).  Data movement only: the same bits. */
+#define SETUP_TRANSPOSE
+#define S_ZIP(a, b, w, i) w[2 * (i)] = __builtin_shufflevector(a, b, 0, 8, 1, 9, 2, 10, 3, 11); \
+    w[2 * (i) + 1] = __builtin_shufflevector(a, b, 4, 12, 5, 13, 6, 14, 7, 15);
+#define S_ZIP_ROUND(v, w) S_ZIP(v[0], v[4], w, 0) S_ZIP(v[1], v[5], w, 1) S_ZIP(v[2], v[6], w, 2) \
+    S_ZIP(v[3], v[7], w, 3)
+/* w[j][l] = v[l][j] (three rounds: the result is in w) */
+#define S_TRANSPOSE(v, w) S_ZIP_ROUND(v, w) S_ZIP_ROUND(w, v) S_ZIP_ROUND(v, w)
+#define S_CAT8(a, b) __builtin_shufflevector(a, b, 0, 1, 2, 3, 4, 5, 6, 7) /* float4, float4 -> float8 */
+#endif
+
 LANES_INLINE inline svert lanes_vertex(global const float *hom, global const float *vpos, const int *v)
 {
     svert a;
+#ifdef SETUP_TRANSPOSE
+    float8 r[8], c[8]; /* r[l]: lane l's h and vpos; c[j]: component j of every lane */
+#pragma unroll
+    for (int l = 0; l < 8; ++l)
+        r[l] = S_CAT8(vload4(v[l], hom), vload4(v[l], vpos));
+    S_TRANSPOSE(r, c)
+    a.hx = c[0]; a.hy = c[1]; a.hz = c[2]; a.hw = c[3];
+    a.px = c[4]; a.py = c[5]; a.rx = c[6]; a.ry = c[7];
+#else
     a.hx = lanes_gather(hom, v, 4, 0); a.hy = lanes_gather(hom, v, 4, 1);
     a.hz = lanes_gather(hom, v, 4, 2); a.hw = lanes_gather(hom, v, 4, 3);
     a.px = lanes_gather(vpos, v, 4, 0); a.py = lanes_gather(vpos, v, 4, 1);
     a.rx = lanes_gather(vpos, v, 4, 2); a.ry = lanes_gather(vpos, v, 4, 3);
+#endif
     return a;
 }
 
@@ -403,6 +428,33 @@ __kernel void setup_triangles_lanes(global const float4 *hom4, global const floa
     ry = select(ry, (sintv)(0), none);
     rz = select(rz, (sintv)(-1), none);
     rw = select(rw, (sintv)(-1), none);
+    int n = min(RVW, n_tri - t0);
+#ifdef SETUP_TRANSPOSE
+    /* lane l's 24 words (edges 12, aux 8, rect 4) as three rows of 8 */
+    float8 v[8], w[8];
+    v[0] = e0.x; v[1] = e0.y; v[2] = e0.z; v[3] = a.hw; v[4] = e1.x; v[5] = e1.y; v[6] = e1.z; v[7] = b.hw;
+    S_TRANSPOSE(v, w)
+#pragma unroll
+    for (int l = 0; l < 8; ++l)
+        if (l < n) vstore8(w[l], 0, (global float *)(edges + 3 * (t0 + l)));
+    v[0] = e2.x; v[1] = e2.y; v[2] = e2.z; v[3] = c.hw; v[4] = o0x; v[5] = o0y; v[6] = o1x; v[7] = o1y;
+    S_TRANSPOSE(v, w)
+#pragma unroll
+    for (int l = 0; l < 8; ++l)
+        if (l < n) {
+            edges[3 * (t0 + l) + 2] = w[l].lo;
+            aux[2 * (t0 + l)] = w[l].hi;
+        }
+    v[0] = o2x; v[1] = o2y; v[2] = sgn; v[3] = zlo;
+    v[4] = as_float8(rx); v[5] = as_float8(ry); v[6] = as_float8(rz); v[7] = as_float8(rw);
+    S_TRANSPOSE(v, w)
+#pragma unroll
+    for (int l = 0; l < 8; ++l)
+        if (l < n) {
+            aux[2 * (t0 + l) + 1] = w[l].lo;
+            rect[t0 + l] = as_int4(w[l].hi);
+        }
+#else
     /* lane by lane into the records */
     float f[27][RVW];
     int r4[4][RVW];
@@ -412,7 +464,6 @@ __kernel void setup_triangles_lanes(global const float4 *hom4, global const floa
     SVSTORE(o0x, 0, f[12]); SVSTORE(o0y, 0, f[13]); SVSTORE(o1x, 0, f[14]); SVSTORE(o1y, 0, f[15]);
     SVSTORE(o2x, 0, f[16]); SVSTORE(o2y, 0, f[17]); SVSTORE(sgn, 0, f[18]); SVSTORE(zlo, 0, f[19]);
     SVSTORE(rx, 0, r4[0]); SVSTORE(ry, 0, r4[1]); SVSTORE(rz, 0, r4[2]); SVSTORE(rw, 0, r4[3]);
-    int n = min(RVW, n_tri - t0);
     for (int l = 0; l < n; ++l) {
         int t = t0 + l;
         edges[3 * t] = (float4)(f[0][l], f[1][l], f[2][l], f[3][l]);
@@ -422,6 +473,7 @@ __kernel void setup_triangles_lanes(global const float4 *hom4, global const floa
         aux[2 * t + 1] = (float4)(f[16][l], f[17][l], f[18][l], f[19][l]);
         rect[t] = (int4)(r4[0][l], r4[1][l], r4[2][l], r4[3][l]);
     }
+#endif
 }
 #endif
 
@@ -505,9 +557,13 @@ __kernel void bin_offsets(global int *cnt, global const int *tile_first, int n_t
 }
 
 /* Each chunk writes its triangles, in id order, into the bins' lists: per bin,
- * chunk by chunk, so a bin's list ascends in triangle id. */
+ * chunk by chunk, so a bin's list ascends in triangle id.  tile_zlo[k] is the
+ * depth bound zlo of triangle tile_tris[k] (aux), so that the tile kernel skips a
+ * hidden triangle by reading its list in order, without the triangle's records
+ * (perf: a third of the skipped pairs' time was that random load). */
 __kernel void scatter_bins(global const int4 *rect, global const float4 *aux, int n_tri, int chunk, int n_tx,
-                           int n_bins16, int n_chunks, int wx0, int wy0, global int *cnt, global int *tile_tris)
+                           int n_bins16, int n_chunks, int wx0, int wy0, global int *cnt, global int *tile_tris,
+                           global float *tile_zlo)
 {
     int c = get_global_id(0);
     if (c >= n_chunks) return;
@@ -515,9 +571,14 @@ __kernel void scatter_bins(global const int4 *rect, global const float4 *aux, in
     int end = min(n_tri, (c + 1) * chunk);
     for (int t = c * chunk; t < end; ++t) {
         int4 tr = tile_rect(rect[t], wx0, wy0);
-        int o = orientation_bin(aux, t);
+        float4 a1 = aux[2 * t + 1];
+        int o = a1.z < 0.0f; /* orientation_bin */
         for (int ty = tr.y; ty <= tr.w; ++ty)
-            for (int tx = tr.x; tx <= tr.z; ++tx) tile_tris[next[2 * (ty * n_tx + tx) + o]++] = t;
+            for (int tx = tr.x; tx <= tr.z; ++tx) {
+                int k = next[2 * (ty * n_tx + tx) + o]++;
+                tile_tris[k] = t;
+                tile_zlo[k] = a1.w;
+            }
     }
 }
 
@@ -603,7 +664,7 @@ inline int lanes_any(intv m)
 #endif
 }
 
-__kernel void rasterize_tiles(global const int *tile_first, global const int *tile_tris,
+__kernel void rasterize_tiles(global const int *tile_first, global const int *tile_tris, global const float *tile_zlo,
                               global const float4 *edges, global const float4 *aux, global const int4 *rect,
                               global const float *offsets, int sample_base, int n_samples_total,
                               float near_depth, int W, int H, int wx0, int wy0, int n_tx, int n_tiles,
@@ -656,21 +717,28 @@ __kernel void rasterize_tiles(global const int *tile_first, global const int *ti
         for (int pass = 0; pass < 2; ++pass) {
             int first_bin = (pass == 0) == (front_sign > 0.0f); /* 1: the +1 bin [b0, b1) */
             int first = first_bin ? b0 : b1, end = first_bin ? b1 : b2;
+#ifdef EXP_SKIP_BACK
+            if (pass == 1) end = first;
+#endif
             for (int k = first; k < end; ++k) {
+#ifndef COUNT_COVERAGE
+                if (tile_zlo[k] > zfar) continue; /* every sample of it lies behind the tile's */
+#endif
                 int t = tile_tris[k];
 #ifdef __OPTIMIZE__
                 /* a later pair's records, ahead of their use: the loads of a pair's 96 bytes (three
-                 * arrays, ids ascending but not adjacent) stalled its first compare (perf: 14 %) */
-                int tn = tile_tris[min(k + PREFETCH_AHEAD, end - 1)];
-                __builtin_prefetch(aux + 2 * tn);
-                __builtin_prefetch(edges + 3 * tn);
-                __builtin_prefetch(edges + 3 * tn + 2);
-                __builtin_prefetch(rect + tn);
+                 * arrays, ids ascending but not adjacent) stalled its first compare (perf: 14 %);
+                 * not for a pair that will be skipped as hidden */
+                int kn = min(k + PREFETCH_AHEAD, end - 1);
+                if (tile_zlo[kn] <= zfar) {
+                    int tn = tile_tris[kn];
+                    __builtin_prefetch(aux + 2 * tn);
+                    __builtin_prefetch(edges + 3 * tn);
+                    __builtin_prefetch(edges + 3 * tn + 2);
+                    __builtin_prefetch(rect + tn);
+                }
 #endif
                 float4 a0 = aux[2 * t], a1 = aux[2 * t + 1];
-#ifndef COUNT_COVERAGE
-                if (a1.w > zfar) continue; /* every sample of it lies behind the tile's */
-#endif
                 int4 r = rect[t];
                 int x0 = max(r.x, ax0), x1 = min(r.z, ax0 + tw - 1);
                 int y0 = max(r.y, ay0), y1 = min(r.w, ay0 + th - 1);
@@ -694,7 +762,9 @@ __kernel void rasterize_tiles(global const int *tile_first, global const int *ti
                             intv m = in_box & ((s0 > 0.0f) | ((s0 == 0.0f) & tie0))
                                             & ((s1 > 0.0f) | ((s1 == 0.0f) & tie1))
                                             & ((s2 > 0.0f) | ((s2 == 0.0f) & tie2));
+#ifndef EXP_NO_SKIP
                             if (!lanes_any(m)) continue;
+#endif
                             floatv sum = s0 + s1 + s2;
                             floatv d = (s0 * e0.w + s1 * e1.w + s2 * e2.w) / sum;
                             m = m & (sum > 0.0f) & (d > near_depth);
