@@ -120,6 +120,10 @@ PROJECTION = _record("NBP", 16, "neighbours.h", [
 
 RECORDS = (TRIANGLE, MATERIAL, LIGHT, CAMERA, ATTRIBUTES, PROJECTION)
 
+NB_MAX_CANDIDATES = 36
+"""The neighbours policy's largest candidate set (9 ids and 3 edge neighbours each); pass 2a keeps
+each hard pixel's covering candidates for pass 2b as a count and this many ids."""
+
 
 def defines() -> dict:
     """Every layout ``#define`` the kernel headers must hold: name -> value, with its header."""
@@ -127,5 +131,6 @@ def defines() -> dict:
     for rec in RECORDS:
         out.update({name: (value, rec.header) for name, value in rec.defines().items()})
     out["TRI_SPAN_MAX"] = (TRI_SPAN, TRIANGLE.header)
+    out["NB_MAX_CANDIDATES"] = (NB_MAX_CANDIDATES, PROJECTION.header)
     out.update({f"LIGHT_{kind}": (value, LIGHT.header) for kind, value in LIGHT_KINDS.items()})
     return out

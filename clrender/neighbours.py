@@ -22,7 +22,7 @@ import numpy as np
 from clrender.adjacency import edge_adjacency
 from clrender.devices import default_lanes, work_group_shape
 from clrender.errors import OptionError
-from clrender.layout import PROJECTION
+from clrender.layout import NB_MAX_CANDIDATES, PROJECTION
 from clrender.options import MAX_WALK, check_region
 from clrender.programs import get_kernel
 from clrender.shade import centred_frame, color_defines, in_range, shading_defines
@@ -184,6 +184,8 @@ def run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, n_lights, ambient, c
         hard_buf = shader._frame_buffer("nb_hard_list", nbytes=4 * n_list)
         hard_count = np.zeros(1, np.int32)
         hard_count_buf = shader._frame_buffer("nb_hard_count", hard_count)
+        # pass 2a's covering candidates of each hard pixel (count, then NB_MAX_CANDIDATES ids)
+        cover_buf = shader._frame_buffer("nb_hard_cover", nbytes=4 * (NB_MAX_CANDIDATES + 1) * n_list)
         # one work-item per group on a CPU: the listed pixels diverge (candidates, walks), and PoCL's
         # loops over a group's work-items only add overhead (Debian's PoCL 3.1, 1024 x 1024 sphere,
         # the scalar pass: 1403 ms at 1, 1856 ms at 8)
@@ -192,13 +194,14 @@ def run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, n_lights, ambient, c
                   adj_buf, lights_buf, np.int32(n_lights),
                   rt(ambient), cam_buf, off_buf, np.int32(S), *(rt(v) for v in background), rt(opts.max_anisotropy))
         ev = pass2[0](q, (-(-n_list // lx) * lx,), (lx,), *common, *frame, *halo_args, list_buf, np.int32(n_list),
-                      out_buf, stats_buf, proj_buf, acc_buf, bits_buf, hard_buf, hard_count_buf)
+                      out_buf, stats_buf, proj_buf, acc_buf, bits_buf, hard_buf, hard_count_buf, cover_buf)
         cl.enqueue_copy(q, hard_count, hard_count_buf, wait_for=[ev])
         ms = (ev.profile.end - ev.profile.start) * 1e-6
         n_hard = int(hard_count[0])
         if n_hard:
             ev = pass2[1](q, (-(-n_hard // lx) * lx,), (lx,), *common, np.int32(opts.max_walk), *frame, *halo_args,
-                          list_buf, out_buf, stats_buf, proj_buf, acc_buf, bits_buf, hard_buf, np.int32(n_hard))
+                          list_buf, out_buf, stats_buf, proj_buf, acc_buf, bits_buf, hard_buf, np.int32(n_hard),
+                          cover_buf)
             ev.wait()
             ms_hard = (ev.profile.end - ev.profile.start) * 1e-6
         cl.enqueue_copy(q, stats, stats_buf)

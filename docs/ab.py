@@ -9,6 +9,7 @@ and tile kernel ms, shading ms, and the process's CPU ms (every PoCL thread).
 
     python docs/ab.py --rounds 11 --jobs phong,footprint,supersample,vis base=760e4f3 new=HEAD
     python docs/ab.py base=760e4f3 new=installed     # the working tree's editable install
+    python docs/ab.py --jobs footprint,neighbours base=main new=installed  # edges = "neighbours" (issue 15)
 
 The scene is bench --perf's: the 100k-triangle sphere, one directional light, 1024x1024;
 ``--scene kit`` takes it from the PyVista plotter instead, with its light kit (5 lights, VTK's
@@ -26,7 +27,7 @@ import tempfile
 import time
 from pathlib import Path
 
-JOBS = ("phong", "footprint", "supersample", "vis")
+JOBS = ("phong", "footprint", "supersample", "vis")  # also "neighbours": footprint x16, edges = "neighbours"
 
 
 def worker(jobs, device: int, size: int, n_tri: int, kit: bool = False) -> None:
@@ -49,7 +50,8 @@ def worker(jobs, device: int, size: int, n_tri: int, kit: bool = False) -> None:
     else:
         scene = sphere_scene(sphere_mesh(n_tri), size)
     r = get_renderer(device)
-    opts = {"phong": PHONG_OPTIONS, "footprint": FRAME_OPTIONS, "supersample": SUPERSAMPLE_OPTIONS}
+    opts = {"phong": PHONG_OPTIONS, "footprint": FRAME_OPTIONS, "supersample": SUPERSAMPLE_OPTIONS,
+            "neighbours": {**FRAME_OPTIONS, "edges": "neighbours"}}
 
     def job(name):
         if name == "vis":
@@ -61,10 +63,16 @@ def worker(jobs, device: int, size: int, n_tri: int, kit: bool = False) -> None:
             return {"wall": (time.perf_counter() - t0) * 1e3, "setup": t["raster_setup_ms"],
                     "tiles": t["raster_ms"], "device": t["raster_setup_ms"] + t["raster_ms"]}
         t0 = time.perf_counter()
-        t = r.render(scene, **opts[name]).timings
-        wall = (time.perf_counter() - t0) * 1e3
-        return {"wall": wall, "host": wall - t["raster_setup_ms"] - t["raster_ms"] - t["shade_ms"],
-                "setup": t["raster_setup_ms"], "tiles": t["raster_ms"], "shade": t["shade_ms"]}
+        res = r.render(scene, **opts[name])
+        wall, t = (time.perf_counter() - t0) * 1e3, res.timings
+        figures = {"wall": wall, "host": wall - t["raster_setup_ms"] - t["raster_ms"] - t["shade_ms"],
+                   "setup": t["raster_setup_ms"], "tiles": t["raster_ms"], "shade": t["shade_ms"]}
+        if "neighbour_pass_ms" in res.info:  # pass 1, pass 2a, pass 2b device ms; listed and hard pixels
+            figures.update(zip(("pass1", "pass2a", "pass2b"), (res.info["neighbour_pass_ms"][0],
+                                                                *res.info.get("neighbour_pass2_ms", (0.0, 0.0)))))
+            figures["listed"] = res.info["neighbour_pixels"]
+            figures["hard"] = res.info.get("neighbour_hard_pixels", 0)
+        return figures
 
     for name in jobs:  # warm-up: builds, uploads, caches
         job(name)

@@ -442,15 +442,31 @@ inline void nb_candidates(nb_pixel *q, global const int *vis, global const int *
     q->n_cand = neighbourhood_candidates(vis, adj, q->vrow, q->vcol, q->hW, q->hH, q->cand, &q->bg_near, &uniform);
 }
 
-/* One sample's ray resolved: the nearest watertight hit among the candidates that may cover
- * it, else the walk from the whole set's best start.  NB_HIT (*hit_id, the point *P on it),
- * NB_BACKGROUND or NB_NOTHING (then q's candidates are gathered); *walked where the walk found it. */
-inline int resolve_sample(global const real *tris, global const int *vis, global const int *adj, nb_pixel *q,
-                          vec3 O, vec3 D, int max_walk, int *hit_id, vec3 *P, int *walked)
+/* The covering candidates whose projection window point (x, y) does not lie outside of by
+ * only_cover's margins (proj_outside), into near: the others' rays all miss (the proof
+ * only_cover rests on), so the nearest hit among near is the nearest among all. */
+inline int near_candidates(global const real *proj, const int *cover, int n, real x, real y, int *near)
+{
+    real m0 = NB_MARGIN * (R(1.0) + fabs(x) + fabs(y));
+    int nk = 0;
+    for (int i = 0; i < n; ++i)
+        if (!proj_outside(proj, cover[i], x, y, m0 + NB_MARGIN * proj[NBP_STRIDE * cover[i] + NBP_MAG]))
+            near[nk++] = cover[i];
+    return nk;
+}
+
+/* One sample's ray, through window point (x, y), resolved: the nearest watertight hit among
+ * the candidates that may cover it, else the walk from the whole set's best start.  NB_HIT
+ * (*hit_id, the point *P on it), NB_BACKGROUND or NB_NOTHING (then q's candidates are
+ * gathered); *walked where the walk found it. */
+inline int resolve_sample(global const real *tris, global const int *vis, global const int *adj,
+                          global const real *proj, nb_pixel *q, real x, real y, vec3 O, vec3 D, int max_walk,
+                          int *hit_id, vec3 *P, int *walked)
 {
     real t;
     *walked = 0;
-    int best = nearest_candidate(tris, q->cover, q->n_cover, O, D, &t);
+    int near[NB_MAX_CANDIDATES];
+    int best = nearest_candidate(tris, near, near_candidates(proj, q->cover, q->n_cover, x, y, near), O, D, &t);
     if (best >= 0) {
         *hit_id = best;
         *P = v3_madd(O, t, D);

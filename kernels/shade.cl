@@ -955,7 +955,7 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
                                int hW, int hH, int h_col, int h_row,
                                global const int *nb_list, int n_list, global real *out, global int *stats,
                                global const real *proj, global real *acc, global uint *hard_bits,
-                               global int *hard_list, volatile global int *hard_count)
+                               global int *hard_list, volatile global int *hard_count, global int *hard_cover)
 {
     int k = get_global_id(0);
     if (k >= n_list) return;
@@ -1051,7 +1051,13 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
         acc[4 * k + 1] = sg;
         acc[4 * k + 2] = sb;
         acc[4 * k + 3] = n;
-        hard_list[atomic_add(&hard_count[0], 1)] = k;
+        int at = atomic_add(&hard_count[0], 1);
+        hard_list[at] = k;
+        /* the covering candidates, which pass 2b would otherwise gather again */
+        global int *kept = hard_cover + (NB_MAX_CANDIDATES + 1) * at;
+        kept[0] = n_cover;
+        for (int i = 0; i < n_cover; ++i)
+            kept[1 + i] = cover[i];
         return;
     }
     real inv = R(1.0) / n; /* every sample counted: n = n_samples */
@@ -1080,6 +1086,7 @@ inline void centre_footprint(int id0, global const real *tris, global const int 
  * the neighbourhood holds background, else today's rule.  Adds its colour to *sum and one to
  * *count where it counts; st: the pixel's counters. */
 inline void neighbours_sample(nb_pixel *q, real px, real py, real ox, real oy, global const int *vis,
+                              global const real *proj,
                               global const real *tris, global const int *tri_mat, global const real *mats,
                               global const real *attr, global const real *table, global const int *adj, global const real *lights, int n_lights, real ambient,
                               global const real *cam, vec3 background, int max_walk, real max_aniso, tri_v *T,
@@ -1093,7 +1100,7 @@ inline void neighbours_sample(nb_pixel *q, real px, real py, real ox, real oy, g
     vec3 O = ray_origin(cam, x, y), D = ray_direction(cam, x, y);
     int hit_id, walked = 0;
     vec3 Ph;
-    int r = resolve_sample(tris, vis, adj, q, O, D, max_walk, &hit_id, &Ph, &walked);
+    int r = resolve_sample(tris, vis, adj, proj, q, x, y, O, D, max_walk, &hit_id, &Ph, &walked);
     if (r == NB_HIT) { /* shaded with the hit triangle's own field, facing and view vector (eq. (1)) */
         tri_v Th = footprint_triangle(tris, tri_mat, mats, attr, table, hit_id, cam);
         vec3 ch = bary_signed(Ph, Th.A, Th.B, Th.C, Th.Ng);
@@ -1134,7 +1141,8 @@ __kernel void shade_neighbours_hard(global const int *vis, global const real *tr
                                     int hW, int hH, int h_col, int h_row,
                                     global const int *nb_list, global real *out, global int *stats,
                                     global const real *proj, global const real *acc,
-                                    global const uint *hard_bits, global const int *hard_list, int n_hard)
+                                    global const uint *hard_bits, global const int *hard_list, int n_hard,
+                                    global const int *hard_cover)
 {
     int j = get_global_id(0);
     if (j >= n_hard) return;
@@ -1149,8 +1157,10 @@ __kernel void shade_neighbours_hard(global const int *vis, global const real *tr
     q.id0 = vis[q.vrow * hW + q.vcol];
     q.n_cand = -1;
     q.bg_near = 0;
-    int uniform;
-    q.n_cover = neighbourhood_cover(vis, adj, proj, q.vrow, q.vcol, hW, hH, px, py, FOOTPRINT_HALF, q.cover, &uniform);
+    global const int *kept = hard_cover + (NB_MAX_CANDIDATES + 1) * j; /* pass 2a's neighbourhood_cover */
+    q.n_cover = kept[0];
+    for (int i = 0; i < q.n_cover; ++i)
+        q.cover[i] = kept[1 + i];
     tri_v T;
     footprint_v F;
     int have_T = 0;
@@ -1160,7 +1170,8 @@ __kernel void shade_neighbours_hard(global const int *vis, global const real *tr
     int words = (n_samples + 31) / 32;
     for (int s = 0; s < n_samples; ++s)
         if (hard_bits[words * k + s / 32] & (1u << (s % 32)))
-            neighbours_sample(&q, px, py, offsets[2 * s], offsets[2 * s + 1], vis, tris, tri_mat, mats, attr, table,
+            neighbours_sample(&q, px, py, offsets[2 * s], offsets[2 * s + 1], vis, proj, tris, tri_mat, mats, attr,
+                              table,
                               adj, lights,
                               n_lights, ambient, cam, v3_splat(bg_r, bg_g, bg_b), max_walk, max_aniso, &T, &F,
                               &have_T, &sum, &count, st);
