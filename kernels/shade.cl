@@ -983,6 +983,10 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
     vec3 sum = v3_splat(R(0.0), R(0.0), R(0.0));
     real_v count = (real_v)(R(0.0));
     int tested = 0, off_centre = 0, n_hard = 0;
+    /* the lanes' triangles are gathered again only where some lane's id differs from the last
+     * gather's (the same bytes: every sample is computed as with a gather of its own) */
+    tri_v Th;
+    int_v last = (int_v)(-2); /* no gather yet */
     int words = (n_samples + 31) / 32;
     for (int w = 0; w < words; ++w)
         hard_bits[words * k + w] = 0u;
@@ -992,15 +996,18 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
         pattern_lanes(offsets, s0, n_samples, &ax, &ay);
         mask_v contained = MASK_FALSE;
         vec3 Q = v3_splat(R(0.0), R(0.0), R(0.0)), cq = v3_splat(R(-1.0), R(0.0), R(0.0));
-        tri_v Th;
         if (centre) { /* today's sample point on the centre triangle's plane */
             mask_v hit;
             Q = footprint_point_lanes(F, T, cam, px, py, ax, ay, &hit);
             cq = bary_eval(F.bary, Q);
             contained = live && hit && inside_signed(cq);
-            Th = T;
         }
         mask_v rest = live && !contained, easy = contained;
+        int_v ids = (int_v)(max(id0, 0)); /* each lane's triangle */
+        if (ANY(easy) && !ALL(ids == last)) { /* contained lanes: T's values */
+            Th = T;
+            last = ids;
+        }
         if (ANY(rest)) {
             tested += lane_count(rest);
             /* the sample's own window ray, as supersampling traces it (see neighbours_sample) */
@@ -1013,10 +1020,11 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
             int_v one = only_cover_lanes(proj, cover, n_cover, x, y);
             mask_v has_one = rest && TO_MASK_V(one >= (int_v)(0));
             mask_v other = has_one && TO_MASK_V(one != (int_v)(id0));
-            /* the lanes' triangles (those of the centre triangle gather it again: T's values) */
-            if (centre ? ANY(other) : ANY(has_one))
-                Th = footprint_triangle(tris, tri_mat, mats, attr, table, sel_int((int_v)(max(id0, 0)), one,
-                                                                                       has_one), cam);
+            ids = sel_int(ids, one, has_one);
+            if (ANY(has_one) && !ALL(ids == last)) { /* the lanes' triangles (id0's: T's values again) */
+                Th = footprint_triangle(tris, tri_mat, mats, attr, table, ids, cam);
+                last = ids;
+            }
             if (ANY(has_one)) {
                 mask_v ok;
                 real_v t;
