@@ -44,12 +44,13 @@
 
 /* Whether triangle `id`'s projection may meet the window box (xc, yc) +- reach: false only
  * where it is valid and its bounding box, or one of its edge lines, lies apart from the box
- * by more than the margin (then no ray of the box hits it).  Scalar, any VW. */
-inline bool proj_may_cover(global const real *proj, int id, real xc, real yc, real reach)
+ * by more than the margin (then no ray of the box hits it).  Scalar, any VW.  m0: the
+ * box's part of the margin, 1 + |xc| + |yc|. */
+inline bool proj_may_cover_at(global const real *proj, int id, real xc, real yc, real reach, real m0)
 {
     global const real *p = proj + NBP_STRIDE * id;
     if (p[NBP_VALID] == R(0.0)) return true;
-    real m = NB_MARGIN * (R(1.0) + fabs(xc) + fabs(yc) + p[NBP_MAG]);
+    real m = NB_MARGIN * (m0 + p[NBP_MAG]);
     real r = reach + m;
     if (p[NBP_BOX + 1] < xc - r || p[NBP_BOX] > xc + r || p[NBP_BOX + 3] < yc - r || p[NBP_BOX + 2] > yc + r)
         return false;
@@ -58,6 +59,11 @@ inline bool proj_may_cover(global const real *proj, int id, real xc, real yc, re
         if (nx * xc + ny * yc - d + reach * (fabs(nx) + fabs(ny)) < -m) return false;
     }
     return true;
+}
+
+inline bool proj_may_cover(global const real *proj, int id, real xc, real yc, real reach)
+{
+    return proj_may_cover_at(proj, id, xc, yc, reach, R(1.0) + fabs(xc) + fabs(yc));
 }
 
 /* Whether window point (x, y) lies inside triangle id's projection by more than the margin m:
@@ -104,28 +110,6 @@ inline int only_cover(global const real *proj, const int *cover, int n, real x, 
             return -1;
     }
     return found;
-}
-
-/* Whether the pixel at halo (vrow, vcol) with centre triangle id0 (-1: background) is alone:
- * id0 (where >= 0) may cover its footprint's box and no other candidate (the 3 x 3 ids and
- * their edge neighbours) may.  Pass 1's listing test, pass 2's contained-sample rule. */
-inline bool nb_alone(global const int *vis, global const int *adj, global const real *proj, int id0, int vrow,
-                     int vcol, int hW, int hH, real xc, real yc, real reach)
-{
-    if (id0 >= 0 && !proj_may_cover(proj, id0, xc, yc, reach)) return false;
-    for (int dr = -1; dr <= 1; ++dr)
-        for (int dc = -1; dc <= 1; ++dc) {
-            int r = vrow + dr, c = vcol + dc;
-            if (r < 0 || r >= hH || c < 0 || c >= hW) continue;
-            int id = vis[r * hW + c];
-            if (id < 0) continue;
-            if (id != id0 && proj_may_cover(proj, id, xc, yc, reach)) return false;
-            for (int e = 0; e < 3; ++e) {
-                int nb = adj[3 * id + e];
-                if (nb >= 0 && nb != id0 && proj_may_cover(proj, nb, xc, yc, reach)) return false;
-            }
-        }
-    return true;
 }
 
 inline int add_candidate(int *cand, int n, int id)
@@ -187,33 +171,64 @@ inline bool holds_id(const int *ids, int n, int id)
 }
 
 /* covering(neighbourhood_candidates(...)) without the whole candidate set, which pass 2a does
- * not need: the same ids in the same order (a neighbour that does not cover is dropped at its
- * first appearance and at every later one).  *uniform as neighbourhood_candidates. */
+ * not need: the same ids in the same order.  Each distinct id is tested once (seen): a
+ * neighbour that does not cover is dropped at its first appearance, and the test would drop
+ * it again at every later one.  *uniform as neighbourhood_candidates. */
 inline int neighbourhood_cover(global const int *vis, global const int *adj, global const real *proj, int vrow,
                                int vcol, int hW, int hH, real px, real py, real reach, int *cover, int *uniform)
 {
-    int ids[9], n9 = 0, bg = 0;
+    int seen[NB_MAX_CANDIDATES], n9 = 0, bg = 0;
     for (int dr = -1; dr <= 1; ++dr)
         for (int dc = -1; dc <= 1; ++dc) {
             int r = vrow + dr, c = vcol + dc;
             if (r < 0 || r >= hH || c < 0 || c >= hW) continue;
             int id = vis[r * hW + c];
             if (id < 0) bg = 1;
-            else n9 = add_candidate(ids, n9, id);
+            else n9 = add_candidate(seen, n9, id);
         }
     *uniform = n9 == 1 && !bg;
-    real xc = px + R(0.5), yc = py + R(0.5);
-    int nk = 0;
+    real xc = px + R(0.5), yc = py + R(0.5), m0 = R(1.0) + fabs(xc) + fabs(yc);
+    int nk = 0, ns = n9;
     for (int i = 0; i < n9; ++i)
-        if (proj_may_cover(proj, ids[i], xc, yc, reach)) cover[nk++] = ids[i];
+        if (proj_may_cover_at(proj, seen[i], xc, yc, reach, m0)) cover[nk++] = seen[i];
     for (int i = 0; i < n9; ++i)
         for (int e = 0; e < 3; ++e) {
-            int nb = adj[3 * ids[i] + e];
-            if (nb >= 0 && !holds_id(ids, n9, nb) && !holds_id(cover, nk, nb)
-                && proj_may_cover(proj, nb, xc, yc, reach))
-                cover[nk++] = nb;
+            int nb = adj[3 * seen[i] + e];
+            if (nb < 0 || holds_id(seen, ns, nb)) continue;
+            seen[ns++] = nb;
+            if (proj_may_cover_at(proj, nb, xc, yc, reach, m0)) cover[nk++] = nb;
         }
     return nk;
+}
+
+/* Whether the pixel at halo (vrow, vcol) with centre triangle id0 (-1: background) is alone:
+ * id0 (where >= 0) may cover its footprint's box and no other candidate (the 3 x 3 ids and
+ * their edge neighbours) may.  Each distinct id is tested once.  Pass 1's listing test, pass
+ * 2's contained-sample rule. */
+inline bool nb_alone(global const int *vis, global const int *adj, global const real *proj, int id0, int vrow,
+                     int vcol, int hW, int hH, real xc, real yc, real reach)
+{
+    real m0 = R(1.0) + fabs(xc) + fabs(yc);
+    if (id0 >= 0 && !proj_may_cover_at(proj, id0, xc, yc, reach, m0)) return false;
+    int seen[NB_MAX_CANDIDATES], n9 = 0;
+    for (int dr = -1; dr <= 1; ++dr)
+        for (int dc = -1; dc <= 1; ++dc) {
+            int r = vrow + dr, c = vcol + dc;
+            if (r < 0 || r >= hH || c < 0 || c >= hW) continue;
+            int id = vis[r * hW + c];
+            if (id >= 0) n9 = add_candidate(seen, n9, id);
+        }
+    for (int i = 0; i < n9; ++i)
+        if (seen[i] != id0 && proj_may_cover_at(proj, seen[i], xc, yc, reach, m0)) return false;
+    int ns = n9;
+    for (int i = 0; i < n9; ++i)
+        for (int e = 0; e < 3; ++e) {
+            int nb = adj[3 * seen[i] + e];
+            if (nb < 0 || nb == id0 || holds_id(seen, ns, nb)) continue;
+            seen[ns++] = nb;
+            if (proj_may_cover_at(proj, nb, xc, yc, reach, m0)) return false;
+        }
+    return true;
 }
 
 /* The mask as ints (0 / -1), whatever the mask's width. */
@@ -234,31 +249,27 @@ inline int_v sel_int(int_v a, int_v b, mask_v m)
 #endif
 }
 
-/* proj_inside for the window points (x, y) of the lanes. */
-inline mask_v proj_inside_lanes(global const real *proj, int id, real_v x, real_v y, real_v m)
+/* proj_inside (*in) and proj_outside (*out) of one record for the window points (x, y) of
+ * the lanes at once: each edge line's distance is evaluated once for both. */
+inline void proj_side_lanes(global const real *proj, int id, real_v x, real_v y, real_v m, mask_v *in, mask_v *out)
 {
     global const real *p = proj + NBP_STRIDE * id;
-    if (p[NBP_VALID] == R(0.0)) return MASK_FALSE;
-    mask_v in = MASK_TRUE;
+    if (p[NBP_VALID] == R(0.0)) {
+        *in = *out = MASK_FALSE;
+        return;
+    }
+    mask_v inside = MASK_TRUE;
+    mask_v outside = (p[NBP_BOX + 1] < x - m) || (p[NBP_BOX] > x + m) || (p[NBP_BOX + 3] < y - m) || (p[NBP_BOX + 2] > y + m);
+    bool oriented = true;
     for (int k = 0; k < 3; ++k) {
         real nx = p[NBP_EDGES + 3 * k], ny = p[NBP_EDGES + 3 * k + 1], d = p[NBP_EDGES + 3 * k + 2];
-        if (d == -INFINITY) return MASK_FALSE;
-        in = in && (nx * x + ny * y - d > m);
+        real_v e = nx * x + ny * y - d;
+        oriented = oriented && d != -INFINITY;
+        inside = inside && (e > m);
+        outside = outside || (e < -m);
     }
-    return in;
-}
-
-/* proj_outside for the window points (x, y) of the lanes. */
-inline mask_v proj_outside_lanes(global const real *proj, int id, real_v x, real_v y, real_v m)
-{
-    global const real *p = proj + NBP_STRIDE * id;
-    if (p[NBP_VALID] == R(0.0)) return MASK_FALSE;
-    mask_v out = (p[NBP_BOX + 1] < x - m) || (p[NBP_BOX] > x + m) || (p[NBP_BOX + 3] < y - m) || (p[NBP_BOX + 2] > y + m);
-    for (int k = 0; k < 3; ++k) {
-        real nx = p[NBP_EDGES + 3 * k], ny = p[NBP_EDGES + 3 * k + 1], d = p[NBP_EDGES + 3 * k + 2];
-        out = out || (nx * x + ny * y - d < -m);
-    }
-    return out;
+    *in = oriented ? inside : MASK_FALSE;
+    *out = outside;
 }
 
 /* only_cover for the window points (x, y) of the lanes: per lane the one covering candidate
@@ -270,9 +281,11 @@ inline int_v only_cover_lanes(global const real *proj, const int *cover, int n, 
     mask_v failed = MASK_FALSE;
     for (int i = 0; i < n; ++i) {
         real_v m = m0 + NB_MARGIN * proj[NBP_STRIDE * cover[i] + NBP_MAG];
-        mask_v take = TO_MASK_V(found < (int_v)(0)) && proj_inside_lanes(proj, cover[i], x, y, m);
+        mask_v in, out;
+        proj_side_lanes(proj, cover[i], x, y, m, &in, &out);
+        mask_v take = TO_MASK_V(found < (int_v)(0)) && in;
         found = sel_int(found, (int_v)(cover[i]), take);
-        failed = failed || (!take && !proj_outside_lanes(proj, cover[i], x, y, m));
+        failed = failed || (!take && !out);
     }
     return sel_int(found, (int_v)(-1), failed);
 }
