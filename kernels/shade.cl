@@ -986,6 +986,7 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
     /* the lanes' triangles are gathered again only where some lane's id differs from the last
      * gather's (the same bytes: every sample is computed as with a gather of its own) */
     tri_v Th;
+    field_nodes Qh; /* Th's, computed with it */
     int_v last = (int_v)(-2); /* no gather yet */
     int words = (n_samples + 31) / 32;
     for (int w = 0; w < words; ++w)
@@ -1006,6 +1007,7 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
         int_v ids = (int_v)(max(id0, 0)); /* each lane's triangle */
         if (ANY(easy) && !ALL(ids == last)) { /* contained lanes: T's values */
             Th = T;
+            Qh = footprint_field_nodes(Th);
             last = ids;
         }
         if (ANY(rest)) {
@@ -1023,6 +1025,7 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
             ids = sel_int(ids, one, has_one);
             if (ANY(has_one) && !ALL(ids == last)) { /* the lanes' triangles (id0's: T's values again) */
                 Th = footprint_triangle(tris, tri_mat, mats, attr, table, ids, cam);
+                Qh = footprint_field_nodes(Th);
                 last = ids;
             }
             if (ANY(has_one)) {
@@ -1045,8 +1048,8 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
             }
         }
         if (ANY(easy)) {
-            vec3 I = shade_point(Q, footprint_field(Th, cq), view_vector(cam, Q), SAMPLE_MATERIAL(Th, cq), lights,
-                                 n_lights, ambient);
+            vec3 I = shade_point(Q, footprint_field_at(Th, cq, Qh), view_vector(cam, Q), SAMPLE_MATERIAL(Th, cq),
+                                 lights, n_lights, ambient);
             sum = v3_add(sum, v3_select(v3_splat(R(0.0), R(0.0), R(0.0)), I, easy));
             count += SEL((real_v)(R(0.0)), (real_v)(R(1.0)), easy);
         }
