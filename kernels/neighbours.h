@@ -290,6 +290,77 @@ inline int_v only_cover_lanes(global const real *proj, const int *cover, int n, 
     return sel_int(found, (int_v)(-1), failed);
 }
 
+/* Component k (0 x, 1 y, 2 z; the same for every lane) of the lanes' vectors. */
+inline real_v v3_lane_comp(vec3 v, int k) { return k == 0 ? v.x : (k == 1 ? v.y : v.z); }
+
+/* Corner k (TRI_A, TRI_B, TRI_C) of triangle id, the same in every lane. */
+inline vec3 triangle_corner(global const real *tris, int id, int k)
+{
+    global const real *p = tris + TRI_STRIDE * id + k;
+    return v3((real_v)(p[0]), (real_v)(p[1]), (real_v)(p[2]));
+}
+
+/* ray_hits_triangle (below, VW == 1) for the lanes' rays against one triangle, for rays that share
+ * the dominant axis kz and the sign of its component (neg): the same operations in each lane. */
+inline mask_v ray_hits_triangle_lanes(vec3 O, vec3 D, vec3 A, vec3 B, vec3 C, int kz, bool neg, real_v *t_out)
+{
+    int kx = kz == 2 ? 0 : kz + 1, ky = kx == 2 ? 0 : kx + 1;
+    if (neg) { int s = kx; kx = ky; ky = s; }
+    real_v dz = v3_lane_comp(D, kz);
+    real_v Sx = v3_lane_comp(D, kx) / dz, Sy = v3_lane_comp(D, ky) / dz, Sz = R(1.0) / dz;
+    vec3 a = v3_sub(A, O), b = v3_sub(B, O), c = v3_sub(C, O);
+    real_v Az = v3_lane_comp(a, kz), Bz = v3_lane_comp(b, kz), Cz = v3_lane_comp(c, kz);
+    real_v Ax = v3_lane_comp(a, kx) - Sx * Az, Ay = v3_lane_comp(a, ky) - Sy * Az;
+    real_v Bx = v3_lane_comp(b, kx) - Sx * Bz, By = v3_lane_comp(b, ky) - Sy * Bz;
+    real_v Cx = v3_lane_comp(c, kx) - Sx * Cz, Cy = v3_lane_comp(c, ky) - Sy * Cz;
+    real_v U = Cx * By - Cy * Bx, V = Ax * Cy - Ay * Cx, W = Bx * Ay - By * Ax;
+    real_v zero = (real_v)(R(0.0));
+    mask_v mixed = ((U < zero) || (V < zero) || (W < zero)) && ((U > zero) || (V > zero) || (W > zero));
+    real_v det = U + V + W;
+    real_v T = Sz * (U * Az + V * Bz + W * Cz);
+    real_v t = T / det;
+    *t_out = t;
+    return !mixed && (det != zero) && (t > zero) && isfinite(t);
+}
+
+/* For the lanes of m, the nearest watertight hit of each lane's ray (through window point
+ * (x, y)) among the covering candidates whose projection does not lie outside the point
+ * (near_candidates' set, pass 2b's first test): its id (-1: none, or not tested), *t_best.
+ * Tested only where every lane of m shares the rays' dominant axis and its sign (the frame
+ * ray_hits_triangle shears into); ties go to the lower id. */
+inline int_v nearest_cover_lanes(global const real *tris, global const real *proj, const int *cover, int n,
+                                 real_v x, real_v y, vec3 O, vec3 D, mask_v m, real_v *t_best)
+{
+    real_v ax = fabs(D.x), ay = fabs(D.y), az = fabs(D.z);
+    mask_v k0 = (ax > ay) && (ax > az), k1 = !(ax > ay) && (ay > az);
+    int kz = ALL(!m || k0) ? 0 : (ALL(!m || k1) ? 1 : (ALL(!m || (!k0 && !k1)) ? 2 : -1));
+    int_v best = (int_v)(-1);
+    real_v tb = (real_v)(INFINITY);
+    *t_best = tb;
+    if (kz < 0) return best;
+    real_v dz = v3_lane_comp(D, kz);
+    mask_v negative = dz < (real_v)(R(0.0));
+    bool neg = ALL(!m || negative);
+    if (!neg && !ALL(!m || !negative)) return best;
+    real_v m0 = NB_MARGIN * (R(1.0) + fabs(x) + fabs(y));
+    for (int i = 0; i < n; ++i) {
+        int id = cover[i];
+        mask_v in, out;
+        proj_side_lanes(proj, id, x, y, m0 + NB_MARGIN * proj[NBP_STRIDE * id + NBP_MAG], &in, &out);
+        mask_v near = m && !out;
+        if (!ANY(near)) continue;
+        real_v t;
+        mask_v hit = near && ray_hits_triangle_lanes(O, D, triangle_corner(tris, id, TRI_A),
+                                                     triangle_corner(tris, id, TRI_B),
+                                                     triangle_corner(tris, id, TRI_C), kz, neg, &t);
+        mask_v take = hit && ((t < tb) || ((t == tb) && TO_MASK_V((int_v)(id) < best)));
+        tb = SEL(tb, t, take);
+        best = sel_int(best, (int_v)(id), take);
+    }
+    *t_best = tb;
+    return best;
+}
+
 #if VW == 1
 inline real v3_comp(vec3 v, int k) { return k == 0 ? v.x : (k == 1 ? v.y : v.z); }
 

@@ -1022,8 +1022,15 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
             int_v one = only_cover_lanes(proj, cover, n_cover, x, y);
             mask_v has_one = rest && TO_MASK_V(one >= (int_v)(0));
             mask_v other = has_one && TO_MASK_V(one != (int_v)(id0));
-            ids = sel_int(ids, one, has_one);
-            if (ANY(has_one) && !ALL(ids == last)) { /* the lanes' triangles (id0's: T's values again) */
+            /* the others' rays against the covering candidates near them, as pass 2b's first test */
+            mask_v undecided = rest && !has_one;
+            real_v t_ray = (real_v)(R(0.0));
+            int_v rid = (int_v)(-1);
+            if (ANY(undecided))
+                rid = nearest_cover_lanes(tris, proj, cover, n_cover, x, y, O, D, undecided, &t_ray);
+            mask_v ray_hit = undecided && TO_MASK_V(rid >= (int_v)(0));
+            ids = sel_int(sel_int(ids, one, has_one), rid, ray_hit);
+            if (ANY(has_one || ray_hit) && !ALL(ids == last)) { /* the lanes' triangles (id0's: T's values again) */
                 Th = footprint_triangle(tris, tri_mat, mats, attr, table, ids, cam);
                 Qh = footprint_field_nodes(Th);
                 last = ids;
@@ -1037,6 +1044,13 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
                 cq = v3_select(cq, bary_signed(Ph, Th.A, Th.B, Th.C, Th.Ng), on);
                 easy = easy || on;
                 off_centre += lane_count(on && other);
+            }
+            if (ANY(ray_hit)) { /* the hit point on the nearest candidate, as pass 2b's */
+                vec3 Pr = v3_madd(O, t_ray, D);
+                Q = v3_select(Q, Pr, ray_hit);
+                cq = v3_select(cq, bary_signed(Pr, Th.A, Th.B, Th.C, Th.Ng), ray_hit);
+                easy = easy || ray_hit;
+                off_centre += lane_count(ray_hit && TO_MASK_V(rid != (int_v)(id0)));
             }
             mask_v hard = rest && !easy;
             if (ANY(hard)) {
