@@ -8,8 +8,9 @@ buffer holds more than one id (background counts as one), or whose footprint a b
 keep inside the original triangle.  Pass 2a (``shade_neighbours``, in pass 1's SIMD lanes, one
 listed pixel per work-item, its samples in the lanes) shades the samples a projection test
 resolves (today's sample where the pixel is alone; else the ray's point on the one candidate
-whose projection holds the sample's window point while every other's provably does not) and
-marks the rest; pass 2b (``shade_neighbours_hard``, scalar, VW = 1) resolves those by the rule
+whose projection holds the sample's window point while every other's provably does not), ray-tests
+the others in the lanes against the covering candidates near them (where the lanes' rays share
+their dominant axis) and marks what no candidate holds; pass 2b (``shade_neighbours_hard``, scalar, VW = 1) resolves those by the rule
 of kernels/neighbours.h (ray tests, the walk) and finishes their pixels.  The visibility buffer
 has a one-pixel halo around the region, computed as in the whole image, so region= tiles are
 bit-identical to the whole.  clrender.reference.render_neighbours

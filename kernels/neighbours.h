@@ -6,8 +6,9 @@
  * the ray, never straight back across the edge it came over), else background where the
  * neighbourhood holds background, else today's rule (the centre triangle's field, eq. (3)
  * against the enlarged triangle).  The projection tests (*_lanes) run in SIMD lanes over a
- * pixel's samples (its candidate set is the lanes' common one); the ray tests and the walk
- * are scalar code (VW == 1), for the few samples the projections do not decide.  clrender/reference.py's render_neighbours is its float64
+ * pixel's samples (its candidate set is the lanes' common one), and so do the ray tests of the
+ * samples they do not decide (nearest_cover_lanes); the walk and the ray tests it needs are
+ * scalar code (VW == 1), for the few samples no covering candidate holds.  clrender/reference.py's render_neighbours is its float64
  * twin. */
 #ifndef CLR_NEIGHBOURS_H
 #define CLR_NEIGHBOURS_H

@@ -942,8 +942,9 @@ inline real lane_sum(real_v v)
  * samples VW at a time: the samples its triangle holds while it is alone (today's sample),
  * and those whose window point only_cover places inside one covering candidate's projection
  * (shaded at the ray's point on that triangle's plane with its own field, facing and view
- * vector: eq. (1)).  The rest (near a projected edge, where projections overlap, off every
- * candidate: the ray tests and the walk) are marked in hard_bits and their pixel, its partial
+ * vector: eq. (1)).  The others (near a projected edge, where projections overlap) are
+ * ray-tested in the lanes (nearest_cover_lanes); what that leaves (off every candidate: the
+ * walk; rays not sharing the lanes' dominant axis) is marked in hard_bits and their pixel, its partial
  * sum in acc, appended to hard_list for pass 2b (shade_neighbours_hard).  stats[NB_STATS k + j]
  * counts pixel k's samples (neighbours.h NB_STAT_*). */
 __kernel void shade_neighbours(global const int *vis, global const real *tris, global const int *tri_mat,
