@@ -6,8 +6,9 @@
  * the ray, never straight back across the edge it came over), else background where the
  * neighbourhood holds background, else today's rule (the centre triangle's field, eq. (3)
  * against the enlarged triangle).  The projection tests (*_lanes) run in SIMD lanes over a
- * pixel's samples (its candidate set is the lanes' common one); the ray tests and the walk
- * are scalar code (VW == 1), for the few samples the projections do not decide.  clrender/reference.py's render_neighbours is its float64
+ * pixel's samples (its candidate set is the lanes' common one), and so do the ray tests of the
+ * samples they do not decide (nearest_cover_lanes); the walk and the ray tests it needs are
+ * scalar code (VW == 1), for the few samples no covering candidate holds.  clrender/reference.py's render_neighbours is its float64
  * twin. */
 #ifndef CLR_NEIGHBOURS_H
 #define CLR_NEIGHBOURS_H
@@ -44,12 +45,13 @@
 
 /* Whether triangle `id`'s projection may meet the window box (xc, yc) +- reach: false only
  * where it is valid and its bounding box, or one of its edge lines, lies apart from the box
- * by more than the margin (then no ray of the box hits it).  Scalar, any VW. */
-inline bool proj_may_cover(global const real *proj, int id, real xc, real yc, real reach)
+ * by more than the margin (then no ray of the box hits it).  Scalar, any VW.  m0: the
+ * box's part of the margin, 1 + |xc| + |yc|. */
+inline bool proj_may_cover_at(global const real *proj, int id, real xc, real yc, real reach, real m0)
 {
     global const real *p = proj + NBP_STRIDE * id;
     if (p[NBP_VALID] == R(0.0)) return true;
-    real m = NB_MARGIN * (R(1.0) + fabs(xc) + fabs(yc) + p[NBP_MAG]);
+    real m = NB_MARGIN * (m0 + p[NBP_MAG]);
     real r = reach + m;
     if (p[NBP_BOX + 1] < xc - r || p[NBP_BOX] > xc + r || p[NBP_BOX + 3] < yc - r || p[NBP_BOX + 2] > yc + r)
         return false;
@@ -58,6 +60,11 @@ inline bool proj_may_cover(global const real *proj, int id, real xc, real yc, re
         if (nx * xc + ny * yc - d + reach * (fabs(nx) + fabs(ny)) < -m) return false;
     }
     return true;
+}
+
+inline bool proj_may_cover(global const real *proj, int id, real xc, real yc, real reach)
+{
+    return proj_may_cover_at(proj, id, xc, yc, reach, R(1.0) + fabs(xc) + fabs(yc));
 }
 
 /* Whether window point (x, y) lies inside triangle id's projection by more than the margin m:
@@ -104,28 +111,6 @@ inline int only_cover(global const real *proj, const int *cover, int n, real x, 
             return -1;
     }
     return found;
-}
-
-/* Whether the pixel at halo (vrow, vcol) with centre triangle id0 (-1: background) is alone:
- * id0 (where >= 0) may cover its footprint's box and no other candidate (the 3 x 3 ids and
- * their edge neighbours) may.  Pass 1's listing test, pass 2's contained-sample rule. */
-inline bool nb_alone(global const int *vis, global const int *adj, global const real *proj, int id0, int vrow,
-                     int vcol, int hW, int hH, real xc, real yc, real reach)
-{
-    if (id0 >= 0 && !proj_may_cover(proj, id0, xc, yc, reach)) return false;
-    for (int dr = -1; dr <= 1; ++dr)
-        for (int dc = -1; dc <= 1; ++dc) {
-            int r = vrow + dr, c = vcol + dc;
-            if (r < 0 || r >= hH || c < 0 || c >= hW) continue;
-            int id = vis[r * hW + c];
-            if (id < 0) continue;
-            if (id != id0 && proj_may_cover(proj, id, xc, yc, reach)) return false;
-            for (int e = 0; e < 3; ++e) {
-                int nb = adj[3 * id + e];
-                if (nb >= 0 && nb != id0 && proj_may_cover(proj, nb, xc, yc, reach)) return false;
-            }
-        }
-    return true;
 }
 
 inline int add_candidate(int *cand, int n, int id)
@@ -187,33 +172,64 @@ inline bool holds_id(const int *ids, int n, int id)
 }
 
 /* covering(neighbourhood_candidates(...)) without the whole candidate set, which pass 2a does
- * not need: the same ids in the same order (a neighbour that does not cover is dropped at its
- * first appearance and at every later one).  *uniform as neighbourhood_candidates. */
+ * not need: the same ids in the same order.  Each distinct id is tested once (seen): a
+ * neighbour that does not cover is dropped at its first appearance, and the test would drop
+ * it again at every later one.  *uniform as neighbourhood_candidates. */
 inline int neighbourhood_cover(global const int *vis, global const int *adj, global const real *proj, int vrow,
                                int vcol, int hW, int hH, real px, real py, real reach, int *cover, int *uniform)
 {
-    int ids[9], n9 = 0, bg = 0;
+    int seen[NB_MAX_CANDIDATES], n9 = 0, bg = 0;
     for (int dr = -1; dr <= 1; ++dr)
         for (int dc = -1; dc <= 1; ++dc) {
             int r = vrow + dr, c = vcol + dc;
             if (r < 0 || r >= hH || c < 0 || c >= hW) continue;
             int id = vis[r * hW + c];
             if (id < 0) bg = 1;
-            else n9 = add_candidate(ids, n9, id);
+            else n9 = add_candidate(seen, n9, id);
         }
     *uniform = n9 == 1 && !bg;
-    real xc = px + R(0.5), yc = py + R(0.5);
-    int nk = 0;
+    real xc = px + R(0.5), yc = py + R(0.5), m0 = R(1.0) + fabs(xc) + fabs(yc);
+    int nk = 0, ns = n9;
     for (int i = 0; i < n9; ++i)
-        if (proj_may_cover(proj, ids[i], xc, yc, reach)) cover[nk++] = ids[i];
+        if (proj_may_cover_at(proj, seen[i], xc, yc, reach, m0)) cover[nk++] = seen[i];
     for (int i = 0; i < n9; ++i)
         for (int e = 0; e < 3; ++e) {
-            int nb = adj[3 * ids[i] + e];
-            if (nb >= 0 && !holds_id(ids, n9, nb) && !holds_id(cover, nk, nb)
-                && proj_may_cover(proj, nb, xc, yc, reach))
-                cover[nk++] = nb;
+            int nb = adj[3 * seen[i] + e];
+            if (nb < 0 || holds_id(seen, ns, nb)) continue;
+            seen[ns++] = nb;
+            if (proj_may_cover_at(proj, nb, xc, yc, reach, m0)) cover[nk++] = nb;
         }
     return nk;
+}
+
+/* Whether the pixel at halo (vrow, vcol) with centre triangle id0 (-1: background) is alone:
+ * id0 (where >= 0) may cover its footprint's box and no other candidate (the 3 x 3 ids and
+ * their edge neighbours) may.  Each distinct id is tested once.  Pass 1's listing test, pass
+ * 2's contained-sample rule. */
+inline bool nb_alone(global const int *vis, global const int *adj, global const real *proj, int id0, int vrow,
+                     int vcol, int hW, int hH, real xc, real yc, real reach)
+{
+    real m0 = R(1.0) + fabs(xc) + fabs(yc);
+    if (id0 >= 0 && !proj_may_cover_at(proj, id0, xc, yc, reach, m0)) return false;
+    int seen[NB_MAX_CANDIDATES], n9 = 0;
+    for (int dr = -1; dr <= 1; ++dr)
+        for (int dc = -1; dc <= 1; ++dc) {
+            int r = vrow + dr, c = vcol + dc;
+            if (r < 0 || r >= hH || c < 0 || c >= hW) continue;
+            int id = vis[r * hW + c];
+            if (id >= 0) n9 = add_candidate(seen, n9, id);
+        }
+    for (int i = 0; i < n9; ++i)
+        if (seen[i] != id0 && proj_may_cover_at(proj, seen[i], xc, yc, reach, m0)) return false;
+    int ns = n9;
+    for (int i = 0; i < n9; ++i)
+        for (int e = 0; e < 3; ++e) {
+            int nb = adj[3 * seen[i] + e];
+            if (nb < 0 || nb == id0 || holds_id(seen, ns, nb)) continue;
+            seen[ns++] = nb;
+            if (proj_may_cover_at(proj, nb, xc, yc, reach, m0)) return false;
+        }
+    return true;
 }
 
 /* The mask as ints (0 / -1), whatever the mask's width. */
@@ -234,31 +250,27 @@ inline int_v sel_int(int_v a, int_v b, mask_v m)
 #endif
 }
 
-/* proj_inside for the window points (x, y) of the lanes. */
-inline mask_v proj_inside_lanes(global const real *proj, int id, real_v x, real_v y, real_v m)
+/* proj_inside (*in) and proj_outside (*out) of one record for the window points (x, y) of
+ * the lanes at once: each edge line's distance is evaluated once for both. */
+inline void proj_side_lanes(global const real *proj, int id, real_v x, real_v y, real_v m, mask_v *in, mask_v *out)
 {
     global const real *p = proj + NBP_STRIDE * id;
-    if (p[NBP_VALID] == R(0.0)) return MASK_FALSE;
-    mask_v in = MASK_TRUE;
+    if (p[NBP_VALID] == R(0.0)) {
+        *in = *out = MASK_FALSE;
+        return;
+    }
+    mask_v inside = MASK_TRUE;
+    mask_v outside = (p[NBP_BOX + 1] < x - m) || (p[NBP_BOX] > x + m) || (p[NBP_BOX + 3] < y - m) || (p[NBP_BOX + 2] > y + m);
+    bool oriented = true;
     for (int k = 0; k < 3; ++k) {
         real nx = p[NBP_EDGES + 3 * k], ny = p[NBP_EDGES + 3 * k + 1], d = p[NBP_EDGES + 3 * k + 2];
-        if (d == -INFINITY) return MASK_FALSE;
-        in = in && (nx * x + ny * y - d > m);
+        real_v e = nx * x + ny * y - d;
+        oriented = oriented && d != -INFINITY;
+        inside = inside && (e > m);
+        outside = outside || (e < -m);
     }
-    return in;
-}
-
-/* proj_outside for the window points (x, y) of the lanes. */
-inline mask_v proj_outside_lanes(global const real *proj, int id, real_v x, real_v y, real_v m)
-{
-    global const real *p = proj + NBP_STRIDE * id;
-    if (p[NBP_VALID] == R(0.0)) return MASK_FALSE;
-    mask_v out = (p[NBP_BOX + 1] < x - m) || (p[NBP_BOX] > x + m) || (p[NBP_BOX + 3] < y - m) || (p[NBP_BOX + 2] > y + m);
-    for (int k = 0; k < 3; ++k) {
-        real nx = p[NBP_EDGES + 3 * k], ny = p[NBP_EDGES + 3 * k + 1], d = p[NBP_EDGES + 3 * k + 2];
-        out = out || (nx * x + ny * y - d < -m);
-    }
-    return out;
+    *in = oriented ? inside : MASK_FALSE;
+    *out = outside;
 }
 
 /* only_cover for the window points (x, y) of the lanes: per lane the one covering candidate
@@ -270,11 +282,84 @@ inline int_v only_cover_lanes(global const real *proj, const int *cover, int n, 
     mask_v failed = MASK_FALSE;
     for (int i = 0; i < n; ++i) {
         real_v m = m0 + NB_MARGIN * proj[NBP_STRIDE * cover[i] + NBP_MAG];
-        mask_v take = TO_MASK_V(found < (int_v)(0)) && proj_inside_lanes(proj, cover[i], x, y, m);
+        mask_v in, out;
+        proj_side_lanes(proj, cover[i], x, y, m, &in, &out);
+        mask_v take = TO_MASK_V(found < (int_v)(0)) && in;
         found = sel_int(found, (int_v)(cover[i]), take);
-        failed = failed || (!take && !proj_outside_lanes(proj, cover[i], x, y, m));
+        failed = failed || (!take && !out);
     }
     return sel_int(found, (int_v)(-1), failed);
+}
+
+/* Component k (0 x, 1 y, 2 z; the same for every lane) of the lanes' vectors. */
+inline real_v v3_lane_comp(vec3 v, int k) { return k == 0 ? v.x : (k == 1 ? v.y : v.z); }
+
+/* Corner k (TRI_A, TRI_B, TRI_C) of triangle id, the same in every lane. */
+inline vec3 triangle_corner(global const real *tris, int id, int k)
+{
+    global const real *p = tris + TRI_STRIDE * id + k;
+    return v3((real_v)(p[0]), (real_v)(p[1]), (real_v)(p[2]));
+}
+
+/* ray_hits_triangle (below, VW == 1) for the lanes' rays against one triangle, for rays that share
+ * the dominant axis kz and the sign of its component (neg): the same operations in each lane. */
+inline mask_v ray_hits_triangle_lanes(vec3 O, vec3 D, vec3 A, vec3 B, vec3 C, int kz, bool neg, real_v *t_out)
+{
+    int kx = kz == 2 ? 0 : kz + 1, ky = kx == 2 ? 0 : kx + 1;
+    if (neg) { int s = kx; kx = ky; ky = s; }
+    real_v dz = v3_lane_comp(D, kz);
+    real_v Sx = v3_lane_comp(D, kx) / dz, Sy = v3_lane_comp(D, ky) / dz, Sz = R(1.0) / dz;
+    vec3 a = v3_sub(A, O), b = v3_sub(B, O), c = v3_sub(C, O);
+    real_v Az = v3_lane_comp(a, kz), Bz = v3_lane_comp(b, kz), Cz = v3_lane_comp(c, kz);
+    real_v Ax = v3_lane_comp(a, kx) - Sx * Az, Ay = v3_lane_comp(a, ky) - Sy * Az;
+    real_v Bx = v3_lane_comp(b, kx) - Sx * Bz, By = v3_lane_comp(b, ky) - Sy * Bz;
+    real_v Cx = v3_lane_comp(c, kx) - Sx * Cz, Cy = v3_lane_comp(c, ky) - Sy * Cz;
+    real_v U = Cx * By - Cy * Bx, V = Ax * Cy - Ay * Cx, W = Bx * Ay - By * Ax;
+    real_v zero = (real_v)(R(0.0));
+    mask_v mixed = ((U < zero) || (V < zero) || (W < zero)) && ((U > zero) || (V > zero) || (W > zero));
+    real_v det = U + V + W;
+    real_v T = Sz * (U * Az + V * Bz + W * Cz);
+    real_v t = T / det;
+    *t_out = t;
+    return !mixed && (det != zero) && (t > zero) && isfinite(t);
+}
+
+/* For the lanes of m, the nearest watertight hit of each lane's ray (through window point
+ * (x, y)) among the covering candidates whose projection does not lie outside the point
+ * (near_candidates' set, pass 2b's first test): its id (-1: none, or not tested), *t_best.
+ * Tested only where every lane of m shares the rays' dominant axis and its sign (the frame
+ * ray_hits_triangle shears into); ties go to the lower id. */
+inline int_v nearest_cover_lanes(global const real *tris, global const real *proj, const int *cover, int n,
+                                 real_v x, real_v y, vec3 O, vec3 D, mask_v m, real_v *t_best)
+{
+    real_v ax = fabs(D.x), ay = fabs(D.y), az = fabs(D.z);
+    mask_v k0 = (ax > ay) && (ax > az), k1 = !(ax > ay) && (ay > az);
+    int kz = ALL(!m || k0) ? 0 : (ALL(!m || k1) ? 1 : (ALL(!m || (!k0 && !k1)) ? 2 : -1));
+    int_v best = (int_v)(-1);
+    real_v tb = (real_v)(INFINITY);
+    *t_best = tb;
+    if (kz < 0) return best;
+    real_v dz = v3_lane_comp(D, kz);
+    mask_v negative = dz < (real_v)(R(0.0));
+    bool neg = ALL(!m || negative);
+    if (!neg && !ALL(!m || !negative)) return best;
+    real_v m0 = NB_MARGIN * (R(1.0) + fabs(x) + fabs(y));
+    for (int i = 0; i < n; ++i) {
+        int id = cover[i];
+        mask_v in, out;
+        proj_side_lanes(proj, id, x, y, m0 + NB_MARGIN * proj[NBP_STRIDE * id + NBP_MAG], &in, &out);
+        mask_v near = m && !out;
+        if (!ANY(near)) continue;
+        real_v t;
+        mask_v hit = near && ray_hits_triangle_lanes(O, D, triangle_corner(tris, id, TRI_A),
+                                                     triangle_corner(tris, id, TRI_B),
+                                                     triangle_corner(tris, id, TRI_C), kz, neg, &t);
+        mask_v take = hit && ((t < tb) || ((t == tb) && TO_MASK_V((int_v)(id) < best)));
+        tb = SEL(tb, t, take);
+        best = sel_int(best, (int_v)(id), take);
+    }
+    *t_best = tb;
+    return best;
 }
 
 #if VW == 1
@@ -442,15 +527,31 @@ inline void nb_candidates(nb_pixel *q, global const int *vis, global const int *
     q->n_cand = neighbourhood_candidates(vis, adj, q->vrow, q->vcol, q->hW, q->hH, q->cand, &q->bg_near, &uniform);
 }
 
-/* One sample's ray resolved: the nearest watertight hit among the candidates that may cover
- * it, else the walk from the whole set's best start.  NB_HIT (*hit_id, the point *P on it),
- * NB_BACKGROUND or NB_NOTHING (then q's candidates are gathered); *walked where the walk found it. */
-inline int resolve_sample(global const real *tris, global const int *vis, global const int *adj, nb_pixel *q,
-                          vec3 O, vec3 D, int max_walk, int *hit_id, vec3 *P, int *walked)
+/* The covering candidates whose projection window point (x, y) does not lie outside of by
+ * only_cover's margins (proj_outside), into near: the others' rays all miss (the proof
+ * only_cover rests on), so the nearest hit among near is the nearest among all. */
+inline int near_candidates(global const real *proj, const int *cover, int n, real x, real y, int *near)
+{
+    real m0 = NB_MARGIN * (R(1.0) + fabs(x) + fabs(y));
+    int nk = 0;
+    for (int i = 0; i < n; ++i)
+        if (!proj_outside(proj, cover[i], x, y, m0 + NB_MARGIN * proj[NBP_STRIDE * cover[i] + NBP_MAG]))
+            near[nk++] = cover[i];
+    return nk;
+}
+
+/* One sample's ray, through window point (x, y), resolved: the nearest watertight hit among
+ * the candidates that may cover it, else the walk from the whole set's best start.  NB_HIT
+ * (*hit_id, the point *P on it), NB_BACKGROUND or NB_NOTHING (then q's candidates are
+ * gathered); *walked where the walk found it. */
+inline int resolve_sample(global const real *tris, global const int *vis, global const int *adj,
+                          global const real *proj, nb_pixel *q, real x, real y, vec3 O, vec3 D, int max_walk,
+                          int *hit_id, vec3 *P, int *walked)
 {
     real t;
     *walked = 0;
-    int best = nearest_candidate(tris, q->cover, q->n_cover, O, D, &t);
+    int near[NB_MAX_CANDIDATES];
+    int best = nearest_candidate(tris, near, near_candidates(proj, q->cover, q->n_cover, x, y, near), O, D, &t);
     if (best >= 0) {
         *hit_id = best;
         *P = v3_madd(O, t, D);

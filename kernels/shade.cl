@@ -946,8 +946,9 @@ inline real lane_sum(real_v v)
  * samples VW at a time: the samples its triangle holds while it is alone (today's sample),
  * and those whose window point only_cover places inside one covering candidate's projection
  * (shaded at the ray's point on that triangle's plane with its own field, facing and view
- * vector: eq. (1)).  The rest (near a projected edge, where projections overlap, off every
- * candidate: the ray tests and the walk) are marked in hard_bits and their pixel, its partial
+ * vector: eq. (1)).  The others (near a projected edge, where projections overlap) are
+ * ray-tested in the lanes (nearest_cover_lanes); what that leaves (off every candidate: the
+ * walk; rays not sharing the lanes' dominant axis) is marked in hard_bits and their pixel, its partial
  * sum in acc, appended to hard_list for pass 2b (shade_neighbours_hard).  stats[NB_STATS k + j]
  * counts pixel k's samples (neighbours.h NB_STAT_*). */
 __kernel void shade_neighbours(global const int *vis, global const real *tris, global const int *tri_mat,
@@ -959,7 +960,7 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
                                int hW, int hH, int h_col, int h_row,
                                global const int *nb_list, int n_list, global real *out, global int *stats,
                                global const real *proj, global real *acc, global uint *hard_bits,
-                               global int *hard_list, volatile global int *hard_count)
+                               global int *hard_list, volatile global int *hard_count, global int *hard_cover)
 {
     int k = get_global_id(0);
     if (k >= n_list) return;
@@ -987,6 +988,11 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
     vec3 sum = v3_splat(R(0.0), R(0.0), R(0.0));
     real_v count = (real_v)(R(0.0));
     int tested = 0, off_centre = 0, n_hard = 0;
+    /* the lanes' triangles are gathered again only where some lane's id differs from the last
+     * gather's (the same bytes: every sample is computed as with a gather of its own) */
+    tri_v Th;
+    field_nodes Qh; /* Th's, computed with it */
+    int_v last = (int_v)(-2); /* no gather yet */
     int words = (n_samples + 31) / 32;
     for (int w = 0; w < words; ++w)
         hard_bits[words * k + w] = 0u;
@@ -996,15 +1002,19 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
         pattern_lanes(offsets, s0, n_samples, &ax, &ay);
         mask_v contained = MASK_FALSE;
         vec3 Q = v3_splat(R(0.0), R(0.0), R(0.0)), cq = v3_splat(R(-1.0), R(0.0), R(0.0));
-        tri_v Th;
         if (centre) { /* today's sample point on the centre triangle's plane */
             mask_v hit;
             Q = footprint_point_lanes(F, T, cam, px, py, ax, ay, &hit);
             cq = bary_eval(F.bary, Q);
             contained = live && hit && inside_signed(cq);
-            Th = T;
         }
         mask_v rest = live && !contained, easy = contained;
+        int_v ids = (int_v)(max(id0, 0)); /* each lane's triangle */
+        if (ANY(easy) && !ALL(ids == last)) { /* contained lanes: T's values */
+            Th = T;
+            Qh = footprint_field_nodes(Th);
+            last = ids;
+        }
         if (ANY(rest)) {
             tested += lane_count(rest);
             /* the sample's own window ray, as supersampling traces it (see neighbours_sample) */
@@ -1017,10 +1027,19 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
             int_v one = only_cover_lanes(proj, cover, n_cover, x, y);
             mask_v has_one = rest && TO_MASK_V(one >= (int_v)(0));
             mask_v other = has_one && TO_MASK_V(one != (int_v)(id0));
-            /* the lanes' triangles (those of the centre triangle gather it again: T's values) */
-            if (centre ? ANY(other) : ANY(has_one))
-                Th = footprint_triangle(tris, tri_mat, mats, attr, table, sel_int((int_v)(max(id0, 0)), one,
-                                                                                       has_one), cam);
+            /* the others' rays against the covering candidates near them, as pass 2b's first test */
+            mask_v undecided = rest && !has_one;
+            real_v t_ray = (real_v)(R(0.0));
+            int_v rid = (int_v)(-1);
+            if (ANY(undecided))
+                rid = nearest_cover_lanes(tris, proj, cover, n_cover, x, y, O, D, undecided, &t_ray);
+            mask_v ray_hit = undecided && TO_MASK_V(rid >= (int_v)(0));
+            ids = sel_int(sel_int(ids, one, has_one), rid, ray_hit);
+            if (ANY(has_one || ray_hit) && !ALL(ids == last)) { /* the lanes' triangles (id0's: T's values again) */
+                Th = footprint_triangle(tris, tri_mat, mats, attr, table, ids, cam);
+                Qh = footprint_field_nodes(Th);
+                last = ids;
+            }
             if (ANY(has_one)) {
                 mask_v ok;
                 real_v t;
@@ -1030,6 +1049,13 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
                 cq = v3_select(cq, bary_signed(Ph, Th.A, Th.B, Th.C, Th.Ng), on);
                 easy = easy || on;
                 off_centre += lane_count(on && other);
+            }
+            if (ANY(ray_hit)) { /* the hit point on the nearest candidate, as pass 2b's */
+                vec3 Pr = v3_madd(O, t_ray, D);
+                Q = v3_select(Q, Pr, ray_hit);
+                cq = v3_select(cq, bary_signed(Pr, Th.A, Th.B, Th.C, Th.Ng), ray_hit);
+                easy = easy || ray_hit;
+                off_centre += lane_count(ray_hit && TO_MASK_V(rid != (int_v)(id0)));
             }
             mask_v hard = rest && !easy;
             if (ANY(hard)) {
@@ -1041,8 +1067,8 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
             }
         }
         if (ANY(easy)) {
-            vec3 I = shade_point(Q, footprint_field(Th, cq), view_vector(cam, Q), SAMPLE_MATERIAL(Th, cq), lights,
-                                 n_lights, ambient);
+            vec3 I = shade_point(Q, footprint_field_at(Th, cq, Qh), view_vector(cam, Q), SAMPLE_MATERIAL(Th, cq),
+                                 lights, n_lights, ambient);
             sum = v3_add(sum, v3_select(v3_splat(R(0.0), R(0.0), R(0.0)), I, easy));
             count += SEL((real_v)(R(0.0)), (real_v)(R(1.0)), easy);
         }
@@ -1055,7 +1081,13 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
         acc[4 * k + 1] = sg;
         acc[4 * k + 2] = sb;
         acc[4 * k + 3] = n;
-        hard_list[atomic_add(&hard_count[0], 1)] = k;
+        int at = atomic_add(&hard_count[0], 1);
+        hard_list[at] = k;
+        /* the covering candidates, which pass 2b would otherwise gather again */
+        global int *kept = hard_cover + (NB_MAX_CANDIDATES + 1) * at;
+        kept[0] = n_cover;
+        for (int i = 0; i < n_cover; ++i)
+            kept[1 + i] = cover[i];
         return;
     }
     real inv = R(1.0) / n; /* every sample counted: n = n_samples */
@@ -1084,6 +1116,7 @@ inline void centre_footprint(int id0, global const real *tris, global const int 
  * the neighbourhood holds background, else today's rule.  Adds its colour to *sum and one to
  * *count where it counts; st: the pixel's counters. */
 inline void neighbours_sample(nb_pixel *q, real px, real py, real ox, real oy, global const int *vis,
+                              global const real *proj,
                               global const real *tris, global const int *tri_mat, global const real *mats,
                               global const real *attr, global const real *table, global const int *adj, global const real *lights, int n_lights, real ambient,
                               global const real *cam, vec3 background, int max_walk, real max_aniso, tri_v *T,
@@ -1097,7 +1130,7 @@ inline void neighbours_sample(nb_pixel *q, real px, real py, real ox, real oy, g
     vec3 O = ray_origin(cam, x, y), D = ray_direction(cam, x, y);
     int hit_id, walked = 0;
     vec3 Ph;
-    int r = resolve_sample(tris, vis, adj, q, O, D, max_walk, &hit_id, &Ph, &walked);
+    int r = resolve_sample(tris, vis, adj, proj, q, x, y, O, D, max_walk, &hit_id, &Ph, &walked);
     if (r == NB_HIT) { /* shaded with the hit triangle's own field, facing and view vector (eq. (1)) */
         tri_v Th = footprint_triangle(tris, tri_mat, mats, attr, table, hit_id, cam);
         vec3 ch = bary_signed(Ph, Th.A, Th.B, Th.C, Th.Ng);
@@ -1138,7 +1171,8 @@ __kernel void shade_neighbours_hard(global const int *vis, global const real *tr
                                     int hW, int hH, int h_col, int h_row,
                                     global const int *nb_list, global real *out, global int *stats,
                                     global const real *proj, global const real *acc,
-                                    global const uint *hard_bits, global const int *hard_list, int n_hard)
+                                    global const uint *hard_bits, global const int *hard_list, int n_hard,
+                                    global const int *hard_cover)
 {
     int j = get_global_id(0);
     if (j >= n_hard) return;
@@ -1153,8 +1187,10 @@ __kernel void shade_neighbours_hard(global const int *vis, global const real *tr
     q.id0 = vis[q.vrow * hW + q.vcol];
     q.n_cand = -1;
     q.bg_near = 0;
-    int uniform;
-    q.n_cover = neighbourhood_cover(vis, adj, proj, q.vrow, q.vcol, hW, hH, px, py, FOOTPRINT_HALF, q.cover, &uniform);
+    global const int *kept = hard_cover + (NB_MAX_CANDIDATES + 1) * j; /* pass 2a's neighbourhood_cover */
+    q.n_cover = kept[0];
+    for (int i = 0; i < q.n_cover; ++i)
+        q.cover[i] = kept[1 + i];
     tri_v T;
     footprint_v F;
     int have_T = 0;
@@ -1164,7 +1200,8 @@ __kernel void shade_neighbours_hard(global const int *vis, global const real *tr
     int words = (n_samples + 31) / 32;
     for (int s = 0; s < n_samples; ++s)
         if (hard_bits[words * k + s / 32] & (1u << (s % 32)))
-            neighbours_sample(&q, px, py, offsets[2 * s], offsets[2 * s + 1], vis, tris, tri_mat, mats, attr, table,
+            neighbours_sample(&q, px, py, offsets[2 * s], offsets[2 * s + 1], vis, proj, tris, tri_mat, mats, attr,
+                              table,
                               adj, lights,
                               n_lights, ambient, cam, v3_splat(bg_r, bg_g, bg_b), max_walk, max_aniso, &T, &F,
                               &have_T, &sum, &count, st);
