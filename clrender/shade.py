@@ -105,6 +105,8 @@ def shading_defines(opts: ShadingOptions, parallel: bool, lanes: int) -> dict:
         d["NORMALS_QUADRATIC"] = True
     if mode == "toksvig":
         d["MODE_TOKSVIG"] = True
+    if mode == "supersample":
+        d["MODE_SUPERSAMPLE"] = True
     if mode == "footprint":
         d["MODE_FOOTPRINT"] = True
         d["FIELD_" + opts.field.upper()] = True

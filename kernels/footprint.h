@@ -53,6 +53,19 @@ inline vec3 view_vector(global const real *cam, vec3 P)
 #endif
 }
 
+/* V at a point P = O + t D (t > 0) of the ray with direction D: in perspective O is the
+ * eye, so eye - P = -t D and V = -D / |D|, which neither waits for t nor carries P's
+ * rounding (|D| >= 1: D's component along the view direction f is 1, clrender/camera.py);
+ * parallel: -f, as view_vector. */
+inline vec3 view_along_ray(global const real *cam, vec3 D)
+{
+#ifdef PARALLEL
+    return v3_neg(cam_vec(cam, CAM_F));
+#else
+    return v3_scale(D, R(-1.0) / v3_len(D));
+#endif
+}
+
 /* Ray/plane intersection P = O + t D with the plane through A with normal Ng.
  * `ok` is false where the ray is (nearly) parallel to the plane or the hit is
  * behind the origin: grazing rays never produce Inf or NaN. */

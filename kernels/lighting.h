@@ -84,15 +84,27 @@ inline real_v spec_pow(real_v x, real_v n)
 #endif
 }
 
-/* Specular factor for unit N, L, V. */
-inline real_v specular_term(vec3 N, vec3 L, vec3 V, real_v n)
+/* R.V for unit N, L, V, R = 2 (N.L) N - L, given ndl = N.L and ndv = N.V:
+ * R.V = 2 (N.L)(N.V) - L.V, one dot product per light where R and its dot
+ * product are six multiply-adds and three products (N.V is the point's, shared
+ * by every light). */
+inline real_v reflect_dot_view(vec3 L, vec3 V, real_v ndl, real_v ndv)
+{
+    return R(2.0) * ndl * ndv - v3_dot(L, V);
+}
+
+/* Specular factor for unit N, L, V, given ndl = N.L and ndv = N.V (the point's,
+ * shared by its lights).  Blinn: N.H = (N.L + N.V) / |L + V| for H = (L + V) /
+ * |L + V|, so H itself is never scaled; where L + V cancels (|L + V| <= 1e-20)
+ * H falls back to N, so N.H = N.N. */
+inline real_v specular_term(vec3 N, vec3 L, vec3 V, real_v n, real_v ndl, real_v ndv)
 {
 #ifdef SPECULAR_PHONG
-    vec3 Rv = v3_sub(v3_scale(N, R(2.0) * v3_dot(N, L)), L);
-    real_v s = v3_dot(Rv, V);
+    real_v s = reflect_dot_view(L, V, ndl, ndv);
 #else
-    vec3 H = v3_normalize_or(v3_add(L, V), N);
-    real_v s = v3_dot(N, H);
+    real_v len = v3_len(v3_add(L, V));
+    mask_v ok = len > (real_v)(R(1e-20));
+    real_v s = SEL(v3_dot(N, N), (ndl + ndv) / SEL((real_v)(R(1.0)), len, ok), ok);
 #endif
     return spec_pow(max_k(s, R(0.0)), n);
 }
@@ -248,6 +260,7 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
     global const real *eye = lights + (N_LIGHTS - 1) * LIGHT_STRIDE;
     V = v3_normalize_or(v3_sub(v3_splat(eye[LIGHT_VEC], eye[LIGHT_VEC + 1], eye[LIGHT_VEC + 2]), P), V);
 #endif
+    const real_v ndv = v3_dot(N, V); /* every light's R.V (reflect_dot_view) */
     CLR_LIGHT_LOOP {
         global const real *lp = lights + l * LIGHT_STRIDE;
         int type = light_type(l, lp);
@@ -274,8 +287,7 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
             }
             real_v ndl = v3_dot(N, L);
             df = max_k(att * ndl, R(0.0));
-            vec3 Rv = v3_sub(v3_scale(N, R(2.0) * ndl), L);
-            sf = SEL(zero, att * spec_pow(max_k(v3_dot(Rv, V), R(1e-5)), m.n), df > zero);
+            sf = SEL(zero, att * spec_pow(max_k(reflect_dot_view(L, V, ndl, ndv), R(1e-5)), m.n), df > zero);
         }
         light_sums_add(a, l, lp, df, sf, take, m);
     }
@@ -290,6 +302,7 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
                              int n_lights, mask_v take)
 {
     const real_v zero = (real_v)(R(0.0));
+    const real_v ndv = v3_dot(N, V); /* every light's specular term */
     CLR_LIGHT_LOOP {
         global const real *lp = lights + l * LIGHT_STRIDE;
         vec3 L;
@@ -308,7 +321,7 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
         df = att * max_k(ndl, R(0.0));
 #endif
 #ifndef NO_SPECULAR
-        sf = SEL(zero, att * specular_term(N, L, V, m.n), ndl > zero);
+        sf = SEL(zero, att * specular_term(N, L, V, m.n, ndl, ndv), ndl > zero);
 #endif
         light_sums_add(a, l, lp, df, sf, take, m);
     }

@@ -8,6 +8,8 @@
  *   otherwise        per-sample visibility: every sample shades the triangle
  *                    the raster pass found for it (flat, gouraud, phong,
  *                    quadratic at one sample; supersample at many)
+ *   MODE_SUPERSAMPLE the supersample mode (many samples): the barycentrics'
+ *                    affine form, set up once per change of triangle
  *   MODE_TOKSVIG     one sample per pixel, Toksvig's exponent lowered by the
  *                    spread of the normal field over the footprint
  *   NORMALS_QUADRATIC, FIELD_{EXTEND,ENLARGED,HYBRID}, EDGES_CLIP,
@@ -223,8 +225,16 @@ inline light_sums footprint_sum(tri_v T, footprint_v F, global const real *cam, 
         vec3 N = footprint_normal_at(T, F, Q, P, &accepted);
         if (checked)
             accepted = accepted && hit;
-        light_sums_point(&sums, P, N, view_vector(cam, P), SAMPLE_MATERIAL(T, bary_eval(F.bary, P)), lights,
-                         n_lights, accepted);
+#ifdef FOOTPRINT_ELLIPSE
+        vec3 V = view_vector(cam, P); /* the disk's points are not on the sample rays */
+#else
+        /* where the clamp leaves it (k = 0), P is on its sample's ray; in the loop without the
+         * clamp, every covered lane's is (a lane whose ray misses is not accepted) */
+        vec3 V = view_along_ray(cam, ray_direction(cam, px + offsets[2 * s], py + offsets[2 * s + 1]));
+        if (clamp)
+            V = v3_select(view_vector(cam, P), V, F.clamp.k == (real_v)(R(0.0)));
+#endif
+        light_sums_point(&sums, P, N, V, SAMPLE_MATERIAL(T, bary_eval(F.bary, P)), lights, n_lights, accepted);
     }
     return sums;
 }
@@ -415,15 +425,13 @@ inline vec3 footprint_pilot(tri_v T, footprint_v F, global const real *cam, real
 #else
 /* One sample of the triangle seen through it, the classic modes' normals (inlined: the
  * triangle's lane struct stays in registers); M: T's eq. (2) midpoints, taken where T was
- * gathered. */
+ * gathered; V: the view vector at P, c: P's signed barycentrics. */
 CLR_INLINE_HOT
-inline vec3 visible_sample(tri_v T, edge_midpoints M, vec3 P, global const real *cam, global const real *lights,
-                           int n_lights, real ambient)
+inline vec3 visible_sample(tri_v T, edge_midpoints M, vec3 P, vec3 V, vec3 c, global const real *cam,
+                           global const real *lights, int n_lights, real ambient)
 {
-    vec3 V = view_vector(cam, P);
 #ifdef MODE_GOURAUD
     /* genuine Gouraud: light each vertex at its own position, interpolate colours */
-    vec3 c = bary_signed(P, T.A, T.B, T.C, T.Ng);
     const real_v o = (real_v)(R(1.0)), z = (real_v)(R(0.0)); /* each vertex's own colour */
     vec3 I1 = shade_point(T.A, face_viewer(T.NA, T.Ng, V), view_vector(cam, T.A), SAMPLE_MATERIAL(T, v3(o, z, z)),
                           lights, n_lights, ambient);
@@ -433,7 +441,6 @@ inline vec3 visible_sample(tri_v T, edge_midpoints M, vec3 P, global const real 
                           lights, n_lights, ambient);
     return v3_madd(v3_madd(v3_scale(I1, c.x), c.y, I2), c.z, I3);
 #else
-    vec3 c = bary_signed(P, T.A, T.B, T.C, T.Ng);
 #ifdef MODE_FLAT
     vec3 N = T.Ng;
 #else
@@ -665,6 +672,9 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
     int_v last = (int_v)(-2); /* no id: the first sample gathers */
     tri_v Tid;
     edge_midpoints Mid; /* Tid's, computed with it (the linear field does not read them) */
+#ifdef MODE_SUPERSAMPLE
+    bary_affine Bid; /* Tid's barycentrics as affine functions of the plane point, set up with it */
+#endif
     for (int s = 0; s < n_samples; ++s) {
         real ox = offsets[2 * s], oy = offsets[2 * s + 1];
         int_v id = gather_int(vis, pix * n_samples + s, 1, 0);
@@ -673,6 +683,9 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
             Tid = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));
             Tid = WITH_COLOUR_DATA(Tid, attr, table, tri_mat, mats, id);
             Mid = spherical_midpoints(Tid.NA, Tid.NB, Tid.NC);
+#ifdef MODE_SUPERSAMPLE
+            Bid = bary_affine_vertex(Tid.A, Tid.B, Tid.C, Tid.Ng);
+#endif
             last = id;
         }
         tri_v T = Tid;
@@ -680,11 +693,17 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
         mask_v hit; real_v t;
         vec3 D = ray_direction(cam, x, y);
         vec3 P = ray_plane(ray_origin(cam, x, y), D, T.A, T.Ng, &hit, &t);
-        T = FACING_MATERIAL(T, mats, tri_mat, id, v3_dot(T.Ng, view_vector(cam, P)) < (real_v)(R(0.0)));
+        vec3 V = view_along_ray(cam, D);
+        T = FACING_MATERIAL(T, mats, tri_mat, id, v3_dot(T.Ng, V) < (real_v)(R(0.0)));
 #ifdef MODE_TOKSVIG
         vec3 I = toksvig_sample(T, P, D, t, cam, lights, n_lights, ambient, MAX_ANISOTROPY);
 #else
-        vec3 I = visible_sample(T, Mid, P, cam, lights, n_lights, ambient);
+#ifdef MODE_SUPERSAMPLE
+        vec3 c = bary_eval(Bid, P); /* per change of triangle, not per sample: bary_affine_vertex */
+#else
+        vec3 c = bary_signed(P, T.A, T.B, T.C, T.Ng);
+#endif
+        vec3 I = visible_sample(T, Mid, P, V, c, cam, lights, n_lights, ambient);
 #endif
         sum = v3_add(sum, v3_select(background, I, covered));
     }
