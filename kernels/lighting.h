@@ -95,8 +95,10 @@ inline real_v reflect_dot_view(vec3 L, vec3 V, real_v ndl, real_v ndv)
 
 /* Specular factor for unit N, L, V, given ndl = N.L and ndv = N.V (the point's,
  * shared by its lights).  Blinn: N.H = (N.L + N.V) / |L + V| for H = (L + V) /
- * |L + V|, so H itself is never scaled; where L + V cancels (|L + V| <= 1e-20)
- * H falls back to N, so N.H = N.N. */
+ * |L + V|, so H itself is never scaled, and 1 / |L + V|, which does not depend on
+ * N, is taken while N is (the sample's longest chain of dependent operations runs
+ * through N: a product, not a division, after it); where L + V cancels
+ * (|L + V| <= 1e-20) H falls back to N, so N.H = N.N. */
 inline real_v specular_term(vec3 N, vec3 L, vec3 V, real_v n, real_v ndl, real_v ndv)
 {
 #ifdef SPECULAR_PHONG
@@ -104,7 +106,8 @@ inline real_v specular_term(vec3 N, vec3 L, vec3 V, real_v n, real_v ndl, real_v
 #else
     real_v len = v3_len(v3_add(L, V));
     mask_v ok = len > (real_v)(R(1e-20));
-    real_v s = SEL(v3_dot(N, N), (ndl + ndv) / SEL((real_v)(R(1.0)), len, ok), ok);
+    real_v inv = R(1.0) / SEL((real_v)(R(1.0)), len, ok);
+    real_v s = SEL(v3_dot(N, N), (ndl + ndv) * inv, ok);
 #endif
     return spec_pow(max_k(s, R(0.0)), n);
 }

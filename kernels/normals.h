@@ -64,12 +64,12 @@ inline edge_midpoints spherical_midpoints(vec3 N1, vec3 N2, vec3 N3)
 CLR_INLINE_HOT /* per sample: the wheel's PoCL 3.0 left normal_quadratic out of line */
 inline vec3 normal_quadratic_at(vec3 c, vec3 N1, vec3 N2, vec3 N3, edge_midpoints M)
 {
-    vec3 n = v3_scale(N1, c.x * (R(2.0) * c.x - R(1.0)));
-    n = v3_madd(n, c.y * (R(2.0) * c.y - R(1.0)), N2);
-    n = v3_madd(n, c.z * (R(2.0) * c.z - R(1.0)), N3);
-    n = v3_madd(n, R(4.0) * c.x * c.y, M.M12);
-    n = v3_madd(n, R(4.0) * c.y * c.z, M.M23);
-    n = v3_madd(n, R(4.0) * c.z * c.x, M.M31);
+    /* summed as three pairs: two multiply-adds and two additions deep, not six multiply-adds
+     * (the sample's longest dependent chain runs through N) */
+    vec3 n1 = v3_madd(v3_scale(N1, c.x * (R(2.0) * c.x - R(1.0))), R(4.0) * c.x * c.y, M.M12);
+    vec3 n2 = v3_madd(v3_scale(N2, c.y * (R(2.0) * c.y - R(1.0))), R(4.0) * c.y * c.z, M.M23);
+    vec3 n3 = v3_madd(v3_scale(N3, c.z * (R(2.0) * c.z - R(1.0))), R(4.0) * c.z * c.x, M.M31);
+    vec3 n = v3_add(v3_add(n1, n2), n3);
     return normalize_or_dominant(n, c, N1, N2, N3);
 }
 
