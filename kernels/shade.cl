@@ -675,9 +675,34 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
 #ifdef MODE_SUPERSAMPLE
     bary_affine Bid; /* Tid's barycentrics as affine functions of the plane point, set up with it */
 #endif
+#if defined(MODE_SUPERSAMPLE) && defined(TRI_TRANSPOSE)
+    /* The lanes' ids 8 samples at a time: 8 vector loads of 8 consecutive ids (one lane's
+     * pixel's samples) and the 8 x 8 transpose of triangles.h, where the per-sample strided
+     * gather was 8 scalar loads and inserts per sample (perf: about 40 of the loop's
+     * instructions at x16).  The same ids; all 8 lanes in the image and n_samples a multiple
+     * of 8, else the gather. */
+    const bool id_blocks = (n_samples % 8 == 0) && (col0 + VW <= W);
+    int_v id_block[8];
+#endif
     for (int s = 0; s < n_samples; ++s) {
         real ox = offsets[2 * s], oy = offsets[2 * s + 1];
+#if defined(MODE_SUPERSAMPLE) && defined(TRI_TRANSPOSE)
+        int_v id;
+        if (id_blocks) {
+            if ((s & 7) == 0) {
+                global const int *first = vis + (row * W + col0) * n_samples + s;
+                int_v rows[8];
+                for (int l = 0; l < 8; ++l)
+                    rows[l] = CLR_CAT(CLR_BI(vload), 8)(0, first + l * n_samples);
+                CLR_TRANSPOSE(rows, id_block);
+            }
+            id = id_block[s & 7];
+        } else {
+            id = gather_int(vis, pix * n_samples + s, 1, 0);
+        }
+#else
         int_v id = gather_int(vis, pix * n_samples + s, 1, 0);
+#endif
         mask_v covered = TO_MASK_V(id >= (int_v)(0));
         if (!ALL(id == last)) {
             Tid = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));

@@ -246,11 +246,13 @@ def test_one_lane_matches_simd_lanes(renderer, mode, samples):
 
 
 @pytest.mark.parametrize("mode,samples,footprint", [("phong", None, "quad"), ("footprint", 9, "quad"),
-                                                    ("footprint", 4, "ellipse"), ("supersample", 4, "quad")])
+                                                    ("footprint", 4, "ellipse"), ("supersample", 4, "quad"),
+                                                    ("supersample", 16, "quad")])
 def test_fast_paths_give_the_same_image(renderer, mode, samples, footprint):
     """The shortcuts are exact: the transposed triangle gather (16 lanes) against the span
-    copies, the lane-mask OR/AND trees against the any()/all() builtins, and the footprint loop
-    without ray tests and clamp against the general loop, on a torus seen at grazing angles
+    copies, supersample's transposed blocks of 8 samples' ids (x16; 45 columns: a partial vector
+    at each row's end takes the gather) against the per-sample gather, the lane-mask OR/AND trees
+    against the any()/all() builtins, and the footprint loop without ray tests and clamp against the general loop, on a torus seen at grazing angles
     (footprints of both kinds side by side)."""
     cam = Camera(position=(0.0, -4.0, 0.6), focal_point=(0.0, 0.0, 0.0), view_up=(0.0, 0.0, 1.0), view_angle=45.0)
     scene = Scene(objects=[SceneObject(meshes.torus(1.0, 0.35, 24, 12), MATERIAL)],
