@@ -10,6 +10,7 @@
 #ifndef CLR_LIGHTING_H
 #define CLR_LIGHTING_H
 #include "common.h"
+#include "normals.h" /* normal_s */
 
 /* A material record (clrender/layout.py MATERIAL; clrender/prepare.py pack_materials): colour C,
  * ka, kd, ks, n, unlit, ambient colour Ca, specular colour Cs, the colour data's kind and table
@@ -98,8 +99,8 @@ inline real_v reflect_dot_view(vec3 L, vec3 V, real_v ndl, real_v ndv)
  * |L + V|, so H itself is never scaled, and 1 / |L + V|, which does not depend on
  * N, is taken while N is (the sample's longest chain of dependent operations runs
  * through N: a product, not a division, after it); where L + V cancels
- * (|L + V| <= 1e-20) H falls back to N, so N.H = N.N. */
-inline real_v specular_term(vec3 N, vec3 L, vec3 V, real_v n, real_v ndl, real_v ndv)
+ * (|L + V| <= 1e-20) H falls back to N, so N.H = 1. */
+inline real_v specular_term(vec3 L, vec3 V, real_v n, real_v ndl, real_v ndv)
 {
 #ifdef SPECULAR_PHONG
     real_v s = reflect_dot_view(L, V, ndl, ndv);
@@ -107,7 +108,7 @@ inline real_v specular_term(vec3 N, vec3 L, vec3 V, real_v n, real_v ndl, real_v
     real_v len = v3_len(v3_add(L, V));
     mask_v ok = len > (real_v)(R(1e-20));
     real_v inv = R(1.0) / SEL((real_v)(R(1.0)), len, ok);
-    real_v s = SEL(v3_dot(N, N), (ndl + ndv) * inv, ok);
+    real_v s = SEL((real_v)(R(1.0)), (ndl + ndv) * inv, ok);
 #endif
     return spec_pow(max_k(s, R(0.0)), n);
 }
@@ -253,17 +254,18 @@ inline void light_sums_count(light_sums *a, material_v m, mask_v take)
 
 inline int is_light_row(int type) { return type != LIGHT_SPOT_AXIS && type != LIGHT_VTK_EYE; }
 
-/* Every light's factors at P, added to `a` where `take` holds. */
+/* Every light's factors at P, added to `a` where `take` holds; Ns: the unit normal
+ * N = Ns.n Ns.inv (normals.h normal_s). */
 CLR_INLINE_HOT /* per footprint sample: inlined, so each light's sums stay in registers */
-inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m, global const real *lights,
-                             int n_lights, mask_v take)
+inline void light_sums_point_scaled(light_sums *a, vec3 P, normal_s Ns, vec3 V, material_v m,
+                                    global const real *lights, int n_lights, mask_v take)
 {
     const real_v zero = (real_v)(R(0.0));
 #ifdef PARALLEL
     global const real *eye = lights + (N_LIGHTS - 1) * LIGHT_STRIDE;
     V = v3_normalize_or(v3_sub(v3_splat(eye[LIGHT_VEC], eye[LIGHT_VEC + 1], eye[LIGHT_VEC + 2]), P), V);
 #endif
-    const real_v ndv = v3_dot(N, V); /* every light's R.V (reflect_dot_view) */
+    const real_v ndv = v3_dot(Ns.n, V) * Ns.inv; /* every light's R.V (reflect_dot_view) */
     CLR_LIGHT_LOOP {
         global const real *lp = lights + l * LIGHT_STRIDE;
         int type = light_type(l, lp);
@@ -271,14 +273,14 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
         vec3 L = v3_splat(-lp[LIGHT_VEC], -lp[LIGHT_VEC + 1], -lp[LIGHT_VEC + 2]); /* towards the light */
         real_v df, sf;
         if (type == LIGHT_VTK_HEADLIGHT) {
-            df = max_k(v3_dot(N, L), R(1e-6));
+            df = max_k(v3_dot(Ns.n, L) * Ns.inv, R(1e-6));
             sf = spec_pow(df, m.n);
         } else {
             real_v att = (real_v)(R(1.0));
             if (type == LIGHT_POINT) {
                 vec3 d = v3_sub(P, v3_splat(lp[LIGHT_VEC], lp[LIGHT_VEC + 1], lp[LIGHT_VEC + 2])); /* light -> point, VTK's sense */
                 real_v dist = v3_len(d);
-                vec3 Ld = v3_normalize_or(d, v3_neg(N));
+                vec3 Ld = v3_normalize_or(d, v3_neg(normal_unit(Ns)));
                 att = R(1.0) / fmax(lp[LIGHT_ATTEN] + dist * (lp[LIGHT_ATTEN + 1] + dist * lp[LIGHT_ATTEN + 2]), (real_v)(REAL_TINY));
                 if (l + 1 < N_LIGHTS && light_type(l + 1, lp + LIGHT_STRIDE) == LIGHT_SPOT_AXIS) {
                     global const real *ax = lp + LIGHT_STRIDE;
@@ -288,7 +290,7 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
                 }
                 L = v3_neg(Ld);
             }
-            real_v ndl = v3_dot(N, L);
+            real_v ndl = v3_dot(Ns.n, L) * Ns.inv;
             df = max_k(att * ndl, R(0.0));
             sf = SEL(zero, att * spec_pow(max_k(reflect_dot_view(L, V, ndl, ndv), R(1e-5)), m.n), df > zero);
         }
@@ -299,13 +301,14 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
 #else
 inline int is_light_row(int type) { return 1; }
 
-/* Every light's factors at P (eq. (1)), added to `a` where `take` holds. */
+/* Every light's factors at P (eq. (1)), added to `a` where `take` holds; Ns: the unit
+ * normal N = Ns.n Ns.inv (normals.h normal_s). */
 CLR_INLINE_HOT /* per footprint sample: inlined, so each light's sums stay in registers */
-inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m, global const real *lights,
-                             int n_lights, mask_v take)
+inline void light_sums_point_scaled(light_sums *a, vec3 P, normal_s Ns, vec3 V, material_v m,
+                                    global const real *lights, int n_lights, mask_v take)
 {
     const real_v zero = (real_v)(R(0.0));
-    const real_v ndv = v3_dot(N, V); /* every light's specular term */
+    const real_v ndv = v3_dot(Ns.n, V) * Ns.inv; /* every light's specular term */
     CLR_LIGHT_LOOP {
         global const real *lp = lights + l * LIGHT_STRIDE;
         vec3 L;
@@ -313,24 +316,32 @@ inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m
         if (light_type(l, lp) == LIGHT_POINT) {
             vec3 d = v3_sub(v3_splat(lp[LIGHT_VEC], lp[LIGHT_VEC + 1], lp[LIGHT_VEC + 2]), P);
             real_v dist = v3_len(d);
-            L = v3_normalize_or(d, N);
+            L = v3_normalize_or(d, normal_unit(Ns));
             att = R(1.0) / fmax(lp[LIGHT_ATTEN] + dist * (lp[LIGHT_ATTEN + 1] + dist * lp[LIGHT_ATTEN + 2]), (real_v)(REAL_TINY));
         } else {
             L = v3_splat(-lp[LIGHT_VEC], -lp[LIGHT_VEC + 1], -lp[LIGHT_VEC + 2]); /* towards the light */
         }
-        real_v ndl = v3_dot(N, L);
+        real_v ndl = v3_dot(Ns.n, L) * Ns.inv;
         real_v df = zero, sf = zero;
 #ifndef NO_DIFFUSE
         df = att * max_k(ndl, R(0.0));
 #endif
 #ifndef NO_SPECULAR
-        sf = SEL(zero, att * specular_term(N, L, V, m.n, ndl, ndv), ndl > zero);
+        sf = SEL(zero, att * specular_term(L, V, m.n, ndl, ndv), ndl > zero);
 #endif
         light_sums_add(a, l, lp, df, sf, take, m);
     }
     light_sums_count(a, m, take);
 }
 #endif /* VTK_LIGHTING */
+
+/* light_sums_point_scaled for a unit normal N. */
+CLR_INLINE_HOT
+inline void light_sums_point(light_sums *a, vec3 P, vec3 N, vec3 V, material_v m, global const real *lights,
+                             int n_lights, mask_v take)
+{
+    light_sums_point_scaled(a, P, normal_s_of(N), V, m, lights, n_lights, take);
+}
 
 /* The colour of the summed points (eq. (1) summed, see light_sums):
  *   I = Ia ka Ca + kd C D + ks Cs S
@@ -369,13 +380,20 @@ inline vec3 light_sums_colour(light_sums a, material_v m, global const real *lig
               amb * A.z + m.kd * Cd.z * D.z + m.ks * Cs.z * S.z);
 }
 
+/* Eq. (1) at surface point P with unit normal Ns.n Ns.inv and unit view vector V. */
+inline vec3 shade_point_scaled(vec3 P, normal_s Ns, vec3 V, material_v m, global const real *lights,
+                               int n_lights, real ambient)
+{
+    light_sums a = light_sums_zero();
+    light_sums_point_scaled(&a, P, Ns, V, m, lights, n_lights, MASK_TRUE);
+    return light_sums_colour(a, m, lights, n_lights, ambient);
+}
+
 /* Eq. (1) at surface point P with unit normal N and unit view vector V. */
 inline vec3 shade_point(vec3 P, vec3 N, vec3 V, material_v m, global const real *lights,
                         int n_lights, real ambient)
 {
-    light_sums a = light_sums_zero();
-    light_sums_point(&a, P, N, V, m, lights, n_lights, MASK_TRUE);
-    return light_sums_colour(a, m, lights, n_lights, ambient);
+    return shade_point_scaled(P, normal_s_of(N), V, m, lights, n_lights, ambient);
 }
 
 #endif /* CLR_LIGHTING_H */

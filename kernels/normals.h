@@ -25,25 +25,54 @@ inline vec3 dominant_normal(vec3 c, vec3 N1, vec3 N2, vec3 N3)
     return v3_select(v3_select(N3, N2, two), N1, one);
 }
 
-/* The blend n normalised; the dominant vertex normal where it cancels (only
- * computed when some lane needs it: the blends run per sample). */
-inline vec3 normalize_or_dominant(vec3 n, vec3 c, vec3 N1, vec3 N2, vec3 N3)
+/* A unit normal as a vector and the reciprocal of its length, N = n inv: the lighting
+ * takes N.L and N.V as (n.L) inv and (n.V) inv (lighting.h light_sums_point_scaled), so
+ * the dot products do not wait for the square root and the division, which lie on the
+ * sample's longest chain of dependent operations. */
+typedef struct { vec3 n; real_v inv; } normal_s;
+
+inline vec3 normal_unit(normal_s N) { return v3_scale(N.n, N.inv); }
+
+inline normal_s normal_s_of(vec3 N)
 {
-    mask_v ok;
-    vec3 u = v3_normalize_ok(n, &ok);
-    if (!ALL(ok))
-        u = v3_select(dominant_normal(c, N1, N2, N3), u, ok);
-    return u;
+    normal_s r;
+    r.n = N;
+    r.inv = (real_v)(R(1.0));
+    return r;
 }
 
-/* Phong's normal: N1 c1 + N2 c2 + N3 c3, normalised. */
-inline vec3 normal_linear(vec3 c, vec3 N1, vec3 N2, vec3 N3)
+/* The blend n with the reciprocal of its length; the dominant vertex normal (and 1) where
+ * it cancels (only computed when some lane needs it: the blends run per sample). */
+inline normal_s scale_or_dominant(vec3 n, vec3 c, vec3 N1, vec3 N2, vec3 N3)
+{
+    real_v len = v3_len(n);
+    mask_v ok = len > (real_v)(R(1e-20));
+    normal_s r;
+    r.n = n;
+    r.inv = R(1.0) / SEL((real_v)(R(1.0)), len, ok);
+    if (!ALL(ok)) {
+        r.n = v3_select(dominant_normal(c, N1, N2, N3), n, ok);
+        r.inv = SEL((real_v)(R(1.0)), r.inv, ok);
+    }
+    return r;
+}
+
+/* The blend n normalised; the dominant vertex normal where it cancels. */
+inline vec3 normalize_or_dominant(vec3 n, vec3 c, vec3 N1, vec3 N2, vec3 N3)
+{
+    return normal_unit(scale_or_dominant(n, c, N1, N2, N3));
+}
+
+/* Phong's normal: N1 c1 + N2 c2 + N3 c3, normalised (as a normal_s). */
+inline normal_s normal_linear_s(vec3 c, vec3 N1, vec3 N2, vec3 N3)
 {
     vec3 n = v3_scale(N1, c.x);
     n = v3_madd(n, c.y, N2);
     n = v3_madd(n, c.z, N3);
-    return normalize_or_dominant(n, c, N1, N2, N3);
+    return scale_or_dominant(n, c, N1, N2, N3);
 }
+
+inline vec3 normal_linear(vec3 c, vec3 N1, vec3 N2, vec3 N3) { return normal_unit(normal_linear_s(c, N1, N2, N3)); }
 
 /* Eq. (2)'s spherical edge midpoints, which depend on the triangle only: a loop over
  * samples whose triangle can change from one sample to the next (supersample) takes them
@@ -62,7 +91,7 @@ inline edge_midpoints spherical_midpoints(vec3 N1, vec3 N2, vec3 N3)
 /* Eq. (2): the 6-node quadratic triangle through the vertex normals and the
  * spherical edge midpoints M; its weights go negative, so normalise and guard. */
 CLR_INLINE_HOT /* per sample: the wheel's PoCL 3.0 left normal_quadratic out of line */
-inline vec3 normal_quadratic_at(vec3 c, vec3 N1, vec3 N2, vec3 N3, edge_midpoints M)
+inline normal_s normal_quadratic_at_s(vec3 c, vec3 N1, vec3 N2, vec3 N3, edge_midpoints M)
 {
     /* summed as three pairs: two multiply-adds and two additions deep, not six multiply-adds
      * (the sample's longest dependent chain runs through N) */
@@ -70,7 +99,13 @@ inline vec3 normal_quadratic_at(vec3 c, vec3 N1, vec3 N2, vec3 N3, edge_midpoint
     vec3 n2 = v3_madd(v3_scale(N2, c.y * (R(2.0) * c.y - R(1.0))), R(4.0) * c.y * c.z, M.M23);
     vec3 n3 = v3_madd(v3_scale(N3, c.z * (R(2.0) * c.z - R(1.0))), R(4.0) * c.z * c.x, M.M31);
     vec3 n = v3_add(v3_add(n1, n2), n3);
-    return normalize_or_dominant(n, c, N1, N2, N3);
+    return scale_or_dominant(n, c, N1, N2, N3);
+}
+
+CLR_INLINE_HOT
+inline vec3 normal_quadratic_at(vec3 c, vec3 N1, vec3 N2, vec3 N3, edge_midpoints M)
+{
+    return normal_unit(normal_quadratic_at_s(c, N1, N2, N3, M));
 }
 
 inline vec3 normal_quadratic(vec3 c, vec3 N1, vec3 N2, vec3 N3)
@@ -79,15 +114,21 @@ inline vec3 normal_quadratic(vec3 c, vec3 N1, vec3 N2, vec3 N3)
 }
 
 /* The build's normal interpolation (--normals), with the triangle's midpoints M
- * (spherical_midpoints; unused by the linear field). */
+ * (spherical_midpoints; unused by the linear field), as a normal_s. */
+CLR_INLINE_HOT
+inline normal_s normal_field_at_s(vec3 c, vec3 N1, vec3 N2, vec3 N3, edge_midpoints M)
+{
+#ifdef NORMALS_QUADRATIC
+    return normal_quadratic_at_s(c, N1, N2, N3, M);
+#else
+    return normal_linear_s(c, N1, N2, N3);
+#endif
+}
+
 CLR_INLINE_HOT
 inline vec3 normal_field_at(vec3 c, vec3 N1, vec3 N2, vec3 N3, edge_midpoints M)
 {
-#ifdef NORMALS_QUADRATIC
-    return normal_quadratic_at(c, N1, N2, N3, M);
-#else
-    return normal_linear(c, N1, N2, N3);
-#endif
+    return normal_unit(normal_field_at_s(c, N1, N2, N3, M));
 }
 
 /* The build's normal interpolation (--normals). */

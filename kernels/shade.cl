@@ -141,18 +141,29 @@ inline field_nodes footprint_field_nodes(tri_v T)
     return Q;
 }
 
-/* The normal field at barycentrics c of the footprint's plane, T's nodes Q given. */
+/* The normal field at barycentrics c of the footprint's plane, T's nodes Q given (a
+ * normal_s: the lighting scales its dot products, normals.h). */
+CLR_INLINE_HOT
+inline normal_s footprint_field_at_s(tri_v T, vec3 c, field_nodes Q)
+{
+#if defined(FIELD_ENLARGED)
+    return normal_field_at_s(bary_enlarged(c), T.ENA, T.ENB, T.ENC, Q.EM);
+#elif defined(FIELD_HYBRID)
+    normal_s e = normal_field_at_s(bary_enlarged(c), T.ENA, T.ENB, T.ENC, Q.EM);
+    normal_s o = normal_field_at_s(c, T.NA, T.NB, T.NC, Q.M);
+    mask_v inside = inside_signed(c);
+    e.n = v3_select(e.n, o.n, inside);
+    e.inv = SEL(e.inv, o.inv, inside);
+    return e;
+#else /* FIELD_EXTEND: the original field continued past the edges */
+    return normal_field_at_s(c, T.NA, T.NB, T.NC, Q.M);
+#endif
+}
+
 CLR_INLINE_HOT
 inline vec3 footprint_field_at(tri_v T, vec3 c, field_nodes Q)
 {
-#if defined(FIELD_ENLARGED)
-    return normal_field_at(bary_enlarged(c), T.ENA, T.ENB, T.ENC, Q.EM);
-#elif defined(FIELD_HYBRID)
-    return v3_select(normal_field_at(bary_enlarged(c), T.ENA, T.ENB, T.ENC, Q.EM),
-                     normal_field_at(c, T.NA, T.NB, T.NC, Q.M), inside_signed(c));
-#else /* FIELD_EXTEND: the original field continued past the edges */
-    return normal_field_at(c, T.NA, T.NB, T.NC, Q.M);
-#endif
+    return normal_unit(footprint_field_at_s(T, c, Q));
 }
 
 /* The normal field at barycentrics c of the footprint's plane. */
@@ -164,17 +175,17 @@ inline vec3 footprint_field(tri_v T, vec3 c)
 
 /* The normal field at footprint point P, and whether P counts (T faces the observer). */
 CLR_INLINE_HOT /* called per sample: inlined, the sample loop hoists the per-triangle work */
-inline vec3 footprint_normal_at(tri_v T, footprint_v F, field_nodes Q, vec3 P, mask_v *accepted)
+inline normal_s footprint_normal_at(tri_v T, footprint_v F, field_nodes Q, vec3 P, mask_v *accepted)
 {
     vec3 c = bary_eval(F.bary, P);
     *accepted = footprint_accepts(T, P, c);
-    return footprint_field_at(T, c, Q);
+    return footprint_field_at_s(T, c, Q);
 }
 
 CLR_INLINE_HOT
 inline vec3 footprint_normal(tri_v T, footprint_v F, vec3 P, mask_v *accepted)
 {
-    return footprint_normal_at(T, F, footprint_field_nodes(T), P, accepted);
+    return normal_unit(footprint_normal_at(T, F, footprint_field_nodes(T), P, accepted));
 }
 
 /* One footprint sample at plane point P: its colour, and whether it counts. */
@@ -222,11 +233,17 @@ inline light_sums footprint_sum(tri_v T, footprint_v F, global const real *cam, 
     for (int s = 0; s < n_samples; ++s) {
         mask_v hit, accepted;
         vec3 P = footprint_point(F, T, cam, px, py, offsets[2 * s], offsets[2 * s + 1], &hit, clamp, checked);
-        vec3 N = footprint_normal_at(T, F, Q, P, &accepted);
+        normal_s N = footprint_normal_at(T, F, Q, P, &accepted);
         if (checked)
             accepted = accepted && hit;
 #ifdef FOOTPRINT_ELLIPSE
-        vec3 V = view_vector(cam, P); /* the disk's points are not on the sample rays */
+        /* the disk's points are not on the sample rays, but for its centre (offset (0.5, 0.5),
+         * P = Pc), which is on the pixel's centre ray, as in the one-sample modes */
+        vec3 V;
+        if (offsets[2 * s] == R(0.5) && offsets[2 * s + 1] == R(0.5))
+            V = view_along_ray(cam, ray_direction(cam, px + R(0.5), py + R(0.5)));
+        else
+            V = view_vector(cam, P);
 #else
         /* where the clamp leaves it (k = 0), P is on its sample's ray; in the loop without the
          * clamp, every covered lane's is (a lane whose ray misses is not accepted) */
@@ -234,7 +251,8 @@ inline light_sums footprint_sum(tri_v T, footprint_v F, global const real *cam, 
         if (clamp)
             V = v3_select(view_vector(cam, P), V, F.clamp.k == (real_v)(R(0.0)));
 #endif
-        light_sums_point(&sums, P, N, V, SAMPLE_MATERIAL(T, bary_eval(F.bary, P)), lights, n_lights, accepted);
+        light_sums_point_scaled(&sums, P, N, V, SAMPLE_MATERIAL(T, bary_eval(F.bary, P)), lights, n_lights,
+                                accepted);
     }
     return sums;
 }
@@ -442,11 +460,12 @@ inline vec3 visible_sample(tri_v T, edge_midpoints M, vec3 P, vec3 V, vec3 c, gl
     return v3_madd(v3_madd(v3_scale(I1, c.x), c.y, I2), c.z, I3);
 #else
 #ifdef MODE_FLAT
-    vec3 N = T.Ng;
+    normal_s N = normal_s_of(T.Ng);
 #else
-    vec3 N = normal_field_at(c, T.NA, T.NB, T.NC, M);
+    normal_s N = normal_field_at_s(c, T.NA, T.NB, T.NC, M);
 #endif
-    return shade_point(P, face_viewer(N, T.Ng, V), V, SAMPLE_MATERIAL(T, c), lights, n_lights, ambient);
+    N.n = face_viewer(N.n, T.Ng, V);
+    return shade_point_scaled(P, N, V, SAMPLE_MATERIAL(T, c), lights, n_lights, ambient);
 #endif
 }
 
