@@ -112,6 +112,15 @@ class MathKernels:
         args = np.broadcast_arrays(*(np.asarray(x, float).reshape(-1, 3) for x in (P0, P, A, B, C, Ng)))
         return self._vec_fn("t_bary_affine", list(args))
 
+    def bary_affine_vertex(self, P, A, B, C, Ng=None):
+        """Signed barycentrics of P from their affine form about vertex A (supersample's)."""
+        if Ng is None:
+            A_, B_, C_ = (np.asarray(x, float).reshape(-1, 3) for x in (A, B, C))
+            Ng = np.cross(B_ - A_, C_ - A_)
+            Ng = Ng / np.maximum(np.linalg.norm(Ng, axis=1, keepdims=True), 1e-300)
+        args = np.broadcast_arrays(*(np.asarray(x, float).reshape(-1, 3) for x in (P, A, B, C, Ng)))
+        return self._vec_fn("t_bary_affine_vertex", list(args))
+
     def bary_enlarged(self, c):
         """Barycentrics w.r.t. eq. (4)'s enlarged triangle from those w.r.t. the original."""
         return self._vec_fn("t_bary_enlarged", [np.asarray(c, float).reshape(-1, 3)])

@@ -47,6 +47,15 @@ __kernel void t_bary_affine(global const real *P0, global const real *P, global 
     st3(out, i, bary_eval(b, ld3(P, i)));
 }
 
+/* bary_eval(bary_affine_vertex(A, B, C, Ng), P): the supersample loop's barycentrics */
+__kernel void t_bary_affine_vertex(global const real *P, global const real *A, global const real *B,
+                                   global const real *C, global const real *Ng, int n, global real *out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    st3(out, i, bary_eval(bary_affine_vertex(ld3(A, i), ld3(B, i), ld3(C, i), ld3(Ng, i)), ld3(P, i)));
+}
+
 /* bary_enlarged(c): eq. (4)'s enlarged triangle's coordinates from the original's */
 __kernel void t_bary_enlarged(global const real *c, int n, global real *out)
 {

@@ -137,6 +137,36 @@ def test_bary_affine_hard_cases(mk):
 
 @SETTINGS
 @given(tris=tri_arrays, w=weight_arrays)
+def test_bary_affine_vertex_random(mk, tris, w):
+    """Supersample's affine barycentrics about vertex A (c(A) = (1, 0, 0) exactly) against the
+    float64 signed barycentrics at P, as bary_signed's tolerance."""
+    A, B, C, P, _ = fat_triangles(*rounded(mk, tris, w))
+    P = rounded(mk, P)
+    got = mk.bary_affine_vertex(P, A, B, C)
+    assert_finite(got)
+    np.testing.assert_allclose(got, ref.signed_barycentrics(P, A, B, C), rtol=0, atol=tol(mk))
+
+
+def test_bary_affine_vertex_hard_cases(mk):
+    """A triangle 1e3 from the origin, a degenerate one ((1, 0, 0) everywhere, as bary_signed),
+    and a needle (width 1e-4 of its length), whose coordinates the affine form gets within 1e-3
+    in float32, as the footprint's (test_bary_affine_hard_cases)."""
+    off = np.array([1000.0, -2000.0, 500.0])
+    Aq, Bq, Cq = rounded(mk, np.array([0.0, 0, 0]) + off, np.array([1e3, 0, 0]) + off, np.array([0.0, 1e3, 0]) + off)
+    Pq = rounded(mk, np.array([[310.0, 290, 0], [-5, 2, 0], [0.0, 0, 0]]) + off)
+    got = mk.bary_affine_vertex(Pq, Aq, Bq, Cq)
+    np.testing.assert_allclose(got, ref.signed_barycentrics(Pq, Aq, Bq, Cq), atol=tol(mk))
+    assert np.all(got[2] == [1.0, 0.0, 0.0])
+    A, B, C = np.array([0.0, 0, 0]), np.array([1.0, 0, 0]), np.array([0.5, 1e-4, 0])
+    P = np.array([[0.5, 0.25e-4, 0.0], [0.1, 0.1e-4, 0.0], [0.9, -1e-5, 0.0], [0.5, 0.5e-4, 3.0]])
+    Aq, Bq, Cq, Pq = rounded(mk, A, B, C, P)
+    np.testing.assert_allclose(mk.bary_affine_vertex(Pq, Aq, Bq, Cq), ref.signed_barycentrics(Pq, Aq, Bq, Cq),
+                               atol=tol(mk, 1e-3 if mk.precision == "float32" else 1e-12))
+    assert np.all(mk.bary_affine_vertex(P, A, A, A, Ng=[0.0, 0, 1]) == [1.0, 0.0, 0.0])
+
+
+@SETTINGS
+@given(tris=tri_arrays, w=weight_arrays)
 def test_bary_enlarged_random(mk, tris, w):
     """Eq. (4)'s enlarged triangle's signed barycentrics from the original's against the
     float64 barycentrics computed on the enlarged vertices themselves."""
