@@ -8,6 +8,8 @@
  *   otherwise        per-sample visibility: every sample shades the triangle
  *                    the raster pass found for it (flat, gouraud, phong,
  *                    quadratic at one sample; supersample at many)
+ *   MODE_SUPERSAMPLE the supersample mode (many samples): the barycentrics'
+ *                    affine form, set up once per change of triangle
  *   MODE_TOKSVIG     one sample per pixel, Toksvig's exponent lowered by the
  *                    spread of the normal field over the footprint
  *   NORMALS_QUADRATIC, FIELD_{EXTEND,ENLARGED,HYBRID}, EDGES_CLIP,
@@ -139,18 +141,29 @@ inline field_nodes footprint_field_nodes(tri_v T)
     return Q;
 }
 
-/* The normal field at barycentrics c of the footprint's plane, T's nodes Q given. */
+/* The normal field at barycentrics c of the footprint's plane, T's nodes Q given (a
+ * normal_s: the lighting scales its dot products, normals.h). */
+CLR_INLINE_HOT
+inline normal_s footprint_field_at_s(tri_v T, vec3 c, field_nodes Q)
+{
+#if defined(FIELD_ENLARGED)
+    return normal_field_at_s(bary_enlarged(c), T.ENA, T.ENB, T.ENC, Q.EM);
+#elif defined(FIELD_HYBRID)
+    normal_s e = normal_field_at_s(bary_enlarged(c), T.ENA, T.ENB, T.ENC, Q.EM);
+    normal_s o = normal_field_at_s(c, T.NA, T.NB, T.NC, Q.M);
+    mask_v inside = inside_signed(c);
+    e.n = v3_select(e.n, o.n, inside);
+    e.inv = SEL(e.inv, o.inv, inside);
+    return e;
+#else /* FIELD_EXTEND: the original field continued past the edges */
+    return normal_field_at_s(c, T.NA, T.NB, T.NC, Q.M);
+#endif
+}
+
 CLR_INLINE_HOT
 inline vec3 footprint_field_at(tri_v T, vec3 c, field_nodes Q)
 {
-#if defined(FIELD_ENLARGED)
-    return normal_field_at(bary_enlarged(c), T.ENA, T.ENB, T.ENC, Q.EM);
-#elif defined(FIELD_HYBRID)
-    return v3_select(normal_field_at(bary_enlarged(c), T.ENA, T.ENB, T.ENC, Q.EM),
-                     normal_field_at(c, T.NA, T.NB, T.NC, Q.M), inside_signed(c));
-#else /* FIELD_EXTEND: the original field continued past the edges */
-    return normal_field_at(c, T.NA, T.NB, T.NC, Q.M);
-#endif
+    return normal_unit(footprint_field_at_s(T, c, Q));
 }
 
 /* The normal field at barycentrics c of the footprint's plane. */
@@ -162,17 +175,17 @@ inline vec3 footprint_field(tri_v T, vec3 c)
 
 /* The normal field at footprint point P, and whether P counts (T faces the observer). */
 CLR_INLINE_HOT /* called per sample: inlined, the sample loop hoists the per-triangle work */
-inline vec3 footprint_normal_at(tri_v T, footprint_v F, field_nodes Q, vec3 P, mask_v *accepted)
+inline normal_s footprint_normal_at(tri_v T, footprint_v F, field_nodes Q, vec3 P, mask_v *accepted)
 {
     vec3 c = bary_eval(F.bary, P);
     *accepted = footprint_accepts(T, P, c);
-    return footprint_field_at(T, c, Q);
+    return footprint_field_at_s(T, c, Q);
 }
 
 CLR_INLINE_HOT
 inline vec3 footprint_normal(tri_v T, footprint_v F, vec3 P, mask_v *accepted)
 {
-    return footprint_normal_at(T, F, footprint_field_nodes(T), P, accepted);
+    return normal_unit(footprint_normal_at(T, F, footprint_field_nodes(T), P, accepted));
 }
 
 /* One footprint sample at plane point P: its colour, and whether it counts. */
@@ -220,11 +233,26 @@ inline light_sums footprint_sum(tri_v T, footprint_v F, global const real *cam, 
     for (int s = 0; s < n_samples; ++s) {
         mask_v hit, accepted;
         vec3 P = footprint_point(F, T, cam, px, py, offsets[2 * s], offsets[2 * s + 1], &hit, clamp, checked);
-        vec3 N = footprint_normal_at(T, F, Q, P, &accepted);
+        normal_s N = footprint_normal_at(T, F, Q, P, &accepted);
         if (checked)
             accepted = accepted && hit;
-        light_sums_point(&sums, P, N, view_vector(cam, P), SAMPLE_MATERIAL(T, bary_eval(F.bary, P)), lights,
-                         n_lights, accepted);
+#ifdef FOOTPRINT_ELLIPSE
+        /* the disk's points are not on the sample rays, but for its centre (offset (0.5, 0.5),
+         * P = Pc), which is on the pixel's centre ray, as in the one-sample modes */
+        vec3 V;
+        if (offsets[2 * s] == R(0.5) && offsets[2 * s + 1] == R(0.5))
+            V = view_along_ray(cam, ray_direction(cam, px + R(0.5), py + R(0.5)));
+        else
+            V = view_vector(cam, P);
+#else
+        /* where the clamp leaves it (k = 0), P is on its sample's ray; in the loop without the
+         * clamp, every covered lane's is (a lane whose ray misses is not accepted) */
+        vec3 V = view_along_ray(cam, ray_direction(cam, px + offsets[2 * s], py + offsets[2 * s + 1]));
+        if (clamp)
+            V = v3_select(view_vector(cam, P), V, F.clamp.k == (real_v)(R(0.0)));
+#endif
+        light_sums_point_scaled(&sums, P, N, V, SAMPLE_MATERIAL(T, bary_eval(F.bary, P)), lights, n_lights,
+                                accepted);
     }
     return sums;
 }
@@ -415,15 +443,13 @@ inline vec3 footprint_pilot(tri_v T, footprint_v F, global const real *cam, real
 #else
 /* One sample of the triangle seen through it, the classic modes' normals (inlined: the
  * triangle's lane struct stays in registers); M: T's eq. (2) midpoints, taken where T was
- * gathered. */
+ * gathered; V: the view vector at P, c: P's signed barycentrics. */
 CLR_INLINE_HOT
-inline vec3 visible_sample(tri_v T, edge_midpoints M, vec3 P, global const real *cam, global const real *lights,
-                           int n_lights, real ambient)
+inline vec3 visible_sample(tri_v T, edge_midpoints M, vec3 P, vec3 V, vec3 c, global const real *cam,
+                           global const real *lights, int n_lights, real ambient)
 {
-    vec3 V = view_vector(cam, P);
 #ifdef MODE_GOURAUD
     /* genuine Gouraud: light each vertex at its own position, interpolate colours */
-    vec3 c = bary_signed(P, T.A, T.B, T.C, T.Ng);
     const real_v o = (real_v)(R(1.0)), z = (real_v)(R(0.0)); /* each vertex's own colour */
     vec3 I1 = shade_point(T.A, face_viewer(T.NA, T.Ng, V), view_vector(cam, T.A), SAMPLE_MATERIAL(T, v3(o, z, z)),
                           lights, n_lights, ambient);
@@ -433,13 +459,13 @@ inline vec3 visible_sample(tri_v T, edge_midpoints M, vec3 P, global const real 
                           lights, n_lights, ambient);
     return v3_madd(v3_madd(v3_scale(I1, c.x), c.y, I2), c.z, I3);
 #else
-    vec3 c = bary_signed(P, T.A, T.B, T.C, T.Ng);
 #ifdef MODE_FLAT
-    vec3 N = T.Ng;
+    normal_s N = normal_s_of(T.Ng);
 #else
-    vec3 N = normal_field_at(c, T.NA, T.NB, T.NC, M);
+    normal_s N = normal_field_at_s(c, T.NA, T.NB, T.NC, M);
 #endif
-    return shade_point(P, face_viewer(N, T.Ng, V), V, SAMPLE_MATERIAL(T, c), lights, n_lights, ambient);
+    N.n = face_viewer(N.n, T.Ng, V);
+    return shade_point_scaled(P, N, V, SAMPLE_MATERIAL(T, c), lights, n_lights, ambient);
 #endif
 }
 
@@ -665,9 +691,37 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
     int_v last = (int_v)(-2); /* no id: the first sample gathers */
     tri_v Tid;
     edge_midpoints Mid; /* Tid's, computed with it (the linear field does not read them) */
+#ifdef MODE_SUPERSAMPLE
+    bary_affine Bid; /* Tid's barycentrics as affine functions of the plane point, set up with it */
+#endif
+#if defined(MODE_SUPERSAMPLE) && defined(TRI_TRANSPOSE)
+    /* The lanes' ids 8 samples at a time: 8 vector loads of 8 consecutive ids (one lane's
+     * pixel's samples) and the 8 x 8 transpose of triangles.h, where the per-sample strided
+     * gather was 8 scalar loads and inserts per sample (perf: about 40 of the loop's
+     * instructions at x16).  The same ids; all 8 lanes in the image and n_samples a multiple
+     * of 8, else the gather. */
+    const bool id_blocks = (n_samples % 8 == 0) && (col0 + VW <= W);
+    int_v id_block[8];
+#endif
     for (int s = 0; s < n_samples; ++s) {
         real ox = offsets[2 * s], oy = offsets[2 * s + 1];
+#if defined(MODE_SUPERSAMPLE) && defined(TRI_TRANSPOSE)
+        int_v id;
+        if (id_blocks) {
+            if ((s & 7) == 0) {
+                global const int *first = vis + (row * W + col0) * n_samples + s;
+                int_v rows[8];
+                for (int l = 0; l < 8; ++l)
+                    rows[l] = CLR_CAT(CLR_BI(vload), 8)(0, first + l * n_samples);
+                CLR_TRANSPOSE(rows, id_block);
+            }
+            id = id_block[s & 7];
+        } else {
+            id = gather_int(vis, pix * n_samples + s, 1, 0);
+        }
+#else
         int_v id = gather_int(vis, pix * n_samples + s, 1, 0);
+#endif
         mask_v covered = TO_MASK_V(id >= (int_v)(0));
         if (!ANY(covered)) { /* background in every lane: the sum below, without shading */
             sum = v3_add(sum, background);
@@ -677,6 +731,9 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
             Tid = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));
             Tid = WITH_COLOUR_DATA(Tid, attr, table, tri_mat, mats, id);
             Mid = spherical_midpoints(Tid.NA, Tid.NB, Tid.NC);
+#ifdef MODE_SUPERSAMPLE
+            Bid = bary_affine_vertex(Tid.A, Tid.B, Tid.C, Tid.Ng);
+#endif
             last = id;
         }
         tri_v T = Tid;
@@ -684,11 +741,17 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
         mask_v hit; real_v t;
         vec3 D = ray_direction(cam, x, y);
         vec3 P = ray_plane(ray_origin(cam, x, y), D, T.A, T.Ng, &hit, &t);
-        T = FACING_MATERIAL(T, mats, tri_mat, id, v3_dot(T.Ng, view_vector(cam, P)) < (real_v)(R(0.0)));
+        vec3 V = view_along_ray(cam, D);
+        T = FACING_MATERIAL(T, mats, tri_mat, id, v3_dot(T.Ng, V) < (real_v)(R(0.0)));
 #ifdef MODE_TOKSVIG
         vec3 I = toksvig_sample(T, P, D, t, cam, lights, n_lights, ambient, MAX_ANISOTROPY);
 #else
-        vec3 I = visible_sample(T, Mid, P, cam, lights, n_lights, ambient);
+#ifdef MODE_SUPERSAMPLE
+        vec3 c = bary_eval(Bid, P); /* per change of triangle, not per sample: bary_affine_vertex */
+#else
+        vec3 c = bary_signed(P, T.A, T.B, T.C, T.Ng);
+#endif
+        vec3 I = visible_sample(T, Mid, P, V, c, cam, lights, n_lights, ambient);
 #endif
         sum = v3_add(sum, v3_select(background, I, covered));
     }
