@@ -24,7 +24,7 @@ from clrender.adaptive import check_adaptive, shade_adaptive
 from clrender.effects import derive_effects
 from clrender.neighbours import check_neighbours, halo_region, shade_neighbours
 from clrender.options import CLASSIC_MODES, ShadingOptions, check_options, check_size, effective_samples
-from clrender.output import check_finite_image, png_bytes, write_image
+from clrender.output import all_finite, check_finite_image, png_bytes, write_image
 from clrender.scene import Scene, world_lights
 from clrender.shade import Shader, lighting_defines
 from clrender.validate import validate
@@ -349,7 +349,9 @@ def accumulate(acc, img, weight: float, n_chunks: int):
 
 
 def check_finite(acc: np.ndarray, mode: str) -> None:
-    if not np.all(np.isfinite(acc)):
+    """Every value the kernels produced is finite (clrender/output.py all_finite; the count only
+    when one is not)."""
+    if not all_finite(acc):
         bad = int(np.count_nonzero(~np.isfinite(acc)))
         raise RuntimeError(f"internal error: the {mode} kernel produced {bad} non-finite values")
 

@@ -113,3 +113,23 @@ def test_every_os_error_on_an_output_path_is_one_line(tmp_path, name):
         write_image(path, np.zeros((2, 2, 3)))
     assert "\n" not in str(err.value)
     assert [p.name for p in tmp_path.iterdir()] == ["loop"]
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_the_finiteness_check_finds_one_bad_value_anywhere(dtype, bad):
+    """clrender/output.py all_finite (max and min instead of np.isfinite): one NaN or Inf at the
+    first, an odd, the middle and the last position of an image, against np.isfinite."""
+    from clrender.output import all_finite
+    from clrender.render import check_finite
+
+    rgb = np.random.default_rng(1).uniform(-1e30, 1e30, (37, 29, 3)).astype(dtype)
+    assert all_finite(rgb) and np.isfinite(rgb).all()
+    check_finite(rgb, "phong")
+    for pos in (0, 1, 17, rgb.size // 2, rgb.size - 1):
+        img = rgb.copy()
+        img.reshape(-1)[pos] = bad
+        assert not all_finite(img), pos
+        with pytest.raises(RuntimeError, match="1 non-finite values"):
+            check_finite(img, "phong")
+    assert all_finite(np.empty((0, 4, 3), dtype))
