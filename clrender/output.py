@@ -29,13 +29,14 @@ def png_bytes(rgb: np.ndarray) -> bytes:
 
 
 def all_finite(values: np.ndarray) -> bool:
-    """No Inf or NaN in ``values``: its maximum and minimum are finite.  Exact (the reductions
-    propagate NaN, +Inf is the maximum, -Inf the minimum), and two vectorised passes without the
-    boolean array np.isfinite makes: 0.5 against 1.7 ms on a 1024x1024 RGB float32 image."""
+    """No Inf or NaN in ``values``, by one pass: their sum is finite.  Exact one way (a NaN makes
+    the sum NaN, an Inf makes it Inf or NaN); a sum that overflows is checked value by value.
+    On a fresh 1024x1024 RGB float32 image (not in cache): 0.97 against 1.12 ms for
+    np.isfinite(...).all(), which also writes a boolean array (the maximum and the minimum, two
+    passes: 1.42 ms)."""
     flat = np.asarray(values).reshape(-1)
-    if flat.size == 0:
-        return True
-    return bool(np.isfinite(np.maximum.reduce(flat)) and np.isfinite(np.minimum.reduce(flat)))
+    with np.errstate(over="ignore", invalid="ignore"):  # the sum's own overflow says nothing
+        return bool(np.isfinite(np.add.reduce(flat)) or np.isfinite(flat).all())
 
 
 def check_finite_image(rgb, what: str) -> None:

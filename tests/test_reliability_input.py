@@ -118,8 +118,9 @@ def test_every_os_error_on_an_output_path_is_one_line(tmp_path, name):
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_the_finiteness_check_finds_one_bad_value_anywhere(dtype, bad):
-    """clrender/output.py all_finite (max and min instead of np.isfinite): one NaN or Inf at the
-    first, an odd, the middle and the last position of an image, against np.isfinite."""
+    """clrender/output.py all_finite (the sum instead of np.isfinite): one NaN or Inf at the
+    first, an odd, the middle and the last position of an image; finite values whose sum
+    overflows are finite."""
     from clrender.output import all_finite
     from clrender.render import check_finite
 
@@ -133,3 +134,6 @@ def test_the_finiteness_check_finds_one_bad_value_anywhere(dtype, bad):
         with pytest.raises(RuntimeError, match="1 non-finite values"):
             check_finite(img, "phong")
     assert all_finite(np.empty((0, 4, 3), dtype))
+    huge = np.full((5, 7, 3), np.finfo(dtype).max, dtype)  # the sum is Inf, every value finite
+    assert all_finite(huge) and all_finite(-huge)
+    check_finite(huge, "phong")
