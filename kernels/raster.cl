@@ -31,6 +31,7 @@
  */
 #pragma OPENCL FP_CONTRACT OFF
 #include "builtins.h" /* CLR_INLINE_BUILTINS: the wheel's PoCL gets inline builtins */
+#include "transpose.h"
 
 #ifndef TILE
 #define TILE 16
@@ -279,17 +280,11 @@ inline sb3 sb3_cross(sb3 a, sb3 b)
 typedef struct { sfloatv hx, hy, hz, hw, px, py, rx, ry; } svert;
 
 #if RVW == 8 && !defined(CLR_NO_TRANSPOSE)
-/* 8 lanes: one 8 x 8 in-register transpose, three rounds of zipping row i with
- * row i + 4 (as kernels/triangles.h's gather_block), instead of scalar loads and
- * lane inserts (perf: the set-up's gathers and its lane-by-lane record stores
- * were most of its instructions).  Data movement only: the same bits. */
+/* 8 lanes: one 8 x 8 in-register transpose (kernels/transpose.h) instead of scalar loads and
+ * lane inserts (perf: the set-up's gathers and its lane-by-lane record stores were most of its
+ * instructions).  Data movement only: the same bits. */
 #define SETUP_TRANSPOSE
-#define S_ZIP(a, b, w, i) w[2 * (i)] = __builtin_shufflevector(a, b, 0, 8, 1, 9, 2, 10, 3, 11); \
-    w[2 * (i) + 1] = __builtin_shufflevector(a, b, 4, 12, 5, 13, 6, 14, 7, 15);
-#define S_ZIP_ROUND(v, w) S_ZIP(v[0], v[4], w, 0) S_ZIP(v[1], v[5], w, 1) S_ZIP(v[2], v[6], w, 2) \
-    S_ZIP(v[3], v[7], w, 3)
-/* w[j][l] = v[l][j] (three rounds: the result is in w) */
-#define S_TRANSPOSE(v, w) S_ZIP_ROUND(v, w) S_ZIP_ROUND(w, v) S_ZIP_ROUND(v, w)
+#define S_TRANSPOSE(v, w) CLR_TRANSPOSE8(v, w) /* w[j][l] = v[l][j] */
 #define S_CAT8(a, b) __builtin_shufflevector(a, b, 0, 1, 2, 3, 4, 5, 6, 7) /* float4, float4 -> float8 */
 #endif
 

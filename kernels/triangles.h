@@ -6,6 +6,7 @@
 #define CLR_TRIANGLES_H
 #include "common.h"
 #include "lighting.h"
+#include "transpose.h"
 
 #define TRI_STRIDE 40
 #define TRI_A 0
@@ -94,16 +95,10 @@ typedef uint16 lane_mask_t;
 #endif
 
 #if VW == 8 && !defined(CLR_NO_TRANSPOSE)
-/* The same at 8 lanes, three rounds of zipping vector i with vector i + 4, written with
- * clang's __builtin_shufflevector (a plain LLVM shufflevector: no builtin call on the
- * wheel's PoCL, whose shuffle2 is one).  Against the span copies (perf on Debian's PoCL 3.1:
- * a third of a phong x1 frame's shading went to their extract-and-store loop). */
+/* The same at 8 lanes (kernels/transpose.h).  Against the span copies (perf on Debian's PoCL
+ * 3.1: a third of a phong x1 frame's shading went to their extract-and-store loop). */
 #define TRI_TRANSPOSE
-#define CLR_ZIP(a, b, w, i) w[2 * (i)] = __builtin_shufflevector(a, b, 0, 8, 1, 9, 2, 10, 3, 11); \
-    w[2 * (i) + 1] = __builtin_shufflevector(a, b, 4, 12, 5, 13, 6, 14, 7, 15);
-#define CLR_ZIP_ROUND(v, w) CLR_ZIP(v[0], v[4], w, 0) CLR_ZIP(v[1], v[5], w, 1) CLR_ZIP(v[2], v[6], w, 2) \
-    CLR_ZIP(v[3], v[7], w, 3)
-#define CLR_TRANSPOSE(v, w) CLR_ZIP_ROUND(v, w) CLR_ZIP_ROUND(w, v) CLR_ZIP_ROUND(v, w)
+#define CLR_TRANSPOSE(v, w) CLR_TRANSPOSE8(v, w)
 #define CLR_TRANSPOSED w /* three rounds: the result is in w */
 #endif
 
