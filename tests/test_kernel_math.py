@@ -78,12 +78,15 @@ def spread_normals(raw, max_angle_deg):
 # --------------------------------------------------------------------------
 # barycentrics
 # --------------------------------------------------------------------------
+@pytest.mark.parametrize("kernel", ["bary_signed", "bary_affine_vertex"])
 @SETTINGS
 @given(tris=tri_arrays, w=weight_arrays)
-def test_bary_signed_random(mk, tris, w):
+def test_bary_signed_random(mk, kernel, tris, w):
+    """The signed barycentrics at P (bary_signed), and supersample's affine form about vertex A
+    (bary_affine_vertex, c(A) = (1, 0, 0) exactly), against the float64 ones, one tolerance."""
     A, B, C, P, _ = fat_triangles(*rounded(mk, tris, w))
     P = rounded(mk, P)
-    got = mk.bary_signed(P, A, B, C)
+    got = getattr(mk, kernel)(P, A, B, C)
     assert_finite(got)
     np.testing.assert_allclose(got, ref.signed_barycentrics(P, A, B, C), rtol=0, atol=tol(mk))
 
@@ -133,18 +136,6 @@ def test_bary_affine_hard_cases(mk):
                                atol=tol(mk))
     got = mk.bary_affine(P0, P, A, A, A, Ng=[0.0, 0, 1])
     assert np.all(got == [1.0, 0.0, 0.0])
-
-
-@SETTINGS
-@given(tris=tri_arrays, w=weight_arrays)
-def test_bary_affine_vertex_random(mk, tris, w):
-    """Supersample's affine barycentrics about vertex A (c(A) = (1, 0, 0) exactly) against the
-    float64 signed barycentrics at P, as bary_signed's tolerance."""
-    A, B, C, P, _ = fat_triangles(*rounded(mk, tris, w))
-    P = rounded(mk, P)
-    got = mk.bary_affine_vertex(P, A, B, C)
-    assert_finite(got)
-    np.testing.assert_allclose(got, ref.signed_barycentrics(P, A, B, C), rtol=0, atol=tol(mk))
 
 
 def test_bary_affine_vertex_hard_cases(mk):
