@@ -301,8 +301,9 @@ inline vec3 triangle_corner(global const real *tris, int id, int k)
     return v3((real_v)(p[0]), (real_v)(p[1]), (real_v)(p[2]));
 }
 
-/* ray_hits_triangle (below, VW == 1) for the lanes' rays against one triangle, for rays that share
- * the dominant axis kz and the sign of its component (neg): the same operations in each lane. */
+/* Watertight ray/triangle intersection (ray_hits_triangle, below) for the lanes' rays against one
+ * triangle, for rays that share the dominant axis kz and the sign of its component (neg): the same
+ * operations in each lane; *t_out is written whether or not a lane hits. */
 inline mask_v ray_hits_triangle_lanes(vec3 O, vec3 D, vec3 A, vec3 B, vec3 C, int kz, bool neg, real_v *t_out)
 {
     int kx = kz == 2 ? 0 : kz + 1, ky = kx == 2 ? 0 : kx + 1;
@@ -373,25 +374,8 @@ inline int ray_hits_triangle(vec3 O, vec3 D, vec3 A, vec3 B, vec3 C, real *t_out
 {
     real ax = fabs(D.x), ay = fabs(D.y), az = fabs(D.z);
     int kz = (ax > ay) ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
-    int kx = kz == 2 ? 0 : kz + 1, ky = kx == 2 ? 0 : kx + 1;
-    real dz = v3_comp(D, kz);
-    if (dz < R(0.0)) { int s = kx; kx = ky; ky = s; }
-    real Sx = v3_comp(D, kx) / dz, Sy = v3_comp(D, ky) / dz, Sz = R(1.0) / dz;
-    vec3 a = v3_sub(A, O), b = v3_sub(B, O), c = v3_sub(C, O);
-    real Az = v3_comp(a, kz), Bz = v3_comp(b, kz), Cz = v3_comp(c, kz);
-    real Ax = v3_comp(a, kx) - Sx * Az, Ay = v3_comp(a, ky) - Sy * Az;
-    real Bx = v3_comp(b, kx) - Sx * Bz, By = v3_comp(b, ky) - Sy * Bz;
-    real Cx = v3_comp(c, kx) - Sx * Cz, Cy = v3_comp(c, ky) - Sy * Cz;
-    real U = Cx * By - Cy * Bx, V = Ax * Cy - Ay * Cx, W = Bx * Ay - By * Ax;
-    if ((U < R(0.0) || V < R(0.0) || W < R(0.0)) && (U > R(0.0) || V > R(0.0) || W > R(0.0)))
-        return 0;
-    real det = U + V + W;
-    if (det == R(0.0))
-        return 0;
-    real T = Sz * (U * Az + V * Bz + W * Cz);
-    real t = T / det;
-    *t_out = t;
-    return t > R(0.0) && isfinite(t);
+    /* one lane: the lanes' test is this ray's, in the frame of its own dominant axis */
+    return ray_hits_triangle_lanes(O, D, A, B, C, kz, v3_comp(D, kz) < R(0.0), t_out);
 }
 
 /* The plane data of triangle `id`: corners and unit normal. */
