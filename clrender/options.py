@@ -57,6 +57,9 @@ the model of the VTK panels beside them, so the panels compare like against like
 # Limits
 MAX_SAMPLES = 256
 """Most samples per pixel."""
+SAMPLE_SORT_MAX_TRIANGLES = 2 ** 27 - 2
+"""Most triangles for supersample's samples in the order of their triangles (kernels/samples.h): the
+sort key (id + 1) * 16 + 15 of the largest id fits a 32-bit int."""
 MAX_SIDE = 16384
 """Largest image width or height, pixels."""
 MAX_PIXELS = 64 * 1024 * 1024

@@ -10,7 +10,7 @@ from clrender.errors import DeviceError
 from clrender.devices import default_lanes, work_group_shape
 from clrender.layout import CAMERA, COLOR_KINDS, LIGHT, LIGHT_KINDS, MATERIAL, TRIANGLE
 from clrender.programs import get_kernel
-from clrender.options import ShadingOptions, check_region
+from clrender.options import SAMPLE_SORT_MAX_TRIANGLES, ShadingOptions, check_region
 
 # Positions are shaded relative to the prepared mesh's centre (the raster pass's
 # origin too): float32 keeps about 7 digits of a coordinate, so a mesh 1e6 units
@@ -250,6 +250,8 @@ class Shader:
         lanes = lanes or default_lanes(self.device, precision)
         defines = shading_defines(opts, raycam.parallel, lanes)
         defines.update(color_defines(prepared, materials))
+        if opts.mode == "supersample" and prepared.n_triangles <= SAMPLE_SORT_MAX_TRIANGLES:
+            defines["SAMPLE_SORT"] = True  # each pixel's samples in the order of their triangles
         defines.update(extra_defines or {})
         kernel = get_kernel(self.ctx, self.device, "shade.cl", "shade", defines)
         self._upload(prepared, materials, precision)

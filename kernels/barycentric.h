@@ -73,6 +73,15 @@ inline vec3 bary_eval(bary_affine b, vec3 P)
     return v3(b.c0.x + v3_dot(b.G1, d), b.c0.y + v3_dot(b.G2, d), b.c0.z + v3_dot(b.G3, d));
 }
 
+/* The affine form along rays from one origin O (supersample in perspective: the eye): for
+ * P = O + t D, c(P) = cO + t (G1.D, G2.D, G3.D) with cO = c(O) = bary_eval(b, O), taken once
+ * per triangle.  c is then one multiply-add after the ray's t, where bary_eval waited for P
+ * and P - P0; the dot products with D do not wait for t. */
+inline vec3 bary_along_ray(bary_affine b, vec3 cO, real_v t, vec3 D)
+{
+    return v3(cO.x + t * v3_dot(b.G1, D), cO.y + t * v3_dot(b.G2, D), cO.z + t * v3_dot(b.G3, D));
+}
+
 /* Barycentrics w.r.t. eq. (4)'s enlarged triangle A' = 2A - C, B' = 2B - A,
  * C' = 2C - B from those w.r.t. (A, B, C): P = e1 A' + e2 B' + e3 C' gives
  * c = M e with M = [[2, -1, 0], [0, 2, -1], [-1, 0, 2]] (det 7), so e = M^-1 c.

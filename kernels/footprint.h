@@ -83,6 +83,19 @@ inline vec3 ray_plane(vec3 O, vec3 D, vec3 A, vec3 Ng, mask_v *ok, real_v *t_out
     return v3_madd(O, t, D);
 }
 
+/* ray_plane's t and test, given num = Ng.(A - O) and NgNg = Ng.Ng (rays from one origin:
+ * per triangle, not per sample) and with the test's select after the division, off the
+ * division's chain: the same t (0 where the test fails; a zero denom's Inf or NaN is never
+ * kept). */
+inline real_v ray_plane_t(real_v num, vec3 D, vec3 Ng, real_v NgNg, mask_v *ok)
+{
+    real_v denom = v3_dot(Ng, D);
+    real_v t = num / denom;
+    mask_v hit = (denom * denom > (real_v)(R(1e-24)) * v3_dot(D, D) * NgNg) && (t > (real_v)(R(0.0)));
+    *ok = hit;
+    return SEL((real_v)(R(0.0)), t, hit);
+}
+
 /* ray_plane where the ray is known to meet the plane in front (pixel_rays_hit):
  * the same arithmetic, without the test. */
 inline vec3 ray_plane_hit(vec3 O, vec3 D, vec3 A, vec3 Ng)

@@ -35,6 +35,9 @@
 #include "footprint.h"
 #include "triangles.h"
 #include "colors.h"
+#ifdef SAMPLE_SORT
+#include "samples.h"
+#endif
 #ifdef EDGES_NEIGHBOURS
 #include "neighbours.h"
 #endif
@@ -532,6 +535,99 @@ inline void store_rgb(global real *out, vec3 rgb, int row, int col0, int W, int 
 #endif
 }
 
+#ifndef MODE_FOOTPRINT
+/* The per-sample loop's state: the lanes' triangle as last gathered (its id, eq. (2)'s
+ * midpoints and supersample's affine barycentrics, set up with it) and the pixels' sums. */
+typedef struct {
+    int_v last;
+    tri_v T;
+    edge_midpoints M; /* the linear field does not read them */
+#ifdef MODE_SUPERSAMPLE
+    bary_affine B;
+#ifndef PARALLEL
+    vec3 cO;             /* B at the eye, every ray's origin: bary_along_ray */
+    real_v num, NgNg;    /* ray_plane_t's Ng.(A - O) and Ng.Ng */
+#endif
+#endif
+    vec3 sum;
+} sample_state;
+
+/* The lanes' triangles for id, gathered again only where some lane's id differs from S->last. */
+CLR_INLINE_HOT
+inline void gather_sample_triangle(sample_state *S, int_v id, global const real *tris, global const int *tri_mat,
+                                   global const real *mats, global const real *attr, global const real *table,
+                                   global const real *cam)
+{
+    if (ALL(id == S->last))
+        return;
+    S->T = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));
+    S->T = WITH_COLOUR_DATA(S->T, attr, table, tri_mat, mats, id);
+    S->M = spherical_midpoints(S->T.NA, S->T.NB, S->T.NC);
+#ifdef MODE_SUPERSAMPLE
+    S->B = bary_affine_vertex(S->T.A, S->T.B, S->T.C, S->T.Ng);
+#ifndef PARALLEL
+    vec3 O = ray_origin(cam, (real_v)(R(0.0)), (real_v)(R(0.0))); /* the eye */
+    S->cO = bary_eval(S->B, O);
+    S->num = v3_dot(S->T.Ng, v3_sub(S->T.A, O));
+    S->NgNg = v3_dot(S->T.Ng, S->T.Ng);
+#endif
+#endif
+    S->last = id;
+}
+
+/* The colour of one sample per lane at window point (x, y) on S's triangles (gathered for id);
+ * background lanes are the caller's. */
+CLR_INLINE_HOT
+inline vec3 sample_colour(const sample_state *S, int_v id, real_v x, real_v y, global const real *mats,
+                          global const int *tri_mat, global const real *lights, int n_lights, real ambient,
+                          global const real *cam, real max_aniso)
+{
+    tri_v T = S->T;
+    mask_v hit; real_v t;
+    vec3 D = ray_direction(cam, x, y);
+#if defined(MODE_SUPERSAMPLE) && !defined(PARALLEL) && !defined(CLR_SS_OLD)
+    /* in perspective every ray leaves the eye: t and c from the triangle's terms taken with it */
+    t = ray_plane_t(S->num, D, T.Ng, S->NgNg, &hit);
+    vec3 P = v3_madd(ray_origin(cam, x, y), t, D); /* for positional lights only */
+#else
+    vec3 P = ray_plane(ray_origin(cam, x, y), D, T.A, T.Ng, &hit, &t);
+#endif
+    vec3 V = view_along_ray(cam, D);
+    T = FACING_MATERIAL(T, mats, tri_mat, id, v3_dot(T.Ng, V) < (real_v)(R(0.0)));
+#ifdef MODE_TOKSVIG
+    return toksvig_sample(T, P, D, t, cam, lights, n_lights, ambient, MAX_ANISOTROPY);
+#else
+#if defined(MODE_SUPERSAMPLE) && !defined(PARALLEL) && !defined(CLR_SS_OLD)
+    vec3 c = bary_along_ray(S->B, S->cO, t, D); /* per change of triangle: bary_affine_vertex, cO */
+#elif defined(MODE_SUPERSAMPLE)
+    vec3 c = bary_eval(S->B, P); /* per change of triangle, not per sample: bary_affine_vertex */
+#else
+    vec3 c = bary_signed(P, T.A, T.B, T.C, T.Ng);
+#endif
+    return visible_sample(T, S->M, P, V, c, cam, lights, n_lights, ambient);
+#endif
+}
+
+/* One sample per lane at window point (x, y) on triangle id (-1: background), added to S->sum
+ * (inlined: the state stays in registers). */
+CLR_INLINE_HOT
+inline void add_visible_sample(sample_state *S, int_v id, real_v x, real_v y, global const real *tris,
+                               global const int *tri_mat, global const real *mats, global const real *attr,
+                               global const real *table, global const real *lights, int n_lights, real ambient,
+                               global const real *cam, vec3 background, real max_aniso)
+{
+    mask_v covered = TO_MASK_V(id >= (int_v)(0));
+    if (!ANY(covered)) { /* background in every lane: the sum below, without shading */
+        S->sum = v3_add(S->sum, background);
+        return;
+    }
+    gather_sample_triangle(S, id, tris, tri_mat, mats, attr, table, cam);
+    vec3 I = sample_colour(S, id, x, y, mats, tri_mat, lights, n_lights, ambient, cam, max_aniso);
+    S->sum = v3_add(S->sum, v3_select(background, I, covered));
+}
+
+#endif
+
 #ifdef EDGES_NEIGHBOURS
 /* The pilot's half extent of the footprint: the pixel square's, or the disk's radius. */
 #ifdef FOOTPRINT_ELLIPSE
@@ -688,12 +784,31 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
     /* Samples grouped by triangle: the lanes' triangles are gathered again only where some lane's id
      * differs from the previous sample's (inside a triangle, once for all the pixel's samples).  The
      * records are the same bytes, so every sample is computed exactly as with a gather of its own. */
-    int_v last = (int_v)(-2); /* no id: the first sample gathers */
-    tri_v Tid;
-    edge_midpoints Mid; /* Tid's, computed with it (the linear field does not read them) */
-#ifdef MODE_SUPERSAMPLE
-    bary_affine Bid; /* Tid's barycentrics as affine functions of the plane point, set up with it */
-#endif
+    sample_state S;
+    S.last = (int_v)(-2); /* no id: the first sample gathers */
+    S.sum = v3_splat(R(0.0), R(0.0), R(0.0));
+#ifdef SAMPLE_SORT
+    /* each lane's samples in blocks of 16, in the order of their triangles (kernels/samples.h) */
+    const bool id_blocks = (n_samples % 8 == 0) && (col0 + VW <= W);
+    for (int s0 = 0; s0 < n_samples; s0 += SORT_BLOCK) {
+        int n = min(SORT_BLOCK, n_samples - s0);
+        int_v key[SORT_BLOCK];
+        float ox_t[SORT_BLOCK], oy_t[SORT_BLOCK];
+        sample_keys(vis, pix, row * W + col0, n_samples, s0, n, id_blocks, key);
+        sort_keys(key, n);
+        for (int j = 0; j < SORT_BLOCK; ++j) {
+            ox_t[j] = j < n ? offsets[2 * (s0 + j)] : 0.0f;
+            oy_t[j] = j < n ? offsets[2 * (s0 + j) + 1] : 0.0f;
+        }
+        pick_table ox = pick_table_of(ox_t), oy = pick_table_of(oy_t);
+        for (int k = 0; k < n; ++k) {
+            int_v s = SORT_SAMPLE(key[k]);
+            add_visible_sample(&S, SORT_ID(key[k]), px + lane_pick(ox, s), (real_v)(py) + lane_pick(oy, s),
+                               tris, tri_mat, mats, attr, table, lights, n_lights, ambient, cam, background,
+                               max_aniso);
+        }
+    }
+#else
 #if defined(MODE_SUPERSAMPLE) && defined(TRI_TRANSPOSE)
     /* The lanes' ids 8 samples at a time: 8 vector loads of 8 consecutive ids (one lane's
      * pixel's samples) and the 8 x 8 transpose of triangles.h, where the per-sample strided
@@ -722,39 +837,11 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
 #else
         int_v id = gather_int(vis, pix * n_samples + s, 1, 0);
 #endif
-        mask_v covered = TO_MASK_V(id >= (int_v)(0));
-        if (!ANY(covered)) { /* background in every lane: the sum below, without shading */
-            sum = v3_add(sum, background);
-            continue;
-        }
-        if (!ALL(id == last)) {
-            Tid = gather_triangle(tris, tri_mat, mats, max(id, (int_v)(0)));
-            Tid = WITH_COLOUR_DATA(Tid, attr, table, tri_mat, mats, id);
-            Mid = spherical_midpoints(Tid.NA, Tid.NB, Tid.NC);
-#ifdef MODE_SUPERSAMPLE
-            Bid = bary_affine_vertex(Tid.A, Tid.B, Tid.C, Tid.Ng);
-#endif
-            last = id;
-        }
-        tri_v T = Tid;
-        real_v x = px + ox, y = (real_v)(py + oy);
-        mask_v hit; real_v t;
-        vec3 D = ray_direction(cam, x, y);
-        vec3 P = ray_plane(ray_origin(cam, x, y), D, T.A, T.Ng, &hit, &t);
-        vec3 V = view_along_ray(cam, D);
-        T = FACING_MATERIAL(T, mats, tri_mat, id, v3_dot(T.Ng, V) < (real_v)(R(0.0)));
-#ifdef MODE_TOKSVIG
-        vec3 I = toksvig_sample(T, P, D, t, cam, lights, n_lights, ambient, MAX_ANISOTROPY);
-#else
-#ifdef MODE_SUPERSAMPLE
-        vec3 c = bary_eval(Bid, P); /* per change of triangle, not per sample: bary_affine_vertex */
-#else
-        vec3 c = bary_signed(P, T.A, T.B, T.C, T.Ng);
-#endif
-        vec3 I = visible_sample(T, Mid, P, V, c, cam, lights, n_lights, ambient);
-#endif
-        sum = v3_add(sum, v3_select(background, I, covered));
+        add_visible_sample(&S, id, px + ox, (real_v)(py + oy), tris, tri_mat, mats, attr, table, lights, n_lights,
+                           ambient, cam, background, max_aniso);
     }
+#endif
+    sum = S.sum;
     vec3 rgb = v3_scale(sum, R(1.0) / (real)n_samples);
 #endif
     store_rgb(out, rgb, row, col0, W, H);
