@@ -14,6 +14,10 @@
 #include "common.h"
 #include "transpose.h"
 
+#if VW == 8 && !defined(CLR_NO_TRANSPOSE)
+CLR_DEFINE_LOAD_TRANSPOSE8(load_transpose8_int, int, vload4)
+#endif
+
 #define SORT_BLOCK 16
 /* (id + 1, s) as one int: background (-1) first, then the ids ascending, each run in sample
  * order; the host keeps (id + 1) * 16 + 15 within INT_MAX (options.py SAMPLE_SORT_MAX_TRIANGLES). */
@@ -57,13 +61,10 @@ inline void sample_keys(global const int *vis, int_v pix, int first_pix, int n_s
 #if VW == 8 && !defined(CLR_NO_TRANSPOSE)
     if (blocks) {
         for (int b = 0; b < n; b += 8) {
-            global const int *first = vis + first_pix * n_samples + s0 + b;
-            int_v rows[8], ids[8];
+            global const int *rows[8];
             for (int l = 0; l < 8; ++l)
-                rows[l] = CLR_CAT(CLR_BI(vload), 8)(0, first + l * n_samples);
-            CLR_TRANSPOSE8(rows, ids)
-            for (int j = 0; j < 8; ++j)
-                key[b + j] = ids[j];
+                rows[l] = vis + (first_pix + l) * n_samples + s0 + b;
+            load_transpose8_int(rows, key + b);
         }
     } else
 #endif
@@ -73,6 +74,14 @@ inline void sample_keys(global const int *vis, int_v pix, int first_pix, int n_s
     }
     for (int j = 0; j < SORT_BLOCK; ++j)
         key[j] = j < n ? SORT_KEY(key[j], (int_v)(j)) : (int_v)(SORT_PAD);
+#if defined(__AVX2__) && !defined(CLR_EXP_NOPF)
+    /* the next work-item's ids (PoCL runs a work-group's items in turn): their cache lines were
+     * written by the raster pass and are out of cache at 1024 x 1024 x 16 (perf: the first
+     * id load of a work-item took 5 % of the kernel's samples) */
+    global const char *next = (global const char *)(vis + (first_pix + VW) * n_samples + s0);
+    for (int b = 0; b < VW * n * 4; b += 64)
+        __builtin_prefetch(next + b);
+#endif
 }
 
 /* t[s] on each lane, s < 16 (a block's sample offsets, a private table): two permutes and a
@@ -84,6 +93,22 @@ inline pick_table pick_table_of(const float *t)
     pick_table p = {vload8(0, t), vload8(1, t)};
     return p;
 }
+/* A full block's x (k = 0) or y (k = 1) offsets from the interleaved (x, y) pairs: 4 vector loads
+ * and the even or odd elements, where the table was 16 scalar loads. */
+inline pick_table pick_table_full(global const float *pairs, int k)
+{
+    float8 a = vload8(0, pairs), b = vload8(1, pairs), c = vload8(2, pairs), d = vload8(3, pairs);
+    pick_table p;
+    if (k == 0) {
+        p.lo = __builtin_shufflevector(a, b, 0, 2, 4, 6, 8, 10, 12, 14);
+        p.hi = __builtin_shufflevector(c, d, 0, 2, 4, 6, 8, 10, 12, 14);
+    } else {
+        p.lo = __builtin_shufflevector(a, b, 1, 3, 5, 7, 9, 11, 13, 15);
+        p.hi = __builtin_shufflevector(c, d, 1, 3, 5, 7, 9, 11, 13, 15);
+    }
+    return p;
+}
+#define CLR_PICK_FULL
 inline real_v lane_pick(pick_table p, int_v s)
 {
     return select(__builtin_ia32_permvarsf256(p.lo, s), __builtin_ia32_permvarsf256(p.hi, s), s > (int_v)(7));

@@ -796,11 +796,28 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
         float ox_t[SORT_BLOCK], oy_t[SORT_BLOCK];
         sample_keys(vis, pix, row * W + col0, n_samples, s0, n, id_blocks, key);
         sort_keys(key, n);
-        for (int j = 0; j < SORT_BLOCK; ++j) {
-            ox_t[j] = j < n ? offsets[2 * (s0 + j)] : 0.0f;
-            oy_t[j] = j < n ? offsets[2 * (s0 + j) + 1] : 0.0f;
+#ifndef CLR_EXP_NOBG
+        if (ALL(SORT_ID(key[n - 1]) < (int_v)(0))) { /* background in every lane and sample (the last key is the largest) */
+            for (int k = 0; k < n; ++k)
+                S.sum = v3_add(S.sum, background);
+            continue;
         }
-        pick_table ox = pick_table_of(ox_t), oy = pick_table_of(oy_t);
+#endif
+        pick_table ox, oy;
+#if defined(CLR_PICK_FULL) && !defined(CLR_EXP_NOFULL)
+        if (n == SORT_BLOCK) {
+            ox = pick_table_full(offsets + 2 * s0, 0);
+            oy = pick_table_full(offsets + 2 * s0, 1);
+        } else
+#endif
+        {
+            for (int j = 0; j < SORT_BLOCK; ++j) {
+                ox_t[j] = j < n ? offsets[2 * (s0 + j)] : 0.0f;
+                oy_t[j] = j < n ? offsets[2 * (s0 + j) + 1] : 0.0f;
+            }
+            ox = pick_table_of(ox_t);
+            oy = pick_table_of(oy_t);
+        }
         for (int k = 0; k < n; ++k) {
             int_v s = SORT_SAMPLE(key[k]);
             add_visible_sample(&S, SORT_ID(key[k]), px + lane_pick(ox, s), (real_v)(py) + lane_pick(oy, s),

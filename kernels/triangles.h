@@ -103,9 +103,20 @@ typedef uint16 lane_mask_t;
 #endif
 
 #ifdef TRI_TRANSPOSE
+#if VW == 8
+CLR_DEFINE_LOAD_TRANSPOSE8(load_transpose8_real, REAL_NAME, vload4)
+#endif
+
 CLR_INLINE_HOT
 inline void gather_block(global const real *tris, const int *ids, int k0, real_v *out)
 {
+#if VW == 8 /* the loads fused with the transpose (kernels/transpose.h) */
+    global const real *rows[8];
+#pragma unroll
+    for (int l = 0; l < 8; ++l)
+        rows[l] = tris + ids[l] * TRI_STRIDE + k0;
+    load_transpose8_real(rows, out);
+#else
     real_v v[VW], w[VW];
 #pragma unroll
     for (int l = 0; l < VW; ++l)
@@ -114,6 +125,7 @@ inline void gather_block(global const real *tris, const int *ids, int k0, real_v
 #pragma unroll
     for (int l = 0; l < VW; ++l)
         out[l] = CLR_TRANSPOSED[l];
+#endif
 }
 #endif
 
