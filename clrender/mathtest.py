@@ -121,6 +121,17 @@ class MathKernels:
         args = np.broadcast_arrays(*(np.asarray(x, float).reshape(-1, 3) for x in (P, A, B, C, Ng)))
         return self._vec_fn("t_bary_affine_vertex", list(args))
 
+    def bary_along_ray(self, O, D, A, B, C, Ng=None):
+        """Supersample's sample in perspective: (c1, c2, c3, t) of the ray O + t D's point on the
+        plane of (A, B, C), t from ray_plane_t (0 where the ray misses it in front) and c from
+        bary_along_ray (kernels/barycentric.h)."""
+        if Ng is None:
+            A_, B_, C_ = (np.asarray(x, float).reshape(-1, 3) for x in (A, B, C))
+            Ng = np.cross(B_ - A_, C_ - A_)
+            Ng = Ng / np.maximum(np.linalg.norm(Ng, axis=1, keepdims=True), 1e-300)
+        args = np.broadcast_arrays(*(np.asarray(x, float).reshape(-1, 3) for x in (O, D, A, B, C, Ng)))
+        return self._vec_fn("t_bary_along_ray", list(args), width_out=4)
+
     def bary_enlarged(self, c):
         """Barycentrics w.r.t. eq. (4)'s enlarged triangle from those w.r.t. the original."""
         return self._vec_fn("t_bary_enlarged", [np.asarray(c, float).reshape(-1, 3)])

@@ -59,7 +59,7 @@ MAX_SAMPLES = 256
 """Most samples per pixel."""
 SAMPLE_SORT_MAX_TRIANGLES = 2 ** 27 - 2
 """Most triangles for supersample's samples in the order of their triangles (kernels/samples.h): the
-sort key (id + 1) * 16 + 15 of the largest id fits a 32-bit int."""
+largest sort key, (id + 1) * 16 + 15 = 16 m + 15 for m triangles, stays below the pads' INT_MAX."""
 MAX_SIDE = 16384
 """Largest image width or height, pixels."""
 MAX_PIXELS = 64 * 1024 * 1024

@@ -56,6 +56,26 @@ __kernel void t_bary_affine_vertex(global const real *P, global const real *A, g
     st3(out, i, bary_eval(bary_affine_vertex(ld3(A, i), ld3(B, i), ld3(C, i), ld3(Ng, i)), ld3(P, i)));
 }
 
+/* Supersample's sample in perspective (shade.cl sample_colour): the ray O + t D's t from
+ * ray_plane_t and its barycentrics from bary_along_ray, both from the per-triangle terms the
+ * loop takes at a change of triangle; out: c1, c2, c3, t */
+__kernel void t_bary_along_ray(global const real *O, global const real *D, global const real *A,
+                               global const real *B, global const real *C, global const real *Ng, int n,
+                               global real *out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    vec3 o = ld3(O, i), d = ld3(D, i), a = ld3(A, i), g = ld3(Ng, i);
+    bary_affine b = bary_affine_vertex(a, ld3(B, i), ld3(C, i), g);
+    mask_v hit;
+    real_v t = ray_plane_t(v3_dot(g, v3_sub(a, o)), d, g, v3_dot(g, g), &hit);
+    vec3 c = bary_along_ray(b, bary_eval(b, o), t, d);
+    out[4 * i] = c.x;
+    out[4 * i + 1] = c.y;
+    out[4 * i + 2] = c.z;
+    out[4 * i + 3] = t;
+}
+
 /* bary_enlarged(c): eq. (4)'s enlarged triangle's coordinates from the original's */
 __kernel void t_bary_enlarged(global const real *c, int n, global real *out)
 {

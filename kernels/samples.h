@@ -20,7 +20,7 @@ CLR_DEFINE_LOAD_TRANSPOSE8(load_transpose8_int, int, vload4)
 
 #define SORT_BLOCK 16
 /* (id + 1, s) as one int: background (-1) first, then the ids ascending, each run in sample
- * order; the host keeps (id + 1) * 16 + 15 within INT_MAX (options.py SAMPLE_SORT_MAX_TRIANGLES). */
+ * order; the host keeps every key below SORT_PAD (options.py SAMPLE_SORT_MAX_TRIANGLES). */
 #define SORT_KEY(id, s) (((id) + (int_v)(1)) * (int_v)(SORT_BLOCK) + (s))
 #define SORT_ID(key) (((key) >> 4) - (int_v)(1))
 #define SORT_SAMPLE(key) ((key) & (int_v)(SORT_BLOCK - 1))

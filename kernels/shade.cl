@@ -585,7 +585,7 @@ inline vec3 sample_colour(const sample_state *S, int_v id, real_v x, real_v y, g
     tri_v T = S->T;
     mask_v hit; real_v t;
     vec3 D = ray_direction(cam, x, y);
-#if defined(MODE_SUPERSAMPLE) && !defined(PARALLEL) && !defined(CLR_SS_OLD)
+#if defined(MODE_SUPERSAMPLE) && !defined(PARALLEL)
     /* in perspective every ray leaves the eye: t and c from the triangle's terms taken with it */
     t = ray_plane_t(S->num, D, T.Ng, S->NgNg, &hit);
     vec3 P = v3_madd(ray_origin(cam, x, y), t, D); /* for positional lights only */
@@ -597,7 +597,7 @@ inline vec3 sample_colour(const sample_state *S, int_v id, real_v x, real_v y, g
 #ifdef MODE_TOKSVIG
     return toksvig_sample(T, P, D, t, cam, lights, n_lights, ambient, MAX_ANISOTROPY);
 #else
-#if defined(MODE_SUPERSAMPLE) && !defined(PARALLEL) && !defined(CLR_SS_OLD)
+#if defined(MODE_SUPERSAMPLE) && !defined(PARALLEL)
     vec3 c = bary_along_ray(S->B, S->cO, t, D); /* per change of triangle: bary_affine_vertex, cO */
 #elif defined(MODE_SUPERSAMPLE)
     vec3 c = bary_eval(S->B, P); /* per change of triangle, not per sample: bary_affine_vertex */
@@ -826,18 +826,18 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
         }
     }
 #else
-#if defined(MODE_SUPERSAMPLE) && defined(TRI_TRANSPOSE)
+#if defined(MODE_SUPERSAMPLE) && defined(TRI_TRANSPOSE) && VW == 8
     /* The lanes' ids 8 samples at a time: 8 vector loads of 8 consecutive ids (one lane's
      * pixel's samples) and the 8 x 8 transpose of triangles.h, where the per-sample strided
      * gather was 8 scalar loads and inserts per sample (perf: about 40 of the loop's
      * instructions at x16).  The same ids; all 8 lanes in the image and n_samples a multiple
-     * of 8, else the gather. */
+     * of 8, else the gather (and at other widths: 16 lanes did not build, 8 ids into 16). */
     const bool id_blocks = (n_samples % 8 == 0) && (col0 + VW <= W);
     int_v id_block[8];
 #endif
     for (int s = 0; s < n_samples; ++s) {
         real ox = offsets[2 * s], oy = offsets[2 * s + 1];
-#if defined(MODE_SUPERSAMPLE) && defined(TRI_TRANSPOSE)
+#if defined(MODE_SUPERSAMPLE) && defined(TRI_TRANSPOSE) && VW == 8
         int_v id;
         if (id_blocks) {
             if ((s & 7) == 0) {

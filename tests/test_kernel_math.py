@@ -91,6 +91,52 @@ def test_bary_signed_random(mk, kernel, tris, w):
     np.testing.assert_allclose(got, ref.signed_barycentrics(P, A, B, C), rtol=0, atol=tol(mk))
 
 
+@SETTINGS
+@given(tris=tri_arrays, w=weight_arrays, eyes=tri_arrays)
+def test_bary_along_ray_random(mk, tris, w, eyes):
+    """Supersample's sample in perspective: t (ray_plane_t) and the barycentrics along the ray
+    from the eye (bary_along_ray: c(O) + t (G.D), its terms per triangle) against the float64
+    plane point's signed barycentrics, rays at least 3 degrees off the plane.  The bound is the
+    problem's conditioning: a few float32 roundings of the eye-to-point distance over the
+    triangle's smallest height (as a plane point O + t D computed in float32 carries)."""
+    A, B, C, P, _ = fat_triangles(*rounded(mk, tris, w))
+    n = len(A)
+    O = 3.0 * eyes[:n, 0]
+    D = (P - O) * (0.5 + np.abs(eyes[:n, 1, :1]) / 10.0)  # any length, as the camera's
+    O, D = rounded(mk, O, D)
+    Ng = unit(np.cross(B - A, C - A))
+    keep = np.abs(np.sum(Ng * D, axis=1)) > 0.05 * np.linalg.norm(D, axis=1)
+    keep &= np.linalg.norm(P - O, axis=1) > 1e-2
+    A, B, C, O, D, Ng = A[keep], B[keep], C[keep], O[keep], D[keep], rounded(mk, Ng[keep])
+    got = mk.bary_along_ray(O, D, A, B, C, Ng)
+    assert_finite(got)
+    t = np.sum(Ng * (A - O), axis=1) / np.sum(Ng * D, axis=1)
+    want = ref.signed_barycentrics(O + t[:, None] * D, A, B, C)
+    longest = np.max([np.linalg.norm(B - A, axis=1), np.linalg.norm(C - B, axis=1),
+                      np.linalg.norm(A - C, axis=1)], axis=0)
+    height = np.linalg.norm(np.cross(B - A, C - A), axis=1) / longest
+    reach = np.linalg.norm(O - A, axis=1) + np.abs(t) * np.linalg.norm(D, axis=1)
+    eps = EPS32 if mk.precision == "float32" else 2.0 ** -53
+    bound = 16 * eps * reach / height  # measured: at most 4.7 (float32) and 7.4 (float64) eps reach / height
+    assert np.all(np.abs(got[:, :3] - want) <= bound[:, None]), np.max(np.abs(got[:, :3] - want) / bound[:, None])
+    cos = np.abs(np.sum(Ng * D, axis=1)) / np.linalg.norm(D, axis=1)  # t's conditioning: the ray's angle
+    assert np.all(np.abs(got[:, 3] - t) * np.linalg.norm(D, axis=1) * cos <= 8 * eps * reach)
+
+
+def test_bary_along_ray_misses(mk):
+    """A ray parallel to the plane and one leaving it behind the eye: t = 0 and c the eye's own
+    barycentrics (finite), as ray_plane gives; a ray from the triangle's centroid's far side
+    hits it at (1/3, 1/3, 1/3)."""
+    A, B, C = np.array([0.0, 0, 0]), np.array([1.0, 0, 0]), np.array([0.0, 1, 0])
+    O = np.array([[0.2, 0.3, 2.0], [0.2, 0.3, 2.0], [1.0 / 3, 1.0 / 3, 5.0]])
+    D = np.array([[1.0, 0.5, 0.0], [0.0, 0.1, 1.0], [0.0, 0.0, -2.5]])
+    got = mk.bary_along_ray(O, D, A, B, C)
+    assert_finite(got)
+    assert np.all(got[:2, 3] == 0.0)
+    np.testing.assert_allclose(got[:2, :3], ref.signed_barycentrics(O[:2], A, B, C), atol=tol(mk))
+    np.testing.assert_allclose(got[2], [1.0 / 3, 1.0 / 3, 1.0 / 3, 2.0], atol=tol(mk))
+
+
 def test_bary_signed_fixed(mk):
     A, B, C = np.array([0.0, 0, 0]), np.array([1.0, 0, 0]), np.array([0.0, 1, 0])
     P = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0.5, 0.5, 0], [0.25, 0.25, 0], [-1, -1, 0], [2, 3, 0],
