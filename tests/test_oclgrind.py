@@ -265,7 +265,7 @@ def _job_math(out_dir: Path) -> dict:
     for precision in ("float32", "float64"):
         mk = MathKernels(0, precision)
         outs = [mk.bary_signed(P, A, B, C), mk.bary_affine(P[::-1], P, A, B, C), mk.bary_affine_vertex(P, A, B, C),
-                mk.bary_enlarged(c),
+                mk.bary_along_ray(P + [0.0, 0.0, 3.0], [0.0, 0.0, -1.0], A, B, C), mk.bary_enlarged(c),
                 mk.bary_sides(P, A, B, C), mk.bary_sides(P, A, B, C, kahan=True),
                 mk.inside_triangle(P, A, B, C), mk.inside_triangle(P, A, B, C, "sides"),
                 mk.spherical_midpoint(N, N[::-1]), mk.normal_linear(c, N, N[::-1], A / 2),
