@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import clrender.shade as shade
 from clrender import meshes
 from clrender.options import SAMPLE_SORT_MAX_TRIANGLES
 from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject
@@ -94,8 +95,6 @@ def test_sorted_order_shades_the_same_samples(renderer, samples, lanes):
 def test_order_off_where_keys_could_overflow(renderer, monkeypatch):
     """With m triangles the largest key (id + 1) * 16 + 15 is 16 m + 15, which must stay below the
     pads' INT_MAX: above SAMPLE_SORT_MAX_TRIANGLES the host builds the pattern's order instead."""
-    import clrender.shade as shade
-
     assert 16 * SAMPLE_SORT_MAX_TRIANGLES + 15 < 2 ** 31 - 1 <= 16 * (SAMPLE_SORT_MAX_TRIANGLES + 1) + 15
     built = []
     real_get_kernel = shade.get_kernel
