@@ -33,6 +33,7 @@
 #include "normals.h"
 #include "lighting.h"
 #include "footprint.h"
+#include "projective.h"
 #include "triangles.h"
 #include "colors.h"
 #ifdef EDGES_NEIGHBOURS
@@ -257,6 +258,98 @@ inline light_sums footprint_sum(tri_v T, footprint_v F, global const real *cam, 
     return sums;
 }
 
+/* The projective loop (kernels/projective.h) where footprint_average's fast path holds: plain
+ * material colours (COLOR_DATA reads the barycentrics per sample), the signed eq. (3) test
+ * (the side-length forms need the plane point) and one field per build (FIELD_HYBRID picks
+ * one of two per sample); the pixel square's footprint (the ellipse is affine already).
+ * CLR_DIRECT_LOOP keeps the direct loop, for tests/test_shading.py to compare. */
+#if !defined(COLOR_DATA) && !defined(FIELD_HYBRID) && !defined(FOOTPRINT_ELLIPSE) && !defined(BARY_SIDES) && \
+    !defined(BARY_KAHAN) && !defined(CLR_DIRECT_LOOP) && !defined(CLR_GENERAL_LOOP)
+#define CLR_PROJECTIVE_LOOP
+#endif
+/* Whether a sample's plane point P is read: by a positional light, and by VTK's view vector in
+ * parallel views; a build whose lights are all directional (their types fixed) never forms it. */
+#if !defined(CLR_FIXED_LIGHTS) || N_LIGHTS > 8 || defined(PARALLEL)
+#define CLR_SAMPLE_POINT
+#elif (defined(LIGHT0_TYPE) && LIGHT0_TYPE == LIGHT_POINT) || (defined(LIGHT1_TYPE) && LIGHT1_TYPE == LIGHT_POINT) || \
+    (defined(LIGHT2_TYPE) && LIGHT2_TYPE == LIGHT_POINT) || (defined(LIGHT3_TYPE) && LIGHT3_TYPE == LIGHT_POINT) || \
+    (defined(LIGHT4_TYPE) && LIGHT4_TYPE == LIGHT_POINT) || (defined(LIGHT5_TYPE) && LIGHT5_TYPE == LIGHT_POINT) || \
+    (defined(LIGHT6_TYPE) && LIGHT6_TYPE == LIGHT_POINT) || (defined(LIGHT7_TYPE) && LIGHT7_TYPE == LIGHT_POINT)
+#define CLR_SAMPLE_POINT
+#endif
+
+#ifdef CLR_PROJECTIVE_LOOP
+/* The margin by which the pixel square must lie inside eq. (3)'s triangle for its samples to
+ * skip the test: far above the numerators' rounding, so no sample's verdict changes. */
+#define PROJECTIVE_INSIDE_MARGIN R(1e-4)
+
+/* Eq. (1)'s light sums over the footprint's samples, every ray of every covered lane known to
+ * hit T's plane in front and the clamp known to leave it (footprint_average); T's nodes Q. */
+CLR_INLINE_HOT
+inline light_sums footprint_sum_projective(tri_v T, footprint_v F, field_nodes Q, global const real *cam,
+                                           real_v px, real_v py, global const float *offsets, int n_samples,
+                                           global const real *lights, int n_lights, mask_v covered)
+{
+    vec3 Dc = ray_direction(cam, px + R(0.5), py + R(0.5));
+    bary_projective q = bary_projective_of(F.bary, F.Jx, F.Jy, Dc, T.Ng, cam);
+    bary_projective e = bary_projective_enlarged(q);
+#if defined(FIELD_ENLARGED)
+    bary_projective fq = e;
+    field_poly K = field_poly_of(e, T.ENA, T.ENB, T.ENC, Q.EM);
+    vec3 N1 = T.ENA, N2 = T.ENB, N3 = T.ENC;
+#else
+    bary_projective fq = q;
+    field_poly K = field_poly_of(q, T.NA, T.NB, T.NC, Q.M);
+    vec3 N1 = T.NA, N2 = T.NB, N3 = T.NC;
+#endif
+#ifdef EDGES_CLIP
+    bary_projective acc = q;
+#else
+    bary_projective acc = e;
+#endif
+    /* lanes off the mesh show the background: their sums are never read */
+    const bool test = !ALL(bary_projective_inside(acc, PROJECTIVE_INSIDE_MARGIN) || !covered);
+#ifdef CLR_SAMPLE_POINT
+    real_v tc = v3_dot(T.Ng, v3_sub(T.A, ray_origin(cam, px + R(0.5), py + R(0.5)))) / v3_dot(T.Ng, Dc);
+#endif
+    light_sums sums = light_sums_zero();
+    for (int s = 0; s < n_samples; ++s) {
+        const real sx = (real)offsets[2 * s] - R(0.5), sy = (real)offsets[2 * s + 1] - R(0.5);
+        vec3 n = field_poly_at(K, sx, sy);
+        normal_s N;
+        N.n = n;
+        real_v len = v3_len(n);
+        mask_v ok = len > (real_v)(R(1e-20)); /* normals.h scale_or_dominant, at rho^2 of the scale */
+        N.inv = R(1.0) / SEL((real_v)(R(1.0)), len, ok);
+        if (!ALL(ok || !covered)) { /* the blend cancels: the dominant vertex normal (rho > 0) */
+            N.n = v3_select(dominant_normal(bary_projective_at_s(fq, sx, sy), N1, N2, N3), n, ok);
+            N.inv = SEL((real_v)(R(1.0)), N.inv, ok);
+        }
+        mask_v accepted = MASK_TRUE;
+        if (test)
+            accepted = inside_signed(bary_projective_at_s(acc, sx, sy));
+#ifdef PARALLEL
+        vec3 D = Dc;
+#else
+        vec3 D = v3_add(Dc, v3_splat(sx * cam[CAM_DX] + sy * cam[CAM_DY], sx * cam[CAM_DX + 1] + sy * cam[CAM_DY + 1],
+                                     sx * cam[CAM_DX + 2] + sy * cam[CAM_DY + 2]));
+#endif
+        vec3 V = view_along_ray(cam, D);
+#ifdef CLR_SAMPLE_POINT
+#ifdef PARALLEL
+        vec3 P = v3_madd(v3_madd(F.Pc, (real_v)(sx), F.Jx), (real_v)(sy), F.Jy);
+#else /* t = tc / rho */
+        vec3 P = v3_madd(ray_origin(cam, px, py), tc / (R(1.0) + sx * q.rx + sy * q.ry), D);
+#endif
+#else
+        vec3 P = F.Pc; /* not read: every light is directional */
+#endif
+        light_sums_point_scaled(&sums, P, N, V, T.m, lights, n_lights, accepted);
+    }
+    return sums;
+}
+#endif
+
 /* Step 4: the average of eq. (1) over the footprint's accepted samples; the
  * centre's shading where none is accepted. */
 inline vec3 footprint_average(tri_v T, footprint_v F, global const real *cam, real_v px, real_v py,
@@ -280,7 +373,12 @@ inline vec3 footprint_average(tri_v T, footprint_v F, global const real *cam, re
     if (ANY(general))
         sums = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, true, true);
     else
+#ifdef CLR_PROJECTIVE_LOOP
+        sums = footprint_sum_projective(T, F, footprint_field_nodes(T), cam, px, py, offsets, n_samples, lights,
+                                        n_lights, covered);
+#else
         sums = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, false, false);
+#endif
     real_v count = sums.count;
     vec3 rgb = v3_scale(light_sums_colour(sums, T.m, lights, n_lights, ambient),
                         R(1.0) / fmax(count, (real_v)(R(1.0))));
