@@ -292,7 +292,9 @@ inline void light_sums_point_scaled(light_sums *a, vec3 P, normal_s Ns, vec3 V, 
             }
             real_v ndl = v3_dot(Ns.n, L) * Ns.inv;
             df = max_k(att * ndl, R(0.0));
-            sf = SEL(zero, att * spec_pow(max_k(reflect_dot_view(L, V, ndl, ndv), R(1e-5)), m.n), df > zero);
+            sf = zero;
+            if (ANY(df > zero && take)) /* spec_pow's chain only where some lane is lit */
+                sf = SEL(zero, att * spec_pow(max_k(reflect_dot_view(L, V, ndl, ndv), R(1e-5)), m.n), df > zero);
         }
         light_sums_add(a, l, lp, df, sf, take, m);
     }
@@ -327,7 +329,10 @@ inline void light_sums_point_scaled(light_sums *a, vec3 P, normal_s Ns, vec3 V, 
         df = att * max_k(ndl, R(0.0));
 #endif
 #ifndef NO_SPECULAR
-        sf = SEL(zero, att * specular_term(L, V, m.n, ndl, ndv), ndl > zero);
+        /* the specular term's chain (a square root, a division, spec_pow's squarings) only where
+         * some lane is lit: light kits light much of a surface from behind */
+        if (ANY(ndl > zero && take))
+            sf = SEL(zero, att * specular_term(L, V, m.n, ndl, ndv), ndl > zero);
 #endif
         light_sums_add(a, l, lp, df, sf, take, m);
     }

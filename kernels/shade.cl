@@ -20,7 +20,10 @@
  *   ONE_SIDED (scene specialisation, clrender/effects.py), VW, REAL_DOUBLE;
  *   CLR_NO_TRANSPOSE and CLR_GENERAL_LOOP turn the exact shortcuts off (the
  *   transposed triangle gather, the footprint loop without ray tests and
- *   clamp) for tests/test_shading.py to compare
+ *   clamp) for tests/test_shading.py to compare; CLR_DIRECT_LOOP keeps that
+ *   loop direct (ray, plane point, barycentrics per sample) instead of
+ *   projective (kernels/projective.h), CLR_PROJECTIVE_ZERO marks where the
+ *   projective loop ran
  */
 #if defined(MODE_FOOTPRINT) && !defined(FIELD_EXTEND) && !defined(FIELD_ENLARGED) && !defined(FIELD_HYBRID)
 #error "MODE_FOOTPRINT needs one of FIELD_EXTEND, FIELD_ENLARGED, FIELD_HYBRID (clrender/shade.py sets it)"
@@ -283,69 +286,114 @@ inline light_sums footprint_sum(tri_v T, footprint_v F, global const real *cam, 
  * skip the test: far above the numerators' rounding, so no sample's verdict changes. */
 #define PROJECTIVE_INSIDE_MARGIN R(1e-4)
 
+/* What a footprint's samples share in the projective loop: the barycentric numerators (eq. (3)'s
+ * and the field's), the field as a polynomial, the centre ray, the camera's ray step. */
+typedef struct {
+    bary_projective acc, fq;
+    field_poly K;
+    vec3 N1, N2, N3, Dc, Dx, Dy, O;
+    real_v tc;
+    bool test;
+    mask_v covered;
+} projective_pixel;
+
+CLR_INLINE_HOT /* once per pixel, but a 2 kB record: a call returns it through a copy */
+inline projective_pixel projective_pixel_of(tri_v T, footprint_v F, field_nodes Q, global const real *cam,
+                                            real_v px, real_v py, mask_v covered)
+{
+    projective_pixel pp;
+    pp.Dc = ray_direction(cam, px + R(0.5), py + R(0.5));
+    pp.Dx = cam_vec(cam, CAM_DX);
+    pp.Dy = cam_vec(cam, CAM_DY);
+    pp.O = ray_origin(cam, px + R(0.5), py + R(0.5));
+    bary_projective q = bary_projective_of(F.bary, F.Jx, F.Jy, pp.Dc, T.Ng, cam);
+    bary_projective e = bary_projective_enlarged(q);
+#if defined(FIELD_ENLARGED)
+    pp.fq = e;
+    pp.K = field_poly_of(e, T.ENA, T.ENB, T.ENC, Q.EM);
+    pp.N1 = T.ENA; pp.N2 = T.ENB; pp.N3 = T.ENC;
+#else
+    pp.fq = q;
+    pp.K = field_poly_of(q, T.NA, T.NB, T.NC, Q.M);
+    pp.N1 = T.NA; pp.N2 = T.NB; pp.N3 = T.NC;
+#endif
+#ifdef EDGES_CLIP
+    pp.acc = q;
+#else
+    pp.acc = e;
+#endif
+    pp.covered = covered;
+    /* lanes off the mesh show the background: their sums are never read */
+    pp.test = !ALL(bary_projective_inside(pp.acc, PROJECTIVE_INSIDE_MARGIN) || !covered);
+    pp.tc = v3_dot(T.Ng, v3_sub(T.A, pp.O)) / v3_dot(T.Ng, pp.Dc);
+    return pp;
+}
+
+/* One sample's normal, view vector, plane point and eq. (3) verdict, at offset s. */
+typedef struct { normal_s N; vec3 V, P; mask_v accepted; } projective_sample;
+
+CLR_INLINE_HOT
+inline projective_sample projective_sample_at(projective_pixel *pp, footprint_v F, global const real *cam,
+                                              real sx, real sy)
+{
+    projective_sample r;
+    vec3 n = field_poly_at(pp->K, sx, sy);
+    r.N.n = n;
+    real_v len = v3_len(n);
+    mask_v ok = len > (real_v)(R(1e-20)); /* normals.h scale_or_dominant, at rho^2 of the scale */
+    r.N.inv = R(1.0) / SEL((real_v)(R(1.0)), len, ok);
+    if (!ALL(ok || !pp->covered)) { /* the blend cancels: the dominant vertex normal (rho > 0) */
+        r.N.n = v3_select(dominant_normal(bary_projective_at_s(pp->fq, sx, sy), pp->N1, pp->N2, pp->N3), n, ok);
+        r.N.inv = SEL((real_v)(R(1.0)), r.N.inv, ok);
+    }
+    r.accepted = MASK_TRUE;
+    if (pp->test)
+        r.accepted = inside_signed(bary_projective_at_s(pp->acc, sx, sy));
+#ifdef PARALLEL
+    vec3 D = pp->Dc;
+#else
+    vec3 D = v3_madd(v3_madd(pp->Dc, (real_v)(sx), pp->Dx), (real_v)(sy), pp->Dy);
+#endif
+    r.V = view_along_ray(cam, D);
+#ifdef CLR_SAMPLE_POINT
+#ifdef PARALLEL
+    r.P = v3_madd(v3_madd(F.Pc, (real_v)(sx), F.Jx), (real_v)(sy), F.Jy);
+#else /* t = tc / rho */
+    r.P = v3_madd(pp->O, pp->tc / (R(1.0) + sx * pp->fq.rx + sy * pp->fq.ry), D);
+#endif
+#else
+    r.P = F.Pc; /* not read: every light is directional */
+#endif
+    return r;
+}
+
 /* Eq. (1)'s light sums over the footprint's samples, every ray of every covered lane known to
- * hit T's plane in front and the clamp known to leave it (footprint_average); T's nodes Q. */
+ * hit T's plane in front and the clamp known to leave it (footprint_average); T's nodes Q.
+ * Software-pipelined: sample s + 1's normal and view vector (two square roots and divisions
+ * deep) are formed before sample s is lit (N.L, the specular power's chain), so the two
+ * dependent chains overlap instead of following each other. */
 CLR_INLINE_HOT
 inline light_sums footprint_sum_projective(tri_v T, footprint_v F, field_nodes Q, global const real *cam,
                                            real_v px, real_v py, global const float *offsets, int n_samples,
                                            global const real *lights, int n_lights, mask_v covered)
 {
-    vec3 Dc = ray_direction(cam, px + R(0.5), py + R(0.5));
-    bary_projective q = bary_projective_of(F.bary, F.Jx, F.Jy, Dc, T.Ng, cam);
-    bary_projective e = bary_projective_enlarged(q);
-#if defined(FIELD_ENLARGED)
-    bary_projective fq = e;
-    field_poly K = field_poly_of(e, T.ENA, T.ENB, T.ENC, Q.EM);
-    vec3 N1 = T.ENA, N2 = T.ENB, N3 = T.ENC;
-#else
-    bary_projective fq = q;
-    field_poly K = field_poly_of(q, T.NA, T.NB, T.NC, Q.M);
-    vec3 N1 = T.NA, N2 = T.NB, N3 = T.NC;
-#endif
-#ifdef EDGES_CLIP
-    bary_projective acc = q;
-#else
-    bary_projective acc = e;
-#endif
-    /* lanes off the mesh show the background: their sums are never read */
-    const bool test = !ALL(bary_projective_inside(acc, PROJECTIVE_INSIDE_MARGIN) || !covered);
-#ifdef CLR_SAMPLE_POINT
-    real_v tc = v3_dot(T.Ng, v3_sub(T.A, ray_origin(cam, px + R(0.5), py + R(0.5)))) / v3_dot(T.Ng, Dc);
-#endif
+    projective_pixel pp = projective_pixel_of(T, F, Q, cam, px, py, covered);
     light_sums sums = light_sums_zero();
-    for (int s = 0; s < n_samples; ++s) {
-        const real sx = (real)offsets[2 * s] - R(0.5), sy = (real)offsets[2 * s + 1] - R(0.5);
-        vec3 n = field_poly_at(K, sx, sy);
-        normal_s N;
-        N.n = n;
-        real_v len = v3_len(n);
-        mask_v ok = len > (real_v)(R(1e-20)); /* normals.h scale_or_dominant, at rho^2 of the scale */
-        N.inv = R(1.0) / SEL((real_v)(R(1.0)), len, ok);
-        if (!ALL(ok || !covered)) { /* the blend cancels: the dominant vertex normal (rho > 0) */
-            N.n = v3_select(dominant_normal(bary_projective_at_s(fq, sx, sy), N1, N2, N3), n, ok);
-            N.inv = SEL((real_v)(R(1.0)), N.inv, ok);
-        }
-        mask_v accepted = MASK_TRUE;
-        if (test)
-            accepted = inside_signed(bary_projective_at_s(acc, sx, sy));
-#ifdef PARALLEL
-        vec3 D = Dc;
-#else
-        vec3 D = v3_add(Dc, v3_splat(sx * cam[CAM_DX] + sy * cam[CAM_DY], sx * cam[CAM_DX + 1] + sy * cam[CAM_DY + 1],
-                                     sx * cam[CAM_DX + 2] + sy * cam[CAM_DY + 2]));
-#endif
-        vec3 V = view_along_ray(cam, D);
-#ifdef CLR_SAMPLE_POINT
-#ifdef PARALLEL
-        vec3 P = v3_madd(v3_madd(F.Pc, (real_v)(sx), F.Jx), (real_v)(sy), F.Jy);
-#else /* t = tc / rho */
-        vec3 P = v3_madd(ray_origin(cam, px, py), tc / (R(1.0) + sx * q.rx + sy * q.ry), D);
-#endif
-#else
-        vec3 P = F.Pc; /* not read: every light is directional */
-#endif
-        light_sums_point_scaled(&sums, P, N, V, T.m, lights, n_lights, accepted);
+    /* two samples a round, a and b, each formed a round ahead of its lighting (the last
+     * forms of an odd count or at the end are repeats, never lit) */
+    projective_sample a = projective_sample_at(&pp, F, cam, (real)offsets[0] - R(0.5), (real)offsets[1] - R(0.5));
+    for (int s = 0; s < n_samples; s += 2) {
+        const int k1 = min(s + 1, n_samples - 1), k2 = min(s + 2, n_samples - 1);
+        projective_sample b = projective_sample_at(&pp, F, cam, (real)offsets[2 * k1] - R(0.5),
+                                                   (real)offsets[2 * k1 + 1] - R(0.5));
+        light_sums_point_scaled(&sums, a.P, a.N, a.V, T.m, lights, n_lights, a.accepted);
+        a = projective_sample_at(&pp, F, cam, (real)offsets[2 * k2] - R(0.5), (real)offsets[2 * k2 + 1] - R(0.5));
+        if (s + 1 < n_samples)
+            light_sums_point_scaled(&sums, b.P, b.N, b.V, T.m, lights, n_lights, b.accepted);
     }
+#ifdef CLR_PROJECTIVE_ZERO /* tests/test_shading.py: which pixels this loop shades */
+    sums = light_sums_zero();
+#endif
     return sums;
 }
 #endif

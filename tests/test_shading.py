@@ -259,12 +259,53 @@ def test_fast_paths_give_the_same_image(renderer, mode, samples, footprint):
                   lights=[Light("point", position=(0.0, -1.0, 0.0)), Light("headlight", intensity=0.5)],
                   camera=cam, render=RenderSettings(45, 30))
     kw = dict(mode=mode, samples=samples, footprint=footprint)
-    fast = renderer.render(scene, **kw).rgb
+    fast = renderer.render(scene, extra_defines={"CLR_DIRECT_LOOP": True}, **kw).rgb
     slow = renderer.render(scene, extra_defines={"CLR_NO_TRANSPOSE": True, "CLR_BUILTIN_ANY": True,
                                                  "CLR_GENERAL_LOOP": True}, **kw).rgb
     assert_finite(fast, mode)
     assert (fast != np.float32(0.0)).any()
     np.testing.assert_array_equal(fast, slow)
+
+
+PROJECTIVE_CASES = [dict(), dict(precision="float64", field="enlarged", edges="clip"),
+                    dict(parallel=True, normals="linear", lights="directional", samples=9, pattern="r2")]
+
+
+@pytest.mark.parametrize("case", PROJECTIVE_CASES, ids=["-".join(f"{k}={v}" for k, v in c.items()) or "default"
+                                                        for c in PROJECTIVE_CASES])
+def test_projective_footprint_loop_is_the_direct_loop(renderer, case):
+    """kernels/projective.h: the footprint's samples as polynomials in the pixel offset (the
+    default where every ray hits and no clamp applies) against the direct loop (ray, plane point,
+    barycentrics, eq. (2) per sample, CLR_DIRECT_LOOP), on the torus at grazing angles (the
+    clamped and missing footprints take the general loop in both) at 64x48: the same image to
+    rounding (float32 2e-6 on all but a handful of pixels whose sample lies within rounding of an
+    edge, float64 1e-12); and the projective loop ran on many covered pixels (CLR_PROJECTIVE_ZERO,
+    a test build whose projective loop sums nothing, changes them).  The float64 reference
+    comparisons of every option (tests/test_footprint.py) run it too, as the default."""
+    case = dict(case)
+    precision = case.pop("precision", "float32")
+    parallel = case.pop("parallel", False)
+    lights = ([Light(direction=(0.3, 0.8, -0.5)), Light(direction=(-0.6, 0.2, -0.7), intensity=0.6)]
+              if case.pop("lights", None) else
+              [Light("point", position=(0.0, -1.0, 0.0)), Light("headlight", intensity=0.5)])
+    cam = Camera(position=(0.0, -4.0, 0.6), focal_point=(0.0, 0.0, 0.0), view_up=(0.0, 0.0, 1.0), view_angle=45.0,
+                 projection="parallel" if parallel else "perspective", parallel_scale=1.6)
+    scene = Scene(objects=[SceneObject(meshes.torus(1.0, 0.35, 24, 12), MATERIAL)], lights=lights,
+                  camera=cam, render=RenderSettings(64, 48))
+    kw = dict(mode="footprint", samples=case.pop("samples", 16), precision=precision, **case)
+    new = renderer.render(scene, **kw).rgb
+    old = renderer.render(scene, extra_defines={"CLR_DIRECT_LOOP": True}, **kw).rgb
+    assert_finite(new, str(case))
+    assert (new != np.float32(BACKGROUND)).any()
+    err = np.abs(new.astype(np.float64) - old).max(axis=2)
+    if not case:
+        zero = renderer.render(scene, extra_defines={"CLR_PROJECTIVE_ZERO": True}, **kw).rgb
+        covered = np.any(old != np.float32(BACKGROUND), axis=2)
+        assert np.any(zero != old, axis=2)[covered].mean() > 0.1  # 17 % here: grazing work-items clamp
+    if precision == "float64":
+        assert err.max() <= 1e-12, f"max {err.max():.2e}"
+    else:
+        assert (err > 2e-6).sum() <= 3 and err.max() < 5e-4, f"max {err.max():.2e}, {(err > 2e-6).sum()} pixels"
 
 
 def test_every_mode_finite_at_grazing_angles(renderer):
