@@ -90,16 +90,21 @@ inline edge_midpoints spherical_midpoints(vec3 N1, vec3 N2, vec3 N3)
 
 /* Eq. (2): the 6-node quadratic triangle through the vertex normals and the
  * spherical edge midpoints M; its weights go negative, so normalise and guard. */
+/* The blend itself, not normalised.  Summed as three pairs: two multiply-adds and two additions
+ * deep, not six multiply-adds (the sample's longest dependent chain runs through N). */
 CLR_INLINE_HOT /* per sample: the wheel's PoCL 3.0 left normal_quadratic out of line */
-inline normal_s normal_quadratic_at_s(vec3 c, vec3 N1, vec3 N2, vec3 N3, edge_midpoints M)
+inline vec3 normal_quadratic_blend(vec3 c, vec3 N1, vec3 N2, vec3 N3, edge_midpoints M)
 {
-    /* summed as three pairs: two multiply-adds and two additions deep, not six multiply-adds
-     * (the sample's longest dependent chain runs through N) */
     vec3 n1 = v3_madd(v3_scale(N1, c.x * (R(2.0) * c.x - R(1.0))), R(4.0) * c.x * c.y, M.M12);
     vec3 n2 = v3_madd(v3_scale(N2, c.y * (R(2.0) * c.y - R(1.0))), R(4.0) * c.y * c.z, M.M23);
     vec3 n3 = v3_madd(v3_scale(N3, c.z * (R(2.0) * c.z - R(1.0))), R(4.0) * c.z * c.x, M.M31);
-    vec3 n = v3_add(v3_add(n1, n2), n3);
-    return scale_or_dominant(n, c, N1, N2, N3);
+    return v3_add(v3_add(n1, n2), n3);
+}
+
+CLR_INLINE_HOT
+inline normal_s normal_quadratic_at_s(vec3 c, vec3 N1, vec3 N2, vec3 N3, edge_midpoints M)
+{
+    return scale_or_dominant(normal_quadratic_blend(c, N1, N2, N3, M), c, N1, N2, N3);
 }
 
 CLR_INLINE_HOT

@@ -133,6 +133,9 @@ inline field_poly field_poly_of(bary_projective q, vec3 N1, vec3 N2, vec3 N3, ed
     field_poly_add(&F, edge_term(q.c0.x, q.cx.x, q.cy.x, q.c0.y, q.cx.y, q.cy.y), M.M12);
     field_poly_add(&F, edge_term(q.c0.y, q.cx.y, q.cy.y, q.c0.z, q.cx.z, q.cy.z), M.M23);
     field_poly_add(&F, edge_term(q.c0.z, q.cx.z, q.cy.z, q.c0.x, q.cx.x, q.cy.x), M.M31);
+    /* the constant term summed as normals.h normal_quadratic_at_s sums the blend: the pixel
+     * centre's sample (s = 0) is then the one-sample mode's normal bit for bit */
+    F.K0 = normal_quadratic_blend(q.c0, N1, N2, N3, M);
 #else
     F.K0 = v3_madd(v3_madd(v3_scale(N1, q.c0.x), q.c0.y, N2), q.c0.z, N3);
     F.Kx = v3_madd(v3_madd(v3_scale(N1, q.cx.x), q.cx.y, N2), q.cx.z, N3);
