@@ -20,7 +20,10 @@
  *   ONE_SIDED (scene specialisation, clrender/effects.py), VW, REAL_DOUBLE;
  *   CLR_NO_TRANSPOSE and CLR_GENERAL_LOOP turn the exact shortcuts off (the
  *   transposed triangle gather, the footprint loop without ray tests and
- *   clamp) for tests/test_shading.py to compare
+ *   clamp) for tests/test_shading.py to compare; CLR_DIRECT_LOOP keeps that
+ *   loop direct (ray, plane point, barycentrics per sample) instead of
+ *   projective (kernels/projective.h), CLR_PROJECTIVE_ZERO marks where the
+ *   projective loop ran
  */
 #if defined(MODE_FOOTPRINT) && !defined(FIELD_EXTEND) && !defined(FIELD_ENLARGED) && !defined(FIELD_HYBRID)
 #error "MODE_FOOTPRINT needs one of FIELD_EXTEND, FIELD_ENLARGED, FIELD_HYBRID (clrender/shade.py sets it)"
@@ -33,6 +36,7 @@
 #include "normals.h"
 #include "lighting.h"
 #include "footprint.h"
+#include "projective.h"
 #include "triangles.h"
 #include "colors.h"
 #ifdef SAMPLE_SORT
@@ -260,6 +264,143 @@ inline light_sums footprint_sum(tri_v T, footprint_v F, global const real *cam, 
     return sums;
 }
 
+/* The projective loop (kernels/projective.h) where footprint_average's fast path holds: plain
+ * material colours (COLOR_DATA reads the barycentrics per sample), the signed eq. (3) test
+ * (the side-length forms need the plane point) and one field per build (FIELD_HYBRID picks
+ * one of two per sample); the pixel square's footprint (the ellipse is affine already).
+ * CLR_DIRECT_LOOP keeps the direct loop, for tests/test_shading.py to compare. */
+#if !defined(COLOR_DATA) && !defined(FIELD_HYBRID) && !defined(FOOTPRINT_ELLIPSE) && !defined(BARY_SIDES) && \
+    !defined(BARY_KAHAN) && !defined(CLR_DIRECT_LOOP) && !defined(CLR_GENERAL_LOOP)
+#define CLR_PROJECTIVE_LOOP
+#endif
+/* Whether a sample's plane point P is read: by a positional light, and by VTK's view vector in
+ * parallel views; a build whose lights are all directional (their types fixed) never forms it. */
+#if !defined(CLR_FIXED_LIGHTS) || N_LIGHTS > 8 || defined(PARALLEL)
+#define CLR_SAMPLE_POINT
+#elif (defined(LIGHT0_TYPE) && LIGHT0_TYPE == LIGHT_POINT) || (defined(LIGHT1_TYPE) && LIGHT1_TYPE == LIGHT_POINT) || \
+    (defined(LIGHT2_TYPE) && LIGHT2_TYPE == LIGHT_POINT) || (defined(LIGHT3_TYPE) && LIGHT3_TYPE == LIGHT_POINT) || \
+    (defined(LIGHT4_TYPE) && LIGHT4_TYPE == LIGHT_POINT) || (defined(LIGHT5_TYPE) && LIGHT5_TYPE == LIGHT_POINT) || \
+    (defined(LIGHT6_TYPE) && LIGHT6_TYPE == LIGHT_POINT) || (defined(LIGHT7_TYPE) && LIGHT7_TYPE == LIGHT_POINT)
+#define CLR_SAMPLE_POINT
+#endif
+
+#ifdef CLR_PROJECTIVE_LOOP
+/* The margin by which the pixel square must lie inside eq. (3)'s triangle for its samples to
+ * skip the test: far above the numerators' rounding, so no sample's verdict changes. */
+#define PROJECTIVE_INSIDE_MARGIN R(1e-4)
+
+/* What a footprint's samples share in the projective loop: the barycentric numerators (eq. (3)'s
+ * and the field's), the field as a polynomial, the centre ray, the camera's ray step. */
+typedef struct {
+    bary_projective acc, fq;
+    field_poly K;
+    vec3 N1, N2, N3, Dc, Dx, Dy, O;
+    real_v tc;
+    bool test;
+    mask_v covered;
+} projective_pixel;
+
+CLR_INLINE_HOT /* once per pixel, but a 2 kB record: a call returns it through a copy */
+inline projective_pixel projective_pixel_of(tri_v T, footprint_v F, field_nodes Q, global const real *cam,
+                                            real_v px, real_v py, mask_v covered)
+{
+    projective_pixel pp;
+    pp.Dc = ray_direction(cam, px + R(0.5), py + R(0.5));
+    pp.Dx = cam_vec(cam, CAM_DX);
+    pp.Dy = cam_vec(cam, CAM_DY);
+    pp.O = ray_origin(cam, px + R(0.5), py + R(0.5));
+    bary_projective q = bary_projective_of(F.bary, F.Jx, F.Jy, pp.Dc, T.Ng, cam);
+    bary_projective e = bary_projective_enlarged(q);
+#if defined(FIELD_ENLARGED)
+    pp.fq = e;
+    pp.K = field_poly_of(e, T.ENA, T.ENB, T.ENC, Q.EM);
+    pp.N1 = T.ENA; pp.N2 = T.ENB; pp.N3 = T.ENC;
+#else
+    pp.fq = q;
+    pp.K = field_poly_of(q, T.NA, T.NB, T.NC, Q.M);
+    pp.N1 = T.NA; pp.N2 = T.NB; pp.N3 = T.NC;
+#endif
+#ifdef EDGES_CLIP
+    pp.acc = q;
+#else
+    pp.acc = e;
+#endif
+    pp.covered = covered;
+    /* lanes off the mesh show the background: their sums are never read */
+    pp.test = !ALL(bary_projective_inside(pp.acc, PROJECTIVE_INSIDE_MARGIN) || !covered);
+    pp.tc = v3_dot(T.Ng, v3_sub(T.A, pp.O)) / v3_dot(T.Ng, pp.Dc);
+    return pp;
+}
+
+/* One sample's normal, view vector, plane point and eq. (3) verdict, at offset s. */
+typedef struct { normal_s N; vec3 V, P; mask_v accepted; } projective_sample;
+
+CLR_INLINE_HOT
+inline projective_sample projective_sample_at(projective_pixel *pp, footprint_v F, global const real *cam,
+                                              real sx, real sy)
+{
+    projective_sample r;
+    vec3 n = field_poly_at(pp->K, sx, sy);
+    r.N.n = n;
+    real_v len = v3_len(n);
+    mask_v ok = len > (real_v)(R(1e-20)); /* normals.h scale_or_dominant, at rho^2 of the scale */
+    r.N.inv = R(1.0) / SEL((real_v)(R(1.0)), len, ok);
+    if (!ALL(ok || !pp->covered)) { /* the blend cancels: the dominant vertex normal (rho > 0) */
+        r.N.n = v3_select(dominant_normal(bary_projective_at_s(pp->fq, sx, sy), pp->N1, pp->N2, pp->N3), n, ok);
+        r.N.inv = SEL((real_v)(R(1.0)), r.N.inv, ok);
+    }
+    r.accepted = MASK_TRUE;
+    if (pp->test)
+        r.accepted = inside_signed(bary_projective_at_s(pp->acc, sx, sy));
+#ifdef PARALLEL
+    vec3 D = pp->Dc;
+#else
+    vec3 D = v3_madd(v3_madd(pp->Dc, (real_v)(sx), pp->Dx), (real_v)(sy), pp->Dy);
+#endif
+    r.V = view_along_ray(cam, D);
+#ifdef CLR_SAMPLE_POINT
+#ifdef PARALLEL
+    r.P = v3_madd(v3_madd(F.Pc, (real_v)(sx), F.Jx), (real_v)(sy), F.Jy);
+#else /* t = tc / rho */
+    r.P = v3_madd(pp->O, pp->tc / (R(1.0) + sx * pp->fq.rx + sy * pp->fq.ry), D);
+#endif
+#else
+    r.P = F.Pc; /* not read: every light is directional */
+#endif
+    return r;
+}
+
+/* Eq. (1)'s light sums over the footprint's samples, every ray of every covered lane known to
+ * hit T's plane in front and the clamp known to leave it (footprint_average); T's nodes Q.
+ * Software-pipelined: sample s + 1's normal and view vector (two square roots and divisions
+ * deep) are formed before sample s is lit (N.L, the specular power's chain), so the two
+ * dependent chains overlap instead of following each other. */
+CLR_INLINE_HOT
+inline light_sums footprint_sum_projective(tri_v T, footprint_v F, field_nodes Q, global const real *cam,
+                                           real_v px, real_v py, global const float *offsets, int n_samples,
+                                           global const real *lights, int n_lights, mask_v covered)
+{
+    projective_pixel pp = projective_pixel_of(T, F, Q, cam, px, py, covered);
+    light_sums sums = light_sums_zero();
+    /* two samples a round, a and b, each formed a round ahead of its lighting (the last
+     * forms of an odd count or at the end are repeats, never lit) */
+    projective_sample a = projective_sample_at(&pp, F, cam, (real)offsets[0] - R(0.5), (real)offsets[1] - R(0.5));
+    for (int s = 0; s < n_samples; s += 2) {
+        const int k1 = min(s + 1, n_samples - 1), k2 = min(s + 2, n_samples - 1);
+        projective_sample b = projective_sample_at(&pp, F, cam, (real)offsets[2 * k1] - R(0.5),
+                                                   (real)offsets[2 * k1 + 1] - R(0.5));
+        light_sums_point_scaled(&sums, a.P, a.N, a.V, T.m, lights, n_lights, a.accepted);
+        a = projective_sample_at(&pp, F, cam, (real)offsets[2 * k2] - R(0.5), (real)offsets[2 * k2 + 1] - R(0.5));
+        if (s + 1 < n_samples)
+            light_sums_point_scaled(&sums, b.P, b.N, b.V, T.m, lights, n_lights, b.accepted);
+    }
+#ifdef CLR_PROJECTIVE_ZERO /* tests/test_shading.py: which pixels this loop shades */
+    sums = light_sums_zero();
+#endif
+    return sums;
+}
+#endif
+
 /* Step 4: the average of eq. (1) over the footprint's accepted samples; the
  * centre's shading where none is accepted. */
 inline vec3 footprint_average(tri_v T, footprint_v F, global const real *cam, real_v px, real_v py,
@@ -283,7 +424,12 @@ inline vec3 footprint_average(tri_v T, footprint_v F, global const real *cam, re
     if (ANY(general))
         sums = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, true, true);
     else
+#ifdef CLR_PROJECTIVE_LOOP
+        sums = footprint_sum_projective(T, F, footprint_field_nodes(T), cam, px, py, offsets, n_samples, lights,
+                                        n_lights, covered);
+#else
         sums = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, false, false);
+#endif
     real_v count = sums.count;
     vec3 rgb = v3_scale(light_sums_colour(sums, T.m, lights, n_lights, ambient),
                         R(1.0) / fmax(count, (real_v)(R(1.0))));
