@@ -1,4 +1,10 @@
-"""`clrender bench --quick`, run once in-process on the default device, and its outputs checked."""
+"""`clrender bench --quick`, run once in-process on the default device, and its outputs checked.
+
+The run is `--quick --size 40x40` (quick's counts and timing rule, 40 x 40 instead of quick's own
+64 x 64): what these tests check (every method and scene present, every figure finite, the
+reference's zeros, supersampling's error falling with the count, the surface references, the
+files) does not depend on the size, and 40 x 40 leaves every scene over 100 interior pixels (the
+teapot, the smallest, measured 428 at 64 x 64)."""
 from __future__ import annotations
 
 import csv
@@ -16,6 +22,7 @@ pytestmark = pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
 
 # figures that are None by design: options of other modes; the second FLIP --quick spares
 NONE_ALLOWED = {"field", "edges", "surface_flip", "surface_flip_silhouette"}
+QUICK_TEST_SIZE = "40x40"  # the module docstring says why not quick's 64 x 64
 
 
 @pytest.fixture(scope="module")
@@ -24,7 +31,8 @@ def quick(tmp_path_factory):
 
     root = tmp_path_factory.mktemp("bench")
     out = root / "out"
-    rc = main(["bench", "--quick", "--out", str(out), "--cache", str(root / "refs"), "--no-progress"])
+    rc = main(["bench", "--quick", "--size", QUICK_TEST_SIZE, "--out", str(out), "--cache", str(root / "refs"),
+               "--no-progress"])
     assert rc == 0
     doc = json.loads((out / "results.json").read_text())
     doc["records"] = [r for r in doc["records"] if r["section"] == "accuracy"]
