@@ -6,7 +6,7 @@ data races with --data-races, uses of uninitialised values with
 --uninitialized.  Under `oclgrind python ...` its simulator is the only
 OpenCL platform in the process, so this file re-runs itself as a driver
 (``python tests/test_oclgrind.py JOB DIR``) under oclgrind: tiny images
-(16 x 16, 4 samples), every kernel of raster.cl (both rasteriser variants,
+(8 x 8, 4 samples), every kernel of raster.cl (both rasteriser variants,
 1 and 4 samples, both projections), shade.cl in every mode, normal field,
 edge policy, barycentric form, footprint shape, precision and lane width
 (the adaptive pair included), and every kernel of mathtest.cl in both
@@ -50,7 +50,9 @@ import pytest
 HERE = Path(__file__).resolve()
 KERNELS = HERE.parent.parent / "kernels"
 OCLGRIND = shutil.which("oclgrind")
-W = H = 16
+# 8 x 8: still 8 shading work-groups (rows) at every lane width, lanes left idle at 16, and a partial
+# GPU tile (16); one pixel per work-item simulates 4x fewer work-items than at 16 x 16
+W = H = 8
 SAMPLES = 4
 
 # (name, render options): every mode and the footprint's open choices at the default lane width
@@ -300,7 +302,7 @@ def _job_neighbours(out_dir: Path) -> dict:
     renderer = get_renderer(0)
     finite = {}
     runs = [("quad", {}), ("ellipse", {"footprint": "ellipse"}), ("float64", {"precision": "float64"}),
-            ("tile", {"region": (3, 5, 8, 6)})]
+            ("tile", {"region": (2, 2, 4, 3)})]
     for projection in PROJECTIONS:
         scene = _scene(projection)
         for name, opts in runs:
