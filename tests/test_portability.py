@@ -3,9 +3,15 @@
 A few scenes (datasets/hardcases: a sphere and a torus with a point light, a
 plane crossing the near plane, specular exponents 0 to 1e4), every render
 variant, float32 (and float64 for one scene) on every device found, compared
-with the default device within 1e-5 relative; then the same in a process
-started with POCL_DEVICES=basic (PoCL's single-threaded device, of every
-PoCL platform present), compared with this process's default device.
+with the default device within 1e-5 relative; then the same variants, both
+precisions, in a process started with POCL_DEVICES=basic (PoCL's
+single-threaded device, of every PoCL platform present), compared with this
+process's default device.  The basic devices render the scenes whose
+specialised programs (clrender/effects.py) are the unit scene's, so every
+variant's program runs there in both precisions; the exponents scene's own
+builds (its exponents 0 to 1e4 take pow from the buffer) run on every pthread
+device above, and basic differs from pthread in how work-groups run, not in
+the work-items' arithmetic.
 
 docs/design.md measured the spreads: float32 within about 1e-5 relative across
 devices and flags (Oclgrind vs PoCL 1.2e-7, fast-relaxed-math 5e-6).
@@ -40,23 +46,28 @@ FLOAT64_SCENE = "unit"
 RELATIVE = 1e-5
 
 
-def runs():
+# the scenes of the POCL_DEVICES=basic process: near_plane shares every program with unit (the same
+# light types, one integer exponent 40), exponents would build 11 more (~3 s each on a basic device)
+BASIC_SCENES = ("unit", "near_plane")
+
+
+def runs(scenes=SCENES):
     """(key, scene name, options) of everything each device renders."""
-    out = [(f"{s}/{v}", s, o) for s in SCENES for v, o in VARIANTS]
+    out = [(f"{s}/{v}", s, o) for s in scenes for v, o in VARIANTS]
     out += [(f"{FLOAT64_SCENE}/{v}/float64", FLOAT64_SCENE, {**o, "precision": "float64"}) for v, o in VARIANTS]
     return out
 
 
-def render_all(device) -> dict:
+def render_all(device, scenes=SCENES) -> dict:
     """key -> image (float64 for the float64 runs) on one device."""
     from clrender.render import get_renderer
     from clrender.scene import Scene
 
     renderer = get_renderer(device)
-    scenes = {name: Scene.from_file(HARDCASES / f"{name}.toml") for name in SCENES}
+    loaded = {name: Scene.from_file(HARDCASES / f"{name}.toml") for name in scenes}
     images = {}
-    for key, name, opts in runs():
-        res = renderer.render(scenes[name], **opts)
+    for key, name, opts in runs(scenes):
+        res = renderer.render(loaded[name], **opts)
         images[key] = res.rgb_native if res.rgb_native is not None else res.rgb
     return images
 
@@ -142,7 +153,9 @@ def test_pocl_basic_devices_agree(tmp_path):
     if not any("basic" in n for n in names):
         pytest.skip(f"no PoCL 'basic' device appeared with POCL_DEVICES=basic: {names}")
     assert len(files) == len(names)
-    want = default_images()
+    want = {key: image for key, image in default_images().items()
+            if key in {k for k, _, _ in runs(BASIC_SCENES)}}
+    assert len(want) == len(runs(BASIC_SCENES))
     for f, name in zip(files, names):
         with np.load(f) as data:
             got = {k.replace("|", "/"): data[k] for k in data.files}
@@ -150,13 +163,13 @@ def test_pocl_basic_devices_agree(tmp_path):
 
 
 def _child(out_dir: str) -> None:
-    """Render everything on every device of this process (started with POCL_DEVICES=basic)."""
+    """Render BASIC_SCENES' runs on every device of this process (started with POCL_DEVICES=basic)."""
     from clrender.devices import list_devices
 
     out = Path(out_dir)
     names = []
     for info in list_devices():
-        images = render_all(info.index)
+        images = render_all(info.index, BASIC_SCENES)
         np.savez(out / f"device-{info.index:02d}.npz", **{k.replace("/", "|"): v for k, v in images.items()})
         names.append(info.label)
     (out / "devices.txt").write_text("\n".join(names) + "\n")
