@@ -71,7 +71,7 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
 
     col0, row0, w, h, H_full = check_region(region, W, H)
     rt = np.float64 if opts.precision == "float64" else np.float32
-    lanes = lanes or default_lanes(shader.device, opts.precision)
+    lanes = lanes or default_lanes(shader.device, opts.precision, opts.mode)
     defines = shading_defines(opts, raycam.parallel, lanes)
     defines.update(color_defines(prepared, materials))
     defines.update(extra_defines or {})

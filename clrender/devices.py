@@ -213,18 +213,35 @@ _AVX512_TARGETS = ("avx512", "cascadelake", "cooperlake", "cannonlake", "icelake
                    "sapphirerapids", "graniterapids", "emeraldrapids", "znver4", "znver5", "knl", "knm")
 
 
-def default_lanes(device, precision: str) -> int:
-    """SIMD lanes per work-item: one 512-bit (AVX-512 targets) or 256-bit vector of pixels on CPUs,
-    one pixel per work-item elsewhere.  The wheel's PoCL 3.0 targets znver3 (AVX2) on this
-    machine: 512-bit lanes there take minutes to compile, can crash LLVM, and a program loaded
-    back from PoCL's cache then has no kernels (clCreateKernel: INVALID_KERNEL_NAME)."""
+# PoCL releases whose 512-bit lanes run slower than 256-bit ones on AVX-512 CPUs: the pip wheel's
+# 3.0-rc2 (LLVM 14) shaded footprint x16 in 44.4 ms at 16 lanes against 19.0 at 8, supersample x16
+# in 243 against 36 ms (docs/profile.md, "Eighth step")
+NARROW_LANES_POCL = ("3.0",)
+# shading modes and passes whose kernels run faster at 256-bit lanes on every PoCL (same page):
+# supersample's lanes change triangle sample by sample, and 16 lanes re-gather more often (66.8
+# against 33.0 ms on PoCL 3.1); the raster pass ("raster": set-up and tiles, 7.1 against 6.0 ms)
+NARROW_LANE_WORK = ("supersample", "raster")
+
+
+def default_lanes(device, precision: str, mode: str | None = None) -> int:
+    """SIMD lanes per work-item for a shading ``mode`` (or "raster"): one 512-bit (AVX-512 targets)
+    or 256-bit vector of pixels on CPUs, one pixel per work-item elsewhere.  512-bit lanes only
+    where they were measured faster: not on NARROW_LANES_POCL, not for NARROW_LANE_WORK.  On an AVX2 machine the wheel's PoCL 3.0 targets
+    znver3: 512-bit lanes there took minutes to compile, could crash LLVM, and a program loaded
+    back from PoCL's cache then had no kernels (clCreateKernel: INVALID_KERNEL_NAME)."""
     import pyopencl as cl
 
     if device.type & cl.device_type.CPU:
         target = (device.name + " " + device.version).lower()
-        bits = 512 if any(cpu in target for cpu in _AVX512_TARGETS) else 256
-        return bits // (64 if precision == "float64" else 32)
+        wide = (any(cpu in target for cpu in _AVX512_TARGETS) and mode not in NARROW_LANE_WORK
+                and not _narrow_pocl(device))
+        return (512 if wide else 256) // (64 if precision == "float64" else 32)
     return 1
+
+
+def _narrow_pocl(device) -> bool:
+    m = re.search(r"PoCL (\d+\.\d+)", f"{device.platform.version} {device.driver_version}")
+    return bool(m) and m.group(1) in NARROW_LANES_POCL
 
 
 def work_group_shape(device) -> tuple:

@@ -100,7 +100,7 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
     (hc0, hr0, hW, hH), h_col, h_row = halo
     col0, row0, w, h, H_full = check_region(region, W, H)
     rt = np.float64 if opts.precision == "float64" else np.float32
-    lanes = lanes or default_lanes(shader.device, opts.precision)
+    lanes = lanes or default_lanes(shader.device, opts.precision, opts.mode)
     defines = shading_defines(opts, raycam.parallel, lanes)
     defines.update(color_defines(prepared, materials))
     defines.update(extra_defines or {})

@@ -58,9 +58,10 @@ def is_cpu(device) -> bool:
 
 
 def raster_lanes(device) -> int:
-    """Pixels per SIMD step of the CPU tile kernel: the shading kernel's float32 lanes
-    (16 on AVX-512, 8 on AVX2; kernels/raster.cl needs TILE to be a multiple)."""
-    return max(1, min(CPU_TILE, default_lanes(device, "float32"))) if is_cpu(device) else 1
+    """Pixels (and set-up triangles) per SIMD step of the CPU raster kernels: a 256-bit vector, 8,
+    also on AVX-512, where 16 measured slower (clrender/devices.py NARROW_LANE_WORK);
+    kernels/raster.cl needs TILE to be a multiple."""
+    return max(1, min(CPU_TILE, default_lanes(device, "float32", "raster"))) if is_cpu(device) else 1
 
 
 # |h| past which a triangle's edge functions (products of two h components) leave float32

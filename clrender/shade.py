@@ -247,7 +247,7 @@ class Shader:
         if precision == "float64" and "cl_khr_fp64" not in self.device.extensions:
             raise DeviceError(f"--precision float64: device {self.device.name.strip()} has no fp64 support")
         rt = np.float64 if precision == "float64" else np.float32
-        lanes = lanes or default_lanes(self.device, precision)
+        lanes = lanes or default_lanes(self.device, precision, opts.mode)
         defines = shading_defines(opts, raycam.parallel, lanes)
         defines.update(color_defines(prepared, materials))
         if opts.mode == "supersample" and prepared.n_triangles <= SAMPLE_SORT_MAX_TRIANGLES:

@@ -245,6 +245,22 @@ def test_one_lane_matches_simd_lanes(renderer, mode, samples):
     assert (one.rgb != np.float32(BACKGROUND)).any()
 
 
+@pytest.mark.parametrize("mode,samples", [("phong", None), ("footprint", 4), ("supersample", 4),
+                                          ("supersample", 16)])
+def test_256_and_512_bit_lanes_agree(renderer, mode, samples):
+    """Each mode at 8 and at 16 lanes, whichever of the two default_lanes picks for it on this
+    device (clrender/devices.py NARROW_LANE_WORK), on devices that take 16-lane programs."""
+    if default_lanes(renderer.device, "float32", "footprint") < 16:
+        pytest.skip("16 lanes only on AVX-512 PoCL releases that run them (clrender/devices.py)")
+    scene = sphere_scene("perspective", W=45, H=20)  # 45: a partial vector at each row's end
+    images = {lanes: renderer.render(scene, mode=mode, samples=samples, lanes=lanes).rgb for lanes in (8, 16)}
+    for image in images.values():
+        assert_finite(image)
+    assert (images[8] != np.float32(BACKGROUND)).any()
+    err = np.abs(images[8] - images[16])
+    assert err.max() <= 1e-6, f"{mode}: VW=8 vs VW=16 max {err.max():.2e}"
+
+
 @pytest.mark.parametrize("mode,samples,footprint", [("phong", None, "quad"), ("footprint", 9, "quad"),
                                                     ("footprint", 4, "ellipse"), ("supersample", 4, "quad"),
                                                     ("supersample", 16, "quad")])

@@ -37,10 +37,10 @@ def configure(p: argparse.ArgumentParser) -> None:
     add_device_arguments(p)
 
 
-def _lanes_for(device_spec, precision: str) -> tuple[int | None, str]:
+def _lanes_for(device_spec, precision: str, mode: str) -> tuple[int | None, str]:
     try:
         i = select_device_index(device_spec)
-        return default_lanes(cl_device(i), precision), list_devices()[i].label
+        return default_lanes(cl_device(i), precision, mode), list_devices()[i].label
     except Exception as err:  # explain also works without OpenCL: lanes are then unknown
         if isinstance(err, ClrenderError) and device_spec is not None:
             raise
@@ -72,6 +72,6 @@ def explain_text(scene: Scene, lanes: int | None = None, device_label: str = "")
 
 def run(args) -> int:
     scene = load_scene_with_overrides(args)
-    lanes, label = _lanes_for(args.device, scene.shading.precision)
+    lanes, label = _lanes_for(args.device, scene.shading.precision, scene.shading.mode)
     print(explain_text(scene, lanes, label))
     return 0
