@@ -7,6 +7,7 @@ ones (8 floats); this script is that measurement.  For each device and shading m
 times the raster pass (set-up and tiles) at both widths.
 
     python docs/lanes_ab.py --rounds 7 --devices 0,1 --jobs phong,footprint,supersample,vis
+    python docs/lanes_ab.py --kit --jobs phong,footprint   # the PyVista plotter's scene, its light kit
 """
 from __future__ import annotations
 
@@ -36,6 +37,17 @@ def vis_job(renderer, scene, lanes):
     return timed
 
 
+def kit_scene(mesh, size):
+    from clrender.bench.perf import vtk_plotter
+    from clrender.plotter.convert import from_plotter
+
+    plotter = vtk_plotter(mesh, size)
+    plotter.render()
+    scene = from_plotter(plotter)
+    plotter.close()
+    return scene
+
+
 def main() -> None:
     from clrender.bench.perf import FRAME_OPTIONS, PHONG_OPTIONS, SUPERSAMPLE_OPTIONS, sphere_mesh, sphere_scene
     from clrender.render import get_renderer
@@ -44,10 +56,11 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=7)
     ap.add_argument("--devices", default="0,1")
     ap.add_argument("--jobs", default="phong,footprint,supersample,vis")
+    ap.add_argument("--kit", action="store_true", help="the plotter's scene with its light kit (5 lights, VTK's lighting)")
     args = ap.parse_args()
     modes = {"phong": PHONG_OPTIONS, "footprint": FRAME_OPTIONS, "supersample": SUPERSAMPLE_OPTIONS,
              "neighbours": {**FRAME_OPTIONS, "edges": "neighbours"}}
-    scene = sphere_scene(sphere_mesh(100_000), 1024)
+    scene = kit_scene(sphere_mesh(100_000), 1024) if args.kit else sphere_scene(sphere_mesh(100_000), 1024)
     jobs = {}
     for dev in (int(d) for d in args.devices.split(",")):
         renderer = get_renderer(dev)
