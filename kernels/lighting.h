@@ -274,7 +274,11 @@ inline void light_sums_point_scaled(light_sums *a, vec3 P, normal_s Ns, vec3 V, 
         real_v df, sf;
         if (type == LIGHT_VTK_HEADLIGHT) {
             df = max_k(v3_dot(Ns.n, L) * Ns.inv, R(1e-6));
+#ifdef NO_SPECULAR
+            sf = zero; /* ks = 0: sf (at most 1) is multiplied by 0 in light_sums_colour */
+#else
             sf = spec_pow(df, m.n);
+#endif
         } else {
             real_v att = (real_v)(R(1.0));
             if (type == LIGHT_POINT) {
@@ -293,8 +297,10 @@ inline void light_sums_point_scaled(light_sums *a, vec3 P, normal_s Ns, vec3 V, 
             real_v ndl = v3_dot(Ns.n, L) * Ns.inv;
             df = max_k(att * ndl, R(0.0));
             sf = zero;
+#ifndef NO_SPECULAR /* ks = 0: without SPEC_EXPONENT_INT spec_pow would be the general pow */
             if (ANY(df > zero && take)) /* spec_pow's chain only where some lane is lit */
                 sf = SEL(zero, att * spec_pow(max_k(reflect_dot_view(L, V, ndl, ndv), R(1e-5)), m.n), df > zero);
+#endif
         }
         light_sums_add(a, l, lp, df, sf, take, m);
     }

@@ -59,6 +59,9 @@ def built_scenes() -> dict:
         "flat-1": (Scene([sphere(n=1)], many[2:3]), "flat", 1),
         "phong-model": (Scene([sphere(n=200)], many[:2]).with_shading(specular="phong"), "phong", 1),
         "no-specular": (Scene([sphere(ks=0.0, n=33.3)], many[:2]), "footprint", 4),
+        # VTK's lighting model (a plotter's scene) drops its specular chain too, headlight included
+        "vtk-no-specular": (replace(Scene([sphere(ks=0.0, n=33.3)], many), lighting_model="vtk"), "footprint", 4),
+        "vtk-lights-footprint": (replace(Scene([sphere(n=40)], many), lighting_model="vtk"), "footprint", 4),
         "no-diffuse": (Scene([sphere(kd=0.0)], many[:2]), "phong", 1),
         "ambient-only": (Scene([sphere(kd=0.0, ks=0.0)], many[:2]), "footprint", 16),
         "no-lights": (Scene([sphere()], []), "phong", 1),
