@@ -13,7 +13,8 @@ and tile kernel ms, shading ms, and the process's CPU ms (every PoCL thread).
 
 The scene is bench --perf's: the 100k-triangle sphere, one directional light, 1024x1024;
 ``--scene kit`` takes it from the PyVista plotter instead, with its light kit (5 lights, VTK's
-lighting: the whole-frame comparison's scene).
+lighting: the whole-frame comparison's scene); ``--scene matte`` the same plotter with PyVista's own
+add_mesh material (specular 0).
 """
 from __future__ import annotations
 
@@ -30,7 +31,25 @@ from pathlib import Path
 JOBS = ("phong", "footprint", "supersample", "vis")  # also "neighbours": footprint x16, edges = "neighbours"
 
 
-def worker(jobs, device: int, size: int, n_tri: int, kit: bool = False) -> None:
+def matte_plotter(mesh, size: int):
+    """bench --perf's plotter with PyVista's own add_mesh material (specular 0, ambient 0, diffuse 1,
+    the theme's colour)."""
+    import pyvista as pv
+
+    from clrender.bench.perf import CAMERA
+    from clrender.plotter.convert import mesh_polydata
+
+    pl = pv.Plotter(off_screen=True, window_size=(size, size), lighting="light kit")
+    pl.disable_anti_aliasing()
+    # the theme's colour, named: the polydata's active array (its normals) would be colour-mapped
+    pl.add_mesh(mesh_polydata(mesh), smooth_shading=True, color=pv.global_theme.color)
+    pos, focal, up, angle = CAMERA
+    pl.camera_position = [pos, focal, up]
+    pl.camera.view_angle = angle
+    return pl
+
+
+def worker(jobs, device: int, size: int, n_tri: int, scene_name: str = "sphere") -> None:
     """Serve frames: one job name per stdin line, one JSON line of figures back."""
     import numpy as np
 
@@ -39,11 +58,11 @@ def worker(jobs, device: int, size: int, n_tri: int, kit: bool = False) -> None:
     from clrender.render import get_renderer
     from clrender.scene import ShadingOptions
 
-    if kit:
+    if scene_name in ("kit", "matte"):
         from clrender.bench.perf import vtk_plotter
         from clrender.plotter.convert import from_plotter
 
-        plotter = vtk_plotter(sphere_mesh(n_tri), size)
+        plotter = (vtk_plotter if scene_name == "kit" else matte_plotter)(sphere_mesh(n_tri), size)
         plotter.render()
         scene = from_plotter(plotter)
         plotter.close()
@@ -106,12 +125,12 @@ def main(argv=None) -> None:
     p.add_argument("--device", type=int, default=0)
     p.add_argument("--size", type=int, default=1024)
     p.add_argument("--triangles", type=int, default=100_000)
-    p.add_argument("--scene", choices=("sphere", "kit"), default="sphere")
+    p.add_argument("--scene", choices=("sphere", "kit", "matte"), default="sphere")
     p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args(argv)
     jobs = a.jobs.split(",")
     if a.worker:
-        return worker(jobs, a.device, a.size, a.triangles, a.scene == "kit")
+        return worker(jobs, a.device, a.size, a.triangles, a.scene)
     tmp = Path(tempfile.mkdtemp(prefix="clrender-ab-"))
     procs = {}
     for spec in a.builds:
