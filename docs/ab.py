@@ -14,7 +14,7 @@ and tile kernel ms, shading ms, and the process's CPU ms (every PoCL thread).
 The scene is bench --perf's: the 100k-triangle sphere, one directional light, 1024x1024;
 ``--scene kit`` takes it from the PyVista plotter instead, with its light kit (5 lights, VTK's
 lighting: the whole-frame comparison's scene); ``--scene matte`` the same plotter with PyVista's own
-add_mesh material (specular 0).
+add_mesh material (specular 0), ``--scene scalars`` that material colour-mapped by a point scalar.
 """
 from __future__ import annotations
 
@@ -49,6 +49,25 @@ def matte_plotter(mesh, size: int):
     return pl
 
 
+def scalars_plotter(mesh, size: int):
+    """bench --perf's plotter, the mesh colour-mapped by a point scalar (its z) in PyVista's
+    default colour map, PyVista's own material otherwise: colour from data (COLOR_DATA)."""
+    import pyvista as pv
+
+    from clrender.bench.perf import CAMERA
+    from clrender.plotter.convert import mesh_polydata
+
+    poly = mesh_polydata(mesh)
+    poly.point_data["height"] = poly.points[:, 2]
+    pl = pv.Plotter(off_screen=True, window_size=(size, size), lighting="light kit")
+    pl.disable_anti_aliasing()
+    pl.add_mesh(poly, smooth_shading=True, scalars="height", show_scalar_bar=False)
+    pos, focal, up, angle = CAMERA
+    pl.camera_position = [pos, focal, up]
+    pl.camera.view_angle = angle
+    return pl
+
+
 def worker(jobs, device: int, size: int, n_tri: int, scene_name: str = "sphere") -> None:
     """Serve frames: one job name per stdin line, one JSON line of figures back."""
     import numpy as np
@@ -58,11 +77,12 @@ def worker(jobs, device: int, size: int, n_tri: int, scene_name: str = "sphere")
     from clrender.render import get_renderer
     from clrender.scene import ShadingOptions
 
-    if scene_name in ("kit", "matte"):
+    if scene_name in ("kit", "matte", "scalars"):
         from clrender.bench.perf import vtk_plotter
         from clrender.plotter.convert import from_plotter
 
-        plotter = (vtk_plotter if scene_name == "kit" else matte_plotter)(sphere_mesh(n_tri), size)
+        make = {"kit": vtk_plotter, "matte": matte_plotter, "scalars": scalars_plotter}[scene_name]
+        plotter = make(sphere_mesh(n_tri), size)
         plotter.render()
         scene = from_plotter(plotter)
         plotter.close()
@@ -125,7 +145,7 @@ def main(argv=None) -> None:
     p.add_argument("--device", type=int, default=0)
     p.add_argument("--size", type=int, default=1024)
     p.add_argument("--triangles", type=int, default=100_000)
-    p.add_argument("--scene", choices=("sphere", "kit", "matte"), default="sphere")
+    p.add_argument("--scene", choices=("sphere", "kit", "matte", "scalars"), default="sphere")
     p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args(argv)
     jobs = a.jobs.split(",")

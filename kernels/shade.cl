@@ -264,12 +264,12 @@ inline light_sums footprint_sum(tri_v T, footprint_v F, global const real *cam, 
     return sums;
 }
 
-/* The projective loop (kernels/projective.h) where footprint_average's fast path holds: plain
- * material colours (COLOR_DATA reads the barycentrics per sample), the signed eq. (3) test
+/* The projective loop (kernels/projective.h) where footprint_average's fast path holds: the
+ * signed eq. (3) test
  * (the side-length forms need the plane point) and one field per build (FIELD_HYBRID picks
  * one of two per sample); the pixel square's footprint (the ellipse is affine already).
  * CLR_DIRECT_LOOP keeps the direct loop, for tests/test_shading.py to compare. */
-#if !defined(COLOR_DATA) && !defined(FIELD_HYBRID) && !defined(FOOTPRINT_ELLIPSE) && !defined(BARY_SIDES) && \
+#if !defined(FIELD_HYBRID) && !defined(FOOTPRINT_ELLIPSE) && !defined(BARY_SIDES) && \
     !defined(BARY_KAHAN) && !defined(CLR_DIRECT_LOOP) && !defined(CLR_GENERAL_LOOP)
 #define CLR_PROJECTIVE_LOOP
 #endif
@@ -293,6 +293,9 @@ inline light_sums footprint_sum(tri_v T, footprint_v F, global const real *cam, 
  * and the field's), the field as a polynomial, the centre ray, the camera's ray step. */
 typedef struct {
     bary_projective acc, fq;
+#ifdef COLOR_DATA
+    bary_projective q; /* the original triangle's numerators: a sample's colour from the data */
+#endif
     field_poly K;
     vec3 N1, N2, N3, Dc, Dx, Dy, O;
     real_v tc;
@@ -325,6 +328,9 @@ inline projective_pixel projective_pixel_of(tri_v T, footprint_v F, field_nodes 
 #else
     pp.acc = e;
 #endif
+#ifdef COLOR_DATA
+    pp.q = q;
+#endif
     pp.covered = covered;
     /* lanes off the mesh show the background: their sums are never read */
     pp.test = !ALL(bary_projective_inside(pp.acc, PROJECTIVE_INSIDE_MARGIN) || !covered);
@@ -332,8 +338,17 @@ inline projective_pixel projective_pixel_of(tri_v T, footprint_v F, field_nodes 
     return pp;
 }
 
-/* One sample's normal, view vector, plane point and eq. (3) verdict, at offset s. */
-typedef struct { normal_s N; vec3 V, P; mask_v accepted; } projective_sample;
+/* One sample's normal, view vector, plane point and eq. (3) verdict, at offset s; under
+ * COLOR_DATA its signed barycentrics c = u / rho, for its colour (the direct loop's
+ * bary_eval at P). */
+typedef struct {
+    normal_s N;
+    vec3 V, P;
+#ifdef COLOR_DATA
+    vec3 c;
+#endif
+    mask_v accepted;
+} projective_sample;
 
 CLR_INLINE_HOT
 inline projective_sample projective_sample_at(projective_pixel *pp, footprint_v F, global const real *cam,
@@ -352,6 +367,13 @@ inline projective_sample projective_sample_at(projective_pixel *pp, footprint_v 
     r.accepted = MASK_TRUE;
     if (pp->test)
         r.accepted = inside_signed(bary_projective_at_s(pp->acc, sx, sy));
+#ifdef COLOR_DATA
+#ifdef PARALLEL
+    r.c = bary_projective_at_s(pp->q, sx, sy); /* rho = 1 */
+#else
+    r.c = v3_scale(bary_projective_at_s(pp->q, sx, sy), R(1.0) / (R(1.0) + sx * pp->q.rx + sy * pp->q.ry));
+#endif
+#endif
 #ifdef PARALLEL
     vec3 D = pp->Dc;
 #else
@@ -389,10 +411,10 @@ inline light_sums footprint_sum_projective(tri_v T, footprint_v F, field_nodes Q
         const int k1 = min(s + 1, n_samples - 1), k2 = min(s + 2, n_samples - 1);
         projective_sample b = projective_sample_at(&pp, F, cam, (real)offsets[2 * k1] - R(0.5),
                                                    (real)offsets[2 * k1 + 1] - R(0.5));
-        light_sums_point_scaled(&sums, a.P, a.N, a.V, T.m, lights, n_lights, a.accepted);
+        light_sums_point_scaled(&sums, a.P, a.N, a.V, SAMPLE_MATERIAL(T, a.c), lights, n_lights, a.accepted);
         a = projective_sample_at(&pp, F, cam, (real)offsets[2 * k2] - R(0.5), (real)offsets[2 * k2 + 1] - R(0.5));
         if (s + 1 < n_samples)
-            light_sums_point_scaled(&sums, b.P, b.N, b.V, T.m, lights, n_lights, b.accepted);
+            light_sums_point_scaled(&sums, b.P, b.N, b.V, SAMPLE_MATERIAL(T, b.c), lights, n_lights, b.accepted);
     }
 #ifdef CLR_PROJECTIVE_ZERO /* tests/test_shading.py: which pixels this loop shades */
     sums = light_sums_zero();

@@ -13,7 +13,7 @@ import pytest
 
 from clrender import meshes
 from clrender import oracle as ref
-from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, ShadingOptions
+from clrender.scene import Camera, ColorData, Light, Material, RenderSettings, Scene, SceneObject, ShadingOptions
 from clrender.devices import default_lanes
 
 from conftest import assert_finite
@@ -284,7 +284,20 @@ def test_fast_paths_give_the_same_image(renderer, mode, samples, footprint):
 
 
 PROJECTIVE_CASES = [dict(), dict(precision="float64", field="enlarged", edges="clip"),
-                    dict(parallel=True, normals="linear", lights="directional", samples=9, pattern="r2")]
+                    dict(parallel=True, normals="linear", lights="directional", samples=9, pattern="r2"),
+                    dict(colors="rgb"), dict(colors="texture", lights="directional"),
+                    dict(colors="texture", precision="float64", parallel=True)]
+
+
+def _projective_colors(mesh, kind):
+    """Colour from data over the torus: smooth per-vertex colours, or a bilinear texture (the
+    loops' barycentrics differ by rounding, which a nearest texel could turn into a step)."""
+    v = np.asarray(mesh.vertices, np.float64)
+    if kind == "rgb":
+        return ColorData("rgb", 0.5 + 0.4 * np.sin(np.stack([3 * v[:, 0], 2 * v[:, 1] + 1, 5 * v[:, 2]], 1)))
+    uv = np.stack([np.arctan2(v[:, 1], v[:, 0]) / (2 * np.pi) + 0.5, v[:, 2] + 0.5, 0 * v[:, 0]], 1)
+    image = np.random.default_rng(5).uniform(0.2, 1.0, (6, 8, 3))
+    return ColorData("texture", uv, image, repeat=True, interpolate=True)
 
 
 @pytest.mark.parametrize("case", PROJECTIVE_CASES, ids=["-".join(f"{k}={v}" for k, v in c.items()) or "default"
@@ -306,15 +319,17 @@ def test_projective_footprint_loop_is_the_direct_loop(renderer, case):
               [Light("point", position=(0.0, -1.0, 0.0)), Light("headlight", intensity=0.5)])
     cam = Camera(position=(0.0, -4.0, 0.6), focal_point=(0.0, 0.0, 0.0), view_up=(0.0, 0.0, 1.0), view_angle=45.0,
                  projection="parallel" if parallel else "perspective", parallel_scale=1.6)
-    scene = Scene(objects=[SceneObject(meshes.torus(1.0, 0.35, 24, 12), MATERIAL)], lights=lights,
-                  camera=cam, render=RenderSettings(64, 48))
+    mesh = meshes.torus(1.0, 0.35, 24, 12)
+    colors = case.pop("colors", None)
+    obj = SceneObject(mesh, MATERIAL, colors=_projective_colors(mesh, colors) if colors else None)
+    scene = Scene(objects=[obj], lights=lights, camera=cam, render=RenderSettings(64, 48))
     kw = dict(mode="footprint", samples=case.pop("samples", 16), precision=precision, **case)
     new = renderer.render(scene, **kw).rgb
     old = renderer.render(scene, extra_defines={"CLR_DIRECT_LOOP": True}, **kw).rgb
     assert_finite(new, str(case))
     assert (new != np.float32(BACKGROUND)).any()
     err = np.abs(new.astype(np.float64) - old).max(axis=2)
-    if not case:
+    if not case:  # the default and the colour cases: the projective loop runs (COLOR_DATA included)
         zero = renderer.render(scene, extra_defines={"CLR_PROJECTIVE_ZERO": True}, **kw).rgb
         covered = np.any(old != np.float32(BACKGROUND), axis=2)
         assert np.any(zero != old, axis=2)[covered].mean() > 0.1  # 17 % here: grazing work-items clamp
