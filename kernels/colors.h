@@ -59,7 +59,10 @@ inline vec3 table_texel(tri_v T, real_v u, real_v v)
     return gather_vec3(T.table, TO_INT_V(at), 3, 0);
 }
 
-/* T's material at barycentrics c, its colour from the data. */
+/* T's material at barycentrics c, its colour from the data.  Inlined: it runs per footprint
+ * sample, and a call returns the material record through memory (perf: a third of a colour-
+ * mapped footprint frame's shading in the call, docs/profile.md "Eighth step"). */
+CLR_INLINE_HOT
 inline material_v sample_material(tri_v T, vec3 c)
 {
     material_v m = T.m;
