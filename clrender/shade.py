@@ -2,6 +2,7 @@
 scene's shading options, buffers, the kernel launch."""
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -134,12 +135,35 @@ class _Output:
     hostbuf_shared: bool
 
 
+# Shading buffers of prepared meshes other than the current one that stay on the device, at most
+# KEPT_MESHES of them and KEPT_BYTES in all: a renderer that alternates scenes (several plotters,
+# a batch, the bench's methods) re-uploads nothing.  Building a 100k-triangle mesh's records took
+# 43 to 78 ms at every switch (docs/profile.md, "Eighth step").
+KEPT_MESHES = 3
+KEPT_BYTES = 256 * 1024 * 1024
+
+
+@dataclass
+class _MeshBuffers:
+    """One prepared mesh's shading buffers: records, material ids, materials, colour data."""
+    tris: object
+    mat: object
+    mats: object
+    attr: object
+    table: object
+    prepared: object  # held, so that id(prepared) in the cache key stays its own
+
+    def nbytes(self) -> int:
+        return int(sum(b.size for b in (self.tris, self.mat, self.mats, self.attr, self.table)))
+
+
 class Shader:
     """Runs the shading kernel; triangle and material buffers stay on the device."""
 
     def __init__(self, ctx, queue, device):
         self.ctx, self.queue, self.device = ctx, queue, device
         self._key = None
+        self._kept: OrderedDict = OrderedDict()  # key -> _MeshBuffers, least recently shaded first
         self.uploads = 0
         self.allocations = 0  # per-frame buffers are kept and grown, never reallocated for a camera move
         self._frame_bufs: dict = {}
@@ -190,32 +214,41 @@ class Shader:
             cl.enqueue_copy(self.queue, rgb, out.buf, wait_for=wait_for)
 
     def device_bytes(self) -> int:
-        """Bytes of device memory held: geometry, materials and the per-frame buffers."""
+        """Bytes of device memory held: geometry, materials, the kept meshes' and the per-frame buffers."""
         held = [getattr(self, n, None) for n in ("tris_buf", "mat_buf", "mats_buf", "attr_buf", "table_buf")] + list(self._frame_bufs.values())
-        return int(sum(b.size for b in held if b is not None))
+        return int(sum(b.size for b in held if b is not None)) + sum(k.nbytes() for k in self._kept.values())
 
     def _upload(self, prepared, materials, precision):
-        import pyopencl as cl
-
         key = (id(prepared), precision, materials.tobytes())
         if key == self._key:
             return
+        bufs = self._kept.pop(key, None)
+        if bufs is None:
+            bufs = self._mesh_buffers(prepared, materials, precision)
+            self.uploads += 1
+        if self._key is not None:
+            self._kept[self._key] = self._current
+            while self._kept and (len(self._kept) > KEPT_MESHES
+                                  or sum(k.nbytes() for k in self._kept.values()) > KEPT_BYTES):
+                self._kept.popitem(last=False)
+        self._key, self._current = key, bufs
+        self.tris_buf, self.mat_buf, self.mats_buf = bufs.tris, bufs.mat, bufs.mats
+        self.attr_buf, self.table_buf = bufs.attr, bufs.table
+
+    def _mesh_buffers(self, prepared, materials, precision) -> _MeshBuffers:
+        import pyopencl as cl
+
         mf = cl.mem_flags
         rt = np.float64 if precision == "float64" else np.float32
-        self.tris_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
-                                  hostbuf=np.ascontiguousarray(centred_triangles(prepared), rt))
-        self.mat_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
-                                 hostbuf=np.ascontiguousarray(prepared.tri_material, np.int32))
-        self.mats_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=materials.astype(rt))
+
+        def buf(host):
+            return cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=host)
         # colour data (kernels/colors.h); one unused real each without it
         attr = prepared.tri_attr if prepared.tri_attr is not None else np.zeros(1)
         table = prepared.color_table if prepared.color_table is not None else np.zeros(3)
-        self.attr_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=np.ascontiguousarray(attr, rt))
-        self.table_buf = cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
-                                   hostbuf=np.ascontiguousarray(table, rt))
-        self._key = key
-        self._prepared = prepared  # keeps id(prepared) unique while it is the key
-        self.uploads += 1
+        return _MeshBuffers(buf(np.ascontiguousarray(centred_triangles(prepared), rt)),
+                            buf(np.ascontiguousarray(prepared.tri_material, np.int32)), buf(materials.astype(rt)),
+                            buf(np.ascontiguousarray(attr, rt)), buf(np.ascontiguousarray(table, rt)), prepared)
 
     def _constants(self, prepared, lights, raycam, offsets, rt):
         """The frame's lights, camera and sample offsets in their kept buffers: (3 buffers, lights)."""

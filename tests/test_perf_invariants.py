@@ -111,3 +111,32 @@ def test_camera_moves_hash_no_mesh_and_write_only_the_camera(device_index):
     scene.objects[0].mesh.vertices *= 0.9  # in place: hashed again, prepared again
     renderer.render(scene, mode="phong")
     assert renderer._digests.hashed == hashed + 1
+
+
+def test_alternating_scenes_keep_their_shading_buffers(device_index):
+    """clrender/shade.py KEPT_MESHES: a renderer that alternates meshes uploads each once, its
+    images are those of a renderer of its own, and a mesh past the kept ones uploads again."""
+    from clrender import shade
+
+    def scene_of(k):
+        scene = orbit_scene(20.0 * k)
+        scene.objects[0].mesh.vertices = scene.objects[0].mesh.vertices * (1.0 + 0.1 * k)  # content of its own
+        return scene
+
+    scenes = [scene_of(k) for k in range(shade.KEPT_MESHES + 2)]
+    renderer = Renderer(device_index)
+    first = [renderer.render(s, mode="footprint", samples=4).rgb for s in scenes[:2]]
+    uploads = renderer.shader.uploads
+    again = [renderer.render(s, mode="footprint", samples=4).rgb for s in scenes[:2] * 2][2:]
+    assert renderer.shader.uploads == uploads, "an alternated mesh was uploaded again"
+    alone = [Renderer(device_index).render(s, mode="footprint", samples=4).rgb for s in scenes[:2]]
+    for a, b, c in zip(first, again, alone):
+        assert_finite(a)
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(a, c)
+    for s in scenes:  # KEPT_MESHES + 2 meshes in turn: the first has left the kept ones
+        renderer.render(s, mode="phong")
+    before = renderer.shader.uploads
+    renderer.render(scenes[0], mode="phong")
+    assert renderer.shader.uploads == before + 1
+    assert len(renderer.shader._kept) == shade.KEPT_MESHES
