@@ -196,7 +196,25 @@ inline int_v gather_int(global const int *buf, int_v idx, int stride, int k)
     return buf[idx * stride + k];
 }
 inline int lane_of(int_v v, int l) { return v; }
-#else
+#elif (VW == 8 || VW == 16) && !defined(CLR_INLINE_BUILTINS)
+/* lane by lane in registers (component inserts), where the copy through private arrays below
+ * is stores, scalar loads and a reload per call: on PoCL 3.1 a colour-mapped footprint x16
+ * frame shades in 27.6 ms against 42.5 (docs/profile.md, "Eighth step").  The wheel's PoCL 3.0
+ * (the builds with CLR_INLINE_BUILTINS) measured slower with it (57.3 against 51.7 ms). */
+inline real_v gather_real(global const real *buf, int_v idx, int stride, int k)
+{
+    int_v at = idx * stride + k;
+    real_v r;
+    r.s0 = buf[at.s0]; r.s1 = buf[at.s1]; r.s2 = buf[at.s2]; r.s3 = buf[at.s3];
+    r.s4 = buf[at.s4]; r.s5 = buf[at.s5]; r.s6 = buf[at.s6]; r.s7 = buf[at.s7];
+#if VW == 16
+    r.s8 = buf[at.s8]; r.s9 = buf[at.s9]; r.sa = buf[at.sa]; r.sb = buf[at.sb];
+    r.sc = buf[at.sc]; r.sd = buf[at.sd]; r.se = buf[at.se]; r.sf = buf[at.sf];
+#endif
+    return r;
+}
+#endif
+#if VW > 1 && ((VW != 8 && VW != 16) || defined(CLR_INLINE_BUILTINS))
 inline real_v gather_real(global const real *buf, int_v idx, int stride, int k)
 {
     int ids[VW];
@@ -206,6 +224,8 @@ inline real_v gather_real(global const real *buf, int_v idx, int stride, int k)
         tmp[l] = buf[ids[l] * stride + k];
     return CLR_CAT(CLR_BI(vload), VW)(0, tmp);
 }
+#endif
+#if VW > 1
 inline int_v gather_int(global const int *buf, int_v idx, int stride, int k)
 {
     int ids[VW];
