@@ -31,6 +31,19 @@ from pathlib import Path
 JOBS = ("phong", "footprint", "supersample", "vis")  # also "neighbours": footprint x16, edges = "neighbours"
 
 
+def alternating_rounds(jobs: dict, rounds: int) -> dict:
+    """key -> the results of ``rounds`` calls of jobs[key](), after two warm-up calls each (the first
+    builds), every other round in reverse order so that drift falls on all jobs alike."""
+    for job in jobs.values():
+        job()
+        job()
+    out, keys = {key: [] for key in jobs}, list(jobs)
+    for r in range(rounds):
+        for key in (keys if r % 2 == 0 else keys[::-1]):
+            out[key].append(jobs[key]())
+    return out
+
+
 def matte_plotter(mesh, size: int):
     """bench --perf's plotter with PyVista's own add_mesh material (specular 0, ambient 0, diffuse 1,
     the theme's colour)."""

@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
+from pathlib import Path
 
 WIDTHS = (8, 16)
 
@@ -49,6 +51,9 @@ def kit_scene(mesh, size):
 
 
 def main() -> None:
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from ab import alternating_rounds
+
     from clrender.bench.perf import FRAME_OPTIONS, PHONG_OPTIONS, SUPERSAMPLE_OPTIONS, sphere_mesh, sphere_scene
     from clrender.render import get_renderer
 
@@ -68,14 +73,8 @@ def main() -> None:
             for lanes in WIDTHS:
                 jobs[(dev, name, lanes)] = (vis_job(renderer, scene, lanes) if name == "vis"
                                             else frame_job(renderer, scene, modes[name], lanes))
-    for job in jobs.values():  # builds, then one warm frame each
-        job()
-        job()
-    figures = {key: [] for key in jobs}
+    figures = alternating_rounds(jobs, args.rounds)
     keys = list(jobs)
-    for r in range(args.rounds):
-        for key in (keys if r % 2 == 0 else keys[::-1]):
-            figures[key].append(jobs[key]())
     print("| device | job | lanes | medians, ms |\n|---|---|---|---|")
     for key in keys:
         dev, name, lanes = key

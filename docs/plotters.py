@@ -18,6 +18,15 @@ import time
 from pathlib import Path
 
 
+def timed(job):
+    """job as a call that returns its wall ms."""
+    def run():
+        t0 = time.perf_counter()
+        job()
+        return (time.perf_counter() - t0) * 1e3
+    return run
+
+
 def vtk_frame(pl):
     pl.render()
     return pl.screenshot(return_img=True)
@@ -29,7 +38,7 @@ def main() -> None:
     ap.add_argument("--device", type=int, default=0)
     args = ap.parse_args()
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from ab import matte_plotter, scalars_plotter
+    from ab import alternating_rounds, matte_plotter, scalars_plotter
 
     from clrender.bench.perf import sphere_mesh, vtk_plotter
     from clrender.plotter.convert import from_plotter
@@ -47,16 +56,8 @@ def main() -> None:
         jobs[(name, "VTK")] = lambda pl=pl: vtk_frame(pl)
         jobs[(name, "clrender footprint x16")] = lambda s=scene: renderer.render(s, mode="footprint", samples=16)
         jobs[(name, "clrender phong x1")] = lambda s=scene: renderer.render(s, mode="phong")
-    for job in jobs.values():
-        job()
-        job()
-    wall = {key: [] for key in jobs}
+    wall = alternating_rounds({key: timed(job) for key, job in jobs.items()}, args.rounds)
     keys = list(jobs)
-    for r in range(args.rounds):
-        for key in (keys if r % 2 == 0 else keys[::-1]):
-            t0 = time.perf_counter()
-            jobs[key]()
-            wall[key].append((time.perf_counter() - t0) * 1e3)
     print("| plotter | renderer | frame ms | against VTK |\n|---|---|---|---|")
     for key in keys:
         ms, vtk = statistics.median(wall[key]), statistics.median(wall[(key[0], "VTK")])
