@@ -31,7 +31,7 @@ from clrender.lights import pack_lights
 from clrender.options import NORMALS_OPTION_MODES, ShadingOptions
 from clrender.prepare import pack_materials
 from clrender.scene import Scene
-from clrender.shade import lighting_defines, shading_defines
+from clrender.shade import lighting_defines, sample_order_defines, shading_defines
 
 MAX_INT_EXPONENT = 256   # repeated squaring: at most 8 squarings + 8 products
 
@@ -312,6 +312,9 @@ def _footprint_effect(opts: ShadingOptions, lit: bool) -> tuple[bool, Effect]:
 def build_defines(scene: Scene, opts: ShadingOptions, lanes: int, specialize: bool = True) -> dict:
     """Every -D switch of the shading program for ``scene`` (specialised or generic)."""
     d = shading_defines(opts, scene.camera.projection == "parallel", lanes)
+    # the scene's triangles before the 90-degree subdivision, which only adds: SAMPLE_SORT's bound
+    # (2^27) lies far past the scene files' triangle limit either way
+    d.update(sample_order_defines(opts.mode, sum(int(o.mesh.faces.shape[0]) for o in scene.objects)))
     d.update(lighting_defines(scene))
     d.update(colour_defines(scene))
     if specialize:

@@ -88,6 +88,12 @@ def color_defines(prepared, materials=None) -> dict:
     return d
 
 
+def sample_order_defines(mode: str, n_triangles: int) -> dict:
+    """SAMPLE_SORT (kernels/samples.h: each pixel's samples shaded in the order of their triangles)
+    for supersample, where every id fits the sort key (SAMPLE_SORT_MAX_TRIANGLES)."""
+    return {"SAMPLE_SORT": True} if mode == "supersample" and n_triangles <= SAMPLE_SORT_MAX_TRIANGLES else {}
+
+
 def shading_defines(opts: ShadingOptions, parallel: bool, lanes: int) -> dict:
     """-D switches for kernels/shade.cl: the mode and docs/method.md's open choices."""
     d: dict = {"VW": lanes}
@@ -283,8 +289,7 @@ class Shader:
         lanes = lanes or default_lanes(self.device, precision, opts.mode)
         defines = shading_defines(opts, raycam.parallel, lanes)
         defines.update(color_defines(prepared, materials))
-        if opts.mode == "supersample" and prepared.n_triangles <= SAMPLE_SORT_MAX_TRIANGLES:
-            defines["SAMPLE_SORT"] = True  # each pixel's samples in the order of their triangles
+        defines.update(sample_order_defines(opts.mode, prepared.n_triangles))
         defines.update(extra_defines or {})
         kernel = get_kernel(self.ctx, self.device, "shade.cl", "shade", defines)
         self._upload(prepared, materials, precision)

@@ -15,7 +15,7 @@ import pytest
 
 from clrender import meshes, programs
 from clrender.cli.explain import back_face_analysis, explain_text
-from clrender.effects import derive_effects
+from clrender.effects import build_defines, derive_effects
 from clrender.mesh import closed_outward, winding_number
 from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject
 
@@ -309,6 +309,17 @@ def test_explain_names_the_colour_switches_the_renderer_builds(default_renderer)
             assert want <= set(build_defines(scene, scene.shading, 8, specialize)), (name, specialize)
         text = explain_text(scene)
         assert all(f"-D{k}" in text for k in want) and (want or "-DCOLOR_DATA" not in text), name
+
+
+def test_explain_names_the_sample_order_of_supersample():
+    """SAMPLE_SORT (clrender/shade.py sample_order_defines), which the renderer builds supersample
+    with, is in explain's build options for supersample and in no other mode's."""
+    scene = small(Scene([sphere()]))
+    for mode, want in (("supersample", True), ("footprint", False), ("phong", False)):
+        shaded = scene.with_shading(mode=mode, samples=4 if mode != "phong" else 1)
+        for specialize in (True, False):
+            assert ("SAMPLE_SORT" in build_defines(shaded, shaded.shading, 8, specialize)) == want, mode
+        assert ("-DSAMPLE_SORT" in explain_text(shaded)) == want, mode
 
 
 SCENE_TOML = """
