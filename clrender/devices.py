@@ -100,8 +100,13 @@ def inline_builtins(platform_version: str, driver_version: str = "") -> bool:
     forced = os.environ.get("CLRENDER_INLINE_BUILTINS", "").strip()
     if forced in ("0", "1"):
         return forced == "1"
+    return _pocl_minor(platform_version, driver_version) in OUT_OF_LINE_BUILTINS_POCL
+
+
+def _pocl_minor(platform_version: str, driver_version: str = "") -> str | None:
+    """'3.0' from a PoCL platform's or driver's version text (None for other platforms)."""
     m = re.search(r"PoCL (\d+\.\d+)", f"{platform_version} {driver_version}")
-    return bool(m) and m.group(1) in OUT_OF_LINE_BUILTINS_POCL
+    return m.group(1) if m else None
 
 
 def pocl_and_llvm(info: DeviceInfo) -> str:
@@ -226,22 +231,18 @@ NARROW_LANE_WORK = ("supersample", "raster")
 def default_lanes(device, precision: str, mode: str | None = None) -> int:
     """SIMD lanes per work-item for a shading ``mode`` (or "raster"): one 512-bit (AVX-512 targets)
     or 256-bit vector of pixels on CPUs, one pixel per work-item elsewhere.  512-bit lanes only
-    where they were measured faster: not on NARROW_LANES_POCL, not for NARROW_LANE_WORK.  On an AVX2 machine the wheel's PoCL 3.0 targets
-    znver3: 512-bit lanes there took minutes to compile, could crash LLVM, and a program loaded
-    back from PoCL's cache then had no kernels (clCreateKernel: INVALID_KERNEL_NAME)."""
+    where they were measured faster: not on NARROW_LANES_POCL, not for NARROW_LANE_WORK.  On an
+    AVX2 machine the wheel's PoCL 3.0 targets znver3: 512-bit lanes there took minutes to compile,
+    could crash LLVM, and a program loaded back from PoCL's cache then had no kernels
+    (clCreateKernel: INVALID_KERNEL_NAME)."""
     import pyopencl as cl
 
     if device.type & cl.device_type.CPU:
         target = (device.name + " " + device.version).lower()
         wide = (any(cpu in target for cpu in _AVX512_TARGETS) and mode not in NARROW_LANE_WORK
-                and not _narrow_pocl(device))
+                and _pocl_minor(device.platform.version, device.driver_version) not in NARROW_LANES_POCL)
         return (512 if wide else 256) // (64 if precision == "float64" else 32)
     return 1
-
-
-def _narrow_pocl(device) -> bool:
-    m = re.search(r"PoCL (\d+\.\d+)", f"{device.platform.version} {device.driver_version}")
-    return bool(m) and m.group(1) in NARROW_LANES_POCL
 
 
 def work_group_shape(device) -> tuple:
