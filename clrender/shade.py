@@ -169,6 +169,7 @@ class Shader:
     def __init__(self, ctx, queue, device):
         self.ctx, self.queue, self.device = ctx, queue, device
         self._key = None
+        self._current: _MeshBuffers | None = None  # the buffers of self._key
         self._kept: OrderedDict = OrderedDict()  # key -> _MeshBuffers, least recently shaded first
         self.uploads = 0
         self.allocations = 0  # per-frame buffers are kept and grown, never reallocated for a camera move
@@ -219,10 +220,17 @@ class Shader:
         else:
             cl.enqueue_copy(self.queue, rgb, out.buf, wait_for=wait_for)
 
+    # the current mesh's buffers, as the kernels' callers (clrender/adaptive.py, neighbours.py) pass them
+    tris_buf = property(lambda self: self._current and self._current.tris)
+    mat_buf = property(lambda self: self._current and self._current.mat)
+    mats_buf = property(lambda self: self._current and self._current.mats)
+    attr_buf = property(lambda self: self._current and self._current.attr)
+    table_buf = property(lambda self: self._current and self._current.table)
+
     def device_bytes(self) -> int:
-        """Bytes of device memory held: geometry, materials, the kept meshes' and the per-frame buffers."""
-        held = [getattr(self, n, None) for n in ("tris_buf", "mat_buf", "mats_buf", "attr_buf", "table_buf")] + list(self._frame_bufs.values())
-        return int(sum(b.size for b in held if b is not None)) + sum(k.nbytes() for k in self._kept.values())
+        """Bytes of device memory held: the current and the kept meshes' buffers, the per-frame buffers."""
+        meshes = ([self._current] if self._current else []) + list(self._kept.values())
+        return sum(m.nbytes() for m in meshes) + int(sum(b.size for b in self._frame_bufs.values()))
 
     def _upload(self, prepared, materials, precision):
         key = (id(prepared), precision, materials.tobytes())
@@ -238,8 +246,6 @@ class Shader:
                                   or sum(k.nbytes() for k in self._kept.values()) > KEPT_BYTES):
                 self._kept.popitem(last=False)
         self._key, self._current = key, bufs
-        self.tris_buf, self.mat_buf, self.mats_buf = bufs.tris, bufs.mat, bufs.mats
-        self.attr_buf, self.table_buf = bufs.attr, bufs.table
 
     def _mesh_buffers(self, prepared, materials, precision) -> _MeshBuffers:
         import pyopencl as cl
