@@ -186,6 +186,14 @@ inline vec3 v3_cross_fma(vec3 a, vec3 b)
 }
 
 /* ---- gathers: lane l reads buf[idx_l * stride + k] ---- */
+/* CLR_REGISTER_GATHER: gather_real lane by lane in registers (component inserts), where the copy
+ * through private arrays is stores, scalar loads and a reload per call: on PoCL 3.1 a colour-
+ * mapped footprint x16 frame shades in 27.6 ms against 42.5 (docs/profile.md, "Eighth step").
+ * The wheel's PoCL 3.0 (the builds with CLR_INLINE_BUILTINS) measured slower with it (57.3
+ * against 51.7 ms). */
+#if (VW == 8 || VW == 16) && !defined(CLR_INLINE_BUILTINS)
+#define CLR_REGISTER_GATHER
+#endif
 #if VW == 1
 inline real_v gather_real(global const real *buf, int_v idx, int stride, int k)
 {
@@ -196,11 +204,8 @@ inline int_v gather_int(global const int *buf, int_v idx, int stride, int k)
     return buf[idx * stride + k];
 }
 inline int lane_of(int_v v, int l) { return v; }
-#elif (VW == 8 || VW == 16) && !defined(CLR_INLINE_BUILTINS)
-/* lane by lane in registers (component inserts), where the copy through private arrays below
- * is stores, scalar loads and a reload per call: on PoCL 3.1 a colour-mapped footprint x16
- * frame shades in 27.6 ms against 42.5 (docs/profile.md, "Eighth step").  The wheel's PoCL 3.0
- * (the builds with CLR_INLINE_BUILTINS) measured slower with it (57.3 against 51.7 ms). */
+#else
+#ifdef CLR_REGISTER_GATHER
 inline real_v gather_real(global const real *buf, int_v idx, int stride, int k)
 {
     int_v at = idx * stride + k;
@@ -213,8 +218,7 @@ inline real_v gather_real(global const real *buf, int_v idx, int stride, int k)
 #endif
     return r;
 }
-#endif
-#if VW > 1 && ((VW != 8 && VW != 16) || defined(CLR_INLINE_BUILTINS))
+#else
 inline real_v gather_real(global const real *buf, int_v idx, int stride, int k)
 {
     int ids[VW];
@@ -225,7 +229,6 @@ inline real_v gather_real(global const real *buf, int_v idx, int stride, int k)
     return CLR_CAT(CLR_BI(vload), VW)(0, tmp);
 }
 #endif
-#if VW > 1
 inline int_v gather_int(global const int *buf, int_v idx, int stride, int k)
 {
     int ids[VW];
