@@ -44,41 +44,41 @@ def alternating_rounds(jobs: dict, rounds: int) -> dict:
     return out
 
 
+def _kit_plotter(poly, size: int, **add_mesh):
+    """bench --perf's plotter (light kit, MSAA off, its camera) showing ``poly`` with PyVista's own
+    material unless ``add_mesh`` says otherwise."""
+    import pyvista as pv
+
+    from clrender.bench.perf import CAMERA
+
+    pl = pv.Plotter(off_screen=True, window_size=(size, size), lighting="light kit")
+    pl.disable_anti_aliasing()
+    pl.add_mesh(poly, smooth_shading=True, **add_mesh)
+    pos, focal, up, angle = CAMERA
+    pl.camera_position = [pos, focal, up]
+    pl.camera.view_angle = angle
+    return pl
+
+
 def matte_plotter(mesh, size: int):
     """bench --perf's plotter with PyVista's own add_mesh material (specular 0, ambient 0, diffuse 1,
     the theme's colour)."""
     import pyvista as pv
 
-    from clrender.bench.perf import CAMERA
     from clrender.plotter.convert import mesh_polydata
 
-    pl = pv.Plotter(off_screen=True, window_size=(size, size), lighting="light kit")
-    pl.disable_anti_aliasing()
     # the theme's colour, named: the polydata's active array (its normals) would be colour-mapped
-    pl.add_mesh(mesh_polydata(mesh), smooth_shading=True, color=pv.global_theme.color)
-    pos, focal, up, angle = CAMERA
-    pl.camera_position = [pos, focal, up]
-    pl.camera.view_angle = angle
-    return pl
+    return _kit_plotter(mesh_polydata(mesh), size, color=pv.global_theme.color)
 
 
 def scalars_plotter(mesh, size: int):
     """bench --perf's plotter, the mesh colour-mapped by a point scalar (its z) in PyVista's
     default colour map, PyVista's own material otherwise: colour from data (COLOR_DATA)."""
-    import pyvista as pv
-
-    from clrender.bench.perf import CAMERA
     from clrender.plotter.convert import mesh_polydata
 
     poly = mesh_polydata(mesh)
     poly.point_data["height"] = poly.points[:, 2]
-    pl = pv.Plotter(off_screen=True, window_size=(size, size), lighting="light kit")
-    pl.disable_anti_aliasing()
-    pl.add_mesh(poly, smooth_shading=True, scalars="height", show_scalar_bar=False)
-    pos, focal, up, angle = CAMERA
-    pl.camera_position = [pos, focal, up]
-    pl.camera.view_angle = angle
-    return pl
+    return _kit_plotter(poly, size, scalars="height", show_scalar_bar=False)
 
 
 def worker(jobs, device: int, size: int, n_tri: int, scene_name: str = "sphere") -> None:
