@@ -203,6 +203,25 @@ inline light_sums light_sums_zero(void)
     return a;
 }
 
+/* b's sums where m holds, a's elsewhere (SEL's order), field by field. */
+inline light_sums light_sums_select(light_sums a, light_sums b, mask_v m)
+{
+    a.count = SEL(a.count, b.count, m);
+#ifdef COLOR_DATA
+    a.A = v3_select(a.A, b.A, m);
+#endif
+#ifdef CLR_PER_LIGHT_SUMS
+    for (int l = 0; l < N_LIGHTS; ++l) {
+        a.df[l] = SEL(a.df[l], b.df[l], m);
+        a.sf[l] = SEL(a.sf[l], b.sf[l], m);
+    }
+#else
+    a.D = v3_select(a.D, b.D, m);
+    a.S = v3_select(a.S, b.S, m);
+#endif
+    return a;
+}
+
 inline vec3 light_rgb(global const real *lp) { return v3_splat(lp[LIGHT_COLOR], lp[LIGHT_COLOR + 1], lp[LIGHT_COLOR + 2]); }
 
 /* Light l's factors added where `take` holds (m: the point's material, its colours). */

@@ -443,13 +443,24 @@ inline vec3 footprint_average(tri_v T, footprint_v F, global const real *cam, re
 #ifdef CLR_GENERAL_LOOP /* tests/test_shading.py: both loops give the same image */
     general = covered;
 #endif
+#ifdef CLR_PROJECTIVE_LOOP
+    /* the projective loop's rounding differs from the direct loop's: its lanes are exactly those
+     * not `general`, so that a pixel's value never depends on the pixels packed beside it
+     * (adaptive's and the neighbours' lists pack them in the order of an atomic counter) */
+    mask_v fast = covered && !general;
+    if (ANY(general))
+        sums = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, true, true);
+    if (ANY(fast)) {
+        light_sums p = footprint_sum_projective(T, F, footprint_field_nodes(T), cam, px, py, offsets, n_samples,
+                                                lights, n_lights, fast);
+        sums = ANY(general) ? light_sums_select(sums, p, fast) : p;
+    } else if (!ANY(general)) {
+        sums = light_sums_zero(); /* no lane covered: the background throughout */
+    }
+#else
     if (ANY(general))
         sums = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, true, true);
     else
-#ifdef CLR_PROJECTIVE_LOOP
-        sums = footprint_sum_projective(T, F, footprint_field_nodes(T), cam, px, py, offsets, n_samples, lights,
-                                        n_lights, covered);
-#else
         sums = footprint_sum(T, F, cam, px, py, offsets, n_samples, lights, n_lights, false, false);
 #endif
     real_v count = sums.count;

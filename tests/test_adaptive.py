@@ -39,6 +39,25 @@ def test_tolerance_zero_equals_fixed_sampling(renderer, footprint):
     assert adaptive.info["refined_mask"].sum() == adaptive.info["covered_pixels"]
 
 
+@pytest.mark.parametrize("case", ["near_plane", "torus_grazing"])
+def test_tolerance_zero_equals_fixed_where_the_loops_mix(renderer, case):
+    """Footprints whose rays miss or are clamped take the general loop, the others the projective
+    one: a pixel's value must not depend on which pixels share its SIMD lanes, since the refine
+    pass packs the listed pixels, not the image's rows (kernels/shade.cl footprint_average)."""
+    from pathlib import Path
+
+    from clrender.scene import Scene
+
+    root = Path(__file__).resolve().parent.parent / "datasets"
+    path = root / ("hardcases/near_plane.toml" if case == "near_plane" else "bench/torus_grazing.toml")
+    scene = Scene.from_file(path).with_size(48, 36)
+    fixed = renderer.render(scene, mode="footprint", samples=4)
+    adaptive = renderer.render(scene, mode="footprint", samples=4, adaptive=0.0)
+    assert_finite(adaptive.rgb)
+    assert adaptive.info["refined_fraction"] == 1.0
+    assert np.array_equal(adaptive.rgb, fixed.rgb)
+
+
 def test_tolerance_zero_equals_fixed_float64_and_generic(default_renderer):
     scene = wavy(24).with_shading(precision="float64")
     for specialize in (True, False):
