@@ -138,11 +138,67 @@ def _rank(info: DeviceInfo) -> tuple:
             pocl_release(info), info.compute_units, -info.index)
 
 
+# A kernel any OpenCL C compiler builds: a device whose compiler refuses it runs none of clrender's
+_PROBE_SOURCE = "__kernel void clr_probe(__global float *a) { a[get_global_id(0)] += 1.0f; }"
+# The pip wheel's PoCL 3.0-rc2 (LLVM 14) on a CPU that LLVM 14 does not know (AMD Zen 5, family
+# 1Ah): PoCL passes LLVM's fallback name "generic" as the target CPU and clang refuses it, for
+# every program (the wheel has no way to name another CPU at run time)
+UNKNOWN_CPU_HINT = ("its LLVM does not know this CPU model: use a PoCL built with a newer LLVM "
+                    "(`apt install pocl-opencl-icd` on Debian or Ubuntu)")
+
+
+def build_problem(log: str) -> str:
+    """One line from a failed build's log: its first error, and what to do where that is known."""
+    lines = [ln.strip() for ln in str(log).splitlines() if ln.strip()]
+    first = next((ln for ln in lines if ln.startswith("error:")), lines[0] if lines else "the build failed")
+    first = first[:160]
+    return f"{first}: {UNKNOWN_CPU_HINT}" if "unknown target CPU" in first else first
+
+
+@lru_cache(maxsize=None)
+def device_problem(index: int) -> str | None:
+    """Why device ``index`` cannot run clrender (None where it can): it must build a trivial
+    kernel.  Built once per device and process."""
+    cl = _cl()
+    try:
+        ctx, _queue = context_and_queue(index)
+        cl.Program(ctx, _PROBE_SOURCE).build()
+    except cl.Error as e:
+        return build_problem(str(e))
+    return None
+
+
+def usable(info: DeviceInfo) -> bool:
+    return device_problem(info.index) is None
+
+
+def unusable_message(info: DeviceInfo) -> str:
+    return f"device {info.index} ({info.name}, {pocl_and_llvm(info)}) cannot build kernels: {device_problem(info.index)}"
+
+
+def _best_usable(infos: list[DeviceInfo]) -> DeviceInfo:
+    """The best-ranked device of ``infos`` that builds kernels (probed in rank order, so a
+    working first choice costs one probe)."""
+    ranked = sorted(infos, key=_rank, reverse=True)
+    for info in ranked:
+        if usable(info):
+            return info
+    if len(ranked) == 1:
+        raise DeviceError(unusable_message(ranked[0]))
+    raise DeviceError(f"none of {len(ranked)} devices builds kernels; {unusable_message(ranked[0])}; "
+                      f"see `clrender devices`")
+
+
+def usable_devices() -> list[DeviceInfo]:
+    """The devices that build kernels, in index order."""
+    return [d for d in list_devices() if usable(d)]
+
+
 def default_device_index() -> int:
     infos = list_devices()
     if not infos:
         raise DeviceError(NO_DEVICE_HINT)
-    return max(infos, key=_rank).index
+    return _best_usable(infos).index
 
 
 def _spec_text(text: str, limit: int = 40) -> str:
@@ -175,11 +231,16 @@ def select_device_index(spec: str | int | None = None) -> int:
             shown = text if len(text) <= 9 else _spec_text(text)[1:-1]
             raise DeviceError(f"{source} {shown}: only {len(infos)} device(s), numbered 0 to {len(infos) - 1}; "
                               f"see `clrender devices`")
+        if not usable(infos[i]):
+            raise DeviceError(f"{source} {i}: {unusable_message(infos[i])}")
         return i
     matches = [d for d in infos if text.lower() in (d.name + " " + d.platform + " " + d.platform_version).lower()]
     if not matches:
         raise DeviceError(f"{where}: no device matches; see `clrender devices`")
-    return max(matches, key=_rank).index
+    try:
+        return _best_usable(matches).index
+    except DeviceError as e:
+        raise DeviceError(f"{where}: {e}") from None
 
 
 def cl_device(index: int):
@@ -200,15 +261,17 @@ def context_and_queue(index: int):
     return _context_and_queue(index)
 
 
-def format_device_table(infos: list[DeviceInfo], default: int) -> str:
-    rows = [("#", "platform", "device", "type", "OpenCL", "driver", "CUs", "fp64")]
+def format_device_table(infos: list[DeviceInfo], default: int | None) -> str:
+    """The device list; ``default`` None where no device builds kernels."""
+    rows = [("#", "platform", "device", "type", "OpenCL", "driver", "CUs", "fp64", "builds kernels")]
     for d in infos:
         mark = "*" if d.index == default else " "
         rows.append((f"{mark}{d.index}", d.platform_version, d.name, d.type, d.opencl_version,
-                     d.driver_version, str(d.compute_units), "yes" if d.fp64 else "no"))
+                     d.driver_version, str(d.compute_units), "yes" if d.fp64 else "no",
+                     "yes" if usable(d) else f"no: {device_problem(d.index)}"))
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
-    lines.append("* = default (a GPU if present, else the newest PoCL CPU device); "
+    lines.append("* = default (a GPU if present, else the newest PoCL CPU device that builds kernels); "
                  "select with --device N|NAME or CLRENDER_DEVICE")
     return "\n".join(lines)
 

@@ -66,15 +66,29 @@ def pytest_make_collect_report(collector):
 
 
 def _device_ids():
+    """(the devices that build kernels, one line per device that does not)"""
     try:
-        from clrender.devices import list_devices
+        from clrender.devices import list_devices, unusable_message, usable
 
-        return [d.index for d in list_devices()]
+        infos = list_devices()
+        return [d.index for d in infos if usable(d)], [unusable_message(d) for d in infos if not usable(d)]
     except Exception:  # no OpenCL at all: the tests that need a device are skipped
-        return []
+        return [], []
 
 
-DEVICES = _device_ids()
+# A device that is present but whose compiler refuses every kernel (the wheel's PoCL 3.0 on a CPU
+# its LLVM 14 does not know) is not one the suite can run on: it is left out, and tests that need
+# two devices say why they skip (not a missing part, so CLRENDER_REQUIRE_ALL does not fail them).
+DEVICES, UNUSABLE = _device_ids()
+
+
+def two_devices():
+    """Two devices that build kernels, or a skip that says why there are not two."""
+    if len(DEVICES) >= 2:
+        return DEVICES[:2]
+    if UNUSABLE and DEVICES:
+        pytest.skip(f"only one device here builds kernels: {UNUSABLE[0]}")
+    pytest.skip("needs two devices (Debian's pocl-opencl-icd beside the wheel's PoCL)")
 
 
 def _label(i):

@@ -17,7 +17,7 @@ from PIL import Image
 
 from clrender.devices import default_device_index, list_devices
 
-from conftest import DEVICES
+from conftest import DEVICES, UNUSABLE, two_devices
 
 pytestmark = pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
 
@@ -67,6 +67,28 @@ def test_devices_lists_every_device_and_marks_the_default():
         assert ("yes" if d.fp64 else "no") in row.split()
     marked = [r for r in rows if r.startswith("*")]
     assert len(marked) == 1 and marked[0].startswith(f"*{default_device_index()}")
+    for d, row in zip(infos, rows):  # the last column: whether the device builds kernels
+        assert row.split("  ")[-1].strip().startswith("yes" if d.index in DEVICES else "no: ")
+
+
+def test_unusable_device_is_one_line_error(tmp_path):
+    """A device whose compiler refuses every kernel (the wheel's PoCL 3.0 on a CPU its LLVM 14 does
+    not know, such as AMD's Zen 5): selecting it is a one-line error that names it and says why,
+    by index and in the environment; nothing is written."""
+    infos = list_devices()
+    bad = [d for d in infos if d.index not in DEVICES]
+    if not bad:
+        pytest.skip("every device here builds kernels")
+    scene = write_scene(tmp_path)
+    for d in bad:
+        for args, env in ((("--device", str(d.index)), None), ((), {"CLRENDER_DEVICE": str(d.index)})):
+            proc = clrender("render", scene, *args, "-o", tmp_path / "o.png", env=env)
+            assert proc.returncode == 2, proc.stderr
+            lines = proc.stderr.strip().splitlines()
+            assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+            assert f"device {d.index} ({d.name}" in lines[0] and "cannot build kernels: error:" in lines[0]
+            assert not (tmp_path / "o.png").exists()
+    assert any(m.startswith(f"device {bad[0].index} ") for m in UNUSABLE)
 
 
 def test_render_writes_png_and_npy_and_prints_one_timing_line(tmp_path):
@@ -104,6 +126,8 @@ def test_device_selection(tmp_path, how):
     scene = write_scene(tmp_path)
     infos = list_devices()
     for d in infos:
+        if d.index not in DEVICES:
+            continue  # test_unusable_device_is_one_line_error
         spec = str(d.index) if how.endswith("index") else _unique_substring(d, infos)
         if how.startswith("--device"):
             proc = clrender("render", scene, "--device", spec, "-o", tmp_path / "o.npy")
@@ -116,11 +140,11 @@ def test_device_selection(tmp_path, how):
 def test_device_flag_overrides_environment(tmp_path):
     scene = write_scene(tmp_path)
     infos = list_devices()
-    if len(infos) < 2:
-        pytest.skip("needs two devices")
-    proc = clrender("render", scene, "--device", "1", "-o", tmp_path / "o.npy", env={"CLRENDER_DEVICE": "0"})
+    first, second = two_devices()
+    proc = clrender("render", scene, "--device", str(second), "-o", tmp_path / "o.npy",
+                    env={"CLRENDER_DEVICE": str(first)})
     assert proc.returncode == 0, proc.stderr
-    assert infos[1].label in proc.stdout
+    assert infos[second].label in proc.stdout
 
 
 # ---------------------------------------------------------------- invalid inputs

@@ -35,7 +35,7 @@ def test_both_pocl_builds_are_seen_here():
 
 def test_selection_by_index_name_and_environment(monkeypatch):
     monkeypatch.delenv("CLRENDER_DEVICE", raising=False)
-    infos = list_devices()
+    infos = [d for d in list_devices() if d.index in DEVICES]  # test_cli.py: the devices that cannot build
     for d in infos:
         assert select_device_index(d.index) == d.index
         assert select_device_index(str(d.index)) == d.index
@@ -82,10 +82,29 @@ def _info(index, type_="CPU", version="OpenCL 3.0 PoCL 3.1+debian", name="pthrea
 def test_default_is_newest_pocl_cpu_without_gpu(monkeypatch):
     fake = [_info(0, version="OpenCL 3.0 PoCL 3.0-rc2  Linux"), _info(1, version="OpenCL 3.0 PoCL 3.1+debian  Linux"),
             _info(2, version="OpenCL 1.2 PoCL 1.8  Linux", cus=8)]
+    refuses = set()
     monkeypatch.setattr(devices, "list_devices", lambda: fake)
+    monkeypatch.setattr(devices, "device_problem", lambda i: "error: unknown target CPU 'generic'" if i in refuses else None)
     assert default_device_index() == 1
     fake.append(_info(3, type_="GPU", version="OpenCL 3.0 CUDA", name="NVIDIA H100"))
     assert default_device_index() == 3, "a GPU comes first"
+    refuses.update({3, 1})  # the best devices cannot build kernels: the best one that can
+    assert default_device_index() == 0
+    with pytest.raises(DeviceError, match=r"--device 3: device 3 \(NVIDIA H100, .*\) cannot build kernels: error: unknown"):
+        select_device_index("3")
+    refuses.update({0, 2})
+    with pytest.raises(DeviceError, match="none of 4 devices builds kernels; device 3 "):
+        default_device_index()
+
+
+def test_build_problem_is_the_first_error_line_and_a_hint():
+    log = ("clBuildProgram failed: BUILD_PROGRAM_FAILURE - clBuildProgram failed\n\nBuild on <Device>:\n\n"
+           "error: unknown target CPU 'generic'\nDevice pthread-AMD EPYC failed to build the program\n")
+    msg = devices.build_problem(log)
+    assert msg.startswith("error: unknown target CPU 'generic': its LLVM does not know this CPU model")
+    assert "\n" not in msg and "pocl-opencl-icd" in msg
+    assert devices.build_problem("error: something else\nerror: more") == "error: something else"
+    assert devices.build_problem("") == "the build failed"
 
 
 def test_default_here_is_the_newest_pocl():
@@ -97,7 +116,7 @@ def test_default_here_is_the_newest_pocl():
         m = re.search(r"PoCL (\d+)\.(\d+)", d.platform_version)
         return (int(m.group(1)), int(m.group(2))) if m else (0, 0)
 
-    best = max(version(d) for d in infos if d.type == "CPU")
+    best = max(version(d) for d in infos if d.type == "CPU" and d.index in DEVICES)
     assert version(infos[default_device_index()]) == best
 
 

@@ -164,11 +164,11 @@ def test_pocl_basic_devices_agree(tmp_path):
 
 def _child(out_dir: str) -> None:
     """Render BASIC_SCENES' runs on every device of this process (started with POCL_DEVICES=basic)."""
-    from clrender.devices import list_devices
+    from clrender.devices import usable_devices
 
     out = Path(out_dir)
     names = []
-    for info in list_devices():
+    for info in usable_devices():  # test_cli.py: those that cannot build kernels
         images = render_all(info.index, BASIC_SCENES)
         np.savez(out / f"device-{info.index:02d}.npz", **{k.replace("/", "|"): v for k, v in images.items()})
         names.append(info.label)

@@ -28,7 +28,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from clrender.devices import cl_device, list_devices, pocl_and_llvm, select_device_index
+from clrender.devices import (cl_device, list_devices, pocl_and_llvm, select_device_index, unusable_message,
+                              usable_devices)
 from clrender.programs import device_inlines_builtins
 from clrender.errors import OptionError
 from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, ShadingOptions
@@ -442,7 +443,8 @@ def report_markdown(doc: dict) -> str:
          f"(a shared {os.cpu_count()}-core machine: compare figures of one table, measured in interleaved rounds)  ",
          f"Timing: 1 warm-up, then the median (min) of {doc['runs']} runs.", ""]
     L += ["Devices:", ""] + [f"* device {d['index']}: {d['name']}, {d['pocl']} ({d['platform_version']})"
-                             for d in doc["devices"]] + [""]
+                             for d in doc["devices"]]
+    L += [f"* not measured: {m}" for m in doc.get("unusable", [])] + [""]
     sh = doc["shading"]
     L += [f"### Shading pass: footprint x16, quadratic normals, enlarged edges, one light + ambient, "
           f"n = {EXPONENT:g} (integer), {sh['size']}x{sh['size']}, {sh['triangles']} triangles", "",
@@ -530,13 +532,16 @@ def target_rows(doc: dict) -> list:
         rows.append((f"footprint x16 on device {d1} within 1.5 x device {d0}",
                      f"shading {b:.1f} / {a:.1f} ms = {b / a:.2f}x; whole frame {fb:.1f} / {fa:.1f} ms = {fb / fa:.2f}x",
                      b / a <= 1.5 and fb / fa <= 1.5))
+    else:
+        rows += [("footprint x16 on a second device within 1.5 x device " + d0, f"not measured: {m}", None)
+                 for m in doc.get("unusable", [])]
     return rows
 
 
 def targets_markdown(doc: dict) -> list:
     L = ["### Targets (this run, medians of interleaved rounds)", "", "| target | measured | met |",
          "|---|---|---|"]
-    L += [f"| {t} | {m} | {'yes' if ok else '**no**'} |" for t, m, ok in target_rows(doc)]
+    L += [f"| {t} | {m} | {'-' if ok is None else 'yes' if ok else '**no**'} |" for t, m, ok in target_rows(doc)]
     return L + [""]
 
 
@@ -551,7 +556,8 @@ def collect(devices, size, runs, vis_triangles=VIS_TRIANGLES, vis_sizes=VIS_SIZE
     if runs < MIN_RUNS:
         raise OptionError(f"--runs {runs}: at least {MIN_RUNS} timed runs (the median of 5 or more)")
     doc = {"command": command, "runs": runs, "load_before": [round(v, 2) for v in os.getloadavg()],
-           "devices": [_device_label(d) for d in devices]}
+           "devices": [_device_label(d) for d in devices],
+           "unusable": [unusable_message(d) for d in list_devices() if d not in usable_devices()]}
     doc["shading"] = shading_figures(devices, size, frame_triangles, runs, step)
     doc["visibility"] = visibility_figures(devices[0], size, vis_triangles, vis_sizes, runs, step)
     doc["frame"] = frame_figures(devices, size, frame_triangles, runs, vtk, step)
@@ -563,7 +569,7 @@ def collect(devices, size, runs, vis_triangles=VIS_TRIANGLES, vis_sizes=VIS_SIZE
 
 
 def _default_devices() -> list:
-    return [d.index for d in list_devices()][:2]
+    return [d.index for d in usable_devices()][:2]
 
 
 def parse_devices(text) -> list:

@@ -1,8 +1,10 @@
 """`clrender devices` and `clrender render`: the scripted kernel runs."""
 from __future__ import annotations
 
+import sys
+
 from clrender.cli.args import add_device_arguments, add_shading_arguments, load_scene_with_overrides
-from clrender.devices import NO_DEVICE_HINT, default_device_index, format_device_table, list_devices
+from clrender.devices import NO_DEVICE_HINT, default_device_index, format_device_table, list_devices, usable_devices
 from clrender.output import check_output_path, write_image
 from clrender.render import get_renderer
 
@@ -16,7 +18,11 @@ def run_devices(args) -> int:
     if not infos:
         print(NO_DEVICE_HINT)
         return 1
-    print(format_device_table(infos, default_device_index()))
+    usable = usable_devices()
+    print(format_device_table(infos, default_device_index() if usable else None))
+    if not usable:
+        print("clrender: error: no device here builds kernels (last column)", file=sys.stderr)
+        return 1
     return 0
 
 
