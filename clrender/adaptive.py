@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from clrender.errors import OptionError
-from clrender.programs import get_kernel
+from clrender.programs import event_ms, get_kernel
 from clrender.devices import default_lanes, work_group_shape
 from clrender.options import check_region
 from clrender.neighbours import adaptive_extras
@@ -111,14 +111,14 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
     cl.enqueue_copy(q, covered_counts, covered_buf, wait_for=[ev1])
     n_refine, covered = int(counters[0]), int(covered_counts.sum(dtype=np.int64))
     cpu1 = time.process_time()
-    ms_pilot = (ev1.profile.end - ev1.profile.start) * 1e-6
+    ms_pilot = event_ms(ev1)
     ms_refine = 0.0
     if n_refine:
         gsize, lsize = launch_shape(shader.device, -(-n_refine // lanes))
         ev2 = refine(q, gsize, lsize, *common_refine, off_buf, np.int32(offsets.shape[0]), *frame,
                      list_buf, np.int32(n_refine), out_buf)
         ev2.wait()
-        ms_refine = (ev2.profile.end - ev2.profile.start) * 1e-6
+        ms_refine = event_ms(ev2)
     if halo is not None:  # the neighbours rule's pixels, after the refine pass
         ms_nb, nb_info = finish(lights_buf, lights.shape[0], ambient, cam_buf, off_buf, int(offsets.shape[0]),
                                 background, frame[1:], out_buf)

@@ -25,7 +25,7 @@ from clrender.devices import default_lanes, work_group_shape
 from clrender.errors import OptionError
 from clrender.layout import NB_MAX_CANDIDATES, PROJECTION
 from clrender.options import MAX_WALK, check_region
-from clrender.programs import get_kernel
+from clrender.programs import event_ms, get_kernel
 from clrender.shade import centred_frame, color_defines, in_range, shading_defines
 
 STAT_NAMES = ("tested", "off_centre", "walked", "background", "fallback")  # kernels/neighbours.h NB_STAT_*
@@ -77,13 +77,27 @@ class _AdjacencyBuffer:
 
 def projections(shader, prepared, cam_buf, precision, scalar_defines):
     """The per-frame projection records of every triangle (kernels/shade.cl nb_project, built with the
-    VW = 1 defines of pass 2), on the device."""
+    VW = 1 defines of pass 2), on the device: (buffer, event), enqueued without a wait (the passes
+    that read it follow on the in-order queue)."""
     n = int(prepared.n_triangles)
     item = 8 if precision == "float64" else 4
     buf = shader._frame_buffer("nb_proj", nbytes=item * PROJECTION.stride * max(n, 1))
     kern = get_kernel(shader.ctx, shader.device, "shade.cl", "nb_project", scalar_defines)
-    kern(shader.queue, (-(-n // 64) * 64,), (64,), shader.tris_buf, cam_buf, np.int32(n), buf).wait()
-    return buf
+    # the device's work-group width: on PoCL 3.1 (Zen 5) the 100k-triangle sphere's records took
+    # 3.8 ms of device time in groups of 8 against 6.8 ms in groups of 64 (docs/profile.md)
+    lx = work_group_shape(shader.device)[0]
+    ev = kern(shader.queue, (-(-n // lx) * lx,), (lx,), shader.tris_buf, cam_buf, np.int32(n), buf)
+    return buf, ev
+
+
+def column_totals(rows: np.ndarray, fold: int = 64) -> np.ndarray:
+    """The int64 column sums of an (n, k) array of per-pixel counters.  numpy sums a narrow array
+    down axis 0 row by row (5.2 ms for 307k rows of 5); ``fold`` rows side by side make one wide row
+    it sums as vectors (0.7 ms), the rest are added after."""
+    n, k = rows.shape
+    whole = n - n % fold
+    head = rows[:whole].reshape(-1, fold * k).sum(axis=0, dtype=np.int64).reshape(fold, k).sum(axis=0)
+    return head + rows[whole:].sum(axis=0, dtype=np.int64)
 
 
 def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient, raycam, offsets, background,
@@ -115,11 +129,13 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
     lights, cam = centred_frame(prepared, lights, raycam)
     lights_buf = shader._frame_buffer("lights", in_range(lights, rt))
     cam_buf = shader._frame_buffer("camera", cam.astype(rt))
+    proj_ms = 0.0
     if centre_only:  # pass 1 lists nothing: no adjacency, projections or pass 2
         adj_buf = proj_buf = shader._frame_buffer("nb_unused", nbytes=4)
+        proj_ev = None
     else:
         adj_buf = _AdjacencyBuffer.get(shader, prepared)
-        proj_buf = projections(shader, prepared, cam_buf, opts.precision, scalar)
+        proj_buf, proj_ev = projections(shader, prepared, cam_buf, opts.precision, scalar)
     off_buf = shader._frame_buffer("offsets", np.ascontiguousarray(offsets, np.float32))
     rgb = np.empty((h, w, 3), rt)
     out = shader._output_buffer(rgb)
@@ -135,13 +151,16 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
                 shader.attr_buf, shader.table_buf, lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf, np.int32(S), *bg,
                 rt(opts.max_anisotropy), *frame, out.buf, *halo_args, list_buf, count_buf, adj_buf, proj_buf)
     cl.enqueue_copy(q, counter, count_buf, wait_for=[ev1])
-    ms = (ev1.profile.end - ev1.profile.start) * 1e-6
+    ms = event_ms(ev1)
+    if proj_ev is not None:  # done before pass 1 (in order): its device time is the shading's too
+        proj_ms = event_ms(proj_ev)
     pass2 = None if centre_only else pass2_kernels(shader, {**defines, "VW": sample_lanes(lanes, S)}, scalar)
     ms2, info = run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, lights.shape[0], ambient, cam_buf, off_buf,
                            S, background, opts, frame, halo_args, list_buf, int(counter[0]), out.buf, proj_buf)
     shader._read_output(out, rgb)
     info["neighbour_pass_ms"] = (ms, ms2)
-    return rgb, ms + ms2, info
+    info["neighbour_projection_ms"] = proj_ms
+    return rgb, proj_ms + ms + ms2, info
 
 
 def centre_sample_only(offsets) -> bool:
@@ -197,16 +216,16 @@ def run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, n_lights, ambient, c
         ev = pass2[0](q, (-(-n_list // lx) * lx,), (lx,), *common, *frame, *halo_args, list_buf, np.int32(n_list),
                       out_buf, stats_buf, proj_buf, acc_buf, bits_buf, hard_buf, hard_count_buf, cover_buf)
         cl.enqueue_copy(q, hard_count, hard_count_buf, wait_for=[ev])
-        ms = (ev.profile.end - ev.profile.start) * 1e-6
+        ms = event_ms(ev)
         n_hard = int(hard_count[0])
         if n_hard:
             ev = pass2[1](q, (-(-n_hard // lx) * lx,), (lx,), *common, np.int32(opts.max_walk), *frame, *halo_args,
                           list_buf, out_buf, stats_buf, proj_buf, acc_buf, bits_buf, hard_buf, np.int32(n_hard),
                           cover_buf)
             ev.wait()
-            ms_hard = (ev.profile.end - ev.profile.start) * 1e-6
+            ms_hard = event_ms(ev)
         cl.enqueue_copy(q, stats, stats_buf)
-    totals = stats[:n_list].sum(axis=0, dtype=np.int64)
+    totals = column_totals(stats[:n_list])
     return ms + ms_hard, {"neighbour_pixels": n_list, "neighbour_hard_pixels": n_hard,
                           "neighbour_pass2_ms": (ms, ms_hard),
                 "neighbour_samples": {name: int(v) for name, v in zip(STAT_NAMES, totals)}}
@@ -227,7 +246,7 @@ def adaptive_extras(shader, vis_buf, halo, prepared, opts, defines, w, h, cam_bu
     inner = np.ascontiguousarray(full.reshape(hH, hW)[h_row:h_row + h, h_col:h_col + w])
     inner_buf = shader._frame_buffer("nb_inner_vis", inner)
     pass2 = pass2_kernels(shader, defines, {**defines, "VW": 1})
-    proj_buf = projections(shader, prepared, cam_buf, opts.precision, {**defines, "VW": 1})
+    proj_buf, _ = projections(shader, prepared, cam_buf, opts.precision, {**defines, "VW": 1})
     adj_buf = _AdjacencyBuffer.get(shader, prepared)
 
     def finish(lights_buf, n_lights, ambient, cam_buf, off_buf, S, background, frame, out_buf):

@@ -168,3 +168,9 @@ def get_kernel(ctx, device, name: str, kernel: str, defines: dict | None = None)
 def build_options_text(defines: dict) -> str:
     return " ".join(f"-D{k}" if v is None or v is True else f"-D{k}={v}" for k, v in sorted(defines.items())
                     if v is not False)
+
+
+def event_ms(ev) -> float:
+    """A command's device time in ms, from its profiling event (waited for first)."""
+    ev.wait()
+    return (ev.profile.end - ev.profile.start) * 1e-6

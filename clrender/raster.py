@@ -21,7 +21,7 @@ import numpy as np
 from clrender.devices import default_lanes
 from clrender.errors import SceneError
 from clrender.options import check_region
-from clrender.programs import get_kernel
+from clrender.programs import event_ms, get_kernel
 
 TILE = 16                     # GPUs: a TILE x TILE work-group per tile
 CPU_TILE = 32                 # CPUs: fewer tile pairs per triangle (1.4 against 1.8 at 16, the bench sphere)
@@ -35,11 +35,7 @@ MAX_BIN_ENTRIES = 1 << 24
 
 
 def _event_ms(events) -> float:
-    total = 0.0
-    for ev in events:
-        ev.wait()
-        total += (ev.profile.end - ev.profile.start) * 1e-6
-    return total
+    return sum(event_ms(ev) for ev in events)
 
 
 def _padded(n: int) -> tuple:

@@ -10,7 +10,7 @@ import numpy as np
 from clrender.errors import DeviceError
 from clrender.devices import default_lanes, work_group_shape
 from clrender.layout import CAMERA, COLOR_KINDS, LIGHT, LIGHT_KINDS, MATERIAL, TRIANGLE
-from clrender.programs import get_kernel
+from clrender.programs import event_ms, get_kernel
 from clrender.options import SAMPLE_SORT_MAX_TRIANGLES, ShadingOptions, check_region
 
 # Positions are shaded relative to the prepared mesh's centre (the raster pass's
@@ -310,6 +310,4 @@ class Shader:
                        np.int32(offsets.shape[0]), bg[0], bg[1], bg[2], rt(opts.max_anisotropy),
                        np.int32(W), np.int32(H), np.int32(col0), np.int32(row0), np.int32(H_full), out_buf.buf)
         self._read_output(out_buf, rgb, [ev])
-        ev.wait()
-        ms = (ev.profile.end - ev.profile.start) * 1e-6
-        return rgb, ms
+        return rgb, event_ms(ev)
