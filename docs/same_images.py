@@ -2,9 +2,9 @@
 
 Renders the bench sphere (20k triangles, 192x192) as bench --perf's one-light scene and as the
 PyVista plotter's light-kit scene, in every mode family (footprint float32/float64/linear-clip/
-generic program, enlarged and hybrid fields, ellipse; supersample x4 float32/float64/linear; phong,
-flat, gouraud, quadratic, toksvig),
-on devices 0 and 1, and saves the images; --compare prints each pair's largest difference.
+generic program, enlarged and hybrid fields, ellipse, edges "neighbours" at x16 and x4 and in
+float64; supersample x4 float32/float64/linear; phong, flat, gouraud, quadratic, toksvig),
+on the first two devices that build kernels, and saves the images; --compare prints each pair's largest difference.
 
     python docs/same_images.py /tmp/new.npz                       # the installed build
     PYTHONPATH=/tmp/base python docs/same_images.py /tmp/base.npz  # an exported revision
@@ -24,6 +24,7 @@ def render_all(out: str, size: int = 192) -> None:
     from clrender.bench.perf import FRAME_OPTIONS, PHONG_OPTIONS, SUPERSAMPLE_OPTIONS, sphere_mesh, sphere_scene
     from clrender.bench.perf import vtk_plotter
     from clrender.plotter.convert import from_plotter
+    from clrender.devices import usable_devices
     from clrender.render import get_renderer
 
     mesh = sphere_mesh(20_000)
@@ -37,9 +38,11 @@ def render_all(out: str, size: int = 192) -> None:
             "gen": {**FRAME_OPTIONS, "specialize": False}, "fpenl": {**FRAME_OPTIONS, "field": "enlarged"},
             "fphyb": {**FRAME_OPTIONS, "field": "hybrid"}, "fpell": {**FRAME_OPTIONS, "footprint": "ellipse"}, "ss": ss4, "ss64": {**ss4, "precision": "float64"},
             "sslin": {**ss4, "normals": "linear"}, "ph": PHONG_OPTIONS, "flat": {"mode": "flat"},
-            "gour": {"mode": "gouraud"}, "quad": {"mode": "quadratic"}, "tok": {"mode": "toksvig"}}
+            "gour": {"mode": "gouraud"}, "quad": {"mode": "quadratic"}, "tok": {"mode": "toksvig"},
+            "nb": {**FRAME_OPTIONS, "edges": "neighbours"}, "nb4": {**FRAME_OPTIONS, "edges": "neighbours", "samples": 4},
+            "nb64": {**FRAME_OPTIONS, "edges": "neighbours", "precision": "float64"}}
     images = {}
-    for dev in (0, 1):
+    for dev in [d.index for d in usable_devices()][:2]:
         r = get_renderer(dev)
         for sname, scene in (("kit", kit), ("sphere", sphere_scene(mesh, size))):
             for jname, opts in jobs.items():

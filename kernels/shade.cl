@@ -816,10 +816,25 @@ inline void add_visible_sample(sample_state *S, int_v id, real_v x, real_v y, gl
 #endif
 
 /* Whether every in-image pixel of the 3 x 3 neighbourhood of halo pixels (vrow, vcol)
- * sees triangle id (background counts as another id). */
-inline mask_v neighbourhood_uniform(global const int *vis, int_v id, int vrow, int_v vcol, int hW, int hH)
+ * sees triangle id (background counts as another id).  vcol0: the first lane's column; lanes
+ * (at most W - col0 of them real, the rest repeating the last) are consecutive columns. */
+inline mask_v neighbourhood_uniform(global const int *vis, int_v id, int vrow, int_v vcol, int vcol0, int n_real,
+                                    int hW, int hH)
 {
     int_v differ = (int_v)(0);
+#if VW > 1
+    /* every lane real and its three columns inside the halo: each row's ids are three
+     * overlapping row loads (the gathers below went through private memory, 9 VW loads) */
+    if (n_real >= VW && vcol0 >= 1 && vcol0 + VW < hW) {
+        for (int dr = -1; dr <= 1; ++dr) {
+            int r = vrow + dr;
+            if (r < 0 || r >= hH) continue;
+            global const int *p = vis + r * hW + vcol0;
+            differ = differ | (VLOAD(p - 1) != id) | (VLOAD(p) != id) | (VLOAD(p + 1) != id);
+        }
+        return TO_MASK_V(differ == (int_v)(0));
+    }
+#endif
     for (int dr = -1; dr <= 1; ++dr) {
         int r = vrow + dr;
         if (r < 0 || r >= hH) continue;
@@ -931,7 +946,7 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
 #define NB_LISTING 0
 #else
 #define NB_LISTING 1
-    mask_v uniform = neighbourhood_uniform(vis, id, row + h_row, col + (int_v)(h_col), hW, hH);
+    mask_v uniform = neighbourhood_uniform(vis, id, row + h_row, col + (int_v)(h_col), col0 + h_col, W - col0, hW, hH);
 #endif
 #else
     int_v id = load_row_ints(vis, row * W + col0, W - col0); /* = vis[pix] */
@@ -1081,7 +1096,7 @@ __kernel void shade_pilot(global const int *vis, global const real *tris, global
     int_v pix = (int_v)(row * W) + col;
 #ifdef EDGES_NEIGHBOURS
     int_v id = load_row_ints(vis, (row + h_row) * hW + col0 + h_col, W - col0); /* = vis[pix] */
-    mask_v uniform = neighbourhood_uniform(vis, id, row + h_row, col + (int_v)(h_col), hW, hH);
+    mask_v uniform = neighbourhood_uniform(vis, id, row + h_row, col + (int_v)(h_col), col0 + h_col, W - col0, hW, hH);
 #else
     int_v id = load_row_ints(vis, row * W + col0, W - col0); /* = vis[pix] */
 #endif
