@@ -1046,7 +1046,9 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
             id = gather_int(vis, pix * n_samples + s, 1, 0);
         }
 #else
-        int_v id = gather_int(vis, pix * n_samples + s, 1, 0);
+        /* one sample a pixel (phong, flat, ...): the lanes' ids are one row load (vis[pix]) */
+        int_v id = n_samples == 1 ? load_row_ints(vis, row * W + col0, W - col0)
+                                  : gather_int(vis, pix * n_samples + s, 1, 0);
 #endif
         add_visible_sample(&S, id, px + ox, (real_v)(py + oy), tris, tri_mat, mats, attr, table, lights, n_lights,
                            ambient, cam, background, max_aniso);
