@@ -845,12 +845,12 @@ def run_render_many(args) -> int:
     _check_flags(args)
     if args.resume and (outdir / MANIFEST).is_file():  # a bad manifest before any scene is loaded
         _read_manifest(outdir / MANIFEST)
-    if args.scheduler is None:  # the device is this machine's: checked once, not once per scene
-        select_device_index(args.device)
-    if args.camera_path:
+    if args.camera_path:  # a bad input file is named whatever the device
         jobs = camera_path_jobs(args.camera_path, args, args.format)
     else:
         jobs = scene_jobs(args.scenes, args, args.format)
+    if args.scheduler is None:  # the device is this machine's: checked once, not once per scene
+        select_device_index(args.device)
     with cluster_from_args(args) as client:
         summary = render_many(jobs, outdir, client, tile=args.tile, resume=args.resume, device=args.device)
     done, skipped, failed = (len(summary[k]) for k in ("done", "skipped", "failed"))

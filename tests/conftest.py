@@ -80,6 +80,9 @@ def _device_ids():
 # its LLVM 14 does not know) is not one the suite can run on: it is left out, and tests that need
 # two devices say why they skip (not a missing part, so CLRENDER_REQUIRE_ALL does not fail them).
 DEVICES, UNUSABLE = _device_ids()
+# why a test that needs a device skips: none at all, or none whose compiler builds kernels
+NO_DEVICE = f"no OpenCL device here builds kernels: {UNUSABLE[0]}" if UNUSABLE else "no OpenCL device"
+needs_device = pytest.mark.skipif(not DEVICES, reason=NO_DEVICE)
 
 
 def two_devices():
@@ -98,7 +101,7 @@ def _label(i):
     return f"dev{i}-{d.platform_version.split()[3] if len(d.platform_version.split()) > 3 else i}"
 
 
-@pytest.fixture(params=DEVICES or [pytest.param(None, marks=pytest.mark.skip("no OpenCL device"))],
+@pytest.fixture(params=DEVICES or [pytest.param(None, marks=pytest.mark.skip(NO_DEVICE))],
                 ids=[_label(i) for i in DEVICES] or ["none"])
 def device_index(request):
     """Index of each OpenCL device in turn."""
@@ -117,7 +120,7 @@ def renderer(device_index):
 def default_renderer():
     """The default device's renderer, for tests that need one device only."""
     if not DEVICES:
-        pytest.skip("no OpenCL device")
+        pytest.skip(NO_DEVICE)
     from clrender.render import get_renderer
 
     return get_renderer()

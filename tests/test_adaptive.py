@@ -10,7 +10,7 @@ from clrender.adaptive import PILOT_SAMPLES
 from clrender.errors import OptionError
 from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject
 
-from conftest import assert_finite
+from conftest import assert_finite, needs_device
 
 
 def wavy(size=48, n=80.0) -> Scene:
@@ -169,6 +169,7 @@ def test_adaptive_needs_footprint_mode(default_renderer):
         default_renderer.render(wavy(8), mode="supersample", samples=4, adaptive=0.01)
 
 
+@needs_device
 def test_cli_flag(tmp_path):
     from clrender.cli.main import main
 

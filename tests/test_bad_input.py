@@ -18,7 +18,7 @@ import trimesh
 
 from clrender import meshes
 from clrender.errors import BuildError, DeviceError
-from conftest import DEVICES, run_cli
+from conftest import DEVICES, run_cli, NO_DEVICE
 
 SCENE = """\
 [render]
@@ -132,7 +132,7 @@ def test_obj_cut_inside_its_last_face_renders_the_faces_before(tmp_path, out_dir
     """An OBJ has no counts, so a cut in the face list is not detectable: the partial face is
     dropped and the rest renders (the other formats declare counts and say 'truncated')."""
     if not DEVICES:
-        pytest.skip("no OpenCL device")
+        pytest.skip(NO_DEVICE)
     (tmp_path / "m.obj").write_text(OBJ[: OBJ.rindex("\nf ") + 6])
     rc, err, _ = run_cli(capsys, "render", write_scene(tmp_path, mesh="m.obj"), "-o", out_dir / "o.npy")
     assert rc == 0, err
@@ -184,7 +184,7 @@ def test_python_api_refuses_a_huge_size_before_preparing(monkeypatch):
     from clrender.scene import Scene, SceneObject
 
     if not DEVICES:
-        pytest.skip("no OpenCL device")
+        pytest.skip(NO_DEVICE)
     render = importlib.import_module("clrender.render")  # clrender.render is also a function
 
     renderer = render.get_renderer()
@@ -209,7 +209,7 @@ def test_generator_beyond_the_triangle_limit_is_refused_before_building(tmp_path
                          "scene.toml", mesh, "limit", str(MAX_TRIANGLES), *needles)
 
 
-@pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
+@pytest.mark.skipif(not DEVICES, reason=NO_DEVICE)
 def test_subdivision_beyond_the_triangle_budget_is_refused(tmp_path, out_dir, capsys):
     """A tiny subdivide_angle at depth 16 quadrupled an icosphere 16 times (memory exhausted);
     now the 90-degree rule's subdivision stops at its budget with one line."""
@@ -219,7 +219,7 @@ def test_subdivision_beyond_the_triangle_budget_is_refused(tmp_path, out_dir, ca
                          "subdivide_angle 0.01", "subdivide_depth 16", "4194304")
 
 
-@pytest.mark.parametrize("device_index", DEVICES or [pytest.param(None, marks=pytest.mark.skip("no device"))])
+@pytest.mark.parametrize("device_index", DEVICES or [pytest.param(None, marks=pytest.mark.skip(NO_DEVICE))])
 def test_the_largest_allowed_image_fits_every_device(device_index):
     """Every buffer the size limit allows fits the device's largest allocation: the float64
     output image, the footprint's visibility buffer and a supersample chunk."""
@@ -249,7 +249,7 @@ class _WithoutFp64:
         return " ".join(e for e in self._device.extensions.split() if e != "cl_khr_fp64")
 
 
-@pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
+@pytest.mark.skipif(not DEVICES, reason=NO_DEVICE)
 def test_float64_on_a_device_without_fp64(tmp_path, out_dir, capsys, monkeypatch):
     from clrender.render import get_renderer
 
@@ -263,7 +263,7 @@ def test_float64_on_a_device_without_fp64(tmp_path, out_dir, capsys, monkeypatch
     assert rc == 0, err
 
 
-@pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
+@pytest.mark.skipif(not DEVICES, reason=NO_DEVICE)
 def test_float64_check_raises_device_error(monkeypatch):
     from clrender.render import get_renderer
     from clrender.scene import Scene, SceneObject
@@ -286,7 +286,7 @@ def _program(defines):
     return get_program(ctx, cl_device(i), "shade.cl", defines)
 
 
-@pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
+@pytest.mark.skipif(not DEVICES, reason=NO_DEVICE)
 def test_build_failure_in_a_header_shows_its_log_lines():
     with pytest.raises(BuildError) as err:
         _program({"VW": 5})  # there is no float5
@@ -297,7 +297,7 @@ def test_build_failure_in_a_header_shows_its_log_lines():
     assert line.count("error:") <= 12
 
 
-@pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
+@pytest.mark.skipif(not DEVICES, reason=NO_DEVICE)
 def test_build_failure_in_the_entry_file_names_it_not_a_temporary_copy():
     with pytest.raises(BuildError) as err:  # footprint without a FIELD_* switch: shade.cl's #error
         _program({"VW": 1, "MODE_FOOTPRINT": True})
@@ -306,7 +306,7 @@ def test_build_failure_in_the_entry_file_names_it_not_a_temporary_copy():
     assert "shade.cl:" in line and "error:" in line, line
 
 
-@pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
+@pytest.mark.skipif(not DEVICES, reason=NO_DEVICE)
 def test_build_failure_through_the_cli(tmp_path, out_dir, capsys, monkeypatch):
     import clrender.shade as shade
 

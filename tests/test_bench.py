@@ -16,9 +16,9 @@ import pytest
 
 from clrender.bench import accuracy, context, metrics
 from clrender.bench import report as bench_report
-from conftest import DEVICES
+from conftest import DEVICES, NO_DEVICE
 
-pytestmark = pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
+pytestmark = pytest.mark.skipif(not DEVICES, reason=NO_DEVICE)
 
 # figures that are None by design: options of other modes; the second FLIP --quick spares
 NONE_ALLOWED = {"field", "edges", "surface_flip", "surface_flip_silhouette"}

@@ -17,9 +17,9 @@ from PIL import Image
 
 from clrender.devices import default_device_index, list_devices
 
-from conftest import DEVICES, UNUSABLE, two_devices
+from conftest import DEVICES, UNUSABLE, two_devices, NO_DEVICE
 
-pytestmark = pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
+pytestmark = pytest.mark.skipif(not DEVICES, reason=NO_DEVICE)
 
 SCENE = """\
 [render]

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import DEVICES, assert_finite
+from conftest import DEVICES, assert_finite, NO_DEVICE
 
 pv = pytest.importorskip("pyvista")
 
@@ -50,7 +50,7 @@ def _vtk_works() -> bool:
 
 
 pytestmark = [pytest.mark.skipif(not _vtk_works(), reason="VTK cannot render offscreen here"),
-              pytest.mark.skipif(not DEVICES, reason="no OpenCL device")]
+              pytest.mark.skipif(not DEVICES, reason=NO_DEVICE)]
 
 
 @pytest.fixture(scope="module")

@@ -9,9 +9,9 @@ from clrender import devices
 from clrender.devices import DeviceInfo, default_device_index, list_devices, select_device_index
 from clrender.errors import ClrenderError, DeviceError
 
-from conftest import DEVICES
+from conftest import DEVICES, NO_DEVICE
 
-pytestmark = pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
+pytestmark = pytest.mark.skipif(not DEVICES, reason=NO_DEVICE)
 
 
 def test_list_devices_describes_each_device():

@@ -21,7 +21,7 @@ import pytest
 
 pytest.importorskip("dask.distributed")
 
-from conftest import DEVICES, assert_finite  # noqa: E402
+from conftest import DEVICES, NO_DEVICE, assert_finite  # noqa: E402
 
 from clrender import distributed as dist  # noqa: E402
 from clrender.cli.main import build_parser, main  # noqa: E402
@@ -29,7 +29,7 @@ from clrender.cli.args import load_scene_with_overrides  # noqa: E402
 from clrender.errors import OptionError  # noqa: E402
 from clrender.render import get_renderer  # noqa: E402
 
-pytestmark = pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
+pytestmark = pytest.mark.skipif(not DEVICES, reason=NO_DEVICE)
 
 SCENE = """\
 [render]

@@ -23,9 +23,9 @@ import trimesh
 
 from clrender import meshes
 from clrender.cli.main import main
-from conftest import DEVICES
+from conftest import DEVICES, NO_DEVICE
 
-pytestmark = pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
+pytestmark = pytest.mark.skipif(not DEVICES, reason=NO_DEVICE)
 
 SEED = 20240608
 SIZE = "12x10"

@@ -139,10 +139,10 @@ def test_every_device_agrees_with_the_default(device_index, device_images):
 
 def test_pocl_basic_devices_agree(tmp_path):
     """POCL_DEVICES=basic in a fresh process: every PoCL platform's single-threaded device."""
-    from conftest import DEVICES
+    from conftest import DEVICES, NO_DEVICE
 
     if not DEVICES:
-        pytest.skip("no OpenCL device")
+        pytest.skip(NO_DEVICE)
     env = {k: v for k, v in os.environ.items() if k != "CLRENDER_DEVICE"}
     env["POCL_DEVICES"] = "basic"
     proc = subprocess.run([sys.executable, str(HERE), str(tmp_path)], capture_output=True, text=True, env=env,

@@ -12,7 +12,7 @@ import os
 import numpy as np
 import pytest
 
-from conftest import DEVICES, run_cli
+from conftest import needs_device, run_cli
 
 SCENE = """\
 [render]
@@ -27,7 +27,6 @@ position = [0.3, -0.4, 4.0]
 mesh = "icosphere"
 """
 
-needs_device = pytest.mark.skipif(not DEVICES, reason="no OpenCL device")
 
 
 def write_scene(folder, name="scene.toml", camera="", extra="", text=None, encoding=None, render=""):
@@ -169,6 +168,19 @@ def test_render_many_with_a_missing_device_is_one_error_for_the_command(tmp_path
     one_line(capsys, "render-many", *scenes, "-o", out, "--workers", "0", "--device", "99",
              needles=["--device 99"])
     assert not (out / "manifest.json").exists()
+
+
+def test_render_many_names_a_bad_camera_path_before_the_device(tmp_path, capsys):
+    """With no device that builds kernels (pip's PoCL on a CPU its LLVM does not know) a bad camera
+    path is still reported as the file's error: the files are read before the device is chosen. (A
+    bad scene among several fails alone, so there the device is the whole command's error.)"""
+    write_scene(tmp_path)
+    bad = tmp_path / "path.json"
+    bad.write_text('{"scene": "scene.toml", "frames": ')
+    line = one_line(capsys, "render-many", "--camera-path", bad, "-o", tmp_path / "o", "--workers", "0",
+                    "--device", "99", needles=[str(bad)])
+    assert "--device" not in line
+    assert not (tmp_path / "o" / "manifest.json").exists()
 
 
 def test_too_many_workers_are_refused_without_force(tmp_path, capsys):

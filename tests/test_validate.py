@@ -10,6 +10,7 @@ import pytest
 
 from clrender.errors import ClrenderError, MeshError, OptionError, SceneError
 
+from conftest import needs_device
 from test_reliability import small_scene
 
 
@@ -70,6 +71,7 @@ def test_options_are_validated(default_renderer, kw, fragment):
         default_renderer.render(small_scene(), mode="footprint", **({"samples": 4} | kw))
 
 
+@needs_device
 def test_no_numpy_warning_reaches_stderr(tmp_path):
     """A mesh at 1e200 and a view_up of 1e308: the one-line error (or image), nothing else on stderr."""
     here = str(Path(__file__).resolve().parent)
