@@ -1,12 +1,13 @@
-"""Where the host part of a phong x1 frame goes: the kernels' OpenCL events against the host clock.
+"""Where the host part of a frame goes: the kernels' OpenCL events against the host clock.
 
-For docs/profile.md.  Renders the bench sphere (100k triangles, one light, 1024x1024) on device 0
-and prints, per frame, the wall time, the host time before the first kernel starts ("pre"), after
+For docs/profile.md.  Renders the bench sphere (100k triangles, one light, 1024x1024) as phong x1
+on device 0, or with ``--kit`` bench --perf's whole-frame target: footprint x16 of the PyVista
+plotter's scene with its light kit (Scene.from_plotter), and prints, per frame, the wall time, the host time before the first kernel starts ("pre"), after
 the last one ends ("post"), the kernels' busy time and the idle gaps between consecutive kernels
 (transform, set-up, count, totals, scan, offsets, scatter, tiles, shade).  PoCL's event clock is
 mapped onto time.monotonic_ns by a marker's queued stamp (median of 9).
 
-    python docs/frame_timeline.py [frames]
+    python docs/frame_timeline.py [frames] [--kit]
 """
 from __future__ import annotations
 
@@ -18,13 +19,20 @@ import numpy as np
 import pyopencl as cl
 
 import clrender.shade as shade_module
-from clrender.bench.perf import PHONG_OPTIONS, sphere_mesh, sphere_scene
+from clrender.bench.perf import FRAME_OPTIONS, PHONG_OPTIONS, sphere_mesh, sphere_scene, vtk_plotter
+from clrender.plotter.convert import from_plotter
 from clrender.raster import Rasterizer
 from clrender.render import get_renderer
 
 
-def main(frames: int = 15) -> None:
-    scene = sphere_scene(sphere_mesh(100_000), 1024)
+def main(frames: int = 15, kit: bool = False) -> None:
+    if kit:
+        plotter = vtk_plotter(sphere_mesh(100_000), 1024)
+        plotter.render()
+        scene, options = from_plotter(plotter), FRAME_OPTIONS
+        plotter.close()
+    else:
+        scene, options = sphere_scene(sphere_mesh(100_000), 1024), PHONG_OPTIONS
     r = get_renderer(0)
     events = []
     visibility, read_output = Rasterizer.visibility, shade_module.Shader._read_output
@@ -41,7 +49,7 @@ def main(frames: int = 15) -> None:
 
     Rasterizer.visibility, shade_module.Shader._read_output = traced_visibility, traced_read
     for _ in range(3):
-        r.render(scene, **PHONG_OPTIONS)
+        r.render(scene, **options)
     offsets = []
     for _ in range(9):
         h0 = time.monotonic_ns()
@@ -54,7 +62,7 @@ def main(frames: int = 15) -> None:
     for _ in range(frames):
         events.clear()
         t0 = time.monotonic_ns()
-        r.render(scene, **PHONG_OPTIONS)
+        r.render(scene, **options)
         t1 = time.monotonic_ns()
         spans = [(e.profile.start - off, e.profile.end - off) for e in events]
         gaps = [(spans[i + 1][0] - spans[i][1]) / 1e6 for i in range(len(spans) - 1)]
@@ -68,4 +76,5 @@ def main(frames: int = 15) -> None:
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 15)
+    numbers = [a for a in sys.argv[1:] if a != "--kit"]
+    main(int(numbers[0]) if numbers else 15, "--kit" in sys.argv[1:])
