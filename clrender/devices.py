@@ -10,8 +10,11 @@ from __future__ import annotations
 
 import os
 import re
+import sys
+import warnings
 from dataclasses import dataclass
 from functools import lru_cache
+from pathlib import Path
 
 from clrender.errors import DeviceError
 
@@ -42,8 +45,28 @@ def _cl():
     return cl
 
 
+# Intel's OpenCL CPU runtime from PyPI (the extra `clrender[intel-cpu]`: intel-opencl-rt) is a CPU
+# device where pip's PoCL builds nothing (a CPU newer than its LLVM 14).  Its wheel's ICD file names
+# a conda placeholder path, not the library, so the ICD loader is given the library itself.
+INTEL_CPU_LIBRARY = "libintelocl.so"
+ICD_FILENAMES = "OCL_ICD_FILENAMES"  # ocl-icd (pyopencl's loader): extra ICD libraries, ':'-separated
+
+
+def register_pip_runtimes(environ=os.environ, prefix: str = sys.prefix) -> str | None:
+    """Add this environment's Intel CPU runtime, where installed, to the ICD loader's libraries
+    (read when the process first lists platforms); the library's path, or None."""
+    lib = Path(prefix) / "lib" / INTEL_CPU_LIBRARY
+    if not lib.is_file():
+        return None
+    names = [n for n in environ.get(ICD_FILENAMES, "").split(":") if n]
+    if str(lib) not in names:
+        environ[ICD_FILENAMES] = ":".join([*names, str(lib)])
+    return str(lib)
+
+
 @lru_cache(maxsize=1)
 def _all_devices():
+    register_pip_runtimes()
     cl = _cl()
     found = []
     try:
@@ -144,7 +167,8 @@ _PROBE_SOURCE = "__kernel void clr_probe(__global float *a) { a[get_global_id(0)
 # 1Ah): PoCL passes LLVM's fallback name "generic" as the target CPU and clang refuses it, for
 # every program (the wheel has no way to name another CPU at run time)
 UNKNOWN_CPU_HINT = ("its LLVM does not know this CPU model: use a PoCL built with a newer LLVM "
-                    "(`apt install pocl-opencl-icd` on Debian or Ubuntu)")
+                    "(`apt install pocl-opencl-icd` on Debian or Ubuntu) or Intel's CPU runtime "
+                    "(`pip install 'clrender[intel-cpu]'`)")
 
 
 def build_problem(log: str) -> str:
@@ -155,6 +179,17 @@ def build_problem(log: str) -> str:
     return f"{first}: {UNKNOWN_CPU_HINT}" if "unknown target CPU" in first else first
 
 
+def build_quietly(program, **options):
+    """``program.build(**options)`` without pyopencl's CompilerWarning for a build that succeeded
+    with a log: Intel's CPU runtime logs its progress and vectoriser remarks at every build.  A
+    failed build still raises with its log; PYOPENCL_COMPILER_OUTPUT set shows the logs as before."""
+    if "PYOPENCL_COMPILER_OUTPUT" in os.environ:
+        return program.build(**options)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", _cl().CompilerWarning)
+        return program.build(**options)
+
+
 @lru_cache(maxsize=None)
 def device_problem(index: int) -> str | None:
     """Why device ``index`` cannot run clrender (None where it can): it must build a trivial
@@ -162,7 +197,7 @@ def device_problem(index: int) -> str | None:
     cl = _cl()
     try:
         ctx, _queue = context_and_queue(index)
-        cl.Program(ctx, _PROBE_SOURCE).build()
+        build_quietly(cl.Program(ctx, _PROBE_SOURCE))
     except cl.Error as e:
         return build_problem(str(e))
     return None

@@ -16,7 +16,7 @@ from importlib import resources
 from functools import lru_cache
 from pathlib import Path
 
-from clrender.devices import inline_builtins
+from clrender.devices import build_quietly, inline_builtins
 from clrender.errors import BuildError
 
 _lock = threading.Lock()
@@ -71,8 +71,9 @@ def _source_hash(name: str) -> int:
     return hash(text)
 
 
-# PoCL compiles a copy of the entry file and reports its errors against that copy
-_POCL_TEMPFILE = re.compile(r"\S*tempfile_\w+\.cl")
+# the entry file's name in a build log: PoCL compiles a copy of it and reports its errors against
+# that copy; Intel's CPU runtime names it by a number at the start of the line ("120:29:2: error:")
+_ENTRY_SOURCE = re.compile(r"\S*tempfile_\w+\.cl|^\d+(?=:\d+:\d+: )", re.M)
 
 
 def _relevant_log(log: str, limit: int = 12) -> str:
@@ -133,17 +134,17 @@ def get_program(ctx, device, name: str, defines: dict | None = None, extra_optio
             return prg
         try:
             source = kernel_source(name)
-            prg = cl.Program(ctx, source).build(options=opts, devices=[device])
+            prg = build_quietly(cl.Program(ctx, source), options=opts, devices=[device])
             if not prg.kernel_names.strip():
                 # PoCL 3.0-rc2 (the pip wheel) loads some programs back from its disk cache without
                 # their kernels (seen with 512-bit vector types on its AVX2 target): clCreateKernel
                 # would fail with INVALID_KERNEL_NAME.  Options no cache entry has build afresh.
                 salt = f"-DCLR_UNCACHED_BUILD={os.getpid()}_{time.time_ns()}"
-                prg = cl.Program(ctx, source).build(options=opts + [salt], devices=[device])
+                prg = build_quietly(cl.Program(ctx, source), options=opts + [salt], devices=[device])
         except cl.Error as exc:  # build failure: show the options and the log's errors
             log = str(exc)
             raise BuildError(f"building {name} with {' '.join(o for o in opts if not o.startswith('-I'))} "
-                             f"failed: {_relevant_log(_POCL_TEMPFILE.sub(name, log))}") from None
+                             f"failed: {_relevant_log(_ENTRY_SOURCE.sub(name, log))}") from None
         build_count += 1
         _cache[key] = prg
         return prg

@@ -122,6 +122,9 @@ inline real_v specular_term(vec3 L, vec3 V, real_v n, real_v ndl, real_v ndv)
  * generic program, every path is present and reads the buffers. */
 #ifdef N_LIGHTS
 #define CLR_FIXED_LIGHTS
+/* an array's length: OpenCL C has no zero-length arrays (PoCL's clang takes them, Intel's CPU
+ * runtime does not), and an unlit scene builds with N_LIGHTS=0 */
+#define CLR_LIGHT_SLOTS (N_LIGHTS > 0 ? N_LIGHTS : 1)
 #define CLR_LIGHT_LOOP _Pragma("unroll") for (int l = 0; l < N_LIGHTS; ++l)
 #else
 #define N_LIGHTS n_lights
@@ -175,7 +178,7 @@ inline int light_type(int l, global const real *lp)
 typedef struct {
     real_v count; /* points summed */
 #ifdef CLR_PER_LIGHT_SUMS
-    real_v df[N_LIGHTS], sf[N_LIGHTS];
+    real_v df[CLR_LIGHT_SLOTS], sf[CLR_LIGHT_SLOTS];
 #else
     vec3 D, S; /* sum_l Lc_l df_l, sum_l Lc_l sf_l */
 #endif

@@ -132,7 +132,9 @@ def test_surface_references_where_the_scene_has_one(quick):
 
 def test_device_versions_and_files(quick):
     out, doc = quick
-    assert doc["device"]["label"] and doc["device"]["pocl"]
+    dev = doc["device"]
+    assert dev["label"] and dev["platform_version"]
+    assert bool(dev["pocl"]) == ("PoCL" in dev["platform_version"])  # PoCL's release, where it is PoCL
     assert doc["versions"]["numpy"] and doc["command"].startswith("clrender bench")
     assert doc["settings"]["runs"] >= 5 and doc["settings"]["counts"] == list(context.QUICK_COUNTS)
     with open(out / "results.csv") as fh:

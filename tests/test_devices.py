@@ -102,7 +102,7 @@ def test_build_problem_is_the_first_error_line_and_a_hint():
            "error: unknown target CPU 'generic'\nDevice pthread-AMD EPYC failed to build the program\n")
     msg = devices.build_problem(log)
     assert msg.startswith("error: unknown target CPU 'generic': its LLVM does not know this CPU model")
-    assert "\n" not in msg and "pocl-opencl-icd" in msg
+    assert "\n" not in msg and "pocl-opencl-icd" in msg and "clrender[intel-cpu]" in msg
     assert devices.build_problem("error: something else\nerror: more") == "error: something else"
     assert devices.build_problem("") == "the build failed"
 

@@ -15,6 +15,7 @@ import pytest
 
 from clrender import meshes, programs
 from clrender.cli.explain import back_face_analysis, explain_text
+from clrender.devices import build_quietly
 from clrender.effects import build_defines, derive_effects
 from clrender.mesh import closed_outward, winding_number
 from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject
@@ -215,7 +216,7 @@ def test_spec_pow_matches_pow_and_float64(device_index):
     for n in (1, 2, 3, 40, 100, 255, 256):
         out = {}
         for label, opts in (("int", [f"-DSPEC_EXPONENT_INT={n}"]), ("pow", [])):
-            prg = cl.Program(ctx, src).build(options=opts + [f"-I{programs.kernel_dir()}"])
+            prg = build_quietly(cl.Program(ctx, src), options=opts + [f"-I{programs.kernel_dir()}"])
             prg.f(q, x.shape, None, xb, np.float32(n), yb)
             out[label] = np.empty_like(x)
             cl.enqueue_copy(q, out[label], yb)
