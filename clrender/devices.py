@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import re
 import sys
+import threading
 import warnings
 from dataclasses import dataclass
 from functools import lru_cache
@@ -185,9 +186,14 @@ def build_quietly(program, **options):
     failed build still raises with its log; PYOPENCL_COMPILER_OUTPUT set shows the logs as before."""
     if "PYOPENCL_COMPILER_OUTPUT" in os.environ:
         return program.build(**options)
-    with warnings.catch_warnings():
+    # catch_warnings swaps the process's filter list: two threads inside it at once could leave
+    # the other's filters behind
+    with _build_lock, warnings.catch_warnings():
         warnings.simplefilter("ignore", _cl().CompilerWarning)
         return program.build(**options)
+
+
+_build_lock = threading.Lock()
 
 
 @lru_cache(maxsize=None)
