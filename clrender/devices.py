@@ -326,6 +326,24 @@ _AVX512_TARGETS = ("avx512", "cascadelake", "cooperlake", "cannonlake", "icelake
 # 3.0-rc2 (LLVM 14) shaded footprint x16 in 44.4 ms at 16 lanes against 19.0 at 8, supersample x16
 # in 243 against 36 ms (docs/profile.md, "Eighth step")
 NARROW_LANES_POCL = ("3.0",)
+
+
+@lru_cache(maxsize=1)
+def host_has_avx512() -> bool:
+    """Whether this machine's CPU has 512-bit vectors (Linux: the avx512f flag of /proc/cpuinfo)."""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            return any(line.startswith("flags") and " avx512f" in line for line in fh)
+    except OSError:
+        return False
+
+
+def _512_bit_cpu(device, pocl: str | None) -> bool:
+    """PoCL builds for the CPU its target names (HSTR); another CPU runtime (Intel's) for this
+    host's CPU, where 16 lanes measured faster on AVX-512 too (footprint x16 18.4 against 24.5 ms)."""
+    if pocl is None:
+        return host_has_avx512()
+    return any(cpu in (device.name + " " + device.version).lower() for cpu in _AVX512_TARGETS)
 # shading modes and passes whose kernels run faster at 256-bit lanes on every PoCL (same page):
 # supersample's lanes change triangle sample by sample, and 16 lanes re-gather more often (66.8
 # against 33.0 ms on PoCL 3.1); the raster pass ("raster": set-up and tiles, 7.1 against 6.0 ms)
@@ -342,9 +360,8 @@ def default_lanes(device, precision: str, mode: str | None = None) -> int:
     import pyopencl as cl
 
     if device.type & cl.device_type.CPU:
-        target = (device.name + " " + device.version).lower()
-        wide = (any(cpu in target for cpu in _AVX512_TARGETS) and mode not in NARROW_LANE_WORK
-                and _pocl_minor(device.platform.version, device.driver_version) not in NARROW_LANES_POCL)
+        pocl = _pocl_minor(device.platform.version, device.driver_version)
+        wide = _512_bit_cpu(device, pocl) and mode not in NARROW_LANE_WORK and pocl not in NARROW_LANES_POCL
         return (512 if wide else 256) // (64 if precision == "float64" else 32)
     return 1
 

@@ -141,3 +141,43 @@ def test_pocl_devices_build_the_transposed_gather():
     for d in pocl:
         defines = device_defines(cl_device(d.index))
         assert "CLR_NO_TRANSPOSE" not in defines and "CLR_BUILTIN_ANY" not in defines, d.label
+
+
+def test_bench_measures_the_default_device_first_then_a_pocl(monkeypatch):
+    """bench --perf's device 0 is the default (not the lowest index: pip's Intel CPU runtime lists
+    before Debian's PoCL), its second a PoCL device before another platform's."""
+    from clrender.bench import perf
+
+    intel = DeviceInfo(0, "Intel(R) OpenCL", "AMD EPYC", "CPU", "OpenCL 3.1", "2026.22", 2, True, "OpenCL 3.1 LINUX")
+    fake = [intel, _info(1, version="OpenCL 3.0 PoCL 3.1+debian  Linux"), _info(2, version="OpenCL 3.0 PoCL 3.0-rc2")]
+    monkeypatch.setattr(devices, "list_devices", lambda: fake)
+    monkeypatch.setattr(devices, "device_problem", lambda i: None)
+    assert perf._default_devices() == [1, 2]
+    monkeypatch.setattr(devices, "device_problem", lambda i: "error: unknown target CPU 'generic'" if i == 2 else None)
+    assert perf._default_devices() == [1, 0]
+
+
+class _FakeDevice:
+    """What default_lanes reads of a pyopencl device."""
+
+    def __init__(self, platform_version, name="AMD EPYC", version="OpenCL 3.1 (Build 0)"):
+        import pyopencl as cl
+
+        self.type, self.name, self.version, self.driver_version = cl.device_type.CPU, name, version, "x"
+        self.platform = type("P", (), {"version": platform_version})()
+
+
+@pytest.mark.parametrize("avx512", [True, False])
+def test_lanes_of_another_cpu_runtime_follow_this_cpu(monkeypatch, avx512):
+    """Intel's CPU runtime names no target: its lanes follow this host's AVX-512; PoCL's follow its
+    target (HSTR), whatever the host says."""
+    monkeypatch.setattr(devices, "host_has_avx512", lambda: avx512)
+    intel = _FakeDevice("OpenCL 3.1 LINUX")
+    assert devices.default_lanes(intel, "float32", "footprint") == (16 if avx512 else 8)
+    assert devices.default_lanes(intel, "float32", "supersample") == 8
+    assert devices.default_lanes(intel, "float64", "footprint") == (8 if avx512 else 4)
+    pocl = _FakeDevice("OpenCL 3.0 PoCL 3.1+debian", "pthread-skylake-avx512-AMD EPYC",
+                       "OpenCL 3.0 PoCL HSTR: pthread-x86_64-pc-linux-gnu-skylake-avx512")
+    assert devices.default_lanes(pocl, "float32", "footprint") == 16
+    avx2 = _FakeDevice("OpenCL 3.0 PoCL 3.1+debian", "pthread-znver3", "OpenCL 3.0 PoCL HSTR: pthread-x86_64-znver3")
+    assert devices.default_lanes(avx2, "float32", "footprint") == 8

@@ -28,8 +28,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from clrender.devices import (cl_device, list_devices, pocl_and_llvm, select_device_index, unusable_message,
-                              usable_devices)
+from clrender.devices import (cl_device, default_device_index, list_devices, pocl_and_llvm, pocl_version,
+                              select_device_index, unusable_message, usable_devices)
 from clrender.programs import device_inlines_builtins
 from clrender.errors import OptionError
 from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, ShadingOptions
@@ -569,7 +569,12 @@ def collect(devices, size, runs, vis_triangles=VIS_TRIANGLES, vis_sizes=VIS_SIZE
 
 
 def _default_devices() -> list:
-    return [d.index for d in usable_devices()][:2]
+    """The default device, then a second that builds kernels: a PoCL one first (the target
+    compares the wheel's PoCL with Debian's), else another platform's (Intel's CPU runtime)."""
+    first = default_device_index()
+    rest = sorted((d for d in usable_devices() if d.index != first),
+                  key=lambda d: (pocl_version(d) is None, d.index))
+    return [first, *(d.index for d in rest)][:2]
 
 
 def parse_devices(text) -> list:
