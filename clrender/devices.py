@@ -340,7 +340,8 @@ def host_has_avx512() -> bool:
 
 def _512_bit_cpu(device, pocl: str | None) -> bool:
     """PoCL builds for the CPU its target names (HSTR); another CPU runtime (Intel's) for this
-    host's CPU, where 16 lanes measured faster on AVX-512 too (footprint x16 18.4 against 24.5 ms)."""
+    host's CPU, where 16 lanes measured faster on AVX-512 too (footprint x16 17.8 against 20.9 ms,
+    docs/profile.md, "Ninth step")."""
     if pocl is None:
         return host_has_avx512()
     return any(cpu in (device.name + " " + device.version).lower() for cpu in _AVX512_TARGETS)

@@ -1,4 +1,4 @@
-"""8 against 16 SIMD lanes per work-item, in one process, interleaved rounds, medians (docs/profile.md).
+"""8 against 16 (or other) SIMD lanes per work-item, in one process, interleaved rounds, medians (docs/profile.md).
 
 clrender/devices.py picks 512-bit lanes (16 floats) only where they measured faster than 256-bit
 ones (8 floats); this script is that measurement.  For each device and shading mode it renders bench
@@ -8,6 +8,7 @@ times the raster pass (set-up and tiles) at both widths.
 
     python docs/lanes_ab.py --rounds 7 --devices 0,1 --jobs phong,footprint,supersample,vis
     python docs/lanes_ab.py --kit --jobs phong,footprint   # the PyVista plotter's scene, its light kit
+    python docs/lanes_ab.py --devices 0 --widths 1,4,8,16 --jobs phong,footprint,supersample
 """
 from __future__ import annotations
 
@@ -62,6 +63,7 @@ def main() -> None:
     ap.add_argument("--devices", default="0,1")
     ap.add_argument("--jobs", default="phong,footprint,supersample,vis")
     ap.add_argument("--kit", action="store_true", help="the plotter's scene with its light kit (5 lights, VTK's lighting)")
+    ap.add_argument("--widths", default=",".join(map(str, WIDTHS)), help="lanes per work-item to compare")
     args = ap.parse_args()
     modes = {"phong": PHONG_OPTIONS, "footprint": FRAME_OPTIONS, "supersample": SUPERSAMPLE_OPTIONS,
              "neighbours": {**FRAME_OPTIONS, "edges": "neighbours"}}
@@ -70,7 +72,7 @@ def main() -> None:
     for dev in (int(d) for d in args.devices.split(",")):
         renderer = get_renderer(dev)
         for name in args.jobs.split(","):
-            for lanes in WIDTHS:
+            for lanes in (int(w) for w in args.widths.split(",")):
                 jobs[(dev, name, lanes)] = (vis_job(renderer, scene, lanes) if name == "vis"
                                             else frame_job(renderer, scene, modes[name], lanes))
     figures = alternating_rounds(jobs, args.rounds)
