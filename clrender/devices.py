@@ -180,6 +180,9 @@ def build_problem(log: str) -> str:
     return f"{first}: {UNKNOWN_CPU_HINT}" if "unknown target CPU" in first else first
 
 
+_build_lock = threading.Lock()
+
+
 def build_quietly(program, **options):
     """``program.build(**options)`` without pyopencl's CompilerWarning for a build that succeeded
     with a log: Intel's CPU runtime logs its progress and vectoriser remarks at every build.  A
@@ -191,9 +194,6 @@ def build_quietly(program, **options):
     with _build_lock, warnings.catch_warnings():
         warnings.simplefilter("ignore", _cl().CompilerWarning)
         return program.build(**options)
-
-
-_build_lock = threading.Lock()
 
 
 @lru_cache(maxsize=None)
@@ -328,6 +328,12 @@ _AVX512_TARGETS = ("avx512", "cascadelake", "cooperlake", "cannonlake", "icelake
 NARROW_LANES_POCL = ("3.0",)
 
 
+# shading modes and passes whose kernels run faster at 256-bit lanes on every PoCL (same page):
+# supersample's lanes change triangle sample by sample, and 16 lanes re-gather more often (66.8
+# against 33.0 ms on PoCL 3.1); the raster pass ("raster": set-up and tiles, 7.1 against 6.0 ms)
+NARROW_LANE_WORK = ("supersample", "raster")
+
+
 @lru_cache(maxsize=1)
 def host_has_avx512() -> bool:
     """Whether this machine's CPU has 512-bit vectors (Linux: the avx512f flag of /proc/cpuinfo)."""
@@ -345,10 +351,6 @@ def _512_bit_cpu(device, pocl: str | None) -> bool:
     if pocl is None:
         return host_has_avx512()
     return any(cpu in (device.name + " " + device.version).lower() for cpu in _AVX512_TARGETS)
-# shading modes and passes whose kernels run faster at 256-bit lanes on every PoCL (same page):
-# supersample's lanes change triangle sample by sample, and 16 lanes re-gather more often (66.8
-# against 33.0 ms on PoCL 3.1); the raster pass ("raster": set-up and tiles, 7.1 against 6.0 ms)
-NARROW_LANE_WORK = ("supersample", "raster")
 
 
 def default_lanes(device, precision: str, mode: str | None = None) -> int:

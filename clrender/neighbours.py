@@ -129,7 +129,6 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
     lights, cam = centred_frame(prepared, lights, raycam)
     lights_buf = shader._frame_buffer("lights", in_range(lights, rt))
     cam_buf = shader._frame_buffer("camera", cam.astype(rt))
-    proj_ms = 0.0
     if centre_only:  # pass 1 lists nothing: no adjacency, projections or pass 2
         adj_buf = proj_buf = shader._frame_buffer("nb_unused", nbytes=4)
         proj_ev = None
@@ -152,8 +151,8 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
                 rt(opts.max_anisotropy), *frame, out.buf, *halo_args, list_buf, count_buf, adj_buf, proj_buf)
     cl.enqueue_copy(q, counter, count_buf, wait_for=[ev1])
     ms = event_ms(ev1)
-    if proj_ev is not None:  # done before pass 1 (in order): its device time is the shading's too
-        proj_ms = event_ms(proj_ev)
+    # done before pass 1 (in order): its device time is the shading's too
+    proj_ms = event_ms(proj_ev) if proj_ev is not None else 0.0
     pass2 = None if centre_only else pass2_kernels(shader, {**defines, "VW": sample_lanes(lanes, S)}, scalar)
     ms2, info = run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, lights.shape[0], ambient, cam_buf, off_buf,
                            S, background, opts, frame, halo_args, list_buf, int(counter[0]), out.buf, proj_buf)

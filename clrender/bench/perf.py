@@ -29,7 +29,7 @@ from dataclasses import replace
 import numpy as np
 
 from clrender.devices import (cl_device, default_device_index, list_devices, pocl_and_llvm, pocl_version,
-                              select_device_index, unusable_message, usable_devices)
+                              select_device_index, unusable_message, usable, usable_devices)
 from clrender.programs import device_inlines_builtins
 from clrender.errors import OptionError
 from clrender.scene import Camera, Light, Material, RenderSettings, Scene, SceneObject, ShadingOptions
@@ -557,7 +557,7 @@ def collect(devices, size, runs, vis_triangles=VIS_TRIANGLES, vis_sizes=VIS_SIZE
         raise OptionError(f"--runs {runs}: at least {MIN_RUNS} timed runs (the median of 5 or more)")
     doc = {"command": command, "runs": runs, "load_before": [round(v, 2) for v in os.getloadavg()],
            "devices": [_device_label(d) for d in devices],
-           "unusable": [unusable_message(d) for d in list_devices() if d not in usable_devices()]}
+           "unusable": [unusable_message(d) for d in list_devices() if not usable(d)]}
     doc["shading"] = shading_figures(devices, size, frame_triangles, runs, step)
     doc["visibility"] = visibility_figures(devices[0], size, vis_triangles, vis_sizes, runs, step)
     doc["frame"] = frame_figures(devices, size, frame_triangles, runs, vtk, step)
