@@ -15,6 +15,7 @@ import numpy as np
 from clrender.errors import SceneError
 from clrender.layout import CAMERA
 from clrender.scene import Camera, Scene
+from clrender.vec3 import cross3
 
 
 @dataclass
@@ -40,11 +41,11 @@ def camera_frame(camera: Camera) -> CameraFrame:
     if not np.linalg.norm(f) > 0:
         raise SceneError("[camera] position equals focal_point")
     f /= np.linalg.norm(f)
-    r = np.cross(f, _scaled(np.asarray(camera.view_up, float)))
+    r = cross3(f, _scaled(np.asarray(camera.view_up, float)))
     if np.linalg.norm(r) < 1e-12:
         raise SceneError("[camera] view_up is parallel to the view direction")
     r /= np.linalg.norm(r)
-    return CameraFrame(eye, f, r, np.cross(r, f))
+    return CameraFrame(eye, f, r, cross3(r, f))
 
 
 def reset_camera(lo, hi, aspect: float = 1.0, view_angle: float = 30.0) -> Camera:

@@ -111,9 +111,9 @@ def _vtk(scene: Scene) -> bool:
     return getattr(scene, "lighting_model", "clrender") == "vtk"
 
 
-def _light_effect(scene: Scene, lit: bool) -> Effect:
+def _light_effect(scene: Scene, lit: bool, rows=None) -> Effect:
     """N_LIGHTS and LIGHT<k>_TYPE: the rows clrender/lights.py packs (their types never depend
-    on the camera, only their values do)."""
+    on the camera, only their values do: ``rows`` may be a frame's own packed rows)."""
 
     types = [light.type for light in scene.lights]
     counts = {t: types.count(t) for t in dict.fromkeys(types)}
@@ -122,7 +122,8 @@ def _light_effect(scene: Scene, lit: bool) -> Effect:
         why = (f"{text}; no material has a diffuse or specular term, so no light can add anything: "
                "the light loop is compiled out")
         return Effect("lights", "0 used", (("N_LIGHTS", 0),), why)
-    rows = pack_lights(scene, np.array([0.0, 0.0, -1.0]))
+    if rows is None:
+        rows = pack_lights(scene, np.array([0.0, 0.0, -1.0]))
     if not scene.lights and not _vtk(scene):
         rows = rows[:0]
     row_types = [int(t) for t in rows[:, LIGHT.TYPE]]
@@ -187,11 +188,14 @@ def _exponent_effect(scene: Scene, specular: bool, mode: str) -> tuple[Effect, i
                   "squaring fixed at build time instead of exp2(n log2 x)"), int(n)
 
 
-def _material_effect(scene: Scene) -> Effect:
+def _material_effect(scene: Scene, packed=None) -> Effect:
     """SINGLE_MATERIAL where every object has the same material: its values are read once per
-    work-item instead of gathered per lane by each triangle's material index."""
-
-    rows = np.unique(pack_materials(scene)[:, :MATERIAL.BACK], axis=0)  # MAT_BACK names each record's back material
+    work-item instead of gathered per lane by each triangle's material index.  ``packed``: the
+    frame's pack_materials rows, where the caller has them."""
+    packed = pack_materials(scene) if packed is None else packed
+    records = packed[:, :MATERIAL.BACK]  # MAT_BACK names each record's back material
+    # one record (one object, no back material) needs no np.unique, whose row sort costs 0.1 ms
+    rows = records if len(records) == 1 else np.unique(records, axis=0)
     if len(rows) == 1:
         return Effect("materials", "1", (("SINGLE_MATERIAL", True),),
                       "one material for every triangle: read once from the buffer, not gathered per pixel")
@@ -242,7 +246,8 @@ def _normals_name(opts: ShadingOptions) -> str:
     return "linear (Phong)"
 
 
-def derive_effects(scene: Scene, opts: ShadingOptions | None = None, back_faces: str | None = None) -> EffectSet:
+def derive_effects(scene: Scene, opts: ShadingOptions | None = None, back_faces: str | None = None,
+                   light_rows=None, materials=None) -> EffectSet:
     """The effect set of ``scene`` rendered with ``opts`` (default: ``scene.shading``).
 
     Parameters
@@ -252,6 +257,9 @@ def derive_effects(scene: Scene, opts: ShadingOptions | None = None, back_faces:
     back_faces : str, optional
         a sentence from :func:`back_face_analysis` for the two-sided effect's reason
         (explain computes it; rendering does not, it depends on the camera).
+    light_rows, materials : np.ndarray, optional
+        the frame's :func:`clrender.lights.pack_lights` and :func:`clrender.prepare.pack_materials`
+        rows, where a renderer has them already (not packed a second time).
 
     Returns
     -------
@@ -267,7 +275,7 @@ def derive_effects(scene: Scene, opts: ShadingOptions | None = None, back_faces:
     opts = opts or scene.shading
     e_amb, e_dif, e_spe, ambient, diffuse, specular = _term_effects(scene)
     lit = diffuse or specular
-    e_light = _light_effect(scene, lit)
+    e_light = _light_effect(scene, lit, light_rows)
     e_exp, exponent = _exponent_effect(scene, specular, opts.mode)
     parallel = scene.camera.projection == "parallel"
     e_model = Effect("specular model", opts.specular if specular else "unused", (),
@@ -286,7 +294,7 @@ def derive_effects(scene: Scene, opts: ShadingOptions | None = None, back_faces:
                    "closed, outward-facing mesh and the near plane cuts none, which depends on the camera, "
                    "and camera moves must never rebuild (the flip costs a dot product and a select per "
                    "sample)" + (f"; from this camera: {back_faces}" if back_faces else ""))
-    effects = (e_light, _material_effect(scene), e_amb, e_dif, e_spe, e_model, e_exp, e_proj, e_norm, e_fp,
+    effects = (e_light, _material_effect(scene, materials), e_amb, e_dif, e_spe, e_model, e_exp, e_proj, e_norm, e_fp,
                e_two, *_colour_effects(scene))
     n_materials = int(effects[1].state)
     return EffectSet(tuple(light.type for light in scene.lights), n_materials, ambient, diffuse, specular,

@@ -63,8 +63,10 @@ def _unit(v, what: str, source=None) -> np.ndarray:
     return d / np.linalg.norm(d)
 
 
-def pack_lights(scene: Scene, view_direction: np.ndarray) -> np.ndarray:
+def pack_lights(scene: Scene, view_direction: np.ndarray, lights=None) -> np.ndarray:
     """One row per light: type, direction (travel, unit) or position, colour x intensity, attenuation.
+    ``lights``: the scene's :func:`world_lights`, where the caller has them already (a frame
+    computes them once).
 
     A headlight is a directional light travelling along the camera's view
     direction.  Under the VTK model a lone headlight becomes
@@ -76,7 +78,8 @@ def pack_lights(scene: Scene, view_direction: np.ndarray) -> np.ndarray:
         raise SceneError(f"lighting_model {model!r}: expected one of {', '.join(LIGHTING_MODELS)}")
     vtk = model == "vtk"
     rows = []
-    lights = world_lights(scene)  # camera lights placed for the scene's camera
+    if lights is None:
+        lights = world_lights(scene)  # camera lights placed for the scene's camera
     for k, light in enumerate(lights, 1):
         row = np.zeros(LIGHT.stride)
         row[LIGHT.span("COLOR")] = np.asarray(light.color, float) * float(light.intensity)

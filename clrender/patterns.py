@@ -1,6 +1,7 @@
 """Sample patterns inside the unit pixel square (offsets (ox, oy), oy upwards)."""
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -29,10 +30,15 @@ def r2(samples: int) -> np.ndarray:
 def sample_offsets(pattern: str, samples: int) -> np.ndarray:
     """(S, 2) float32 offsets; raster and shading both use these exact values."""
     check_samples(samples)
-    if pattern == "stratified":
-        pts = stratified(int(samples))
-    elif pattern == "r2":
-        pts = r2(int(samples))
-    else:
+    if not isinstance(pattern, str) or pattern not in PATTERNS:
         raise OptionError(f"--pattern {pattern!r}: expected 'stratified' or 'r2'")
-    return pts.astype(np.float32)
+    return _offsets(pattern, int(samples)).copy()  # a copy: the kept one is every frame's
+
+
+@functools.lru_cache(maxsize=64)
+def _offsets(pattern: str, samples: int) -> np.ndarray:
+    """sample_offsets' arrays, made once per pattern and count (40 us a frame otherwise)."""
+    return PATTERNS[pattern](samples).astype(np.float32)
+
+
+PATTERNS = {"stratified": stratified, "r2": r2}

@@ -46,6 +46,7 @@ class PreparedMesh:
     tri_attr: np.ndarray | None = None     # (m, ATTRIBUTES.stride) colour attributes, None: no colour data
     color_table: np.ndarray | None = None  # (k, 3) every object's colour table texels
     tri_cull: np.ndarray | None = None     # (m,) int32 CULL_CODES per triangle, None: no culling
+    front_probes: tuple | None = None      # clrender/raster.py orientation_probes, made on first use
 
     @property
     def n_triangles(self) -> int:

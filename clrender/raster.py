@@ -99,20 +99,33 @@ def check_window_extent(M, center, bounds, parallel: bool = False) -> None:
                          f"({MAX_WINDOW_COORDINATE:g}); widen the view or move the camera")
 
 
+def orientation_probes(prepared, n_probe: int = 256) -> tuple | None:
+    """A few evenly spaced triangles of the prepared mesh, as front_orientation reads them: (their
+    corners relative to the centre (n, 3, 3), their vertex normals' sums (n, 3), their centroids
+    (n, 3)), float64; camera-independent, so made once per prepared mesh and kept on it (0.19 of
+    front_orientation's 0.25 ms a frame at 256 probes went to the gather and sums)."""
+    faces = prepared.faces
+    if len(faces) == 0 or prepared.normals is None:
+        return None
+    if prepared.front_probes is None or prepared.front_probes[0] != n_probe:
+        pick = faces[np.linspace(0, len(faces) - 1, min(n_probe, len(faces))).astype(np.int64)]
+        v = prepared.vertices[pick]                                   # (n, 3 corners, xyz)
+        prepared.front_probes = (n_probe, v - prepared.center, prepared.normals[pick].sum(axis=1), v.mean(axis=1))
+    return prepared.front_probes[1:]
+
+
 def front_orientation(prepared, raycam, M, n_probe: int = 256) -> float:
     """The window orientation (+1 / -1, the sign setup_triangles orients edges by) of most
     of a few evenly spaced triangles whose vertex normals face the eye, in float64.  Only
     the order of the tile kernel's two passes depends on it: its speed, never its result."""
-    faces = prepared.faces
-    if len(faces) == 0 or prepared.normals is None:
+    probes = orientation_probes(prepared, n_probe)
+    if probes is None:
         return 1.0
-    pick = faces[np.linspace(0, len(faces) - 1, min(n_probe, len(faces))).astype(np.int64)]
+    corners, normal, centroid = probes
     M = np.asarray(M, np.float64)
-    v = prepared.vertices[pick]                                   # (n, 3 corners, xyz)
-    h = (v - prepared.center) @ M[:3, :3].T + M[:3, 3]            # (x w, y w, w) per corner
+    h = corners @ M[:3, :3].T + M[:3, 3]                          # (x w, y w, w) per corner
     orient = np.sign(np.einsum("ni,ni->n", h[:, 0], np.cross(h[:, 1], h[:, 2])))
-    normal = prepared.normals[pick].sum(axis=1)
-    view = -np.asarray(raycam.f, np.float64) if raycam.parallel else np.asarray(raycam.eye) - v.mean(axis=1)
+    view = -np.asarray(raycam.f, np.float64) if raycam.parallel else np.asarray(raycam.eye) - centroid
     facing = np.einsum("ni,ni->n", normal, np.broadcast_to(view, normal.shape)) > 0
     votes = orient[facing & (orient != 0)]
     return -1.0 if votes.size and votes.sum() < 0 else 1.0

@@ -79,14 +79,15 @@ def max_attenuation(light, lo, hi, precision: str) -> float:
     return 1.0 / max(den, REAL_TINY[precision]) if np.isfinite(den) else 0.0
 
 
-def check_value_range(scene: Scene, precision: str, center, bounds=None) -> None:
+def check_value_range(scene: Scene, precision: str, center, bounds=None, lights=None) -> None:
     """Refuse values that are finite in the scene (float64) but overflow the render precision.
 
     A scene file may hold ks = 1e39 or a camera 1e39 away: valid numbers, but inf in float32,
     and the image NaN (found by tests/test_fuzz.py).  The shading bound is eq. (1) with every
     dot product at 1 and each point light's attenuation at its largest on the meshes' box:
     Ia ka |Ca| + sum_l |Lc| att_l (kd |C| + ks |Cs|) (tests/test_fuzz_objects.py found that a
-    tiny a0 overflows the kernel otherwise).
+    tiny a0 overflows the kernel otherwise).  ``lights``: the scene's world_lights, where the
+    frame has them.
     """
     value_limit, coord_limit = VALUE_LIMITS[precision]
     where = f"{scene.source}: " if scene.source is not None else ""
@@ -97,7 +98,8 @@ def check_value_range(scene: Scene, precision: str, center, bounds=None) -> None
                          f"{precision}'s range ({value_limit:g}); use smaller values{hint}")
     lo, hi = scene.bounds() if bounds is None else bounds
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    lights = world_lights(scene)  # camera lights where the camera puts them
+    if lights is None:
+        lights = world_lights(scene)  # camera lights where the camera puts them
     for k, l in enumerate(lights, 1):
         light = max(l.color) * l.intensity * max_attenuation(l, lo, hi, precision)
         if not light <= value_limit:
@@ -220,9 +222,10 @@ class Renderer:
         validate(scene, opts, region, meshes=fingerprints is None or not self._seen(fingerprints))
         W, H = scene.render.width, scene.render.height
         prepared = self.prepare(scene, opts, fingerprints)
-        check_value_range(scene, opts.precision, prepared.center, prepared.bounds)
+        lights = world_lights(scene)  # once a frame: the range check and the packed rows read them
+        check_value_range(scene, opts.precision, prepared.center, prepared.bounds, lights)
         t_prep = time.perf_counter()
-        frame = self._frame(scene, opts, prepared, W, H, extra_defines, specialize)
+        frame = self._frame(scene, opts, prepared, W, H, extra_defines, specialize, lights)
         timings = {"raster_setup_ms": 0.0, "raster_ms": 0.0, "shade_ms": 0.0, "shade_cpu_ms": 0.0}
         acc, adaptive_info = None, {}
         # edges "neighbours" (clrender/neighbours.py) reads the 3 x 3 neighbourhood: a one-pixel halo
@@ -251,10 +254,11 @@ class Renderer:
         return RenderResult(rgb, timings, opts.mode, frame.S,
                             self.device_label, opts, info, rgb_native=acc if acc.dtype == np.float64 else None)
 
-    def _frame(self, scene, opts, prepared, W, H, extra_defines, specialize) -> "_Frame":
+    def _frame(self, scene, opts, prepared, W, H, extra_defines, specialize, lights=None) -> "_Frame":
         """Everything a frame's passes share: camera, lights, materials, build options, samples."""
         raycam = ray_camera(scene, W, H, prepared.bounds)
-        effects = derive_effects(scene, opts)
+        light_rows, materials = pack_lights(scene, raycam.f, lights), pack_materials(scene)
+        effects = derive_effects(scene, opts, light_rows=light_rows, materials=materials)
         defines = {**lighting_defines(scene), **(extra_defines or {})}
         if specialize:  # only the scene's code paths; values stay in buffers, so camera moves reuse it
             defines = {**effects.defines, **defines}
@@ -263,7 +267,7 @@ class Renderer:
         neighbours = opts.mode == "footprint" and opts.edges == "neighbours"
         if specialize and opts.mode == "footprint" and not effects.footprint and not neighbours:
             offsets = PIXEL_CENTRE  # unlit (ambient-only) shading is the same over the footprint
-        return _Frame(raycam, pack_lights(scene, raycam.f), pack_materials(scene), effects, defines, S, offsets,
+        return _Frame(raycam, light_rows, materials, effects, defines, S, offsets,
                       visibility_chunks(opts.mode, offsets, S, W, H), neighbours)
 
     def _raster(self, prepared, raycam, W, H, vis_off, region):

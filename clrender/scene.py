@@ -14,6 +14,7 @@ import numpy as np
 
 from clrender.mesh import Mesh
 from clrender.options import ShadingOptions
+from clrender.vec3 import cross3
 
 Vec3 = tuple[float, float, float]
 
@@ -134,9 +135,9 @@ def _camera_light_transform(camera: Camera):
     back = eye - focal
     distance = float(np.linalg.norm(back))
     back = back / distance
-    right = np.cross(np.asarray(camera.view_up, float), back)
+    right = cross3(camera.view_up, back)
     right /= np.linalg.norm(right)
-    up = np.cross(back, right)
+    up = cross3(back, right)
     return np.stack([right, up, back], axis=1), focal, distance
 
 

@@ -7,11 +7,14 @@ the same rules hold: each failure is a ClrenderError subclass naming the object'
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from clrender.errors import MeshError, OptionError, SceneError, show
 from clrender.layout import CULL_CODES
 from clrender.options import LIGHT_TYPES, LIGHTING_MODELS, PROJECTIONS
+from clrender.vec3 import cross3
 
 
 
@@ -33,6 +36,11 @@ def _number(value, what: str, lo=None, hi=None, lo_open=False, hi_open=False, er
 
 
 def _vector(value, what: str, lo=None, n=3) -> np.ndarray:
+    # a tuple or list of finite Python floats in range, what scene files and the plotter give, passes
+    # without numpy's conversions (about 4 us of a frame's validation per vector); the rest as below
+    if (type(value) in (tuple, list) and len(value) == n and all(type(c) is float for c in value)
+            and all(math.isfinite(c) and (lo is None or c >= lo) for c in value)):
+        return np.array(value, np.float64)
     try:  # numbers only: numpy would read "1" as 1.0 and True as 1.0
         raw = np.asarray(value)
         if isinstance(value, str) or raw.dtype.kind not in "iuf":
@@ -122,7 +130,7 @@ def check_camera(cam, what: str = "camera") -> None:
         u = up / max(float(np.max(np.abs(up))), 1e-300)
         if not np.any(focal != pos):
             raise SceneError(f"{what}.position equals {what}.focal_point")
-        if not np.linalg.norm(np.cross(f / np.linalg.norm(f), u / np.linalg.norm(u))) >= 1e-12:
+        if not np.linalg.norm(cross3(f / np.linalg.norm(f), u / np.linalg.norm(u))) >= 1e-12:
             raise SceneError(f"{what}.view_up = {show(cam.view_up)}: zero or parallel to the view direction")
     if cam.clipping_range is not None:
         near, far = (_number(x, f"{what}.clipping_range") for x in _vector(cam.clipping_range,

@@ -118,9 +118,9 @@ def test_every_os_error_on_an_output_path_is_one_line(tmp_path, name):
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_the_finiteness_check_finds_one_bad_value_anywhere(dtype, bad):
-    """clrender/output.py all_finite (the sum instead of np.isfinite): one NaN or Inf at the
-    first, an odd, the middle and the last position of an image; finite values whose sum
-    overflows are finite."""
+    """clrender/output.py all_finite (the sum, as a matrix-vector product, instead of
+    np.isfinite): one NaN or Inf at the first, an odd, the middle and the last position of an
+    image and at the edges of the product's rows; finite values whose sum overflows are finite."""
     from clrender.output import all_finite
     from clrender.render import check_finite
 
@@ -134,6 +134,17 @@ def test_the_finiteness_check_finds_one_bad_value_anywhere(dtype, bad):
         with pytest.raises(RuntimeError, match="1 non-finite values"):
             check_finite(img, "phong")
     assert all_finite(np.empty((0, 4, 3), dtype))
+    # an image of whole FINITE_BLOCK rows and one with a tail: both sides of each row's edge
+    from clrender.output import FINITE_BLOCK
+    for shape in ((64, 48, 3), (64, 49, 3)):
+        img = np.random.default_rng(2).uniform(0, 1, shape).astype(dtype)
+        assert all_finite(img)
+        n = img.size
+        for pos in (FINITE_BLOCK - 1, FINITE_BLOCK, n - n % FINITE_BLOCK - 1, n - n % FINITE_BLOCK, n - 1):
+            if pos < n:
+                bad_img = img.copy()
+                bad_img.reshape(-1)[pos] = bad
+                assert not all_finite(bad_img), (shape, pos)
     huge = np.full((5, 7, 3), np.finfo(dtype).max, dtype)  # the sum is Inf, every value finite
     assert all_finite(huge) and all_finite(-huge)
     check_finite(huge, "phong")
