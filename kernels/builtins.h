@@ -18,6 +18,14 @@
  */
 #ifndef CLR_BUILTINS_H
 #define CLR_BUILTINS_H
+/* CLR_MASK_REDUCE: clang's vector reductions exist (clang 14 on; PoCL 3.1's LLVM 15 has them),
+ * so a lane mask's any / all is one reduction (kernels/common.h ANY, kernels/raster.cl
+ * lanes_any).  Other compilers need not know __has_builtin: hence two tests. */
+#if defined(__has_builtin) && !defined(CLR_MASK_TREES)
+#if __has_builtin(__builtin_reduce_or) && __has_builtin(__builtin_reduce_and)
+#define CLR_MASK_REDUCE 1
+#endif
+#endif
 /* CLR_CAT(CLR_BI(vload), VW): the name of vload<VW>, this header's where it is on.  A name
  * made by token pasting is not routed by the macros below (PoCL's clang, unlike cpp, leaves
  * it the builtin), so the kernels paste the clr_ name itself. */

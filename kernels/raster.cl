@@ -638,9 +638,13 @@ inline float lanes_max(floatv v)
 }
 
 /* some lane's sign bit set: an OR tree and one branch.  PoCL 3.1's any() of an int8 tests the
- * lanes one by one, four extracts and four branches (perf annotate), in the hottest loop. */
+ * lanes one by one, four extracts and four branches (perf annotate), in the hottest loop.
+ * Where clang has its vector reductions, one OR reduction (kernels/common.h ANY). */
 inline int lanes_any(intv m)
 {
+#if defined(CLR_MASK_REDUCE) && RVW > 1 && !defined(CLR_BUILTIN_ANY)
+    return __builtin_reduce_or(m) < 0;
+#else
 #if RVW == 16
     int8 a8 = m.lo | m.hi;
     int4 a = a8.lo | a8.hi;
@@ -656,6 +660,7 @@ inline int lanes_any(intv m)
     return (m.x | m.y) < 0;
 #else
     return m < 0;
+#endif
 #endif
 }
 
