@@ -15,7 +15,7 @@ import numpy as np
 from clrender.errors import SceneError
 from clrender.layout import CAMERA
 from clrender.scene import Camera, Scene
-from clrender.vec3 import cross3
+from clrender.hostmath import cross3
 
 
 @dataclass

@@ -23,6 +23,7 @@ import numpy as np
 from clrender.adjacency import edge_adjacency
 from clrender.devices import default_lanes, work_group_shape
 from clrender.errors import OptionError
+from clrender.hostmath import column_totals
 from clrender.layout import NB_MAX_CANDIDATES, PROJECTION
 from clrender.options import MAX_WALK, check_region
 from clrender.programs import event_ms, get_kernel
@@ -88,16 +89,6 @@ def projections(shader, prepared, cam_buf, precision, scalar_defines):
     lx = work_group_shape(shader.device)[0]
     ev = kern(shader.queue, (-(-n // lx) * lx,), (lx,), shader.tris_buf, cam_buf, np.int32(n), buf)
     return buf, ev
-
-
-def column_totals(rows: np.ndarray, fold: int = 64) -> np.ndarray:
-    """The int64 column sums of an (n, k) array of per-pixel counters.  numpy sums a narrow array
-    down axis 0 row by row (5.2 ms for 307k rows of 5); ``fold`` rows side by side make one wide row
-    it sums as vectors (0.7 ms), the rest are added after."""
-    n, k = rows.shape
-    whole = n - n % fold
-    head = rows[:whole].reshape(-1, fold * k).sum(axis=0, dtype=np.int64).reshape(fold, k).sum(axis=0)
-    return head + rows[whole:].sum(axis=0, dtype=np.int64)
 
 
 def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient, raycam, offsets, background,

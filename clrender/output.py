@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from clrender.errors import OptionError
+from clrender.hostmath import column_totals
 
 SUFFIXES = (".png", ".npy")
 
@@ -34,20 +35,17 @@ FINITE_BLOCK = 1024  # the width of all_finite's rows
 def all_finite(values: np.ndarray) -> bool:
     """No Inf or NaN in ``values``, by one pass: their sum is finite.  Exact one way (a NaN makes
     the sum NaN, an Inf makes it Inf or NaN); a sum that overflows is checked value by value.
-    The values are summed as rows of FINITE_BLOCK, added row onto row in wide SIMD (numpy sums a
-    flat array pairwise, in narrower steps): on a fresh 1024x1024 RGB float32 image 0.40 ms,
-    against 0.59 ms for np.add.reduce and 0.49 ms for np.isfinite(...).all(), which also writes a
-    boolean array (numpy 2, one thread, docs/profile.md).  A matrix-vector product with a vector of
-    ones is as fast, but OpenBLAS's threads then spin after it, doubling the process's CPU time
-    and taking it from the next frame's kernels."""
+    The values are summed as rows of FINITE_BLOCK (clrender/hostmath.py column_totals): on a fresh
+    1024x1024 RGB float32 image 0.40 ms, against 0.59 ms for np.add.reduce and 0.49 ms for
+    np.isfinite(...).all(), which also writes a boolean array (numpy 2, one thread,
+    docs/profile.md).  A matrix-vector product with a vector of ones is as fast, but OpenBLAS's
+    threads then spin after it, doubling the process's CPU time and taking it from the next
+    frame's kernels."""
     flat = np.asarray(values).reshape(-1)
     if flat.dtype not in (np.float32, np.float64):
         return bool(np.isfinite(flat).all())
-    whole = flat.size - flat.size % FINITE_BLOCK
     with np.errstate(over="ignore", invalid="ignore"):  # the sum's own overflow says nothing
-        total = np.add.reduce(flat[whole:])
-        if whole:
-            total = total + np.add.reduce(flat[:whole].reshape(-1, FINITE_BLOCK).sum(axis=0))
+        total = np.add.reduce(column_totals(flat.reshape(-1, 1), FINITE_BLOCK, dtype=None))
         return bool(np.isfinite(total) or np.isfinite(flat).all())
 
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from clrender.mesh import Mesh
 from clrender.options import ShadingOptions
-from clrender.vec3 import cross3
+from clrender.hostmath import cross3
 
 Vec3 = tuple[float, float, float]
 

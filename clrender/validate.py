@@ -14,7 +14,7 @@ import numpy as np
 from clrender.errors import MeshError, OptionError, SceneError, show
 from clrender.layout import CULL_CODES
 from clrender.options import LIGHT_TYPES, LIGHTING_MODELS, PROJECTIONS
-from clrender.vec3 import cross3
+from clrender.hostmath import cross3
 
 
 

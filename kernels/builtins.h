@@ -19,11 +19,16 @@
 #ifndef CLR_BUILTINS_H
 #define CLR_BUILTINS_H
 /* CLR_MASK_REDUCE: clang's vector reductions exist (clang 14 on; PoCL 3.1's LLVM 15 has them),
- * so a lane mask's any / all is one reduction (kernels/common.h ANY, kernels/raster.cl
- * lanes_any).  Other compilers need not know __has_builtin: hence two tests. */
-#if defined(__has_builtin) && !defined(CLR_MASK_TREES)
+ * so a lane mask's any / all is one reduction whose sign is the builtins' any() / all(): LLVM
+ * turns a reduction of compare masks into the mask register's own test (one kortest on AVX-512)
+ * where an OR / AND tree of .lo / .hi halves stays about ten shuffles, ANDs and moves
+ * (kernels/common.h ANY, kernels/raster.cl lanes_any; docs/profile.md "Tenth step").  Other
+ * compilers need not know __has_builtin: hence two tests. */
+#if defined(__has_builtin)
 #if __has_builtin(__builtin_reduce_or) && __has_builtin(__builtin_reduce_and)
 #define CLR_MASK_REDUCE 1
+#define CLR_REDUCED_ANY(m) (__builtin_reduce_or(m) < 0)
+#define CLR_REDUCED_ALL(m) (__builtin_reduce_and(m) < 0)
 #endif
 #endif
 /* CLR_CAT(CLR_BI(vload), VW): the name of vload<VW>, this header's where it is on.  A name

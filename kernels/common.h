@@ -63,13 +63,9 @@ typedef int mask_v;
  * tree's .lo/.hi shuffles below as it flags the transposed gather's (clrender/programs.py) */
 #define ANY(m) any(m)
 #define ALL(m) all(m)
-#elif defined(CLR_MASK_REDUCE)
-/* an OR / AND reduction of the lanes, whose sign is the builtins' any() / all(): LLVM turns a
- * reduction of compare masks into the mask register's own test (one kortest on AVX-512),
- * where the tree below stays about ten shuffles, ANDs and moves per test, several per light
- * and footprint sample (perf annotate, docs/profile.md "Tenth step") */
-#define ANY(m) (__builtin_reduce_or(m) < 0)
-#define ALL(m) (__builtin_reduce_and(m) < 0)
+#elif defined(CLR_MASK_REDUCE) /* kernels/builtins.h: one mask test, several per light and footprint sample */
+#define ANY(m) CLR_REDUCED_ANY(m)
+#define ALL(m) CLR_REDUCED_ALL(m)
 #else
 #define ANY(m) mask_any(m)
 #define ALL(m) mask_all(m)

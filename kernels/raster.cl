@@ -643,7 +643,7 @@ inline float lanes_max(floatv v)
 inline int lanes_any(intv m)
 {
 #if defined(CLR_MASK_REDUCE) && RVW > 1 && !defined(CLR_BUILTIN_ANY)
-    return __builtin_reduce_or(m) < 0;
+    return CLR_REDUCED_ANY(m);
 #else
 #if RVW == 16
     int8 a8 = m.lo | m.hi;

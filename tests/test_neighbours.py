@@ -335,15 +335,3 @@ def test_oclgrind_clean(tmp_path):
     assert_no_reports(report, "edges neighbours under --data-races")
     assert {"shade", "shade_neighbours", "shade_neighbours_hard"} <= set(result["ran"]), result["ran"]
     assert len(result["finite"]) == 8 and all(result["finite"].values()), result["finite"]
-
-
-@pytest.mark.parametrize("n", [0, 1, 63, 64, 65, 307109])
-def test_column_totals_equal_numpys_sum(n):
-    """neighbours.column_totals (the info's sample counters folded into wide rows) against numpy's
-    plain int64 sum down axis 0, with counters large enough that an int32 total would overflow."""
-    from clrender.neighbours import column_totals
-
-    rows = np.random.default_rng(n).integers(0, 2**31 - 1, (n, 5), dtype=np.int64).astype(np.int32)
-    got = column_totals(rows)
-    assert got.dtype == np.int64
-    np.testing.assert_array_equal(got, rows.astype(np.int64).sum(axis=0))

@@ -1,10 +1,10 @@
-"""clrender/vec3.py: the host's 3-vector helpers give numpy's results bit for bit."""
+"""clrender/hostmath.py: cross3 gives np.cross's results bit for bit."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from clrender.vec3 import cross3
+from clrender.hostmath import cross3
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
@@ -36,3 +36,15 @@ def test_cross3_on_special_values(a, b):
         got = cross3(a, b)
     assert got.dtype == np.float64 and got.shape == (3,)
     assert _same(got, want)
+
+
+@pytest.mark.parametrize("n", [0, 1, 63, 64, 65, 307109])
+def test_column_totals_equal_numpys_sum(n):
+    """hostmath.column_totals (the info's sample counters folded into wide rows) against numpy's
+    plain int64 sum down axis 0, with counters large enough that an int32 total would overflow."""
+    from clrender.hostmath import column_totals
+
+    rows = np.random.default_rng(n).integers(0, 2**31 - 1, (n, 5), dtype=np.int64).astype(np.int32)
+    got = column_totals(rows)
+    assert got.dtype == np.int64
+    np.testing.assert_array_equal(got, rows.astype(np.int64).sum(axis=0))
