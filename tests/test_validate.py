@@ -47,6 +47,11 @@ BAD = [
     ("mesh.normals", lambda m: m.normals[:-1], MeshError, "objects[0].mesh.normals"),
     ("scene.ambient", -0.5, SceneError, "ambient"),
     ("light.attenuation", (0.0, 0.0, 0.0), SceneError, "lights[0].attenuation"),
+    # tuples and lists of Python floats take validate's fast path: each bound still holds
+    ("light.color", (1.0, float("nan"), 1.0), SceneError, "lights[0].color"),
+    ("mat.color", [0.5, -0.1, 0.5], SceneError, "objects[0].material.color"),
+    ("cam.position", (float("inf"), 0.0, 4.0), SceneError, "camera.position"),
+    ("light.color", (1.0, 1.0), SceneError, "lights[0].color"),
 ]
 
 
