@@ -22,7 +22,7 @@ from clrender.programs import event_ms, get_kernel
 from clrender.devices import default_lanes, work_group_shape
 from clrender.options import check_region
 from clrender.neighbours import adaptive_extras
-from clrender.shade import centred_frame, color_defines, in_range, shading_defines
+from clrender.shade import color_defines, shading_defines
 
 PILOT_SAMPLES = 3  # kernels/shade.cl footprint_pilot_points
 
@@ -80,10 +80,7 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
     shader._upload(prepared, materials, opts.precision)
     q = shader.queue
     # the shader's kept buffers (grown, never reallocated for a camera move), as Shader.shade
-    lights, cam = centred_frame(prepared, lights, raycam)
-    lights_buf = shader._frame_buffer("lights", in_range(lights, rt))
-    cam_buf = shader._frame_buffer("camera", cam.astype(rt))
-    off_buf = shader._frame_buffer("offsets", np.ascontiguousarray(offsets, np.float32))
+    lights_buf, cam_buf, off_buf, n_lights = shader._constants(prepared, lights, raycam, offsets, rt)
     rgb = np.empty((h, w, 3), rt)
     out = shader._output_buffer(rgb)
     out_buf = out.buf
@@ -94,7 +91,7 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
     covered_counts = np.zeros(gsize[0] * gsize[1], np.int32)  # padding work-items write none: zeros
     covered_buf = shader._frame_buffer("covered_counts", covered_counts)
     common = (vis_buf, shader.tris_buf, shader.mat_buf, shader.mats_buf, shader.attr_buf, shader.table_buf,
-              lights_buf, np.int32(lights.shape[0]),
+              lights_buf, np.int32(n_lights),
               rt(ambient), cam_buf)
     frame = (rt(opts.max_anisotropy), np.int32(w), np.int32(h), np.int32(col0), np.int32(row0),
              np.int32(H_full))
@@ -120,7 +117,7 @@ def shade_adaptive(shader, vis_buf, prepared, materials, lights, ambient, raycam
         ev2.wait()
         ms_refine = event_ms(ev2)
     if halo is not None:  # the neighbours rule's pixels, after the refine pass
-        ms_nb, nb_info = finish(lights_buf, lights.shape[0], ambient, cam_buf, off_buf, int(offsets.shape[0]),
+        ms_nb, nb_info = finish(lights_buf, n_lights, ambient, cam_buf, off_buf, int(offsets.shape[0]),
                                 background, frame[1:], out_buf)
         ms_refine += ms_nb
     cpu2 = time.process_time()

@@ -27,7 +27,7 @@ from clrender.hostmath import column_totals
 from clrender.layout import NB_MAX_CANDIDATES, PROJECTION
 from clrender.options import MAX_WALK, check_region
 from clrender.programs import event_ms, get_kernel
-from clrender.shade import centred_frame, color_defines, in_range, shading_defines
+from clrender.shade import color_defines, shading_defines
 
 STAT_NAMES = ("tested", "off_centre", "walked", "background", "fallback")  # kernels/neighbours.h NB_STAT_*
 
@@ -117,16 +117,13 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
     pass1 = get_kernel(shader.ctx, shader.device, "shade.cl", "shade", defines)
     shader._upload(prepared, materials, opts.precision)
     q = shader.queue
-    lights, cam = centred_frame(prepared, lights, raycam)
-    lights_buf = shader._frame_buffer("lights", in_range(lights, rt))
-    cam_buf = shader._frame_buffer("camera", cam.astype(rt))
+    lights_buf, cam_buf, off_buf, n_lights = shader._constants(prepared, lights, raycam, offsets, rt)
     if centre_only:  # pass 1 lists nothing: no adjacency, projections or pass 2
         adj_buf = proj_buf = shader._frame_buffer("nb_unused", nbytes=4)
         proj_ev = None
     else:
         adj_buf = _AdjacencyBuffer.get(shader, prepared)
         proj_buf, proj_ev = projections(shader, prepared, cam_buf, opts.precision, scalar)
-    off_buf = shader._frame_buffer("offsets", np.ascontiguousarray(offsets, np.float32))
     rgb = np.empty((h, w, 3), rt)
     out = shader._output_buffer(rgb)
     list_buf = shader._frame_buffer("nb_list", nbytes=4 * w * h)
@@ -138,14 +135,14 @@ def shade_neighbours(shader, vis_buf, halo, prepared, materials, lights, ambient
     frame = (np.int32(w), np.int32(h), np.int32(col0), np.int32(row0), np.int32(H_full))
     halo_args = (np.int32(hW), np.int32(hH), np.int32(h_col), np.int32(h_row))
     ev1 = pass1(q, (groups_x * local[0], h), local, vis_buf, shader.tris_buf, shader.mat_buf, shader.mats_buf,
-                shader.attr_buf, shader.table_buf, lights_buf, np.int32(lights.shape[0]), rt(ambient), cam_buf, off_buf, np.int32(S), *bg,
+                shader.attr_buf, shader.table_buf, lights_buf, np.int32(n_lights), rt(ambient), cam_buf, off_buf, np.int32(S), *bg,
                 rt(opts.max_anisotropy), *frame, out.buf, *halo_args, list_buf, count_buf, adj_buf, proj_buf)
     cl.enqueue_copy(q, counter, count_buf, wait_for=[ev1])
     ms = event_ms(ev1)
     # done before pass 1 (in order): its device time is the shading's too
     proj_ms = event_ms(proj_ev) if proj_ev is not None else 0.0
     pass2 = None if centre_only else pass2_kernels(shader, {**defines, "VW": sample_lanes(lanes, S)}, scalar)
-    ms2, info = run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, lights.shape[0], ambient, cam_buf, off_buf,
+    ms2, info = run_listed(shader, pass2, vis_buf, adj_buf, lights_buf, n_lights, ambient, cam_buf, off_buf,
                            S, background, opts, frame, halo_args, list_buf, int(counter[0]), out.buf, proj_buf)
     shader._read_output(out, rgb)
     info["neighbour_pass_ms"] = (ms, ms2)
