@@ -940,6 +940,9 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
 #ifdef MODE_FOOTPRINT
 #ifdef EDGES_NEIGHBOURS
     int_v id = load_row_ints(vis, (row + h_row) * hW + col0 + h_col, W - col0); /* = vis[pix] */
+#ifdef TRI_PREFETCH
+    prefetch_triangles(tris, vis, (row + h_row) * hW + col0 + h_col + VW, min(VW, W - col0 - VW));
+#endif
 #ifdef NB_CENTRE_ONLY
     /* one sample, at the pixel's centre (clrender/neighbours.py): its ray is the one-sample
      * visibility's, whose nearest triangle is id by definition, so today's loop is the rule */
@@ -950,6 +953,9 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
 #endif
 #else
     int_v id = load_row_ints(vis, row * W + col0, W - col0); /* = vis[pix] */
+#ifdef TRI_PREFETCH
+    prefetch_triangles(tris, vis, row * W + col0 + VW, min(VW, W - col0 - VW));
+#endif
 #endif
     mask_v covered = TO_MASK_V(id >= (int_v)(0));
     if (!ANY(covered)) { /* background only: no footprint to shade */
@@ -981,6 +987,10 @@ __kernel void shade(global const int *vis,          /* triangle id per pixel (fo
     sample_state S;
     S.last = (int_v)(-2); /* no id: the first sample gathers */
     S.sum = v3_splat(R(0.0), R(0.0), R(0.0));
+#ifdef TRI_PREFETCH /* one sample a pixel (supersample's sorted samples measured no gain from it) */
+    if (n_samples == 1)
+        prefetch_triangles(tris, vis, row * W + col0 + VW, min(VW, W - col0 - VW));
+#endif
 #ifdef SAMPLE_SORT
     /* each lane's samples in blocks of 16, in the order of their triangles (kernels/samples.h) */
     const bool id_blocks = (n_samples % 8 == 0) && (col0 + VW <= W);

@@ -129,6 +129,26 @@ inline void gather_block(global const real *tris, const int *ids, int k0, real_v
 }
 #endif
 
+/* The triangle records of the row's next VW pixels (vis[first .. first + n)), ahead of the next
+ * work-item's gather (PoCL runs a work-group's items in turn along the row).  A frame's first
+ * touch of a record misses the cache (16 MB of records at 100k triangles), and the gather's
+ * first load of each lane was the shading's hottest instruction (perf annotate, phong x1).
+ * The reals every mode reads (0 .. 20) span two cache lines in float32: the record's first and
+ * real 20's.  Prefetches change no value. */
+#if defined(__AVX2__) && VW > 1 && !defined(CLR_NO_TRI_PREFETCH)
+#define TRI_PREFETCH
+inline void prefetch_triangles(global const real *tris, global const int *vis, int first, int n)
+{
+    for (int l = 0; l < n; ++l) {
+        int id = vis[first + l];
+        if (id < 0) continue;
+        global const char *p = (global const char *)(tris + (size_t)id * TRI_STRIDE);
+        __builtin_prefetch(p);
+        __builtin_prefetch(p + 20 * sizeof(real));
+    }
+}
+#endif
+
 /* Each lane's material record (MAT_*, clrender/layout.py MATERIAL); also the back-face
  * material's (kernels/colors.h).  Forced inline, as gather_triangle below. */
 CLR_INLINE_HOT
