@@ -126,6 +126,7 @@ def get_program(ctx, device, name: str, defines: dict | None = None, extra_optio
     opts = [f"-D{k}" if v is None or v is True else f"-D{k}={v}" for k, v in sorted(defines.items())
             if v is not False]
     opts += list(extra_options)
+    opts.append(ARG_INFO_OPTION)
     opts.append(f"-I{kernel_dir()}")
     key = (device.int_ptr, name, tuple(opts), _source_hash(name))
     with _lock:
@@ -155,15 +156,64 @@ _kernels: dict = {}
 
 def get_kernel(ctx, device, name: str, kernel: str, defines: dict | None = None):
     """A cached cl.Kernel of the program get_program gives (pyopencl warns that
-    fetching a kernel attribute each call recompiles its argument handling)."""
+    fetching a kernel attribute each call recompiles its argument handling), its by-value
+    arguments' types declared (declare_scalar_args)."""
     import pyopencl as cl
 
     prg = get_program(ctx, device, name, defines)
     key = (id(prg), kernel)
     k = _kernels.get(key)
     if k is None:
-        k = _kernels[key] = (prg, cl.Kernel(prg, kernel))
+        knl = cl.Kernel(prg, kernel)
+        declare_scalar_args(knl, real_double=bool((defines or {}).get("REAL_DOUBLE")))
+        k = _kernels[key] = (prg, knl)
     return k[1]
+
+
+# the by-value argument types of the kernels (kernels/common.h: real is double under REAL_DOUBLE)
+ARG_INFO_OPTION = "-cl-kernel-arg-info"
+SCALAR_ARG_TYPES = {"int": "int32", "uint": "uint32", "unsigned int": "uint32", "long": "int64",
+                    "ulong": "uint64", "unsigned long": "uint64", "float": "float32", "double": "float64"}
+
+
+def scalar_arg_dtypes(type_names, private, real_double: bool):
+    """The list set_scalar_arg_dtypes takes: each by-value argument's numpy dtype (None for
+    the others), from the kernel's argument type names and whether each is by value; None where a
+    by-value type is not a known scalar (then pyopencl converts each argument as before)."""
+    import numpy as np
+
+    names = {**SCALAR_ARG_TYPES, "real": "float64" if real_double else "float32"}
+    out = []
+    for type_name, by_value in zip(type_names, private):
+        if not by_value:
+            out.append(None)
+        elif type_name.strip() in names:
+            out.append(np.dtype(names[type_name.strip()]))
+        else:
+            return None
+    return out
+
+
+def declare_scalar_args(knl, real_double: bool):
+    """Declare ``knl``'s by-value argument types to pyopencl, which then packs each scalar
+    argument straight to bytes: its generic conversion took about 5 to 10 us an argument
+    (pyopencl 2026.1; a 20-argument call 121 us against 17 us declared, docs/profile.md),
+    about 0.6 ms of a phong x1 frame's host time over its 9 kernels.  Where the device gives no
+    argument information, the kernel keeps the generic conversion.  Returns the declared list
+    (None: nothing declared)."""
+    import pyopencl as cl
+
+    try:
+        n = knl.num_args
+        names = [knl.get_arg_info(i, cl.kernel_arg_info.TYPE_NAME) for i in range(n)]
+        private = [knl.get_arg_info(i, cl.kernel_arg_info.ADDRESS_QUALIFIER)
+                   == cl.kernel_arg_address_qualifier.PRIVATE for i in range(n)]
+    except cl.Error:
+        return None
+    dtypes = scalar_arg_dtypes(names, private, real_double)
+    if dtypes is not None:
+        knl.set_scalar_arg_dtypes(dtypes)
+    return dtypes
 
 
 def build_options_text(defines: dict) -> str:

@@ -140,3 +140,36 @@ def test_alternating_scenes_keep_their_shading_buffers(device_index):
     renderer.render(scenes[0], mode="phong")
     assert renderer.shader.uploads == before + 1
     assert len(renderer.shader._kept) == shade.KEPT_MESHES
+
+
+def test_scalar_argument_types_follow_the_kernel_signature():
+    """By-value arguments get their numpy type (``real`` by the build's precision), pointers None;
+    a by-value type the table does not know leaves the whole kernel undeclared."""
+    f64, f32, i32 = np.dtype("float64"), np.dtype("float32"), np.dtype("int32")
+    names, private = ["real*", "int", "real", "float*", "float", "uint"], [False, True, True, False, True, True]
+    assert programs.scalar_arg_dtypes(names, private, True) == [None, i32, f64, None, f32, np.dtype("uint32")]
+    assert programs.scalar_arg_dtypes(names, private, False)[2] == f32
+    assert programs.scalar_arg_dtypes(["int", "float4"], [True, True], False) is None
+    assert programs.scalar_arg_dtypes(["float4*"], [False], False) == [None]
+
+
+def test_the_shading_kernel_declares_its_scalar_arguments(device_index):
+    """The device reports argument types (built with -cl-kernel-arg-info), so pyopencl packs the
+    shading kernel's scalars directly; its real-valued ones follow the precision."""
+    import pyopencl as cl
+
+    from clrender.devices import cl_device
+
+    device = cl_device(device_index)
+    ctx = Renderer(device_index).ctx
+    for real_double, want in ((False, np.dtype("float32")), (True, np.dtype("float64"))):
+        defines = {"VW": 1, **({"REAL_DOUBLE": True} if real_double else {})}
+        if real_double and "cl_khr_fp64" not in device.extensions:
+            continue
+        knl = cl.Kernel(programs.get_program(ctx, device, "shade.cl", defines), "shade")
+        dtypes = programs.declare_scalar_args(knl, real_double)
+        assert dtypes is not None and len(dtypes) == knl.num_args
+        names = [knl.get_arg_info(i, cl.kernel_arg_info.NAME) for i in range(knl.num_args)]
+        by_name = dict(zip(names, dtypes))
+        assert by_name["n_lights"] == np.dtype("int32") and by_name["ambient"] == want
+        assert by_name["vis"] is None and by_name["out"] is None
