@@ -30,6 +30,9 @@
 #define CLR_REDUCED_ANY(m) (__builtin_reduce_or(m) < 0)
 #define CLR_REDUCED_ALL(m) (__builtin_reduce_and(m) < 0)
 #endif
+#if __has_builtin(__builtin_reduce_add) /* a 0 / -1 lane mask's count: minus its sum */
+#define CLR_REDUCED_COUNT(m) (-__builtin_reduce_add(m))
+#endif
 #endif
 /* CLR_CAT(CLR_BI(vload), VW): the name of vload<VW>, this header's where it is on.  A name
  * made by token pasting is not routed by the macros below (PoCL's clang, unlike cpp, leaves

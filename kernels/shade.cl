@@ -1266,6 +1266,19 @@ __kernel void nb_project(global const real *tris, global const real *cam, int n,
  * before J). */
 inline void pattern_lanes(global const float *offsets, int s0, int n, real_v *ax, real_v *ay)
 {
+#if !defined(FOOTPRINT_ELLIPSE) && (VW == 4 || VW == 8 || VW == 16)
+    /* a whole block: the interleaved (x, y) pairs as two vector loads and their even and odd
+     * lanes (the lane loop's stores, reloaded as one vector, stalled on store forwarding: perf,
+     * 2.6 % of pass 2a) */
+    if (s0 + VW <= n) {
+        CLR_CAT(float, VW) lo = CLR_CAT(CLR_BI(vload), VW)(0, offsets + 2 * s0);
+        CLR_CAT(float, VW) hi = CLR_CAT(CLR_BI(vload), VW)(0, offsets + 2 * s0 + VW);
+        CLR_CAT(uint, VW) even = 2 * CLR_CAT(convert_uint, VW)(lane_columns(0));
+        *ax = TO_REAL_V(shuffle2(lo, hi, even));
+        *ay = TO_REAL_V(shuffle2(lo, hi, even + 1));
+        return;
+    }
+#endif
     real tx[VW], ty[VW];
     for (int l = 0; l < VW; ++l) {
         int s = min(s0 + l, n - 1);
@@ -1295,24 +1308,36 @@ inline vec3 footprint_point_lanes(footprint_v F, tri_v T, global const real *cam
     return apply_clamp(F.clamp, P, F.Pc);
 }
 
-/* How many lanes of m are set. */
+/* How many lanes of m are set: one reduction in registers where clang has it (perf: the
+ * lanes' round trip through memory, a store and 16 dependent loads and adds, was 6 % of pass
+ * 2a at 1024 x 1024), else lane by lane. */
 inline int lane_count(mask_v m)
 {
+#if defined(CLR_REDUCED_COUNT) && VW > 1 && !defined(CLR_BUILTIN_ANY)
+    return CLR_REDUCED_COUNT(MASK_INT(m));
+#else
     int r[VW];
     mask_lanes(m, r);
     int n = 0;
     for (int l = 0; l < VW; ++l) n += r[l] != 0;
     return n;
+#endif
 }
 
-/* Lane l of v, summed over the lanes in lane order (a fixed order: repeatable). */
-inline real lane_sum(real_v v)
+/* Each of the four vectors summed over its lanes in lane order (a fixed order: repeatable), the
+ * four chains in one loop: one sum's adds depend on each other, the four sums' do not. */
+inline void lane_sums4(real_v a, real_v b, real_v c, real_v d, real *out)
 {
-    real t[VW];
-    VSTORE(v, t);
-    real s = t[0];
-    for (int l = 1; l < VW; ++l) s += t[l];
-    return s;
+    real ta[VW], tb[VW], tc[VW], td[VW];
+    VSTORE(a, ta); VSTORE(b, tb); VSTORE(c, tc); VSTORE(d, td);
+    real sa = ta[0], sb = tb[0], sc = tc[0], sd = td[0];
+    for (int l = 1; l < VW; ++l) {
+        sa += ta[l];
+        sb += tb[l];
+        sc += tc[l];
+        sd += td[l];
+    }
+    out[0] = sa; out[1] = sb; out[2] = sc; out[3] = sd;
 }
 
 /* Pass 2a, the listed pixels (shade's nb_list) in SIMD lanes, one pixel per work-item, its
@@ -1446,7 +1471,9 @@ __kernel void shade_neighbours(global const int *vis, global const real *tris, g
             count += SEL((real_v)(R(0.0)), (real_v)(R(1.0)), easy);
         }
     }
-    real sr = lane_sum(sum.x), sg = lane_sum(sum.y), sb = lane_sum(sum.z), n = lane_sum(count);
+    real sums[4];
+    lane_sums4(sum.x, sum.y, sum.z, count, sums);
+    real sr = sums[0], sg = sums[1], sb = sums[2], n = sums[3];
     stats[NB_STATS * k + NB_STAT_TESTED] = tested;
     stats[NB_STATS * k + NB_STAT_OFF_CENTRE] = off_centre;
     if (n_hard) { /* pass 2b adds the hard samples */
