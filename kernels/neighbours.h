@@ -171,6 +171,39 @@ inline bool holds_id(const int *ids, int n, int id)
     return false;
 }
 
+/* The ids a candidate walk has seen (at most NB_MAX_CANDIDATES = 36, slots past the count -2,
+ * no triangle's id) in three int16 registers: "seen before?" is three compares and one test,
+ * where holds_id's scan exits at a point the branch predictor cannot learn, and stores into a
+ * private array reloaded as a vector would stall on store forwarding (perf:
+ * neighbourhood_cover 13 % of a neighbours x16 frame at 1024 x 1024, its scans' branches). */
+typedef struct { int16 a, b, c; } id_set;
+#define ID_SET_LANES ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
+
+inline id_set id_set_empty(void)
+{
+    id_set s = {(int16)(-2), (int16)(-2), (int16)(-2)};
+    return s;
+}
+
+inline bool id_set_holds(id_set s, int id)
+{
+    int16 hit = (s.a == (int16)(id)) | (s.b == (int16)(id)) | (s.c == (int16)(id));
+#if defined(CLR_MASK_REDUCE) && !defined(CLR_BUILTIN_ANY)
+    return CLR_REDUCED_ANY(hit);
+#else
+    return any(hit);
+#endif
+}
+
+/* s with slot `at` (< 48) set to id. */
+inline id_set id_set_put(id_set s, int at, int id)
+{
+    s.a = select(s.a, (int16)(id), ID_SET_LANES == (int16)(at));
+    s.b = select(s.b, (int16)(id), ID_SET_LANES + 16 == (int16)(at));
+    s.c = select(s.c, (int16)(id), ID_SET_LANES + 32 == (int16)(at));
+    return s;
+}
+
 /* covering(neighbourhood_candidates(...)) without the whole candidate set, which pass 2a does
  * not need: the same ids in the same order.  Each distinct id is tested once (seen): a
  * neighbour that does not cover is dropped at its first appearance, and the test would drop
@@ -178,25 +211,29 @@ inline bool holds_id(const int *ids, int n, int id)
 inline int neighbourhood_cover(global const int *vis, global const int *adj, global const real *proj, int vrow,
                                int vcol, int hW, int hH, real px, real py, real reach, int *cover, int *uniform)
 {
-    int seen[NB_MAX_CANDIDATES], n9 = 0, bg = 0;
+    int ids[9], n9 = 0, bg = 0; /* the distinct ids in row-major order */
+    id_set seen = id_set_empty();
     for (int dr = -1; dr <= 1; ++dr)
         for (int dc = -1; dc <= 1; ++dc) {
             int r = vrow + dr, c = vcol + dc;
             if (r < 0 || r >= hH || c < 0 || c >= hW) continue;
             int id = vis[r * hW + c];
             if (id < 0) bg = 1;
-            else n9 = add_candidate(seen, n9, id);
+            else if (!id_set_holds(seen, id)) {
+                seen = id_set_put(seen, n9, id);
+                ids[n9++] = id;
+            }
         }
     *uniform = n9 == 1 && !bg;
     real xc = px + R(0.5), yc = py + R(0.5), m0 = R(1.0) + fabs(xc) + fabs(yc);
     int nk = 0, ns = n9;
     for (int i = 0; i < n9; ++i)
-        if (proj_may_cover_at(proj, seen[i], xc, yc, reach, m0)) cover[nk++] = seen[i];
+        if (proj_may_cover_at(proj, ids[i], xc, yc, reach, m0)) cover[nk++] = ids[i];
     for (int i = 0; i < n9; ++i)
         for (int e = 0; e < 3; ++e) {
-            int nb = adj[3 * seen[i] + e];
-            if (nb < 0 || holds_id(seen, ns, nb)) continue;
-            seen[ns++] = nb;
+            int nb = adj[3 * ids[i] + e];
+            if (nb < 0 || id_set_holds(seen, nb)) continue;
+            seen = id_set_put(seen, ns++, nb);
             if (proj_may_cover_at(proj, nb, xc, yc, reach, m0)) cover[nk++] = nb;
         }
     return nk;
@@ -211,22 +248,26 @@ inline bool nb_alone(global const int *vis, global const int *adj, global const 
 {
     real m0 = R(1.0) + fabs(xc) + fabs(yc);
     if (id0 >= 0 && !proj_may_cover_at(proj, id0, xc, yc, reach, m0)) return false;
-    int seen[NB_MAX_CANDIDATES], n9 = 0;
+    int ids[9], n9 = 0;
+    id_set seen = id_set_empty();
     for (int dr = -1; dr <= 1; ++dr)
         for (int dc = -1; dc <= 1; ++dc) {
             int r = vrow + dr, c = vcol + dc;
             if (r < 0 || r >= hH || c < 0 || c >= hW) continue;
             int id = vis[r * hW + c];
-            if (id >= 0) n9 = add_candidate(seen, n9, id);
+            if (id >= 0 && !id_set_holds(seen, id)) {
+                seen = id_set_put(seen, n9, id);
+                ids[n9++] = id;
+            }
         }
     for (int i = 0; i < n9; ++i)
-        if (seen[i] != id0 && proj_may_cover_at(proj, seen[i], xc, yc, reach, m0)) return false;
+        if (ids[i] != id0 && proj_may_cover_at(proj, ids[i], xc, yc, reach, m0)) return false;
     int ns = n9;
     for (int i = 0; i < n9; ++i)
         for (int e = 0; e < 3; ++e) {
-            int nb = adj[3 * seen[i] + e];
-            if (nb < 0 || nb == id0 || holds_id(seen, ns, nb)) continue;
-            seen[ns++] = nb;
+            int nb = adj[3 * ids[i] + e];
+            if (nb < 0 || nb == id0 || id_set_holds(seen, nb)) continue;
+            seen = id_set_put(seen, ns++, nb);
             if (proj_may_cover_at(proj, nb, xc, yc, reach, m0)) return false;
         }
     return true;

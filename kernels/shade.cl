@@ -1264,6 +1264,16 @@ __kernel void nb_project(global const real *tris, global const real *cam, int n,
 /* Lanes s0 .. s0 + VW - 1's pattern points about the pixel (lanes past n repeat the last):
  * the square's offsets from its corner, or the disk's from its centre (the ellipse's offsets
  * before J). */
+#if VW == 16 /* the even and odd lanes of two vectors: constant masks, one permute each */
+#define PATTERN_EVEN ((uint16)(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30))
+#define PATTERN_ODD ((uint16)(1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31))
+#elif VW == 8
+#define PATTERN_EVEN ((uint8)(0, 2, 4, 6, 8, 10, 12, 14))
+#define PATTERN_ODD ((uint8)(1, 3, 5, 7, 9, 11, 13, 15))
+#elif VW == 4
+#define PATTERN_EVEN ((uint4)(0, 2, 4, 6))
+#define PATTERN_ODD ((uint4)(1, 3, 5, 7))
+#endif
 inline void pattern_lanes(global const float *offsets, int s0, int n, real_v *ax, real_v *ay)
 {
 #if !defined(FOOTPRINT_ELLIPSE) && (VW == 4 || VW == 8 || VW == 16)
@@ -1273,9 +1283,8 @@ inline void pattern_lanes(global const float *offsets, int s0, int n, real_v *ax
     if (s0 + VW <= n) {
         CLR_CAT(float, VW) lo = CLR_CAT(CLR_BI(vload), VW)(0, offsets + 2 * s0);
         CLR_CAT(float, VW) hi = CLR_CAT(CLR_BI(vload), VW)(0, offsets + 2 * s0 + VW);
-        CLR_CAT(uint, VW) even = 2 * CLR_CAT(convert_uint, VW)(lane_columns(0));
-        *ax = TO_REAL_V(shuffle2(lo, hi, even));
-        *ay = TO_REAL_V(shuffle2(lo, hi, even + 1));
+        *ax = TO_REAL_V(shuffle2(lo, hi, PATTERN_EVEN));
+        *ay = TO_REAL_V(shuffle2(lo, hi, PATTERN_ODD));
         return;
     }
 #endif
