@@ -140,8 +140,7 @@ inline void gather_block(global const real *tris, const int *ids, int k0, real_v
 inline void prefetch_triangles(global const real *tris, global const int *vis, int first, int n)
 {
     for (int l = 0; l < n; ++l) {
-        int id = vis[first + l];
-        if (id < 0) continue;
+        int id = max(vis[first + l], 0); /* background: triangle 0's, harmless; no branch to mispredict */
         global const char *p = (global const char *)(tris + (size_t)id * TRI_STRIDE);
         __builtin_prefetch(p);
         __builtin_prefetch(p + 20 * sizeof(real));
