@@ -197,10 +197,10 @@ def scalar_arg_dtypes(type_names, private, real_double: bool):
 def declare_scalar_args(knl, real_double: bool):
     """Declare ``knl``'s by-value argument types to pyopencl, which then packs each scalar
     argument straight to bytes: its generic conversion took about 5 to 10 us an argument
-    (pyopencl 2026.1; a 20-argument call 121 us against 17 us declared, docs/profile.md),
-    about 0.6 ms of a phong x1 frame's host time over its 9 kernels.  Where the device gives no
-    argument information, the kernel keeps the generic conversion.  Returns the declared list
-    (None: nothing declared)."""
+    (pyopencl 2026.1; a 20-argument call 121 us against 17 us declared).  It shows where the
+    queue is idle: a 256x256 footprint x16 frame went from 4.50 to 3.73 ms (docs/profile.md,
+    "Eleventh step").  Where the device gives no argument information, the kernel keeps the
+    generic conversion.  Returns the declared list (None: nothing declared)."""
     import pyopencl as cl
 
     try:

@@ -164,17 +164,10 @@ inline int covering(global const real *proj, const int *cand, int n, real px, re
 }
 
 
-inline bool holds_id(const int *ids, int n, int id)
-{
-    for (int i = 0; i < n; ++i)
-        if (ids[i] == id) return true;
-    return false;
-}
-
 /* The ids a candidate walk has seen (at most NB_MAX_CANDIDATES = 36, slots past the count -2,
  * no triangle's id) in three int16 registers: "seen before?" is three compares and one test,
- * where holds_id's scan exits at a point the branch predictor cannot learn, and stores into a
- * private array reloaded as a vector would stall on store forwarding (perf:
+ * where a scan of an id array exits at a point the branch predictor cannot learn, and stores into
+ * a private array reloaded as a vector would stall on store forwarding (perf:
  * neighbourhood_cover 13 % of a neighbours x16 frame at 1024 x 1024, its scans' branches). */
 typedef struct { int16 a, b, c; } id_set;
 #define ID_SET_LANES ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
