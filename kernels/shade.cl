@@ -686,6 +686,12 @@ inline int_v lane_columns(int first)
 {
 #if VW == 1
     return first;
+#elif VW == 16 /* a constant vector: the loop below went through private memory (perf annotate) */
+    return (int_v)(first) + (int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+#elif VW == 8
+    return (int_v)(first) + (int8)(0, 1, 2, 3, 4, 5, 6, 7);
+#elif VW == 4
+    return (int_v)(first) + (int4)(0, 1, 2, 3);
 #else
     int tmp[VW];
     for (int l = 0; l < VW; ++l) tmp[l] = first + l;
@@ -858,8 +864,13 @@ inline void list_lanes(mask_v m, int_v pix, int col0, int W, global int *list, v
     CLR_CAT(CLR_BI(vstore), VW)(CLR_CAT(CLR_BI(convert_int), VW)(m), 0, r);
     CLR_CAT(CLR_BI(vstore), VW)(pix, 0, p);
 #endif
+#if defined(CLR_REDUCED_COUNT) && VW > 1 && !defined(CLR_BUILTIN_ANY)
+    /* the lanes in the image: one reduction (the loop over r reloads the stored mask) */
+    int n = CLR_REDUCED_COUNT(CLR_CAT(CLR_BI(convert_int), VW)(m) & (lane_columns(col0) < (int_v)(W)));
+#else
     int n = 0;
     for (int l = 0; l < VW && col0 + l < W; ++l) n += r[l] != 0;
+#endif
     if (n) {
         int at = atomic_add(&count[0], n);
         for (int l = 0; l < VW && col0 + l < W; ++l)
