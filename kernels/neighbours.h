@@ -274,6 +274,24 @@ inline bool nb_alone(global const int *vis, global const int *adj, global const 
 #endif
 #define MASK_FALSE ((real_v)(R(0.0)) != (real_v)(R(0.0)))
 
+/* How many lanes of m are set: one reduction in registers where clang has it (perf: the
+ * lanes' round trip through memory, a store and 16 dependent loads and adds, was 6 % of pass
+ * 2a at 1024 x 1024), else lane by lane. */
+inline int lane_count(mask_v m)
+{
+#if VW == 1
+    return m != 0;
+#elif defined(CLR_REDUCED_COUNT) && !defined(CLR_BUILTIN_ANY)
+    return CLR_REDUCED_COUNT(MASK_INT(m));
+#else
+    int r[VW];
+    CLR_CAT(CLR_BI(vstore), VW)(MASK_INT(m), 0, r);
+    int n = 0;
+    for (int l = 0; l < VW; ++l) n += r[l] != 0;
+    return n;
+#endif
+}
+
 /* b where m, else a: int lanes under a real mask. */
 inline int_v sel_int(int_v a, int_v b, mask_v m)
 {

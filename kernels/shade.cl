@@ -864,13 +864,7 @@ inline void list_lanes(mask_v m, int_v pix, int col0, int W, global int *list, v
     CLR_CAT(CLR_BI(vstore), VW)(CLR_CAT(CLR_BI(convert_int), VW)(m), 0, r);
     CLR_CAT(CLR_BI(vstore), VW)(pix, 0, p);
 #endif
-#if defined(CLR_REDUCED_COUNT) && VW > 1 && !defined(CLR_BUILTIN_ANY)
-    /* the lanes in the image: one reduction (the loop over r reloads the stored mask) */
-    int n = CLR_REDUCED_COUNT(CLR_CAT(CLR_BI(convert_int), VW)(m) & (lane_columns(col0) < (int_v)(W)));
-#else
-    int n = 0;
-    for (int l = 0; l < VW && col0 + l < W; ++l) n += r[l] != 0;
-#endif
+    int n = lane_count(m && TO_MASK_V(lane_columns(col0) < (int_v)(W))); /* the lanes in the image */
     if (n) {
         int at = atomic_add(&count[0], n);
         for (int l = 0; l < VW && col0 + l < W; ++l)
@@ -1326,22 +1320,6 @@ inline vec3 footprint_point_lanes(footprint_v F, tri_v T, global const real *cam
     vec3 P = ray_plane(ray_origin(cam, x, y), ray_direction(cam, x, y), T.A, T.Ng, hit, &t);
 #endif
     return apply_clamp(F.clamp, P, F.Pc);
-}
-
-/* How many lanes of m are set: one reduction in registers where clang has it (perf: the
- * lanes' round trip through memory, a store and 16 dependent loads and adds, was 6 % of pass
- * 2a at 1024 x 1024), else lane by lane. */
-inline int lane_count(mask_v m)
-{
-#if defined(CLR_REDUCED_COUNT) && VW > 1 && !defined(CLR_BUILTIN_ANY)
-    return CLR_REDUCED_COUNT(MASK_INT(m));
-#else
-    int r[VW];
-    mask_lanes(m, r);
-    int n = 0;
-    for (int l = 0; l < VW; ++l) n += r[l] != 0;
-    return n;
-#endif
 }
 
 /* Each of the four vectors summed over its lanes in lane order (a fixed order: repeatable), the
